@@ -1,0 +1,33 @@
+"""Shared command-line plumbing: bad input becomes one line on stderr and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+
+from search.errors import InputError
+
+EXIT_BAD_INPUT = 2
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse already exits 2; keep the message to one line
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def main_guard(fn):
+    """Run ``fn`` and turn InputError and OSError into ``error: ...`` and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(argv=None):
+        try:
+            return fn(argv)
+        except InputError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except OSError as exc:
+            print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+
+    return wrapper

@@ -1,0 +1,406 @@
+"""Vectorised inter-agent conflict detection.
+
+A solution is one vertex sequence per agent (``path[0]`` the start, ``path[-1]`` the goal);
+agents stay at their goals after arrival. Step ``t`` (``t >= 1``) is the motion from time ``t - 1``
+to ``t``. For agents i, j with radii r_i, r_j, the conflict models are:
+
+- ``swept``: the two motion segments (a wait is a point) come closer than r_i + r_j;
+- ``kinematic``: both move at constant speed along their segments during the step, and their
+  distance at the same instant drops below r_i + r_j;
+- ``graph``: same vertex at time t, or the two agents swap along one edge.
+
+A conflict is an *endpoint* (``vertex``) conflict when the agents' disks at their vertices at
+time t overlap (for ``graph``: the same vertex), which makes vertex constraints sound; otherwise
+it is a ``motion`` conflict.
+
+The checks are pure JAX functions of one pair of segment sequences, vmapped over agent pairs
+(the upper triangle) and time steps, jit-compiled per padded shape bucket. Geometry runs in
+float32 on coordinates taken relative to one segment end, and a pair counts as touching when
+its distance is below ``r_i + r_j + EPS``: the detector errs on the side of reporting a
+conflict, never of missing one that the float64 validator would find.
+
+For tiny solutions a NumPy implementation of the same formulas is used instead, because a jitted
+call costs a fixed dispatch overhead (``benchmarks/conflicts.py`` measures the crossover).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+from typing import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+EPS = 1e-6
+NO_CONFLICT = np.int32(2**30)
+MODELS = ("swept", "kinematic", "graph")
+# Below this many pair-steps the NumPy path is faster than a jitted call (see module docstring).
+NUMPY_MAX_PAIR_STEPS = 256
+
+# Incremented at trace time: one entry per compilation of each jitted function and shape.
+TRACE_COUNTS: collections.Counter = collections.Counter()
+
+
+def bucket(n: int, minimum: int) -> int:
+    """Smallest power of two >= max(n, minimum): padded shapes come from few buckets."""
+    b = minimum
+    while b < n:
+        b *= 2
+    return b
+
+
+# ---------------------------------------------------------------------------------------
+# Geometry primitives, written once for both array modules (``xp`` is numpy or jax.numpy).
+# ---------------------------------------------------------------------------------------
+def _dot(xp, u, v):
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1]
+
+
+def _cross(xp, u, v):
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def point_segment_dist2(xp, p, a, b):
+    """Squared distance from points ``p`` to segments ``[a, b]`` (``[..., 2]`` each)."""
+    ab = b - a
+    ap = p - a
+    den = _dot(xp, ab, ab)
+    safe = xp.where(den > 0, den, 1.0)
+    s = xp.where(den > 0, xp.clip(_dot(xp, ap, ab) / safe, 0.0, 1.0), 0.0)
+    d = ap - s[..., None] * ab
+    return _dot(xp, d, d)
+
+
+def segment_dist2(xp, a0, a1, b0, b1):
+    """Squared distance between segments ``[a0, a1]`` and ``[b0, b1]``: zero when they cross
+    properly, else the least of the four endpoint-to-segment distances. Inputs are shifted so
+    that ``a0`` is the origin, which keeps float32 error small for nearby segments."""
+    a1, b0, b1 = a1 - a0, b0 - a0, b1 - a0
+    a0 = xp.zeros_like(a1)
+    d1, d2 = _cross(xp, b1 - b0, a0 - b0), _cross(xp, b1 - b0, a1 - b0)
+    d3, d4 = _cross(xp, a1, b0), _cross(xp, a1, b1)
+    crossing = (((d1 > 0) & (d2 < 0)) | ((d1 < 0) & (d2 > 0))) & (((d3 > 0) & (d4 < 0)) | ((d3 < 0) & (d4 > 0)))
+    m = xp.minimum(xp.minimum(point_segment_dist2(xp, a0, b0, b1), point_segment_dist2(xp, a1, b0, b1)),
+                   xp.minimum(point_segment_dist2(xp, b0, a0, a1), point_segment_dist2(xp, b1, a0, a1)))
+    return xp.where(crossing, 0.0, m)
+
+
+def kinematic_dist2(xp, a0, a1, b0, b1):
+    """Squared minimum over s in [0, 1] of |(a0 + s (a1 - a0)) - (b0 + s (b1 - b0))|: the
+    distance from the origin to the segment traced by the relative position."""
+    d0, d1 = a0 - b0, a1 - b1
+    return point_segment_dist2(xp, xp.zeros_like(d0), d0, d1)
+
+
+def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
+    """Per-step conflicts of pairs. ``pa``, ``pb``: `[..., S, 2]` positions over time; ``va``,
+    ``vb``: `[..., S]` vertex ids; ``rsum``: `[...]` radius sums. Returns ``conflict`` and
+    ``endpoint``, both `[..., S - 1]` bool, entry ``t - 1`` for step t."""
+    if model == "graph":
+        endpoint = va[..., 1:] == vb[..., 1:]
+        swap = (va[..., :-1] == vb[..., 1:]) & (vb[..., :-1] == va[..., 1:]) & (va[..., :-1] != va[..., 1:])
+        return endpoint | swap, endpoint
+    thr = (rsum + EPS)[..., None]
+    thr2 = thr * thr
+    a0, a1, b0, b1 = pa[..., :-1, :], pa[..., 1:, :], pb[..., :-1, :], pb[..., 1:, :]
+    rel = a1 - b1
+    endpoint = _dot(xp, rel, rel) < thr2
+    if model == "swept":
+        motion = segment_dist2(xp, a0, a1, b0, b1) < thr2
+    elif model == "kinematic":
+        motion = kinematic_dist2(xp, a0, a1, b0, b1) < thr2
+    else:
+        raise ValueError(f"unknown conflict model {model!r}; choose from {list(MODELS)}")
+    return motion | endpoint, endpoint
+
+
+# ---------------------------------------------------------------------------------------
+# Jitted kernels over padded arrays.
+# ---------------------------------------------------------------------------------------
+def _pair_fn(model):
+    def f(pa, pb, va, vb, rsum):
+        return step_conflicts(jnp, model, pa, pb, va, vb, rsum)
+    return f
+
+
+def _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
+    """``positions`` `[N, 2]`; ``paths`` `[M, S]` int32 (goal-padded); ``radii``, ``agent_mask``
+    `[M]`; ``n_steps`` scalar: steps 1..n_steps are real; ``pair_i``, ``pair_j`` `[P]` the
+    upper-triangle pairs in lexicographic order. Returns ``conflict``, ``endpoint`` `[P, S - 1]`."""
+    pos = positions[paths]  # [M, S, 2]
+    conflict, endpoint = jax.vmap(_pair_fn(model))(pos[pair_i], pos[pair_j], paths[pair_i], paths[pair_j],
+                                                   radii[pair_i] + radii[pair_j])
+    steps = jnp.arange(1, paths.shape[1])
+    valid = (agent_mask[pair_i] & agent_mask[pair_j])[:, None] & (steps <= n_steps)[None, :]
+    return conflict & valid, endpoint & valid
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _all_pairs_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
+    TRACE_COUNTS["all_pairs", model, paths.shape] += 1
+    return _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model)
+
+
+def _earliest(conflict, endpoint):
+    """`[..., T]` -> earliest conflicting step (1-based; NO_CONFLICT if none) and its endpoint flag."""
+    t = conflict.shape[-1]
+    idx = jnp.argmax(conflict, axis=-1)
+    any_ = jnp.any(conflict, axis=-1)
+    ep = jnp.take_along_axis(endpoint, idx[..., None], axis=-1)[..., 0]
+    return jnp.where(any_, idx + 1, NO_CONFLICT).astype(jnp.int32), ep & any_
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _first_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
+    TRACE_COUNTS["first", model, paths.shape] += 1
+    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
+                                 pair_i, pair_j, model)
+    npairs, t = conflict.shape
+    # Earliest step first, then the lexicographically smallest pair (i, j).
+    key = jnp.where(conflict.T, jnp.arange(t)[:, None] * npairs + jnp.arange(npairs)[None, :], NO_CONFLICT)
+    k = jnp.argmin(key.reshape(-1))
+    found = key.reshape(-1)[k] < NO_CONFLICT
+    step, pair = k // npairs, k % npairs
+    return found, step + 1, pair, endpoint[pair, step], jnp.sum(jnp.any(conflict, axis=1))
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _table_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
+    TRACE_COUNTS["table", model, paths.shape] += 1
+    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
+                                 pair_i, pair_j, model)
+    return _earliest(conflict, endpoint)
+
+
+@functools.partial(jax.jit, static_argnames=("model",))
+def _row_kernel(positions, paths, radii, agent_mask, n_steps, k, model):
+    """Agent ``k`` against every agent: `[M]` earliest step and endpoint flag. O(M * S) work."""
+    TRACE_COUNTS["row", model, paths.shape] += 1
+    pos = positions[paths]
+    m = paths.shape[0]
+    pk = jnp.broadcast_to(pos[k], pos.shape)
+    vk = jnp.broadcast_to(paths[k], paths.shape)
+    conflict, endpoint = jax.vmap(_pair_fn(model))(pk, pos, vk, paths, radii[k] + radii)
+    steps = jnp.arange(1, paths.shape[1])
+    valid = (agent_mask & agent_mask[k] & (jnp.arange(m) != k))[:, None] & (steps <= n_steps)[None, :]
+    return _earliest(conflict & valid, endpoint & valid)
+
+
+# ---------------------------------------------------------------------------------------
+# Host-side API.
+# ---------------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Conflict:
+    """The paper's conflict tuple (i, j, t, v_i^{t-1}, v_j^{t-1}, v_i^t, v_j^t) with i < j, and
+    whether it is an endpoint (``vertex``) or ``motion`` conflict."""
+
+    i: int
+    j: int
+    t: int
+    from_i: int
+    from_j: int
+    to_i: int
+    to_j: int
+    kind: str  # "vertex" | "motion"
+
+
+@dataclasses.dataclass(frozen=True)
+class ConflictTable:
+    """Per pair of agents: ``earliest`` `[M, M]` int32 first conflicting step (NO_CONFLICT when
+    none; symmetric, diagonal NO_CONFLICT) and ``endpoint`` `[M, M]` bool kind at that step."""
+
+    earliest: np.ndarray
+    endpoint: np.ndarray
+
+    @property
+    def num_conflicting_pairs(self) -> int:
+        return int(np.count_nonzero(np.triu(self.earliest < NO_CONFLICT, 1)))
+
+    def first_pair(self) -> tuple[int, int, int, bool] | None:
+        """(i, j, t, endpoint) of the earliest conflict, ties broken by the smallest (i, j)."""
+        m = len(self.earliest)
+        iu, ju = np.triu_indices(m, 1)
+        e = self.earliest[iu, ju]
+        if len(e) == 0:
+            return None
+        k = int(np.argmin(e))  # argmin returns the first minimum: lexicographic (i, j)
+        if e[k] >= NO_CONFLICT:
+            return None
+        return int(iu[k]), int(ju[k]), int(e[k]), bool(self.endpoint[iu[k], ju[k]])
+
+    def with_row(self, k: int, earliest_row: np.ndarray, endpoint_row: np.ndarray) -> "ConflictTable":
+        e = self.earliest.copy()
+        p = self.endpoint.copy()
+        e[k, :] = e[:, k] = earliest_row
+        p[k, :] = p[:, k] = endpoint_row
+        e[k, k] = NO_CONFLICT
+        p[k, k] = False
+        return ConflictTable(e, p)
+
+
+def pad_paths(paths: Sequence[Sequence[int]], num_steps: int, num_agents: int | None = None) -> np.ndarray:
+    """`[num_agents, num_steps + 1]` int32, each path padded with its last vertex (padding agents
+    repeat vertex 0 and must be masked)."""
+    m = len(paths) if num_agents is None else num_agents
+    out = np.zeros((m, num_steps + 1), dtype=np.int32)
+    for i, p in enumerate(paths):
+        p = np.asarray(p)
+        out[i, : len(p)] = p
+        out[i, len(p):] = p[-1]
+    return out
+
+
+class ConflictDetector:
+    """Conflict queries for one instance's roadmap, radii and conflict model.
+
+    ``backend``: ``"auto"`` (NumPy below ``NUMPY_MAX_PAIR_STEPS`` pair-steps, JAX above),
+    ``"jax"`` or ``"numpy"``.
+    """
+
+    def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str = "swept", backend: str = "auto"):
+        if model not in MODELS:
+            raise ValueError(f"unknown conflict model {model!r}; choose from {list(MODELS)}")
+        if backend not in ("auto", "jax", "numpy"):
+            raise ValueError(f"unknown backend {backend!r}")
+        self.model = model
+        self.backend = backend
+        self.positions_np = np.asarray(positions, dtype=np.float64)
+        self.radii_np = np.asarray(radii, dtype=np.float64)
+        self.num_agents = len(self.radii_np)
+        self.agent_bucket = bucket(self.num_agents, 4)
+        self._positions = jnp.asarray(self.positions_np, dtype=jnp.float32)
+        r = np.zeros(self.agent_bucket)
+        r[: self.num_agents] = self.radii_np
+        self._radii = jnp.asarray(r, dtype=jnp.float32)
+        mask = np.zeros(self.agent_bucket, dtype=bool)
+        mask[: self.num_agents] = True
+        self._mask = jnp.asarray(mask)
+        iu, ju = np.triu_indices(self.agent_bucket, 1)
+        self._bucket_i, self._bucket_j = iu, ju
+        self._pair_i, self._pair_j = jnp.asarray(iu, jnp.int32), jnp.asarray(ju, jnp.int32)
+        self._iu_np, self._ju_np = np.triu_indices(self.num_agents, 1)
+
+    @classmethod
+    def for_instance(cls, instance, backend: str = "auto") -> "ConflictDetector":
+        return cls(instance.roadmap.positions, instance.radii, instance.conflict_model, backend)
+
+    # ---- helpers ----
+    def _use_numpy(self, num_steps: int) -> bool:
+        if self.backend != "auto":
+            return self.backend == "numpy"
+        return len(self._iu_np) * num_steps <= NUMPY_MAX_PAIR_STEPS
+
+    def _padded(self, paths) -> tuple[np.ndarray, int]:
+        if len(paths) != self.num_agents:
+            raise ValueError(f"expected {self.num_agents} paths, got {len(paths)}")
+        n_steps = max(len(p) for p in paths) - 1
+        return pad_paths(paths, bucket(max(n_steps, 1), 8), self.agent_bucket), n_steps
+
+    def _np_pairs(self, paths, pi, pj):
+        n_steps = max(max(len(p) for p in paths) - 1, 1)
+        v = pad_paths(paths, n_steps)
+        pos = self.positions_np[v]
+        return step_conflicts(np, self.model, pos[pi], pos[pj], v[pi], v[pj], self.radii_np[pi] + self.radii_np[pj])
+
+    def _conflict(self, paths, i, j, t, endpoint) -> Conflict:
+        def at(p, s):
+            return int(p[min(s, len(p) - 1)])
+        return Conflict(i, j, t, at(paths[i], t - 1), at(paths[j], t - 1), at(paths[i], t), at(paths[j], t),
+                        "vertex" if endpoint else "motion")
+
+    # ---- queries ----
+    def first_conflict(self, paths) -> Conflict | None:
+        """Earliest conflict; ties broken by the lexicographically smallest pair (i, j)."""
+        n_steps = max(len(p) for p in paths) - 1
+        if self.num_agents < 2 or n_steps < 1:
+            return None
+        if self._use_numpy(n_steps):
+            conflict, endpoint = self._np_pairs(paths, self._iu_np, self._ju_np)
+            hit = np.argwhere(conflict.T)  # rows (t - 1, pair), sorted by step then pair
+            if len(hit) == 0:
+                return None
+            s, k = hit[0]
+            return self._conflict(paths, int(self._iu_np[k]), int(self._ju_np[k]), int(s) + 1, bool(endpoint[k, s]))
+        v, n_steps = self._padded(paths)
+        found, t, pair, ep, _ = jax.device_get(_first_kernel(self._positions, v, self._radii, self._mask, n_steps,
+                                                             self._pair_i, self._pair_j, model=self.model))
+        if not found:
+            return None
+        return self._conflict(paths, int(self._bucket_i[pair]), int(self._bucket_j[pair]), int(t), bool(ep))
+
+    def table(self, paths) -> ConflictTable:
+        """Earliest conflict of every pair (work O(M^2 T))."""
+        m = self.num_agents
+        earliest = np.full((m, m), NO_CONFLICT, dtype=np.int32)
+        endpoint = np.zeros((m, m), dtype=bool)
+        n_steps = max(len(p) for p in paths) - 1
+        if m < 2 or n_steps < 1:
+            return ConflictTable(earliest, endpoint)
+        if self._use_numpy(n_steps):
+            conflict, ep = self._np_pairs(paths, self._iu_np, self._ju_np)
+            any_ = conflict.any(axis=1)
+            idx = conflict.argmax(axis=1)
+            e = np.where(any_, idx + 1, NO_CONFLICT)
+            p = ep[np.arange(len(idx)), idx] & any_
+            iu, ju = self._iu_np, self._ju_np
+        else:
+            v, n_steps = self._padded(paths)
+            e, p = _table_kernel(self._positions, v, self._radii, self._mask, n_steps, self._pair_i,
+                                 self._pair_j, model=self.model)
+            e, p = jax.device_get((e, p))
+            keep = self._bucket_j < m
+            e, p = e[keep], p[keep]
+            iu, ju = self._bucket_i[keep], self._bucket_j[keep]
+        earliest[iu, ju] = earliest[ju, iu] = e
+        endpoint[iu, ju] = endpoint[ju, iu] = p
+        return ConflictTable(earliest, endpoint)
+
+    def row(self, paths, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Agent ``k`` against all others: `[M]` earliest step and endpoint flag (O(M T))."""
+        m = self.num_agents
+        n_steps = max(len(p) for p in paths) - 1
+        if m < 2 or n_steps < 1:
+            return np.full(m, NO_CONFLICT, dtype=np.int32), np.zeros(m, dtype=bool)
+        if self._use_numpy(n_steps * m):
+            others = np.arange(m)
+            conflict, ep = self._np_pairs(paths, np.full(m, k), others)
+            conflict[k] = False
+            any_ = conflict.any(axis=1)
+            idx = conflict.argmax(axis=1)
+            return (np.where(any_, idx + 1, NO_CONFLICT).astype(np.int32), ep[others, idx] & any_)
+        v, n_steps = self._padded(paths)
+        e, p = jax.device_get(_row_kernel(self._positions, v, self._radii, self._mask, n_steps, k, model=self.model))
+        return e[:m], p[:m]
+
+    def update(self, table: ConflictTable, paths, k: int) -> ConflictTable:
+        """The table after agent ``k``'s path changed to ``paths[k]``."""
+        return table.with_row(k, *self.row(paths, k))
+
+    def first_from_table(self, table: ConflictTable, paths) -> Conflict | None:
+        fp = table.first_pair()
+        return None if fp is None else self._conflict(paths, *fp)
+
+    def count_conflicting_pairs(self, paths) -> int:
+        return self.table(paths).num_conflicting_pairs
+
+    def all_conflicts(self, paths) -> list[Conflict]:
+        """Every (pair, step) in conflict, sorted by step, then pair."""
+        n_steps = max(len(p) for p in paths) - 1
+        if self.num_agents < 2 or n_steps < 1:
+            return []
+        if self._use_numpy(n_steps):
+            conflict, endpoint = self._np_pairs(paths, self._iu_np, self._ju_np)
+            iu, ju = self._iu_np, self._ju_np
+        else:
+            v, n_steps = self._padded(paths)
+            conflict, endpoint = _all_pairs_kernel(self._positions, v, self._radii, self._mask, n_steps,
+                                                   self._pair_i, self._pair_j, model=self.model)
+            conflict, endpoint = jax.device_get((conflict, endpoint))
+            iu, ju = self._bucket_i, self._bucket_j
+        out = []
+        for s, k in np.argwhere(conflict.T):
+            out.append(self._conflict(paths, int(iu[k]), int(ju[k]), int(s) + 1, bool(endpoint[k, s])))
+        return out

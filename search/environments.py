@@ -1,0 +1,149 @@
+"""The paper's two environments, generated from a seed.
+
+Maze: a 15 x 15 occupancy grid (walled border, one-cell corridors, a few opened walls that make
+small rooms, about 41% walls, every free cell reachable), normalised to [-1, 1]^2, radius 0.02.
+
+Box: a walled arena 8 x 10 box lengths with up to eight randomly placed and rotated boxes
+(base box 0.485 m x 0.31 m), scaled so that its larger half-extent is 1; radius 0.175 m scaled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import shapely
+import shapely.affinity
+
+from search.workspace import Workspace
+
+MAZE_SIZE = 15
+MAZE_RADIUS = 0.02
+MAZE_WALL_FRACTION = 0.41
+
+BOX_LENGTH, BOX_WIDTH = 0.485, 0.31
+BOX_ARENA = (8, 10)  # box lengths in x and y
+BOX_RADIUS_M = 0.175
+# (length multiple, width multiple, count): one 3x1, two 2x1, two 1x2, three 1x1.
+BOX_INNER = ((3, 1, 1), (2, 1, 2), (1, 2, 2), (1, 1, 3))
+BOX_PLACE_PROB = 0.8
+BOX_CLEARANCE_M = 0.05
+BOX_TRIES = 100
+
+
+@dataclasses.dataclass(frozen=True)
+class Environment:
+    """A workspace, the agent radius for it, and what generated it."""
+
+    name: str
+    workspace: Workspace
+    radius: float
+    meta: dict
+
+
+def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE,
+              wall_fraction: float = MAZE_WALL_FRACTION) -> np.ndarray:
+    """`[size, size]` bool, True = wall. Perfect maze by randomised depth-first search on the
+    odd cells, then random interior walls removed until ``wall_fraction`` is reached."""
+    if size < 5 or size % 2 == 0:
+        raise ValueError("maze size must be odd and >= 5")
+    wall = np.ones((size, size), dtype=bool)
+    cells = [(r, c) for r in range(1, size, 2) for c in range(1, size, 2)]
+    start = cells[rng.integers(len(cells))]
+    wall[start] = False
+    stack = [start]
+    while stack:
+        r, c = stack[-1]
+        nbrs = [(r + dr, c + dc) for dr, dc in ((2, 0), (-2, 0), (0, 2), (0, -2))
+                if 0 < r + dr < size - 1 and 0 < c + dc < size - 1 and wall[r + dr, c + dc]]
+        if not nbrs:
+            stack.pop()
+            continue
+        nr, nc = nbrs[rng.integers(len(nbrs))]
+        wall[(r + nr) // 2, (c + nc) // 2] = False
+        wall[nr, nc] = False
+        stack.append((nr, nc))
+    # Opening walls only adds free cells next to corridors, so connectivity is kept.
+    interior = [(r, c) for r in range(1, size - 1) for c in range(1, size - 1) if wall[r, c]]
+    order = rng.permutation(len(interior))
+    target = int(round(wall_fraction * size * size))
+    for k in order:
+        if wall.sum() <= target:
+            break
+        wall[interior[k]] = False
+    return wall
+
+
+def grid_obstacles(wall: np.ndarray, cell: float, origin: tuple[float, float]) -> shapely.Geometry:
+    """Union of the wall cells as squares; row r, column c covers
+    ``[x0 + c*cell, x0 + (c+1)*cell] x [y0 + r*cell, y0 + (r+1)*cell]``."""
+    x0, y0 = origin
+    rows, cols = np.nonzero(wall)
+    boxes = shapely.box(x0 + cols * cell, y0 + rows * cell, x0 + (cols + 1) * cell, y0 + (rows + 1) * cell)
+    return shapely.union_all(boxes)
+
+
+def make_maze(seed: int) -> Environment:
+    rng = np.random.default_rng(seed)
+    wall = maze_grid(rng)
+    cell = 2.0 / MAZE_SIZE
+    geom = grid_obstacles(wall, cell, (-1.0, -1.0))
+    ws = Workspace.from_geometry((-1.0, -1.0, 1.0, 1.0), geom)
+    meta = {"env": "maze", "seed": int(seed), "grid": ["".join("#" if w else "." for w in row) for row in wall],
+            "wall_fraction": float(wall.mean())}
+    return Environment("maze", ws, MAZE_RADIUS, meta)
+
+
+def _rect(cx: float, cy: float, lx: float, ly: float, angle: float) -> shapely.Polygon:
+    r = shapely.box(-lx / 2, -ly / 2, lx / 2, ly / 2)
+    r = shapely.affinity.rotate(r, angle, origin=(0, 0), use_radians=True)
+    return shapely.affinity.translate(r, cx, cy)
+
+
+def make_box(seed: int) -> Environment:
+    rng = np.random.default_rng(seed)
+    nx, ny = BOX_ARENA
+    w, h = nx * BOX_LENGTH, ny * BOX_LENGTH
+    hx, hy = w / 2, h / 2
+    walls = []
+    for k in range(nx):  # bottom and top rows, boxes end to end
+        cx = -hx + (k + 0.5) * BOX_LENGTH
+        walls.append(_rect(cx, -hy + BOX_WIDTH / 2, BOX_LENGTH, BOX_WIDTH, 0.0))
+        walls.append(_rect(cx, hy - BOX_WIDTH / 2, BOX_LENGTH, BOX_WIDTH, 0.0))
+    for k in range(ny):  # side walls: the same box turned by 90 degrees
+        cy = -hy + (k + 0.5) * BOX_LENGTH
+        walls.append(_rect(-hx + BOX_WIDTH / 2, cy, BOX_LENGTH, BOX_WIDTH, np.pi / 2))
+        walls.append(_rect(hx - BOX_WIDTH / 2, cy, BOX_LENGTH, BOX_WIDTH, np.pi / 2))
+    wall_union = shapely.union_all(walls)
+    inner_x, inner_y = hx - BOX_WIDTH, hy - BOX_WIDTH
+    placed: list[shapely.Polygon] = []
+    specs = [(lm, wm) for lm, wm, n in BOX_INNER for _ in range(n)]
+    for lm, wm in specs:
+        if rng.random() >= BOX_PLACE_PROB:
+            continue
+        for _ in range(BOX_TRIES):
+            cx = rng.uniform(-inner_x, inner_x)
+            cy = rng.uniform(-inner_y, inner_y)
+            ang = rng.uniform(0.0, 2 * np.pi)
+            cand = _rect(cx, cy, lm * BOX_LENGTH, wm * BOX_WIDTH, ang)
+            if cand.distance(wall_union) < BOX_CLEARANCE_M:
+                continue
+            if any(cand.distance(p) < BOX_CLEARANCE_M for p in placed):
+                continue
+            placed.append(cand)
+            break
+    scale = 1.0 / max(hx, hy)
+    geom = shapely.affinity.scale(shapely.union_all(walls + placed), scale, scale, origin=(0, 0))
+    ws = Workspace.from_geometry((-hx * scale, -hy * scale, hx * scale, hy * scale), geom)
+    meta = {"env": "box", "seed": int(seed), "inner_boxes": len(placed), "scale": scale}
+    return Environment("box", ws, BOX_RADIUS_M * scale, meta)
+
+
+ENVIRONMENTS = {"maze": make_maze, "box": make_box}
+
+
+def make_environment(name: str, seed: int) -> Environment:
+    try:
+        return ENVIRONMENTS[name](seed)
+    except KeyError:
+        raise ValueError(f"unknown environment {name!r}; choose from {sorted(ENVIRONMENTS)}") from None

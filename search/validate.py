@@ -1,0 +1,131 @@
+"""An independent solution validator: plain loops and shapely, no code shared with
+``search.conflicts``. Every solution a planner returns is passed through it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import shapely
+
+TOL = 1e-9
+
+
+@dataclasses.dataclass
+class Report:
+    ok: bool
+    errors: list[str]
+    flowtime: int | None = None
+    makespan: int | None = None
+
+    def raise_if_invalid(self):
+        if not self.ok:
+            raise ValueError("invalid solution: " + "; ".join(self.errors[:5]))
+
+
+def arrival_time(path) -> int:
+    """T_i: the last time step at which the agent is not yet at rest at its goal."""
+    goal = path[-1]
+    t = len(path) - 1
+    while t > 0 and path[t - 1] == goal:
+        t -= 1
+    return t
+
+
+def _kinematic_distance(a0, a1, b0, b1) -> float:
+    """Closed-form minimum over s in [0, 1] of |(a0 - b0) + s ((a1 - a0) - (b1 - b0))|."""
+    px, py = a0[0] - b0[0], a0[1] - b0[1]
+    qx, qy = (a1[0] - a0[0]) - (b1[0] - b0[0]), (a1[1] - a0[1]) - (b1[1] - b0[1])
+    qq = qx * qx + qy * qy
+    s = 0.0 if qq == 0.0 else min(1.0, max(0.0, -(px * qx + py * qy) / qq))
+    return math.hypot(px + s * qx, py + s * qy)
+
+
+def _shape(p, q):
+    return shapely.Point(p) if tuple(p) == tuple(q) else shapely.LineString([p, q])
+
+
+def validate(instance, paths, max_errors: int = 20) -> Report:
+    """Check endpoints, moves along edges or waits, obstacles, and the inter-agent objective of
+    the instance's conflict model; recompute flowtime and makespan."""
+    errors: list[str] = []
+    pos = [tuple(map(float, p)) for p in instance.roadmap.positions.tolist()]
+    n = len(pos)
+    edge_set = {(int(u), int(v)) for u, v in instance.roadmap.edges.tolist()}
+    m = instance.num_agents
+    radii = [float(r) for r in instance.radii]
+    model = instance.conflict_model
+    if paths is None or len(paths) != m:
+        return Report(False, [f"expected {m} paths, got {None if paths is None else len(paths)}"])
+    paths = [[int(v) for v in p] for p in paths]
+    ws = instance.workspace
+    xmin, ymin, xmax, ymax = ws.bounds
+    obstacles = ws.obstacle_union
+    has_obstacles = not obstacles.is_empty
+
+    def add(msg):
+        if len(errors) < max_errors:
+            errors.append(msg)
+
+    for i, p in enumerate(paths):
+        if not p:
+            add(f"agent {i}: empty path")
+            continue
+        if any(v < 0 or v >= n for v in p):
+            add(f"agent {i}: vertex out of range")
+            continue
+        if p[0] != int(instance.starts[i]):
+            add(f"agent {i}: starts at {p[0]}, not at its start {int(instance.starts[i])}")
+        if p[-1] != int(instance.goals[i]):
+            add(f"agent {i}: ends at {p[-1]}, not at its goal {int(instance.goals[i])}")
+        for t in range(1, len(p)):
+            if p[t] != p[t - 1] and (p[t - 1], p[t]) not in edge_set:
+                add(f"agent {i}: move {p[t - 1]}->{p[t]} at step {t} is not an edge")
+        if model == "graph":
+            continue
+        r = radii[i]
+        for t, v in enumerate(p):
+            x, y = pos[v]
+            if x - r < xmin - TOL or x + r > xmax + TOL or y - r < ymin - TOL or y + r > ymax + TOL:
+                add(f"agent {i}: disk at vertex {v} (time {t}) leaves the bounds")
+            elif has_obstacles and obstacles.distance(shapely.Point(x, y)) < r - TOL:
+                add(f"agent {i}: disk at vertex {v} (time {t}) hits an obstacle")
+        for t in range(1, len(p)):
+            if p[t] != p[t - 1] and has_obstacles:
+                if obstacles.distance(shapely.LineString([pos[p[t - 1]], pos[p[t]]])) < r - TOL:
+                    add(f"agent {i}: swept disk of move {p[t - 1]}->{p[t]} at step {t} hits an obstacle")
+    if errors:
+        return Report(False, errors)
+
+    horizon = max(len(p) for p in paths) - 1
+
+    def at(p, t):
+        return p[t] if t < len(p) else p[-1]
+
+    for i in range(m):
+        for j in range(i + 1, m):
+            pi, pj = paths[i], paths[j]
+            rs = radii[i] + radii[j]
+            if model == "graph":
+                if pi[0] == pj[0]:
+                    add(f"agents {i},{j}: same start vertex")
+            elif math.dist(pos[pi[0]], pos[pj[0]]) < rs:
+                add(f"agents {i},{j}: overlap at time 0")
+            for t in range(1, horizon + 1):
+                ui, vi, uj, vj = at(pi, t - 1), at(pi, t), at(pj, t - 1), at(pj, t)
+                if model == "graph":
+                    if vi == vj:
+                        add(f"agents {i},{j}: both at vertex {vi} at time {t}")
+                    elif ui == vj and uj == vi and ui != vi:
+                        add(f"agents {i},{j}: swap along edge {ui}-{vi} at step {t}")
+                    continue
+                if math.dist(pos[vi], pos[vj]) < rs:
+                    add(f"agents {i},{j}: disks overlap at time {t}")
+                elif model == "swept":
+                    if _shape(pos[ui], pos[vi]).distance(_shape(pos[uj], pos[vj])) < rs:
+                        add(f"agents {i},{j}: swept disks overlap at step {t}")
+                elif _kinematic_distance(pos[ui], pos[vi], pos[uj], pos[vj]) < rs:
+                    add(f"agents {i},{j}: disks touch while moving at step {t}")
+    flowtime = sum(arrival_time(p) for p in paths)
+    makespan = max(arrival_time(p) for p in paths)
+    return Report(not errors, errors, flowtime, makespan)
