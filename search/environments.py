@@ -105,15 +105,16 @@ def make_box(seed: int) -> Environment:
     nx, ny = BOX_ARENA
     w, h = nx * BOX_LENGTH, ny * BOX_LENGTH
     hx, hy = w / 2, h / 2
+    # Border boxes laid end to end; shared edges computed once so that neighbours meet exactly.
+    xs = [-hx + k * BOX_LENGTH for k in range(nx)] + [hx]
+    ys = [-hy + k * BOX_LENGTH for k in range(ny)] + [hy]
     walls = []
-    for k in range(nx):  # bottom and top rows, boxes end to end
-        cx = -hx + (k + 0.5) * BOX_LENGTH
-        walls.append(_rect(cx, -hy + BOX_WIDTH / 2, BOX_LENGTH, BOX_WIDTH, 0.0))
-        walls.append(_rect(cx, hy - BOX_WIDTH / 2, BOX_LENGTH, BOX_WIDTH, 0.0))
-    for k in range(ny):  # side walls: the same box turned by 90 degrees
-        cy = -hy + (k + 0.5) * BOX_LENGTH
-        walls.append(_rect(-hx + BOX_WIDTH / 2, cy, BOX_LENGTH, BOX_WIDTH, np.pi / 2))
-        walls.append(_rect(hx - BOX_WIDTH / 2, cy, BOX_LENGTH, BOX_WIDTH, np.pi / 2))
+    for x0, x1 in zip(xs[:-1], xs[1:]):
+        walls.append(shapely.box(x0, -hy, x1, -hy + BOX_WIDTH))
+        walls.append(shapely.box(x0, hy - BOX_WIDTH, x1, hy))
+    for y0, y1 in zip(ys[:-1], ys[1:]):  # side walls: the box turned by 90 degrees
+        walls.append(shapely.box(-hx, y0, -hx + BOX_WIDTH, y1))
+        walls.append(shapely.box(hx - BOX_WIDTH, y0, hx, y1))
     wall_union = shapely.union_all(walls)
     inner_x, inner_y = hx - BOX_WIDTH, hy - BOX_WIDTH
     placed: list[shapely.Polygon] = []

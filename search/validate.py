@@ -17,6 +17,8 @@ class Report:
     errors: list[str]
     flowtime: int | None = None
     makespan: int | None = None
+    # Every inter-agent violation as (t, i, j), i < j, sorted; t = 0 for overlapping starts.
+    inter_agent: list = dataclasses.field(default_factory=list)
 
     def raise_if_invalid(self):
         if not self.ok:
@@ -63,7 +65,11 @@ def validate(instance, paths, max_errors: int = 20) -> Report:
     obstacles = ws.obstacle_union
     has_obstacles = not obstacles.is_empty
 
-    def add(msg):
+    inter: list[tuple[int, int, int]] = []
+
+    def add(msg, tij=None):
+        if tij is not None:
+            inter.append(tij)
         if len(errors) < max_errors:
             errors.append(msg)
 
@@ -108,24 +114,24 @@ def validate(instance, paths, max_errors: int = 20) -> Report:
             rs = radii[i] + radii[j]
             if model == "graph":
                 if pi[0] == pj[0]:
-                    add(f"agents {i},{j}: same start vertex")
+                    add(f"agents {i},{j}: same start vertex", (0, i, j))
             elif math.dist(pos[pi[0]], pos[pj[0]]) < rs:
-                add(f"agents {i},{j}: overlap at time 0")
+                add(f"agents {i},{j}: overlap at time 0", (0, i, j))
             for t in range(1, horizon + 1):
                 ui, vi, uj, vj = at(pi, t - 1), at(pi, t), at(pj, t - 1), at(pj, t)
                 if model == "graph":
                     if vi == vj:
-                        add(f"agents {i},{j}: both at vertex {vi} at time {t}")
+                        add(f"agents {i},{j}: both at vertex {vi} at time {t}", (t, i, j))
                     elif ui == vj and uj == vi and ui != vi:
-                        add(f"agents {i},{j}: swap along edge {ui}-{vi} at step {t}")
+                        add(f"agents {i},{j}: swap along edge {ui}-{vi} at step {t}", (t, i, j))
                     continue
                 if math.dist(pos[vi], pos[vj]) < rs:
-                    add(f"agents {i},{j}: disks overlap at time {t}")
+                    add(f"agents {i},{j}: disks overlap at time {t}", (t, i, j))
                 elif model == "swept":
                     if _shape(pos[ui], pos[vi]).distance(_shape(pos[uj], pos[vj])) < rs:
-                        add(f"agents {i},{j}: swept disks overlap at step {t}")
+                        add(f"agents {i},{j}: swept disks overlap at step {t}", (t, i, j))
                 elif _kinematic_distance(pos[ui], pos[vi], pos[uj], pos[vj]) < rs:
-                    add(f"agents {i},{j}: disks touch while moving at step {t}")
+                    add(f"agents {i},{j}: disks touch while moving at step {t}", (t, i, j))
     flowtime = sum(arrival_time(p) for p in paths)
     makespan = max(arrival_time(p) for p in paths)
-    return Report(not errors, errors, flowtime, makespan)
+    return Report(not errors, errors, flowtime, makespan, sorted(inter))
