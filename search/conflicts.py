@@ -38,7 +38,7 @@ EPS = 1e-6
 NO_CONFLICT = np.int32(2**30)
 MODELS = ("swept", "kinematic", "graph")
 # Below this many pair-steps the NumPy path is faster than a jitted call (see module docstring).
-NUMPY_MAX_PAIR_STEPS = 256
+NUMPY_MAX_PAIR_STEPS = 768
 
 # Incremented at trace time: one entry per compilation of each jitted function and shape.
 TRACE_COUNTS: collections.Counter = collections.Counter()

@@ -1,0 +1,41 @@
+"""Timing helpers for benchmarks: warm up, then the median of repeated runs."""
+
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import time
+
+
+def timeit(fn, repeat: int = 20, number: int = 1, warmup: int = 2) -> float:
+    """Median seconds per call of ``fn``."""
+    for _ in range(warmup):
+        fn()
+    runs = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        for _ in range(number):
+            fn()
+        runs.append((time.perf_counter() - t) / number)
+    return statistics.median(runs)
+
+
+def machine() -> dict:
+    import jax
+    import os
+    return {"python": platform.python_version(), "jax": jax.__version__, "device": str(jax.devices()[0]),
+            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
+
+
+def write_json(path: str | None, obj: dict) -> None:
+    if path:
+        from search.instance import write_json_atomic
+        write_json_atomic(path, obj)
+
+
+def table(rows: list[list], header: list[str]) -> str:
+    cols = [header] + [[str(c) for c in r] for r in rows]
+    w = [max(len(r[k]) for r in cols) for k in range(len(header))]
+    line = lambda r: "| " + " | ".join(c.ljust(w[k]) for k, c in enumerate(r)) + " |"
+    return "\n".join([line(header), "|" + "|".join("-" * (x + 2) for x in w) + "|"] + [line(r) for r in cols[1:]])
