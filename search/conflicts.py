@@ -95,17 +95,16 @@ def kinematic_dist2(xp, a0, a1, b0, b1):
     return point_segment_dist2(xp, xp.zeros_like(d0), d0, d1)
 
 
-def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
-    """Per-step conflicts of pairs. ``pa``, ``pb``: `[..., S, 2]` positions over time; ``va``,
-    ``vb``: `[..., S]` vertex ids; ``rsum``: `[...]` radius sums. Returns ``conflict`` and
-    ``endpoint``, both `[..., S - 1]` bool, entry ``t - 1`` for step t."""
+def motion_conflicts(xp, model: str, a0, a1, b0, b1, ua, va, ub, vb, rsum):
+    """Conflicts of motions ``ua -> va`` (positions ``a0 -> a1``, `[..., 2]`) and ``ub -> vb``
+    (``b0 -> b1``) during one step, broadcasting over leading axes. ``rsum``: `[...]`.
+    Returns ``conflict`` and ``endpoint`` (the disks at ``va`` and ``vb`` overlap), both bool."""
     if model == "graph":
-        endpoint = va[..., 1:] == vb[..., 1:]
-        swap = (va[..., :-1] == vb[..., 1:]) & (vb[..., :-1] == va[..., 1:]) & (va[..., :-1] != va[..., 1:])
+        endpoint = va == vb
+        swap = (ua == vb) & (ub == va) & (ua != va)
         return endpoint | swap, endpoint
-    thr = (rsum + EPS)[..., None]
+    thr = rsum + EPS
     thr2 = thr * thr
-    a0, a1, b0, b1 = pa[..., :-1, :], pa[..., 1:, :], pb[..., :-1, :], pb[..., 1:, :]
     rel = a1 - b1
     endpoint = _dot(xp, rel, rel) < thr2
     if model == "swept":
@@ -115,6 +114,14 @@ def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
     else:
         raise ValueError(f"unknown conflict model {model!r}; choose from {list(MODELS)}")
     return motion | endpoint, endpoint
+
+
+def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
+    """Per-step conflicts of pairs. ``pa``, ``pb``: `[..., S, 2]` positions over time; ``va``,
+    ``vb``: `[..., S]` vertex ids; ``rsum``: `[...]` radius sums. Returns ``conflict`` and
+    ``endpoint``, both `[..., S - 1]` bool, entry ``t - 1`` for step t."""
+    return motion_conflicts(xp, model, pa[..., :-1, :], pa[..., 1:, :], pb[..., :-1, :], pb[..., 1:, :],
+                            va[..., :-1], va[..., 1:], vb[..., :-1], vb[..., 1:], rsum[..., None])
 
 
 # ---------------------------------------------------------------------------------------
@@ -207,6 +214,11 @@ class Conflict:
     kind: str  # "vertex" | "motion"
 
 
+@functools.lru_cache(maxsize=64)
+def _triu(m: int):
+    return np.triu_indices(m, 1)
+
+
 @dataclasses.dataclass(frozen=True)
 class ConflictTable:
     """Per pair of agents: ``earliest`` `[M, M]` int32 first conflicting step (NO_CONFLICT when
@@ -217,12 +229,12 @@ class ConflictTable:
 
     @property
     def num_conflicting_pairs(self) -> int:
-        return int(np.count_nonzero(np.triu(self.earliest < NO_CONFLICT, 1)))
+        iu, ju = _triu(len(self.earliest))
+        return int(np.count_nonzero(self.earliest[iu, ju] < NO_CONFLICT))
 
     def first_pair(self) -> tuple[int, int, int, bool] | None:
         """(i, j, t, endpoint) of the earliest conflict, ties broken by the smallest (i, j)."""
-        m = len(self.earliest)
-        iu, ju = np.triu_indices(m, 1)
+        iu, ju = _triu(len(self.earliest))
         e = self.earliest[iu, ju]
         if len(e) == 0:
             return None
@@ -230,6 +242,18 @@ class ConflictTable:
         if e[k] >= NO_CONFLICT:
             return None
         return int(iu[k]), int(ju[k]), int(e[k]), bool(self.endpoint[iu[k], ju[k]])
+
+    def with_rows(self, rows) -> "ConflictTable":
+        """The table after replacing agent rows ``(k, earliest_row, endpoint_row)`` in order (a
+        later row overrides an earlier one on the pair they share)."""
+        e = self.earliest.copy()
+        p = self.endpoint.copy()
+        for k, er, pr in rows:
+            e[k, :] = e[:, k] = er
+            p[k, :] = p[:, k] = pr
+            e[k, k] = NO_CONFLICT
+            p[k, k] = False
+        return ConflictTable(e, p)
 
     def with_row(self, k: int, earliest_row: np.ndarray, endpoint_row: np.ndarray) -> "ConflictTable":
         e = self.earliest.copy()
@@ -404,3 +428,60 @@ class ConflictDetector:
         for s, k in np.argwhere(conflict.T):
             out.append(self._conflict(paths, int(iu[k]), int(ju[k]), int(s) + 1, bool(endpoint[k, s])))
         return out
+
+
+class ReservationTable:
+    """Other agents' fixed paths, against which one agent's candidate moves are tested all at
+    once (NumPy, float64): ECBS's low level counts the conflicts, prioritized planning forbids
+    them. A cheap distance screen skips agents that are too far away to touch."""
+
+    def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
+                 max_edge_length: float):
+        self.positions = positions
+        self.model = model
+        others = [k for k in range(len(paths)) if k != agent and paths[k] is not None]
+        self.others = np.array(others, dtype=np.int64)
+        self.horizon = max([len(paths[k]) - 1 for k in others], default=0)
+        s = self.horizon + 1
+        self.V = pad_paths([paths[k] for k in others], s - 1) if others else np.zeros((0, s), np.int32)
+        self.P = positions[self.V]  # [K, S, 2]
+        self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others \
+            else np.zeros(0)
+        self.reach2 = (2 * max_edge_length + (self.rsum.max() if others else 0.0) + EPS) ** 2
+
+    def _at(self, t: int):
+        return min(max(t, 0), self.horizon)
+
+    def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> np.ndarray:
+        """`[len(vs)]` number of other agents each move ``u -> vs[c]`` during step ``t`` conflicts with."""
+        out = np.zeros(len(vs), dtype=np.int64)
+        if len(self.others) == 0:
+            return out
+        t0, t1 = self._at(t - 1), self._at(t)
+        b0 = self.P[:, t0]
+        d = b0 - self.positions[u]
+        near = np.nonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < self.reach2)[0]
+        if self.model == "graph":
+            near = np.arange(len(self.others))
+        if len(near) == 0:
+            return out
+        vs = np.asarray(vs)
+        a0 = self.positions[u][None, None, :]
+        a1 = self.positions[vs][:, None, :]
+        conflict, _ = motion_conflicts(np, self.model, a0, a1, self.P[near, t0][None], self.P[near, t1][None],
+                                       u, vs[:, None], self.V[near, t0][None], self.V[near, t1][None],
+                                       self.rsum[near][None])
+        return conflict.sum(axis=1)
+
+    def rest_conflicts(self, v: int, t: int) -> int:
+        """Number of (agent, step) conflicts of resting at ``v`` from time ``t`` on."""
+        if len(self.others) == 0 or t >= self.horizon:
+            if len(self.others) == 0:
+                return 0
+            return int(self.move_conflicts(v, [v], self.horizon + 1)[0])
+        steps = np.arange(t + 1, self.horizon + 1)
+        p = self.positions[v]
+        b0, b1 = self.P[:, steps - 1], self.P[:, steps]  # [K, S', 2]
+        conflict, _ = motion_conflicts(np, self.model, p, p, b0, b1, v, v, self.V[:, steps - 1], self.V[:, steps],
+                                       self.rsum[:, None])
+        return int(conflict.sum()) + int(self.move_conflicts(v, [v], self.horizon + 1)[0])

@@ -80,10 +80,12 @@ class Instance:
             i, j = _first_overlap(pos[arr], self.radii, arr, self.conflict_model)
             if i >= 0:
                 raise InputError(f"{name}[{j}]", f"agents {i} and {j} overlap at their {name[:-1]}s")
-        for i in range(m):
-            if not self.roadmap.reachable(int(self.starts[i]), int(self.goals[i])):
-                raise InputError(f"goals[{i}]", f"goal of agent {i} is unreachable from its start")
         return self
+
+    def unreachable_agents(self) -> list[int]:
+        """Agents whose goal cannot be reached from their start (planners report infeasible)."""
+        return [i for i in range(self.num_agents)
+                if not self.roadmap.reachable(int(self.starts[i]), int(self.goals[i]))]
 
     # ---- JSON ---------------------------------------------------------------------------
     def to_json(self) -> dict:

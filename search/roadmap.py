@@ -73,6 +73,13 @@ class Roadmap:
         return scipy.sparse.csr_matrix((data, self.indices, self.indptr), shape=(self.num_vertices,) * 2)
 
     @functools.cached_property
+    def adjacency(self) -> list[list[int]]:
+        """Neighbour lists as Python ints: the low-level searches' hot loop reads these."""
+        ind = self.indices.tolist()
+        ptr = self.indptr.tolist()
+        return [ind[ptr[v]:ptr[v + 1]] for v in range(self.num_vertices)]
+
+    @functools.cached_property
     def edge_set(self) -> frozenset:
         return frozenset(map(tuple, self.edges.tolist()))
 

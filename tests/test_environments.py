@@ -125,9 +125,7 @@ def test_components_and_unreachable():
     rm = inst.roadmap
     assert len(set(rm.components.tolist())) == 2
     assert not rm.reachable(0, 3) and rm.reachable(2, 3)
-    from search.errors import InputError
-    with pytest.raises(InputError, match="unreachable"):
-        inst.check()
+    assert inst.check().unreachable_agents() == [0]
 
 
 def test_halton_sampler_and_counts():

@@ -1,0 +1,117 @@
+"""A*-epsilon (focal search) over (vertex, t): ECBS's low level.
+
+OPEN holds states by f = t + h; FOCAL holds the states with f <= w * f_min, ordered by the number
+of conflicts accumulated along the path with the other agents' current paths (tested with
+``ReservationTable``, vectorised over all other agents), then by f, then by larger t, then first
+in, first out. The returned path costs at most w times f_min, and f_min (returned too) is a lower
+bound on the agent's optimal cost under its constraints.
+
+Once t reaches both the latest constraint and the end of every other path, nothing changes any
+more; the rest of the path is read off the exact distance table.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+from search.astar import SearchStats, descend
+from search.conflicts import ReservationTable
+from search.constraints import ConstraintTable
+from search.roadmap import UNREACHABLE
+
+
+def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float, reservations: ReservationTable,
+                stats: SearchStats | None = None, max_expansions: int | None = None):
+    """Returns ``(path, f_min, conflicts)`` or None."""
+    if stats is not None:
+        stats.calls += 1
+    if h[start] >= UNREACHABLE or (start, 0) in table.vertex:
+        return None
+    vertex, motion = table.vertex, table.motion
+    settle = max(table.latest, reservations.horizon)
+    n = len(adj)
+    sid0 = start
+    # state id -> [conflicts, parent id, f, closed]
+    info = {sid0: [0, -1, h[start], False]}
+    open_heap = [(h[start], sid0)]
+    pending = []  # states not yet in FOCAL, by f
+    focal = [(0, h[start], 0, 0, sid0)]
+    counter = 1
+    f_min = h[start]
+    expansions = 0
+    try:
+        while focal or pending:
+            while open_heap and info[open_heap[0][1]][3]:
+                heapq.heappop(open_heap)
+            if not open_heap:
+                return None
+            new_min = open_heap[0][0]
+            if new_min > f_min:
+                f_min = new_min
+                bound = w * f_min
+                while pending and pending[0][0] <= bound:
+                    f, sid = heapq.heappop(pending)
+                    st = info[sid]
+                    if not st[3]:
+                        heapq.heappush(focal, (st[0], f, -(sid // n), counter, sid))
+                        counter += 1
+            if not focal:
+                continue
+            c, f, _, _, sid = heapq.heappop(focal)
+            st = info[sid]
+            if st[3] or c != st[0]:
+                continue  # expanded already, or a stale entry
+            st[3] = True
+            expansions += 1
+            t, u = divmod(sid, n)
+            if t >= settle:
+                rest = descend(adj, h, u)
+                extra = 0
+                prev = u
+                for k, v in enumerate(rest):
+                    extra += int(reservations.move_conflicts(prev, [v], t + k + 1)[0])
+                    prev = v
+                return _trace(info, sid, n) + rest, f_min, c + extra
+            if u == goal and table.may_finish_at(t):
+                return _trace(info, sid, n), f_min, c + reservations.rest_conflicts(u, t)
+            if max_expansions is not None and expansions > max_expansions:
+                return None
+            nt = t + 1
+            succ = [v for v in adj[u] + [u]
+                    if h[v] < UNREACHABLE and (v, nt) not in vertex and (u, v, nt) not in motion]
+            if not succ:
+                continue
+            counts = reservations.move_conflicts(u, succ, nt).tolist()
+            bound = w * f_min
+            for v, k in zip(succ, counts):
+                nid = nt * n + v
+                nc = c + k
+                old = info.get(nid)
+                nf = nt + h[v]
+                if old is None:
+                    info[nid] = [nc, sid, nf, False]
+                    heapq.heappush(open_heap, (nf, nid))
+                elif not old[3] and nc < old[0]:
+                    old[0], old[1] = nc, sid
+                else:
+                    continue
+                if nf <= bound:
+                    heapq.heappush(focal, (nc, nf, -nt, counter, nid))
+                    counter += 1
+                elif old is None:
+                    heapq.heappush(pending, (nf, nid))
+        return None
+    finally:
+        if stats is not None:
+            stats.expansions += expansions
+
+
+def _trace(info: dict, sid: int, n: int) -> list[int]:
+    out = []
+    while sid != -1:
+        out.append(sid % n)
+        sid = info[sid][1]
+    out.reverse()
+    return out
+
+

@@ -1,0 +1,357 @@
+"""Conflict-Based Search and focal CBS (the paper's Algorithm 1, i.e. BCBS(w, 1)).
+
+Constraint-tree nodes are stored persistently: a node keeps its parent, the one new constraint,
+the replanned agent's new path and that agent's row of the pairwise conflict table. A node's full
+solution, its constraint set for one agent and its conflict table are rebuilt by one walk to the
+root when it is expanded, so memory per node is proportional to the replanned path.
+
+- CBS: best-first on cost (flowtime = sum of arrival times); ties by fewer conflicting pairs,
+  then generation order. Optimal.
+- Focal CBS: OPEN by cost, FOCAL = {cost <= w * LB} ordered by a pluggable focal heuristic psi
+  (``search.heuristics``), where LB is the lowest cost in OPEN. When LB rises, the nodes whose
+  cost now fits join FOCAL from a cost-ordered waiting heap, nothing is rebuilt. The returned
+  solution costs at most w times the optimum; w = inf puts all of OPEN in FOCAL.
+
+Conflicts: the earliest one (``search.conflicts``); vertex constraints for endpoint overlaps,
+motion constraints otherwise; only the constrained agent is replanned, and only its conflict row
+is recomputed (O(M T)).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from search.astar import SearchStats, space_time_astar
+from search.conflicts import Conflict, ConflictDetector, ConflictTable
+from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
+from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
+from search.result import FAILED, INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
+
+INF = math.inf
+
+
+class CTNode:
+    """A constraint-tree node. The root holds all paths and the full conflict table; every other
+    node only what changed: one constraint, one agent's path, its conflict row and lower bound."""
+
+    __slots__ = ("id", "parent", "depth", "agent", "constraint", "path", "row", "agent_lb", "cost", "lb",
+                 "num_conflicts", "conflict", "closed", "root_paths", "root_table", "root_lbs")
+
+    def __init__(self, id, parent, agent, constraint, path, row, agent_lb, cost, lb, num_conflicts, conflict):
+        self.id = id
+        self.parent = parent
+        self.depth = 0 if parent is None else parent.depth + 1
+        self.agent = agent
+        self.constraint = constraint
+        self.path = path
+        self.row = row
+        self.agent_lb = agent_lb
+        self.cost = cost
+        self.lb = lb
+        self.num_conflicts = num_conflicts
+        self.conflict = conflict
+        self.closed = False
+
+
+class SearchTree:
+    """The recorded constraint tree: every generated node, and the solution node if found."""
+
+    def __init__(self, nodes: list[CTNode], num_agents: int):
+        self.nodes = nodes
+        self.num_agents = num_agents
+        self.solution_id: int | None = None
+
+    def paths(self, node_id: int) -> list[list[int]]:
+        return collect(self.nodes[node_id], self.num_agents)[0]
+
+    def chain(self, node_id: int | None = None) -> list[int]:
+        """Node ids from the root to ``node_id`` (default: the solution)."""
+        n = self.nodes[self.solution_id if node_id is None else node_id]
+        out = []
+        while n is not None:
+            out.append(n.id)
+            n = n.parent
+        return out[::-1]
+
+    def records(self) -> list[dict]:
+        """One dict per node: id, parent, depth, cost, lower bound, conflicts, replanned agent, new
+        constraint, and the replanned path (unchanged paths are shared with the parent)."""
+        out = []
+        for n in self.nodes:
+            c = n.constraint
+            out.append({"id": n.id, "parent": None if n.parent is None else n.parent.id, "depth": n.depth,
+                        "cost": n.cost, "lower_bound": n.lb, "num_conflicts": n.num_conflicts,
+                        "agent": n.agent, "constraint": None if c is None else
+                        ({"agent": c.agent, "v": c.v, "t": c.t} if isinstance(c, VertexConstraint)
+                         else {"agent": c.agent, "u": c.u, "v": c.v, "t": c.t}),
+                        "path": None if n.path is None else list(n.path)})
+        return out
+
+
+def collect(node: CTNode, m: int):
+    """One walk to the root: the node's paths, the conflict rows to apply (oldest first), each
+    agent's constraints and lower bound."""
+    paths: list = [None] * m
+    lbs: list = [None] * m
+    rows = []
+    seen = set()
+    cons: dict[int, list] = {}
+    n = node
+    while n.parent is not None:
+        a = n.agent
+        if a not in seen:
+            seen.add(a)
+            paths[a] = n.path
+            lbs[a] = n.agent_lb
+            rows.append((a, n.row[0], n.row[1]))
+        cons.setdefault(a, []).append(n.constraint)
+        n = n.parent
+    for k in range(m):
+        if paths[k] is None:
+            paths[k] = n.root_paths[k]
+            lbs[k] = n.root_lbs[k]
+    rows.reverse()
+    return paths, rows, cons, lbs, n
+
+
+def arrival(path) -> int:
+    return len(path) - 1  # low-level paths never end with a wait at the goal
+
+
+class _Deadline(Exception):
+    pass
+
+
+class ConflictBasedSearch:
+    """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``."""
+
+    name = "cbs"
+
+    def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None,
+                 time_limit: float = 60.0, node_limit: int | None = None, record_tree: bool = False,
+                 seed: int = 0, detector_backend: str = "auto"):
+        if w is not None and not (w >= 1):
+            raise ValueError(f"w must be in [1, inf], got {w}")
+        self.instance = instance
+        self.w = w
+        self.psi = psi if psi is not None else (DepthConflicts() if w is not None else None)
+        self.time_limit = time_limit
+        self.node_limit = node_limit
+        self.record_tree = record_tree
+        self.seed = seed
+        self.m = instance.num_agents
+        self.adj = instance.roadmap.adjacency
+        self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
+        self.ll_stats = SearchStats()
+        self.stats = Stats()
+        self._h: dict[int, list[int]] = {}
+        self._next_id = 0
+        self.nodes: list[CTNode] = []
+
+    # ---- pieces -------------------------------------------------------------------------
+    def h(self, agent: int) -> list[int]:
+        g = int(self.instance.goals[agent])
+        if g not in self._h:
+            self._h[g] = self.instance.roadmap.hop_distances_to(g).tolist()
+        return self._h[g]
+
+    def low_level(self, agent: int, table: ConstraintTable, paths: Sequence):
+        """(path, lower bound) for ``agent`` under ``table``, or None."""
+        path = space_time_astar(self.adj, self.h(agent), int(self.instance.starts[agent]),
+                                int(self.instance.goals[agent]), table, self.ll_stats)
+        return None if path is None else (path, float(arrival(path)))
+
+    def _timed_low_level(self, agent, table, paths):
+        t = time.perf_counter()
+        try:
+            return self.low_level(agent, table, paths)
+        finally:
+            self.stats.time_low_level_s += time.perf_counter() - t
+
+    def _new_node(self, parent, agent, constraint, path, row, agent_lb, cost, lb, table: ConflictTable, paths):
+        t = time.perf_counter()
+        fp = table.first_pair()
+        conflict = None if fp is None else self.detector._conflict(paths, *fp)
+        num = table.num_conflicting_pairs
+        self.stats.time_conflicts_s += time.perf_counter() - t
+        node = CTNode(self._next_id, parent, agent, constraint, path, row, agent_lb, cost, lb, num, conflict)
+        self._next_id += 1
+        self.stats.nodes_generated += 1
+        if self.record_tree:
+            self.nodes.append(node)
+        return node
+
+    def root(self) -> CTNode | None:
+        paths, lbs = [], []
+        for a in range(self.m):
+            r = self._timed_low_level(a, ConstraintTable((), int(self.instance.goals[a])), paths)
+            if r is None:
+                return None
+            paths.append(r[0])
+            lbs.append(r[1])
+            self._after_root_path(a, paths)
+        t = time.perf_counter()
+        table = self.detector.table(paths)
+        self.stats.time_conflicts_s += time.perf_counter() - t
+        cost = sum(arrival(p) for p in paths)
+        node = self._new_node(None, -1, None, None, None, None, cost, float(sum(lbs)), table, paths)
+        node.root_paths, node.root_table, node.root_lbs = paths, table, lbs
+        return node
+
+    def _after_root_path(self, agent, paths):
+        pass
+
+    @staticmethod
+    def split(c: Conflict):
+        if c.kind == "vertex":
+            return [VertexConstraint(c.i, c.to_i, c.t), VertexConstraint(c.j, c.to_j, c.t)]
+        return [MotionConstraint(c.i, c.from_i, c.to_i, c.t), MotionConstraint(c.j, c.from_j, c.to_j, c.t)]
+
+    def expand(self, node: CTNode) -> tuple[list[CTNode], list]:
+        """The children of ``node`` and their full solutions."""
+        paths, rows, cons, lbs, root = collect(node, self.m)
+        t = time.perf_counter()
+        table = root.root_table.with_rows(rows)
+        self.stats.time_conflicts_s += time.perf_counter() - t
+        children, child_paths = [], []
+        for con in self.split(node.conflict):
+            self._check_deadline()
+            a = con.agent
+            ct = ConstraintTable(cons.get(a, []) + [con], int(self.instance.goals[a]))
+            r = self._timed_low_level(a, ct, paths)
+            if r is None:
+                continue
+            path, alb = r
+            new_paths = list(paths)
+            new_paths[a] = path
+            t = time.perf_counter()
+            row = self.detector.row(new_paths, a)
+            child_table = table.with_row(a, *row)
+            self.stats.time_conflicts_s += time.perf_counter() - t
+            cost = node.cost - arrival(paths[a]) + arrival(path)
+            lb = node.lb - lbs[a] + alb
+            children.append(self._new_node(node, a, con, path, row, alb, cost, lb, child_table, new_paths))
+            child_paths.append(new_paths)
+        self.stats.nodes_expanded += 1
+        return children, child_paths
+
+    def _check_deadline(self):
+        if time.perf_counter() > self._deadline:
+            raise _Deadline
+
+    def score(self, nodes, paths_list) -> list[tuple]:
+        t = time.perf_counter()
+        keys = self.psi.score([Candidate(n.id, n.depth, n.cost, n.num_conflicts, p)
+                               for n, p in zip(nodes, paths_list)])
+        self.stats.time_heuristic_s += time.perf_counter() - t
+        return keys
+
+    # ---- search -------------------------------------------------------------------------
+    def solve(self) -> PlanResult:
+        t0 = time.perf_counter()
+        self._deadline = t0 + self.time_limit
+        status, node = INFEASIBLE, None
+        try:
+            if self.instance.unreachable_agents():
+                status = INFEASIBLE
+            else:
+                root = self.root()
+                if root is not None:
+                    if self.psi is not None:
+                        self.psi.reset(self.instance, np.random.default_rng(self.seed))
+                    status, node = (self._best_first(root) if self.w is None else self._focal(root))
+        except _Deadline:
+            status = TIMEOUT
+        s = self.stats
+        s.time_s = time.perf_counter() - t0
+        s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
+        s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
+        tree = SearchTree(self.nodes, self.m) if self.record_tree else None
+        if status == SOLVED:
+            paths = [list(map(int, p)) for p in collect(node, self.m)[0]]
+            if tree is not None:
+                tree.solution_id = node.id
+            return PlanResult(SOLVED, self.name, paths, s, self.w, node.cost,
+                              max(arrival(p) for p in paths), self._final_lb, tree)
+        return PlanResult(status, self.name, None, s, self.w, tree=tree)
+
+    def _limits(self):
+        self._check_deadline()
+        if self.node_limit is not None and self.stats.nodes_expanded >= self.node_limit:
+            return True
+        return False
+
+    def _best_first(self, root):
+        heap = [(root.cost, root.num_conflicts, root.id, root)]
+        while heap:
+            cost, _, _, node = heapq.heappop(heap)
+            self._final_lb = float(cost)
+            if node.conflict is None:
+                return SOLVED, node
+            if self._limits():
+                return NODE_LIMIT, None
+            t = time.perf_counter()
+            children, _ = self.expand(node)
+            for c in children:
+                heapq.heappush(heap, (c.cost, c.num_conflicts, c.id, c))
+            self.stats.time_other_s += 0.0 * (time.perf_counter() - t)
+        return INFEASIBLE, None
+
+    def focal_key(self, nodes, paths_list):
+        return self.score(nodes, paths_list)
+
+    def _focal(self, root):
+        w = self.w
+        open_heap = [(root.lb, root.id, root)]
+        pending: list = []  # in OPEN but not (yet) in FOCAL, by cost
+        focal = [(self.focal_key([root], [root.root_paths])[0], root.cost, root.id, root)]
+        lb = root.lb
+        while True:
+            while open_heap and open_heap[0][2].closed:
+                heapq.heappop(open_heap)
+            if not open_heap:
+                return INFEASIBLE, None
+            if open_heap[0][0] > lb:
+                lb = open_heap[0][0]
+                bound = w * lb
+                while pending and pending[0][0] <= bound:
+                    _, _, n, key = heapq.heappop(pending)
+                    heapq.heappush(focal, (key, n.cost, n.id, n))
+            _, _, _, node = heapq.heappop(focal)
+            self._final_lb = lb
+            if node.conflict is None:
+                return SOLVED, node
+            if self._limits():
+                return NODE_LIMIT, None
+            node.closed = True
+            children, child_paths = self.expand(node)
+            if not children:
+                continue
+            keys = self.focal_key(children, child_paths)
+            bound = w * lb
+            for c, key in zip(children, keys):
+                heapq.heappush(open_heap, (c.lb, c.id, c))
+                if c.cost <= bound:
+                    heapq.heappush(focal, (key, c.cost, c.id, c))
+                else:
+                    heapq.heappush(pending, (c.cost, c.id, c, key))
+
+
+def cbs(instance, **kw) -> PlanResult:
+    """Optimal CBS."""
+    return ConflictBasedSearch(instance, w=None, **kw).solve()
+
+
+def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw) -> PlanResult:
+    """Focal CBS (Algorithm 1) with suboptimality bound ``w`` and focal heuristic ``psi``."""
+    s = ConflictBasedSearch(instance, w=w, psi=psi or DepthConflicts(), **kw)
+    s.name = "focal"
+    return s.solve()
+
+
+__all__ = ["CTNode", "ConflictBasedSearch", "SearchTree", "cbs", "focal_cbs", "collect", "FAILED"]

@@ -1,0 +1,55 @@
+"""What every planner returns."""
+
+from __future__ import annotations
+
+import dataclasses
+
+SOLVED, TIMEOUT, NODE_LIMIT, INFEASIBLE, FAILED = "solved", "timeout", "node_limit", "infeasible", "failed"
+
+
+@dataclasses.dataclass
+class Stats:
+    nodes_expanded: int = 0
+    nodes_generated: int = 0
+    low_level_calls: int = 0
+    low_level_expansions: int = 0
+    time_low_level_s: float = 0.0
+    time_conflicts_s: float = 0.0
+    time_heuristic_s: float = 0.0
+    time_other_s: float = 0.0
+    time_s: float = 0.0
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass
+class PlanResult:
+    """``status``: solved | timeout | node_limit | infeasible (proved) | failed (an incomplete
+    planner gave up). ``paths``: one vertex list per agent, or None."""
+
+    status: str
+    planner: str
+    paths: list[list[int]] | None
+    stats: Stats
+    w: float | None = None
+    flowtime: int | None = None
+    makespan: int | None = None
+    lower_bound: float | None = None
+    tree: object | None = None  # search.cbs.SearchTree when recorded
+
+    @property
+    def solved(self) -> bool:
+        return self.status == SOLVED
+
+    def to_json(self, instance=None) -> dict:
+        w = self.w
+        out = {"status": self.status, "planner": self.planner,
+               "w": None if w is None else ("inf" if w == float("inf") else w),
+               "flowtime": self.flowtime, "makespan": self.makespan,
+               "paths": self.paths, "stats": self.stats.to_json()}
+        if self.lower_bound is not None:
+            out["lower_bound"] = self.lower_bound
+        if instance is not None:
+            out["instance"] = instance.to_json()
+        return out
