@@ -312,10 +312,10 @@ class ConflictDetector:
         return cls(instance.roadmap.positions, instance.radii, instance.conflict_model, backend)
 
     # ---- helpers ----
-    def _use_numpy(self, num_steps: int) -> bool:
+    def _use_numpy(self, num_steps: int, pairs: int | None = None) -> bool:
         if self.backend != "auto":
             return self.backend == "numpy"
-        return len(self._iu_np) * num_steps <= NUMPY_MAX_PAIR_STEPS
+        return (len(self._iu_np) if pairs is None else pairs) * num_steps <= NUMPY_MAX_PAIR_STEPS
 
     def _padded(self, paths) -> tuple[np.ndarray, int]:
         if len(paths) != self.num_agents:
@@ -388,7 +388,7 @@ class ConflictDetector:
         n_steps = max(len(p) for p in paths) - 1
         if m < 2 or n_steps < 1:
             return np.full(m, NO_CONFLICT, dtype=np.int32), np.zeros(m, dtype=bool)
-        if self._use_numpy(n_steps * m):
+        if self._use_numpy(n_steps, m - 1):
             others = np.arange(m)
             conflict, ep = self._np_pairs(paths, np.full(m, k), others)
             conflict[k] = False

@@ -1,0 +1,121 @@
+"""Solve one instance with one planner.
+
+    python -m experiments.solve [--env maze|box --agents M --seed S | --instance FILE [--scen FILE]]
+        [--planner cbs|focal|ecbs|pp|orca] [--w W] [--heuristic NAME] [--conflicts MODEL]
+        [--time-limit SEC] [--out RESULT.json] [--png FILE] [--gif FILE]
+
+Exit code 0: solved; 2: bad input or usage; 3: not solved (timeout, node limit, infeasible, failed).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from experiments.cli import Parser, main_guard
+from search.errors import InputError
+from search.heuristics import HEURISTICS
+from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
+from search.planners import PLANNERS, plan
+from search.validate import validate
+
+EXIT_UNSOLVED = 3
+
+
+def parse_w(s: str) -> float:
+    try:
+        w = math.inf if s.lower() in ("inf", "infinity") else float(s)
+    except ValueError:
+        raise InputError("--w", f"not a number: {s!r}") from None
+    if not (w >= 1):
+        raise InputError("--w", f"must be >= 1 or inf, got {s}")
+    return w
+
+
+def add_instance_args(p):
+    p.add_argument("--env", choices=["maze", "box"])
+    p.add_argument("--agents", type=int)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--vertices", type=int, default=1000)
+    p.add_argument("--instance", help="jgt-instance JSON, libMultiRobotPlanning YAML, or MovingAI .map")
+    p.add_argument("--scen", help="MovingAI scenario for a .map instance")
+    p.add_argument("--conflicts", choices=CONFLICT_MODELS, help="override the instance's conflict model")
+
+
+def load_from_args(p, a):
+    if a.instance:
+        from search.formats import load_any
+        inst = load_any(a.instance, a.scen, a.agents)
+        if a.agents is not None and not a.instance.lower().endswith(".map"):
+            if not 1 <= a.agents <= inst.num_agents:
+                raise InputError("--agents", f"the instance has {inst.num_agents} agents")
+            inst = inst.with_agents(a.agents)
+    else:
+        if a.env is None or a.agents is None:
+            p.error("give --env and --agents, or --instance FILE")
+        if a.agents < 1:
+            p.error("--agents must be at least 1")
+        inst = random_instance(a.env, a.agents, a.seed, a.vertices)
+    if a.conflicts:
+        inst = inst.with_conflict_model(a.conflicts)
+    return inst
+
+
+def parse(argv):
+    p = Parser(prog="python -m experiments.solve", description=__doc__.splitlines()[0])
+    add_instance_args(p)
+    p.add_argument("--planner", default="cbs", choices=list(PLANNERS) + ["gt"])
+    p.add_argument("--w", type=str, help="suboptimality bound (focal default inf, ecbs 1.1)")
+    p.add_argument("--heuristic", default="depth-conflicts", choices=sorted(HEURISTICS))
+    p.add_argument("--checkpoint", help="trained model for --planner gt")
+    p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--node-limit", type=int)
+    p.add_argument("--out")
+    p.add_argument("--png")
+    p.add_argument("--gif")
+    a = p.parse_args(argv)
+    if a.time_limit <= 0:
+        p.error("--time-limit must be positive")
+    if a.node_limit is not None and a.node_limit < 1:
+        p.error("--node-limit must be at least 1")
+    return p, a
+
+
+def run(inst, a):
+    w = parse_w(a.w) if a.w is not None else None
+    if a.planner == "gt":
+        raise InputError("--planner", "gt needs a trained checkpoint; the learned planner is not available yet")
+    return plan(inst, a.planner, w=w, heuristic=a.heuristic, time_limit=a.time_limit, node_limit=a.node_limit,
+                seed=a.seed)
+
+
+@main_guard
+def main(argv=None) -> int:
+    p, a = parse(argv)
+    inst = load_from_args(p, a)
+    res = run(inst, a)
+    if res.paths is not None:
+        rep = validate(inst, res.paths)
+        if not rep.ok or rep.flowtime != res.flowtime:
+            print(f"error: internal: {res.planner} returned an invalid solution: {rep.errors[:1]}", file=sys.stderr)
+            return 1
+    w = "" if res.w is None else f" w={res.w:g}"
+    print(f"{res.planner}{w}: {res.status}, flowtime {res.flowtime}, makespan {res.makespan}, "
+          f"{res.stats.time_s:.3f} s, {res.stats.nodes_expanded} nodes expanded, "
+          f"{res.stats.low_level_expansions} low-level expansions")
+    if a.out:
+        out = res.to_json(inst)
+        if getattr(res, "trajectories", None) is not None:
+            out["trajectories"] = res.trajectories
+        write_json_atomic(a.out, out)
+    if res.paths is not None and (a.png or a.gif):
+        from search.plotting import animate_solution, plot_solution
+        if a.png:
+            plot_solution(inst, res.paths, a.png, title=f"{res.planner}: flowtime {res.flowtime}")
+        if a.gif:
+            animate_solution(inst, res.paths, a.gif)
+    return 0 if res.solved else EXIT_UNSOLVED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,39 @@
+"""One entry point for every planner: ``plan(instance, "cbs" | "focal" | "ecbs" | "pp" | "orca", ...)``."""
+
+from __future__ import annotations
+
+import math
+
+from search.errors import InputError
+from search.heuristics import FocalHeuristic, make_heuristic
+from search.result import PlanResult
+
+PLANNERS = ("cbs", "focal", "ecbs", "pp", "orca")
+DEFAULT_W = {"focal": math.inf, "ecbs": 1.1}
+
+
+def plan(instance, planner: str = "cbs", w: float | None = None, heuristic: str | FocalHeuristic = "depth-conflicts",
+         time_limit: float = 60.0, node_limit: int | None = None, seed: int = 0,
+         record_tree: bool = False) -> PlanResult:
+    if planner not in PLANNERS:
+        raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
+    if w is not None and not (w >= 1):
+        raise InputError("w", f"must be >= 1 (or inf), got {w}")
+    if time_limit <= 0:
+        raise InputError("time_limit", "must be positive")
+    kw = dict(time_limit=time_limit, node_limit=node_limit, seed=seed, record_tree=record_tree)
+    if planner == "cbs":
+        from search.cbs import cbs
+        return cbs(instance, **kw)
+    if planner == "focal":
+        from search.cbs import focal_cbs
+        psi = make_heuristic(heuristic) if isinstance(heuristic, str) else heuristic
+        return focal_cbs(instance, w=DEFAULT_W["focal"] if w is None else w, psi=psi, **kw)
+    if planner == "ecbs":
+        from search.ecbs import ecbs
+        return ecbs(instance, w=DEFAULT_W["ecbs"] if w is None else w, **kw)
+    if planner == "pp":
+        from search.pp import prioritized_planning
+        return prioritized_planning(instance, time_limit=time_limit)
+    from search.orca import orca
+    return orca(instance, time_limit=time_limit)
