@@ -227,6 +227,7 @@ class ConflictBasedSearch:
             if r is None:
                 continue
             path, alb = r
+            path = np.asarray(path, dtype=np.int32)  # compact: 4 bytes per step
             new_paths = list(paths)
             new_paths[a] = path
             t = time.perf_counter()
@@ -295,11 +296,9 @@ class ConflictBasedSearch:
                 return SOLVED, node
             if self._limits():
                 return NODE_LIMIT, None
-            t = time.perf_counter()
             children, _ = self.expand(node)
             for c in children:
                 heapq.heappush(heap, (c.cost, c.num_conflicts, c.id, c))
-            self.stats.time_other_s += 0.0 * (time.perf_counter() - t)
         return INFEASIBLE, None
 
     def focal_key(self, nodes, paths_list):

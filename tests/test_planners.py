@@ -159,13 +159,16 @@ def test_bounded_suboptimality(w):
 
 
 def test_focal_w_inf_and_box_solutions_are_valid():
-    for env, m in (("maze", 8), ("box", 3)):
-        inst = random_instance(env, m, 1, num_vertices=400)
-        for r in (focal_cbs(inst, w=math.inf, time_limit=30), ecbs(inst, time_limit=30),
-                  prioritized_planning(inst, time_limit=30)):
+    solved = 0
+    for env, m, seed in (("maze", 8, 1), ("box", 3, 2), ("box", 4, 2), ("maze", 6, 2)):
+        inst = random_instance(env, m, seed, num_vertices=400)
+        for r in (focal_cbs(inst, w=math.inf, time_limit=5), ecbs(inst, time_limit=5),
+                  prioritized_planning(inst, time_limit=5)):
             if r.status == "solved":
+                solved += 1
                 rep = validate(inst, r.paths)
                 assert rep.ok and rep.flowtime == r.flowtime and rep.makespan == r.makespan
+    assert solved >= 10
 
 
 def test_unreachable_goal_is_infeasible_at_once():
