@@ -5,6 +5,9 @@ the replanned agent's new path and that agent's row of the pairwise conflict tab
 solution, its constraint set for one agent and its conflict table are rebuilt by one walk to the
 root when it is expanded, so memory per node is proportional to the replanned path.
 
+Low level: SIPP by default, or space-time A* (``low_level="astar"``); both return cost-optimal
+paths under the node's constraints (tested against each other and a brute-force search).
+
 - CBS: best-first on cost (flowtime = sum of arrival times); ties by fewer conflicting pairs,
   then generation order. Optimal.
 - Focal CBS: OPEN by cost, FOCAL = {cost <= w * LB} ordered by a pluggable focal heuristic psi
@@ -27,12 +30,15 @@ from typing import Sequence
 import numpy as np
 
 from search.astar import SearchStats, space_time_astar
+from search.sipp import sipp
 from search.conflicts import Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.result import FAILED, INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 
 INF = math.inf
+# Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
+LOW_LEVELS = {"astar": space_time_astar, "sipp": sipp}
 
 
 class CTNode:
@@ -67,7 +73,7 @@ class SearchTree:
         self.solution_id: int | None = None
 
     def paths(self, node_id: int) -> list[list[int]]:
-        return collect(self.nodes[node_id], self.num_agents)[0]
+        return [[int(v) for v in p] for p in collect(self.nodes[node_id], self.num_agents)[0]]
 
     def chain(self, node_id: int | None = None) -> list[int]:
         """Node ids from the root to ``node_id`` (default: the solution)."""
@@ -89,7 +95,7 @@ class SearchTree:
                         "agent": n.agent, "constraint": None if c is None else
                         ({"agent": c.agent, "v": c.v, "t": c.t} if isinstance(c, VertexConstraint)
                          else {"agent": c.agent, "u": c.u, "v": c.v, "t": c.t}),
-                        "path": None if n.path is None else list(n.path)})
+                        "path": None if n.path is None else [int(v) for v in n.path]})
         return out
 
 
@@ -134,7 +140,7 @@ class ConflictBasedSearch:
 
     def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None,
                  time_limit: float = 60.0, node_limit: int | None = None, record_tree: bool = False,
-                 seed: int = 0, detector_backend: str = "auto"):
+                 seed: int = 0, detector_backend: str = "auto", low_level: str = "sipp"):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         self.instance = instance
@@ -144,6 +150,9 @@ class ConflictBasedSearch:
         self.node_limit = node_limit
         self.record_tree = record_tree
         self.seed = seed
+        if low_level not in LOW_LEVELS:
+            raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
+        self._single = LOW_LEVELS[low_level]
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
@@ -162,8 +171,8 @@ class ConflictBasedSearch:
 
     def low_level(self, agent: int, table: ConstraintTable, paths: Sequence):
         """(path, lower bound) for ``agent`` under ``table``, or None."""
-        path = space_time_astar(self.adj, self.h(agent), int(self.instance.starts[agent]),
-                                int(self.instance.goals[agent]), table, self.ll_stats)
+        path = self._single(self.adj, self.h(agent), int(self.instance.starts[agent]),
+                            int(self.instance.goals[agent]), table, self.ll_stats)
         return None if path is None else (path, float(arrival(path)))
 
     def _timed_low_level(self, agent, table, paths):

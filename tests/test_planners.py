@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from search.astar import space_time_astar
+from search.sipp import safe_intervals, sipp
 from search.cbs import ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs
@@ -90,11 +91,12 @@ def brute_force_single(adj, start, goal, table, horizon):
     return None
 
 
-def test_space_time_astar_is_optimal_under_random_constraints():
-    inst = random_instance("maze", 1, 3, num_vertices=120)
+@pytest.mark.parametrize("env", ["maze", "box"])
+def test_low_levels_are_optimal_under_random_constraints(env):
+    inst = random_instance(env, 1, 3, num_vertices=120)
     rm = inst.roadmap
     rng = np.random.default_rng(0)
-    for trial in range(60):
+    for trial in range(80):
         s, g = (int(x) for x in rng.choice(rm.num_vertices, 2, replace=False))
         if not rm.reachable(s, g):
             continue
@@ -104,24 +106,44 @@ def test_space_time_astar_is_optimal_under_random_constraints():
         for _ in range(int(rng.integers(1, 25))):
             t = int(rng.integers(1, len(free) + 4))
             v = free[min(t, len(free) - 1)] if rng.random() < 0.6 else int(rng.integers(rm.num_vertices))
-            if rng.random() < 0.7:
+            r = rng.random()
+            if r < 0.55:
                 cons.append(VertexConstraint(0, v, t))
+            elif r < 0.7:
+                cons.append(MotionConstraint(0, v, v, t))  # a wait constraint
             else:
                 u = free[min(t - 1, len(free) - 1)]
                 nb = rm.neighbors(u)
                 cons.append(MotionConstraint(0, u, int(nb[0]) if rng.random() < 0.5 else u, t))
         table = ConstraintTable(cons, g)
-        path = space_time_astar(rm.adjacency, h, s, g, table)
         ref = brute_force_single(rm.adjacency, s, g, table, table.latest + rm.num_vertices)
-        if ref is None:
-            assert path is None
-            continue
-        assert len(path) - 1 == ref
-        assert path[0] == s and path[-1] == g
-        for t in range(1, len(path)):
-            assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
-            assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
-        assert table.may_finish_at(len(path) - 1)
+        for search in (space_time_astar, sipp):
+            path = search(rm.adjacency, h, s, g, table)
+            if ref is None:
+                assert path is None
+                continue
+            assert len(path) - 1 == ref
+            assert path[0] == s and path[-1] == g
+            for t in range(1, len(path)):
+                assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
+                assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
+            assert table.may_finish_at(len(path) - 1)
+
+
+def test_safe_intervals():
+    cons = [VertexConstraint(0, 5, 3), VertexConstraint(0, 5, 4), MotionConstraint(0, 5, 5, 8),
+            VertexConstraint(0, 6, 0), MotionConstraint(0, 1, 2, 3)]
+    iv = safe_intervals(ConstraintTable(cons, 9))
+    assert iv[5] == [(0, 2), (5, 7), (8, 1 << 60)]
+    assert iv[6] == [(1, 1 << 60)] and 1 not in iv and 2 not in iv
+
+
+def test_cbs_with_either_low_level_gives_the_same_cost():
+    for seed in (13, 14, 18):  # Box instances that need several expansions yet solve quickly
+        inst = random_instance("box", 3, seed, num_vertices=250)
+        a = ConflictBasedSearch(inst, low_level="astar", time_limit=20).solve()
+        b = ConflictBasedSearch(inst, low_level="sipp", time_limit=20).solve()
+        assert a.status == b.status == "solved" and a.flowtime == b.flowtime
 
 
 def test_goal_constraint_after_arrival():
