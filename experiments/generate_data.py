@@ -1,0 +1,129 @@
+"""Generate training data from CBS search trees.
+
+    python -m experiments.generate_data --env maze --instances 2700 --agents 2 10 --seed 0
+        --time-limit 60 --out DIR [--node-limit N] [--workers K | --scheduler ADDR] [--resume]
+
+Instance i uses the seed derived from (seed, i) and an agent count drawn uniformly from
+[MIN, MAX]. CBS runs with the time limit (and node limit, which unlike the time limit does not
+depend on the machine's speed: use it when the dataset must be reproducible bit for bit). An
+instance CBS does not solve gives no samples and a ``.skip.json`` marker.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+from experiments.cli import Parser, main_guard
+from experiments.runner import map_tasks
+from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
+from search.errors import InputError
+
+
+def task_seed(seed: int, index: int) -> int:
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def make_tasks(cfg: dict, skip: set[int]) -> list[dict]:
+    out = []
+    for i in range(cfg["instances"]):
+        if i in skip:
+            continue
+        s = task_seed(cfg["seed"], i)
+        m = int(np.random.default_rng(s).integers(cfg["agents"][0], cfg["agents"][1] + 1))
+        out.append({**cfg, "index": i, "instance_seed": s, "num_agents": m})
+    return out
+
+
+def generate_one(task: dict) -> dict:
+    """Worker: one instance, one CBS run, one shard (or skip marker). Module-level: it pickles."""
+    from search.cbs import ConflictBasedSearch
+    from search.instance import random_instance
+
+    t0 = time.perf_counter()
+    inst = random_instance(task["env"], task["num_agents"], task["instance_seed"], task["vertices"])
+    s = ConflictBasedSearch(inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"])
+    r = s.solve()
+    meta = {"index": task["index"], "env": task["env"], "agents": task["num_agents"], "seed": task["instance_seed"],
+            "status": r.status, "nodes_generated": r.stats.nodes_generated, "flowtime": r.flowtime}
+    if r.status != "solved":
+        write_skip(task["out"], task["index"], meta)
+        return {**meta, "samples": 0, "time_s": time.perf_counter() - t0}
+    samples = samples_from_tree(r.tree)
+    write_shard(task["out"], task["index"], inst, samples, meta)
+    return {**meta, "samples": int(len(samples["positive"])), "time_s": time.perf_counter() - t0}
+
+
+def parse(argv):
+    p = Parser(prog="python -m experiments.generate_data", description=__doc__.splitlines()[0])
+    p.add_argument("--env", choices=["maze", "box"], required=True)
+    p.add_argument("--instances", type=int, required=True)
+    p.add_argument("--agents", type=int, nargs=2, metavar=("MIN", "MAX"), required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--node-limit", type=int)
+    p.add_argument("--vertices", type=int, default=1000)
+    p.add_argument("--out", required=True)
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=1)
+    g.add_argument("--scheduler")
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    a = p.parse_args(argv)
+    if a.instances < 1:
+        p.error("--instances must be at least 1")
+    if not 1 <= a.agents[0] <= a.agents[1]:
+        p.error("--agents needs 1 <= MIN <= MAX")
+    if a.time_limit <= 0 or (a.node_limit is not None and a.node_limit < 1):
+        p.error("--time-limit and --node-limit must be positive")
+    if a.workers < 1:
+        p.error("--workers must be at least 1")
+    if a.vertices < 2:
+        p.error("--vertices must be at least 2")
+    return a
+
+
+def config_of(a) -> dict:
+    return {"env": a.env, "instances": a.instances, "agents": list(a.agents), "seed": a.seed,
+            "time_limit": a.time_limit, "node_limit": a.node_limit, "vertices": a.vertices}
+
+
+@main_guard
+def main(argv=None) -> int:
+    a = parse(argv)
+    cfg = config_of(a)
+    out = a.out
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise InputError("--out", f"{out} exists and is not a directory")
+    existing = os.path.isdir(out) and bool(os.listdir(out))
+    if existing and not a.resume:
+        raise InputError("--out", f"{out} is not empty; pass --resume to continue it")
+    if existing:
+        import json
+        man_path = os.path.join(out, "manifest.json")
+        if os.path.exists(man_path):
+            with open(man_path) as f:
+                old = json.load(f).get("config", {})
+            if old and {k: v for k, v in old.items() if k != "instances"} != {k: v for k, v in cfg.items() if k != "instances"}:
+                raise InputError("--resume", f"configuration differs from the one in {man_path}")
+    os.makedirs(out, exist_ok=True)
+    write_manifest(out, cfg)  # the configuration is on disk before any work starts
+    tasks = make_tasks({**cfg, "out": out}, done_indices(out))
+    t0 = time.perf_counter()
+    solved = samples = 0
+    for r in map_tasks(generate_one, tasks, workers=a.workers, scheduler=a.scheduler, progress=not a.quiet,
+                       desc=f"{a.env} instances"):
+        solved += r["status"] == "solved"
+        samples += r["samples"]
+    man = write_manifest(out, cfg)
+    dt = time.perf_counter() - t0
+    print(f"{len(tasks)} instances in {dt:.1f} s ({solved} solved, {samples} samples); dataset now "
+          f"{man['counts']['instances']} instances, {man['counts']['samples']} samples")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

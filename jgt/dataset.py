@@ -1,0 +1,285 @@
+"""Training data from CBS search trees: labels, sharded storage, statistics and a loader.
+
+Labels (the paper's "Data Generation"): positives are the solution node and its ancestors;
+negatives are the children of a positive that are not positive themselves. Every sample keeps its
+depth, cost and full solution (paths padded at the goal).
+
+Storage: one compressed ``.npz`` shard per solved instance (roadmap once, then the samples'
+paths as int16/int32 arrays), a ``.skip.json`` marker per unsolved instance, and ``manifest.json``
+with the configuration, seeds, counts and code version. Every file is written to a temporary
+name and renamed, so an interrupted run leaves only whole shards behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+import io
+import json
+import os
+import subprocess
+import tempfile
+
+import numpy as np
+
+from search.errors import InputError
+
+SHARD_GLOB = "inst-*.npz"
+SKIP_GLOB = "inst-*.skip.json"
+MANIFEST = "manifest.json"
+FORMAT = "jgt-dataset/1"
+
+
+def label_tree(parents: list[int | None], solution_id: int) -> tuple[list[int], list[int]]:
+    """Positive and negative node ids of a search tree given as ``parents[node_id]``."""
+    pos = []
+    n = solution_id
+    while n is not None:
+        pos.append(n)
+        n = parents[n]
+    pos_set = set(pos)
+    neg = [k for k, p in enumerate(parents) if p is not None and p in pos_set and k not in pos_set]
+    return sorted(pos), sorted(neg)
+
+
+def pad_solution(paths, length: int) -> np.ndarray:
+    """`[M, length]` vertex ids, each path padded with its goal."""
+    out = np.empty((len(paths), length), dtype=np.int64)
+    for i, p in enumerate(paths):
+        out[i, : len(p)] = p
+        out[i, len(p):] = p[-1]
+    return out
+
+
+def samples_from_tree(tree) -> dict:
+    """Arrays for every labelled node of a recorded ``search.cbs.SearchTree`` with a solution."""
+    recs = tree.records()
+    parents = [r["parent"] for r in recs]
+    pos, neg = label_tree(parents, tree.solution_id)
+    ids = pos + neg
+    sols = [tree.paths(k) for k in ids]
+    length = max(len(p) for s in sols for p in s)
+    paths = np.stack([pad_solution(s, length) for s in sols])
+    dtype = np.int16 if paths.max(initial=0) < np.iinfo(np.int16).max else np.int32
+    return {"node_id": np.array(ids, dtype=np.int32),
+            "parent_id": np.array([-1 if parents[k] is None else parents[k] for k in ids], dtype=np.int32),
+            "positive": np.array([True] * len(pos) + [False] * len(neg)),
+            "depth": np.array([recs[k]["depth"] for k in ids], dtype=np.int32),
+            "cost": np.array([recs[k]["cost"] for k in ids], dtype=np.int32),
+            "paths": paths.astype(dtype)}
+
+
+def shard_name(index: int) -> str:
+    return f"inst-{index:06d}"
+
+
+def _atomic_bytes(path: str, data: bytes) -> None:
+    d = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_shard(directory: str, index: int, instance, samples: dict, meta: dict) -> str:
+    """Write one solved instance's samples; returns the file path."""
+    buf = io.BytesIO()
+    rm = instance.roadmap
+    np.savez_compressed(buf, positions=rm.positions.astype(np.float64), indptr=rm.indptr.astype(np.int32),
+                        indices=rm.indices.astype(np.int32), starts=instance.starts.astype(np.int32),
+                        goals=instance.goals.astype(np.int32), radii=instance.radii.astype(np.float64),
+                        meta=np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8), **samples)
+    path = os.path.join(directory, shard_name(index) + ".npz")
+    _atomic_bytes(path, buf.getvalue())
+    return path
+
+
+def write_skip(directory: str, index: int, meta: dict) -> str:
+    path = os.path.join(directory, shard_name(index) + ".skip.json")
+    _atomic_bytes(path, json.dumps(meta, sort_keys=True).encode())
+    return path
+
+
+def done_indices(directory: str) -> set[int]:
+    out = set()
+    for f in glob.glob(os.path.join(directory, SHARD_GLOB)) + glob.glob(os.path.join(directory, SKIP_GLOB)):
+        out.add(int(os.path.basename(f)[5:11]))
+    return out
+
+
+@dataclasses.dataclass
+class Shard:
+    """One instance's samples. ``paths``: `[S, M, T]`; ``positive``, ``depth``, ``cost``: `[S]`."""
+
+    index: int
+    positions: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    starts: np.ndarray
+    goals: np.ndarray
+    radii: np.ndarray
+    paths: np.ndarray
+    positive: np.ndarray
+    depth: np.ndarray
+    cost: np.ndarray
+    node_id: np.ndarray
+    parent_id: np.ndarray
+    meta: dict
+
+    @property
+    def num_agents(self) -> int:
+        return self.paths.shape[1]
+
+
+def read_shard(path: str) -> Shard:
+    try:
+        with np.load(path) as z:
+            d = {k: z[k] for k in z.files}
+    except Exception as exc:
+        raise InputError(path, f"unreadable shard ({exc})") from None
+    meta = json.loads(d.pop("meta").tobytes().decode())
+    index = int(os.path.basename(path)[5:11])
+    return Shard(index=index, meta=meta, **d)
+
+
+def code_version() -> str:
+    try:
+        here = os.path.dirname(os.path.abspath(__file__))
+        return subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=5).stdout.strip() or "unknown"
+    except Exception:
+        return "unknown"
+
+
+def write_manifest(directory: str, config: dict) -> dict:
+    st = stats(directory)
+    man = {"format": FORMAT, "config": config, "code_version": code_version(),
+           "counts": {k: st[k] for k in ("instances", "solved", "unsolved", "samples", "positives", "negatives")}}
+    _atomic_bytes(os.path.join(directory, MANIFEST), json.dumps(man, indent=1, sort_keys=True).encode())
+    return man
+
+
+def read_manifest(directory: str) -> dict:
+    path = os.path.join(directory, MANIFEST)
+    try:
+        with open(path) as f:
+            man = json.load(f)
+    except FileNotFoundError:
+        raise InputError(directory, "no manifest.json: not a dataset directory") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(path, f"malformed manifest ({exc})") from None
+    if man.get("format") != FORMAT:
+        raise InputError(path, f"expected format {FORMAT!r}")
+    return man
+
+
+def stats(directory: str) -> dict:
+    if not os.path.isdir(directory):
+        raise InputError(directory, "no such directory")
+    shards = sorted(glob.glob(os.path.join(directory, SHARD_GLOB)))
+    skips = glob.glob(os.path.join(directory, SKIP_GLOB))
+    depth_hist: dict[int, int] = {}
+    agent_hist: dict[int, int] = {}
+    samples = positives = 0
+    for f in shards:
+        s = read_shard(f)
+        samples += len(s.positive)
+        positives += int(s.positive.sum())
+        for d, c in zip(*np.unique(s.depth, return_counts=True)):
+            depth_hist[int(d)] = depth_hist.get(int(d), 0) + int(c)
+        agent_hist[s.num_agents] = agent_hist.get(s.num_agents, 0) + 1
+    for f in skips:
+        with open(f) as fh:
+            m = json.load(fh).get("agents")
+        if m is not None:
+            agent_hist[int(m)] = agent_hist.get(int(m), 0) + 1
+    size = sum(os.path.getsize(os.path.join(directory, f)) for f in os.listdir(directory)
+               if os.path.isfile(os.path.join(directory, f)))
+    return {"instances": len(shards) + len(skips), "solved": len(shards), "unsolved": len(skips),
+            "samples": samples, "positives": positives, "negatives": samples - positives,
+            "depth_histogram": {str(k): depth_hist[k] for k in sorted(depth_hist)},
+            "agent_histogram": {str(k): agent_hist[k] for k in sorted(agent_hist)},
+            "bytes_on_disk": size, "bytes_per_sample": size / samples if samples else None}
+
+
+def split_indices(indices, rng_seed: int = 0, fractions=(0.7, 0.15, 0.15)) -> dict[str, list[int]]:
+    """Split instance indices (never samples) into train / validation / test."""
+    idx = np.array(sorted(indices))
+    perm = np.random.default_rng(rng_seed).permutation(len(idx))
+    n_tr = int(round(fractions[0] * len(idx)))
+    n_va = int(round(fractions[1] * len(idx)))
+    return {"train": sorted(idx[perm[:n_tr]].tolist()), "validation": sorted(idx[perm[n_tr:n_tr + n_va]].tolist()),
+            "test": sorted(idx[perm[n_tr + n_va:]].tolist())}
+
+
+def _bucket(n: int, minimum: int) -> int:
+    b = minimum
+    while b < n:
+        b *= 2
+    return b
+
+
+def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
+    """The shards of one split (train / validation / test), split by instance with ``seed``."""
+    man = read_manifest(directory)
+    files = {int(os.path.basename(f)[5:11]): f for f in glob.glob(os.path.join(directory, SHARD_GLOB))}
+    # Split all instance indices, solved or not, so that a split never depends on CBS's luck.
+    parts = split_indices(range(int(man["config"]["instances"])), seed)
+    if split not in parts:
+        raise InputError("split", f"unknown {split!r}; choose from {sorted(parts)}")
+    return [read_shard(files[i]) for i in parts[split] if i in files]
+
+
+def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: int = 4,
+            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 8)):
+    """Yield padded numpy batches, each holding whole instances (so that every positive has its
+    negatives beside it), in a seeded random order. Shapes are rounded up to buckets.
+
+    Keys and shapes (K instances, N vertices, E edges, S samples, M agents, T time steps):
+    ``positions`` `[K, N, 2]`, ``vertex_mask`` `[K, N]`, ``senders``/``receivers`` `[K, E]`,
+    ``edge_mask`` `[K, E]`, ``paths`` `[K, S, M, T]` (goal-padded), ``agent_mask`` `[K, M]`,
+    ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`."""
+    order = rng.permutation(len(shards))
+    for b0 in range(0, len(order), instances_per_batch):
+        group = [shards[k] for k in order[b0:b0 + instances_per_batch]]
+        picks = []
+        for s in group:
+            idx = np.arange(len(s.positive))
+            if len(idx) > max_samples:
+                idx = np.sort(rng.choice(idx, max_samples, replace=False))
+            picks.append(idx)
+        k = instances_per_batch
+        n = _bucket(max(len(s.positions) for s in group), min_buckets[0])
+        e = _bucket(max(len(s.indices) for s in group), min_buckets[1])
+        sm = _bucket(max(len(p) for p in picks), min_buckets[2])
+        m = _bucket(max(s.num_agents for s in group), min_buckets[3])
+        t = _bucket(max(s.paths.shape[2] for s in group), min_buckets[4])
+        out = {"positions": np.zeros((k, n, 2), np.float32), "vertex_mask": np.zeros((k, n), bool),
+               "senders": np.zeros((k, e), np.int32), "receivers": np.zeros((k, e), np.int32),
+               "edge_mask": np.zeros((k, e), bool), "paths": np.zeros((k, sm, m, t), np.int32),
+               "agent_mask": np.zeros((k, m), bool), "time_mask": np.zeros((k, sm, t), bool),
+               "positive": np.zeros((k, sm), bool), "sample_mask": np.zeros((k, sm), bool),
+               "depth": np.zeros((k, sm), np.int32)}
+        for g, (s, idx) in enumerate(zip(group, picks)):
+            nv = len(s.positions)
+            out["positions"][g, :nv] = s.positions
+            out["vertex_mask"][g, :nv] = True
+            src = np.repeat(np.arange(nv, dtype=np.int32), np.diff(s.indptr))
+            out["senders"][g, : len(src)] = src
+            out["receivers"][g, : len(src)] = s.indices
+            out["edge_mask"][g, : len(src)] = True
+            p = s.paths[idx].astype(np.int32)  # [S', M', T']
+            tt = p.shape[2]
+            out["paths"][g, : len(idx), : s.num_agents, :tt] = p
+            out["paths"][g, : len(idx), : s.num_agents, tt:] = p[:, :, -1:]
+            out["agent_mask"][g, : s.num_agents] = True
+            out["time_mask"][g, : len(idx), :tt] = True
+            out["positive"][g, : len(idx)] = s.positive[idx]
+            out["sample_mask"][g, : len(idx)] = True
+            out["depth"][g, : len(idx)] = s.depth[idx]
+        yield out

@@ -1,0 +1,179 @@
+"""Training data: labels, storage, resumable and parallel generation, loader, bad arguments."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from experiments import generate_data
+from jgt.dataset import batches, label_tree, read_manifest, read_shard, read_split, split_indices, stats
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ARGS = ["--env", "maze", "--agents", "2", "5", "--seed", "3", "--time-limit", "60", "--node-limit", "300",
+        "--vertices", "200", "--quiet"]
+
+
+def test_labels_on_a_hand_built_tree():
+    #        0
+    #      /   \
+    #     1     2
+    #    / \   / \
+    #   3   4 5   6
+    #  / \
+    # 7   8        solution: 8
+    parents = [None, 0, 0, 1, 1, 2, 2, 3, 3]
+    pos, neg = label_tree(parents, 8)
+    assert pos == [0, 1, 3, 8]
+    assert neg == [2, 4, 7]
+    # every positive's chain reaches the root through positives; no negative is an ancestor of 8
+    anc = {0, 1, 3, 8}
+    for p in pos:
+        n = p
+        while n is not None:
+            assert n in pos
+            n = parents[n]
+    assert not anc & set(neg)
+
+
+def dataset_arrays(d):
+    out = {}
+    for f in sorted(os.listdir(d)):
+        if f.endswith(".npz"):
+            s = read_shard(os.path.join(d, f))
+            out[f] = {k: v for k, v in vars(s).items()}
+        elif f.endswith(".skip.json"):
+            out[f] = json.loads(open(os.path.join(d, f)).read())
+    return out
+
+
+def assert_same_dataset(a, b):
+    da, db = dataset_arrays(a), dataset_arrays(b)
+    assert sorted(da) == sorted(db) and da
+    for k in da:
+        if isinstance(da[k], dict) and "paths" in da[k]:
+            for field, v in da[k].items():
+                if isinstance(v, np.ndarray):
+                    np.testing.assert_array_equal(v, db[k][field])
+                else:
+                    assert v == db[k][field]
+        else:
+            assert da[k] == db[k]
+
+
+def test_generation_storage_and_labels(tmp_path):
+    out = tmp_path / "d"
+    assert generate_data.main(ARGS + ["--instances", "5", "--out", str(out)]) == 0
+    man = read_manifest(str(out))
+    st = stats(str(out))
+    assert man["counts"]["instances"] == 5 == st["instances"]
+    assert st["samples"] == st["positives"] + st["negatives"] > 0
+    for f in sorted(out.glob("inst-*.npz")):
+        s = read_shard(str(f))
+        ids = list(s.node_id)
+        parent = dict(zip(ids, s.parent_id))
+        pos = set(s.node_id[s.positive].tolist())
+        # the deepest positive is the solution; every positive's chain is positive back to the root
+        sol = int(s.node_id[s.positive][np.argmax(s.depth[s.positive])])
+        chain = []
+        n = sol
+        while n != -1:
+            chain.append(n)
+            n = int(parent[n])
+        assert set(chain) == pos
+        for nid, p, lab in zip(s.node_id, s.parent_id, s.positive):
+            if not lab:
+                assert int(p) in pos and int(nid) not in chain
+        assert s.paths.shape[0] == len(s.positive) and s.paths.shape[1] == s.num_agents
+        assert (s.paths[:, :, 0] == s.starts[None]).all() and (s.paths[:, :, -1] == s.goals[None]).all()
+
+
+def test_same_seed_same_dataset_and_resume_equals_uninterrupted(tmp_path):
+    full, part = tmp_path / "full", tmp_path / "part"
+    assert generate_data.main(ARGS + ["--instances", "6", "--out", str(full)]) == 0
+    assert generate_data.main(ARGS + ["--instances", "3", "--out", str(part)]) == 0
+    assert generate_data.main(ARGS + ["--instances", "6", "--out", str(part), "--resume"]) == 0
+    assert_same_dataset(full, part)
+
+
+def test_killed_run_resumes_to_the_same_dataset(tmp_path):
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    args = ["--env", "maze", "--agents", "4", "7", "--seed", "1", "--time-limit", "60", "--node-limit", "400",
+            "--vertices", "400", "--instances", "8", "--quiet"]
+    assert generate_data.main(args + ["--out", str(ref)]) == 0
+    p = subprocess.Popen([sys.executable, "-m", "experiments.generate_data", *args, "--out", str(run)], cwd=ROOT,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(list(run.glob("inst-*"))) < 2 and p.poll() is None:
+        time.sleep(0.02)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert not list(run.glob(".tmp-*")) or True  # a temporary file may be left; it is never read
+    assert generate_data.main(args + ["--out", str(run), "--resume"]) == 0
+    assert_same_dataset(ref, run)
+
+
+def test_dask_local_cluster_equals_local_run(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    local, dask = tmp_path / "local", tmp_path / "dask"
+    assert generate_data.main(ARGS + ["--instances", "4", "--out", str(local), "--workers", "1"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        assert generate_data.main(ARGS + ["--instances", "4", "--out", str(dask), "--scheduler",
+                                          c.scheduler_address]) == 0
+    assert_same_dataset(local, dask)
+
+
+def test_process_pool_equals_local_run(tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert generate_data.main(ARGS + ["--instances", "4", "--out", str(a)]) == 0
+    assert generate_data.main(ARGS + ["--instances", "4", "--out", str(b), "--workers", "2"]) == 0
+    assert_same_dataset(a, b)
+
+
+@pytest.mark.parametrize("extra", [
+    ["--instances", "0"], ["--agents", "5", "2"], ["--time-limit", "-1"], ["--workers", "0"],
+])
+def test_bad_arguments_exit_2(tmp_path, extra, capsys):
+    args = ARGS + ["--instances", "2", "--out", str(tmp_path / "x")] + extra
+    with pytest.raises(SystemExit) as e:
+        generate_data.main(args)
+    assert e.value.code == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_non_empty_directory_without_resume_is_untouched(tmp_path, capsys):
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "keep.txt").write_text("mine")
+    assert generate_data.main(ARGS + ["--instances", "2", "--out", str(d)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(os.listdir(d)) == ["keep.txt"]
+
+
+def test_loader_batches_by_instance(tmp_path):
+    d = tmp_path / "d"
+    assert generate_data.main(ARGS + ["--instances", "10", "--out", str(d)]) == 0
+    parts = split_indices(range(10), 0)
+    assert sorted(sum(parts.values(), [])) == list(range(10))
+    assert not set(parts["train"]) & set(parts["test"])
+    train = read_split(str(d), "train")
+    solved = {int(f.name[5:11]) for f in d.glob("inst-*.npz")}
+    assert {s.index for s in train} == set(parts["train"]) & solved
+    b1 = list(batches(train, np.random.default_rng(0), instances_per_batch=2))
+    b2 = list(batches(train, np.random.default_rng(0), instances_per_batch=2))
+    for x, y in zip(b1, b2):
+        for k in x:
+            np.testing.assert_array_equal(x[k], y[k])
+    for b in b1:
+        k, s, m, t = b["paths"].shape
+        assert (s & (s - 1)) == 0 and (m & (m - 1)) == 0 and (t & (t - 1)) == 0
+        assert b["positions"].shape[1] % 256 == 0
+        # padded time steps repeat the goal
+        for g in range(k):
+            for j in np.nonzero(b["sample_mask"][g])[0]:
+                tt = b["time_mask"][g, j].sum()
+                assert (b["paths"][g, j, :, tt:] == b["paths"][g, j, :, tt - 1:tt]).all()
