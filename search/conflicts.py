@@ -430,14 +430,57 @@ class ConflictDetector:
         return out
 
 
+def _psd2(px, py, ax, ay, bx, by) -> float:
+    """Scalar squared point-segment distance (the narrow phase of ``ReservationTable``)."""
+    dx, dy = bx - ax, by - ay
+    qx, qy = px - ax, py - ay
+    den = dx * dx + dy * dy
+    s = 0.0 if den <= 0 else min(1.0, max(0.0, (qx * dx + qy * dy) / den))
+    ex, ey = qx - s * dx, qy - s * dy
+    return ex * ex + ey * ey
+
+
+def _scalar_motion_conflict(model, a0, a1, b0, b1, rsum) -> bool:
+    thr2 = (rsum + EPS) ** 2
+    ex, ey = a1[0] - b1[0], a1[1] - b1[1]
+    if ex * ex + ey * ey < thr2:
+        return True
+    if model == "kinematic":
+        return _psd2(0.0, 0.0, a0[0] - b0[0], a0[1] - b0[1], a1[0] - b1[0], a1[1] - b1[1]) < thr2
+
+    def cross(ox, oy, px, py, qx, qy):
+        return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
+
+    d1, d2 = cross(*b0, *b1, *a0), cross(*b0, *b1, *a1)
+    d3, d4 = cross(*a0, *a1, *b0), cross(*a0, *a1, *b1)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    return min(_psd2(*a0, *b0, *b1), _psd2(*a1, *b0, *b1), _psd2(*b0, *a0, *a1), _psd2(*b1, *a0, *a1)) < thr2
+
+
+def vertex_reach(roadmap) -> np.ndarray:
+    """`[N]` length of the longest edge leaving each vertex (0 for isolated vertices)."""
+    out = np.zeros(roadmap.num_vertices)
+    if roadmap.num_edges:
+        np.maximum.at(out, roadmap.edges[:, 0], np.linalg.norm(roadmap.edge_features, axis=1))
+    return out
+
+
 class ReservationTable:
     """Other agents' fixed paths, against which one agent's candidate moves are tested all at
     once (NumPy, float64): ECBS's low level counts the conflicts, prioritized planning forbids
     them. A cheap distance screen skips agents that are too far away to touch."""
 
+    # Broad phase, vectorised over all other agents: the distance from u to each other agent's
+    # motion segment must be below the longest edge at u plus the radius sum. Narrow phase: the
+    # exact test on the survivors, in NumPy when there are many, in scalar code when few.
+    NARROW_SCALAR_MAX = 12
+
     def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
-                 max_edge_length: float):
+                 max_edge_length: float | np.ndarray):
         self.positions = positions
+        self.pos_list = positions.tolist()
+        self.edge_reach = np.broadcast_to(np.asarray(max_edge_length, dtype=np.float64), (len(positions),))
         self.model = model
         others = [k for k in range(len(paths)) if k != agent and paths[k] is not None]
         self.others = np.array(others, dtype=np.int64)
@@ -447,7 +490,6 @@ class ReservationTable:
         self.P = positions[self.V]  # [K, S, 2]
         self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others \
             else np.zeros(0)
-        self.reach2 = (2 * max_edge_length + (self.rsum.max() if others else 0.0) + EPS) ** 2
 
     def _at(self, t: int):
         return min(max(t, 0), self.horizon)
@@ -458,17 +500,28 @@ class ReservationTable:
         if len(self.others) == 0:
             return out
         t0, t1 = self._at(t - 1), self._at(t)
-        b0 = self.P[:, t0]
-        d = b0 - self.positions[u]
-        near = np.nonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < self.reach2)[0]
+        vs = np.asarray(vs)
         if self.model == "graph":
-            near = np.arange(len(self.others))
+            conflict, _ = motion_conflicts(np, "graph", None, None, None, None, u, vs[:, None],
+                                           self.V[None, :, t0], self.V[None, :, t1], None)
+            return conflict.sum(axis=1)
+        b0, b1 = self.P[:, t0], self.P[:, t1]
+        pu = self.positions[u]
+        lim = self.edge_reach[u] + self.rsum + EPS
+        near = np.nonzero(point_segment_dist2(np, pu[None], b0, b1) < lim * lim)[0]
         if len(near) == 0:
             return out
-        vs = np.asarray(vs)
-        a0 = self.positions[u][None, None, :]
+        if len(near) * len(vs) <= self.NARROW_SCALAR_MAX:
+            pl = self.pos_list
+            a0 = pl[u]
+            for k in near.tolist():
+                q0, q1, rs = b0[k].tolist(), b1[k].tolist(), float(self.rsum[k])
+                for c, v in enumerate(vs.tolist()):
+                    out[c] += _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs)
+            return out
+        a0 = pu[None, None, :]
         a1 = self.positions[vs][:, None, :]
-        conflict, _ = motion_conflicts(np, self.model, a0, a1, self.P[near, t0][None], self.P[near, t1][None],
+        conflict, _ = motion_conflicts(np, self.model, a0, a1, b0[near][None], b1[near][None],
                                        u, vs[:, None], self.V[near, t0][None], self.V[near, t1][None],
                                        self.rsum[near][None])
         return conflict.sum(axis=1)

@@ -14,7 +14,7 @@ import numpy as np
 
 from search.astar_epsilon import focal_astar
 from search.cbs import ConflictBasedSearch
-from search.conflicts import ReservationTable
+from search.conflicts import ReservationTable, vertex_reach
 
 
 class ECBS(ConflictBasedSearch):
@@ -23,7 +23,7 @@ class ECBS(ConflictBasedSearch):
     def __init__(self, instance, w: float = 1.1, **kw):
         super().__init__(instance, w=w, psi=None, **kw)
         rm = instance.roadmap
-        self.max_edge = float(np.linalg.norm(rm.edge_features, axis=1).max()) if rm.num_edges else 0.0
+        self.max_edge = vertex_reach(rm)
         self._radii = np.asarray(instance.radii, dtype=np.float64)
 
     def low_level(self, agent, table, paths):

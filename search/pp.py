@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from search.astar import SearchStats
-from search.conflicts import ReservationTable
+from search.conflicts import ReservationTable, vertex_reach
 from search.result import FAILED, INFEASIBLE, SOLVED, TIMEOUT, PlanResult, Stats
 from search.roadmap import UNREACHABLE
 
@@ -81,7 +81,7 @@ def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) ->
     stats, ll = Stats(), SearchStats()
     m = instance.num_agents
     rm = instance.roadmap
-    max_edge = float(np.linalg.norm(rm.edge_features, axis=1).max()) if rm.num_edges else 0.0
+    max_edge = vertex_reach(rm)
     radii = np.asarray(instance.radii, dtype=np.float64)
     order = list(range(m)) if order is None else list(order)
     paths: list = [None] * m
