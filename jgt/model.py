@@ -1,0 +1,220 @@
+"""The Graph Transformer phi(G, sigma) as pure Flax (linen) functions over padded arrays.
+
+Stage 1, graph tokenisation: linear encoders f_x (vertex positions) and f_y (edge relative
+positions) to D dims, then message-passing layers x_i <- x_i + max_{(i -> j)} MLP_k([x_j - x_i,
+x_j, x_i, y_ij]), the max masked over padded edges.
+
+Stage 2, attentive aggregation: tokens rho_i^t = x[v_i^t] + TE(t) (sinusoidal, base 10000); the
+agent identifier tau_i = max_t rho_i^t is concatenated to every token of agent i; a trainable
+global token goes in front; a Transformer encoder with a padding mask; an MLP head on the global
+token's output gives the scalar phi. Lower phi = more promising node.
+
+Shapes: N vertices, E directed edges, B solutions, M agents, T time steps (all padded).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import chex
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    d_model: int = 64
+    mp_layers: int = 3
+    encoder_layers: int = 3
+    heads: int = 1
+    ff_width: int | None = None  # default 2 * d_model
+    temporal_encoding: bool = True
+    agent_identifier: bool = True
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def from_json(d: dict) -> "ModelConfig":
+        return ModelConfig(**d)
+
+
+@chex.dataclass(frozen=True)
+class Graph:
+    """A padded roadmap.
+
+    positions: `[N, 2]` float32 vertex positions.
+    senders, receivers: `[E]` int32, edge i -> j is (senders[e], receivers[e]).
+    edge_features: `[E, 2]` float32 relative position of the receiver to the sender.
+    vertex_mask: `[N]` bool.  edge_mask: `[E]` bool.
+    """
+
+    positions: chex.Array
+    senders: chex.Array
+    receivers: chex.Array
+    edge_features: chex.Array
+    vertex_mask: chex.Array
+    edge_mask: chex.Array
+
+
+@chex.dataclass(frozen=True)
+class Solutions:
+    """A batch of padded solutions on one roadmap.
+
+    paths: `[B, M, T]` int32 vertex ids, each path padded at its goal.
+    agent_mask: `[B, M]` bool real agents.  time_mask: `[B, T]` bool real time steps.
+    """
+
+    paths: chex.Array
+    agent_mask: chex.Array
+    time_mask: chex.Array
+
+
+def make_graph(positions: np.ndarray, edges: np.ndarray, num_vertices: int | None = None,
+               num_edges: int | None = None) -> Graph:
+    """Pad a roadmap (positions `[n, 2]`, directed edges `[e, 2]`) to ``num_vertices``/``num_edges``."""
+    n, e = len(positions), len(edges)
+    nv, ne = num_vertices or n, num_edges or max(e, 1)
+    pos = np.zeros((nv, 2), np.float32)
+    pos[:n] = positions
+    s = np.zeros(ne, np.int32)
+    r = np.zeros(ne, np.int32)
+    s[:e], r[:e] = edges[:, 0], edges[:, 1]
+    feat = np.zeros((ne, 2), np.float32)
+    feat[:e] = positions[edges[:, 1]] - positions[edges[:, 0]]
+    vm = np.zeros(nv, bool)
+    vm[:n] = True
+    em = np.zeros(ne, bool)
+    em[:e] = True
+    return Graph(positions=jnp.asarray(pos), senders=jnp.asarray(s), receivers=jnp.asarray(r),
+                 edge_features=jnp.asarray(feat), vertex_mask=jnp.asarray(vm), edge_mask=jnp.asarray(em))
+
+
+def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None = None) -> Solutions:
+    """Pad solutions (each a list of per-agent vertex lists) to `[batch, num_agents, num_steps]`."""
+    b = batch or len(solutions)
+    paths = np.zeros((b, num_agents, num_steps), np.int32)
+    am = np.zeros((b, num_agents), bool)
+    tm = np.zeros((b, num_steps), bool)
+    for k, sol in enumerate(solutions):
+        length = max(len(p) for p in sol)
+        for i, p in enumerate(sol):
+            p = np.asarray(p)
+            paths[k, i, : len(p)] = p
+            paths[k, i, len(p):] = p[-1]
+        am[k, : len(sol)] = True
+        tm[k, :length] = True
+    return Solutions(paths=jnp.asarray(paths), agent_mask=jnp.asarray(am), time_mask=jnp.asarray(tm))
+
+
+def temporal_encoding(t: jnp.ndarray, d: int) -> jnp.ndarray:
+    """`[..., d]`: TE(t)_{2k} = sin(t / 10000^{2k/d}), TE(t)_{2k+1} = cos(t / 10000^{2k/d})."""
+    k = jnp.arange(d // 2)
+    freq = 1.0 / (10000.0 ** (2 * k / d))
+    ang = t[..., None].astype(jnp.float32) * freq
+    return jnp.stack([jnp.sin(ang), jnp.cos(ang)], axis=-1).reshape(*t.shape, d)
+
+
+class MLP(nn.Module):
+    widths: tuple[int, ...]
+
+    @nn.compact
+    def __call__(self, x):
+        for k, w in enumerate(self.widths):
+            x = nn.Dense(w)(x)
+            if k < len(self.widths) - 1:
+                x = nn.relu(x)
+        return x
+
+
+class GraphTokenizer(nn.Module):
+    """Stage 1: `[N, D]` vertex tokens."""
+
+    config: ModelConfig
+
+    @nn.compact
+    def __call__(self, g: Graph):
+        d = self.config.d_model
+        x = nn.Dense(d, name="f_x")(g.positions)
+        y = nn.Dense(d, name="f_y")(g.edge_features)
+        n = g.positions.shape[0]
+        for k in range(self.config.mp_layers):
+            xi, xj = x[g.senders], x[g.receivers]
+            msg = MLP((d, d), name=f"f_{k + 1}")(jnp.concatenate([xj - xi, xj, xi, y], axis=-1))
+            msg = jnp.where(g.edge_mask[:, None], msg, -jnp.inf)
+            agg = jax.ops.segment_max(msg, g.senders, num_segments=n)
+            x = x + jnp.where(jnp.isfinite(agg), agg, 0.0)  # a vertex without edges gets no message
+        return jnp.where(g.vertex_mask[:, None], x, 0.0)
+
+
+class EncoderLayer(nn.Module):
+    heads: int
+    ff_width: int
+
+    @nn.compact
+    def __call__(self, x, mask):
+        h = nn.LayerNorm()(x)
+        h = nn.MultiHeadDotProductAttention(num_heads=self.heads)(h, h, mask=mask)
+        x = x + h
+        h = nn.LayerNorm()(x)
+        h = MLP((self.ff_width, x.shape[-1]))(h)
+        return x + h
+
+
+class Aggregator(nn.Module):
+    """Stage 2 for one solution: vertex tokens `[N, D]`, paths `[M, T]` -> phi (scalar)."""
+
+    config: ModelConfig
+
+    @nn.compact
+    def __call__(self, tokens, paths, agent_mask, time_mask):
+        c = self.config
+        d = c.d_model
+        m, t = paths.shape
+        rho = tokens[paths]  # [M, T, D]
+        if c.temporal_encoding:
+            rho = rho + temporal_encoding(jnp.arange(t), d)[None]
+        valid = agent_mask[:, None] & time_mask[None, :]  # [M, T]
+        if c.agent_identifier:
+            tau = jnp.max(jnp.where(valid[..., None], rho, -jnp.inf), axis=1)  # [M, D]
+            tau = jnp.where(agent_mask[:, None], tau, 0.0)
+            rho = jnp.concatenate([rho, jnp.broadcast_to(tau[:, None], rho.shape)], axis=-1)
+        width = rho.shape[-1]
+        seq = rho.reshape(m * t, width)
+        glob = self.param("global_token", nn.initializers.normal(0.02), (1, width))
+        seq = jnp.concatenate([glob, seq], axis=0)
+        keep = jnp.concatenate([jnp.ones((1,), bool), valid.reshape(-1)])
+        mask = (keep[:, None] & keep[None, :])[None]  # [heads=1 broadcast, L, L]
+        ff = c.ff_width or 2 * d
+        for k in range(c.encoder_layers):
+            seq = EncoderLayer(c.heads, ff, name=f"encoder_{k}")(seq, mask)
+        out = nn.LayerNorm()(seq[0])
+        return MLP((d, 1), name="head")(out)[0]
+
+
+class GraphTransformer(nn.Module):
+    """phi for a batch of solutions on one graph: `[B]`."""
+
+    config: ModelConfig
+
+    def setup(self):
+        self.tokenizer = GraphTokenizer(self.config)
+        self.aggregator = Aggregator(self.config)
+
+    def __call__(self, g: Graph, s: Solutions):
+        return self.score(self.tokenize(g), s)
+
+    def tokenize(self, g: Graph):
+        return self.tokenizer(g)
+
+    def score(self, tokens, s: Solutions):
+        return jax.vmap(self.aggregator, in_axes=(None, 0, 0, 0))(tokens, s.paths, s.agent_mask, s.time_mask)
+
+
+def init_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):
+    model = GraphTransformer(config)
+    g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), num_vertices, num_edges)
+    s = make_solutions([[[0, 1]]], 2, 4)
+    return model.init(rng, g, s)
