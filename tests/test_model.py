@@ -1,0 +1,173 @@
+"""The Graph Transformer: invariances, padding, temporal encoding, a reference computation, loss."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jgt.loss import contrastive_loss
+from jgt.model import GraphTransformer, ModelConfig, make_graph, make_solutions, temporal_encoding, init_params
+from search.instance import random_instance
+
+from helpers import random_walks
+
+CFG = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    inst = random_instance("maze", 4, 0, num_vertices=60)
+    params = init_params(CFG, jax.random.PRNGKey(1))
+    paths = random_walks(inst, np.random.default_rng(0), 6)
+    return inst, params, paths
+
+
+def phi(params, positions, edges, solutions, nv=None, ne=None, m=None, t=None, cfg=CFG):
+    g = make_graph(positions, edges, nv, ne)
+    m = m or max(len(s) for s in solutions)
+    t = t or max(len(p) for s in solutions for p in s)
+    return np.asarray(GraphTransformer(cfg).apply(params, g, make_solutions(solutions, m, t)))
+
+
+def test_invariant_to_agent_order_and_padding(setup):
+    inst, params, paths = setup
+    pos, e = inst.roadmap.positions, inst.roadmap.edges
+    base = phi(params, pos, e, [paths])[0]
+    perm = [paths[k] for k in (2, 0, 3, 1)]
+    assert abs(phi(params, pos, e, [perm])[0] - base) < 1e-5
+    padded = phi(params, pos, e, [paths], nv=128, ne=len(e) + 50, m=8, t=32)[0]
+    assert abs(padded - base) < 1e-5
+    assert np.isfinite(base)
+
+
+def test_invariant_to_vertex_relabelling(setup):
+    inst, params, paths = setup
+    pos, e = inst.roadmap.positions, inst.roadmap.edges
+    base = phi(params, pos, e, [paths])[0]
+    perm = np.random.default_rng(3).permutation(len(pos))  # new id of old vertex v is perm[v]
+    inv = np.argsort(perm)
+    pos2 = pos[inv]
+    e2 = perm[e][np.random.default_rng(4).permutation(len(e))]
+    paths2 = [perm[np.asarray(p)] for p in paths]
+    assert abs(phi(params, pos2, e2, [paths2])[0] - base) < 1e-4
+
+
+def test_single_agent_single_step_is_finite(setup):
+    inst, params, _ = setup
+    v = int(inst.starts[0])
+    out = phi(params, inst.roadmap.positions, inst.roadmap.edges, [[[v]]])
+    assert np.isfinite(out).all()
+
+
+def test_temporal_encoding_sees_time_order(setup):
+    inst, params, paths = setup
+    pos, e = inst.roadmap.positions, inst.roadmap.edges
+    p = [np.asarray(x) for x in paths]
+    k = max(range(len(p)), key=lambda i: len(set(p[i].tolist())))
+    rev = list(p)
+    rev[k] = p[k][::-1]
+    a, b = phi(params, pos, e, [p, rev])
+    assert abs(a - b) > 1e-6
+    cfg = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2, temporal_encoding=False)
+    params2 = init_params(cfg, jax.random.PRNGKey(1))
+    # without temporal encoding, tokens are a set: reversing one full-length path changes nothing
+    full = [np.concatenate([x, np.full(12 - len(x), x[-1])]) for x in p]
+    rev = list(full)
+    rev[k] = full[k][::-1]
+    a, b = phi(params2, pos, e, [full, rev], cfg=cfg)
+    assert abs(a - b) < 1e-5
+
+
+def test_temporal_encoding_values():
+    te = np.asarray(temporal_encoding(jnp.array([0, 3]), 8))
+    k = np.arange(4)
+    np.testing.assert_allclose(te[1, 0::2], np.sin(3 / 10000 ** (2 * k / 8)), rtol=1e-6)
+    np.testing.assert_allclose(te[1, 1::2], np.cos(3 / 10000 ** (2 * k / 8)), rtol=1e-6)
+    np.testing.assert_allclose(te[0], np.tile([0.0, 1.0], 4))
+
+
+def _dense(p, x):
+    return x @ np.asarray(p["kernel"]) + np.asarray(p["bias"])
+
+
+def _mlp(p, x):
+    keys = sorted(p, key=lambda s: int(s.split("_")[1]))
+    for i, k in enumerate(keys):
+        x = _dense(p[k], x)
+        if i < len(keys) - 1:
+            x = np.maximum(x, 0)
+    return x
+
+
+def _ln(p, x, eps=1e-6):
+    mu = x.mean(-1, keepdims=True)
+    var = ((x - mu) ** 2).mean(-1, keepdims=True)
+    return (x - mu) / np.sqrt(var + eps) * np.asarray(p["scale"]) + np.asarray(p["bias"])
+
+
+def reference_phi(params, cfg, pos, edges, paths):
+    """Unbatched loops, written from the paper's equations (no padding anywhere)."""
+    p = jax.tree_util.tree_map(np.asarray, params)["params"]
+    tk, ag = p["tokenizer"], p["aggregator"]
+    x = _dense(tk["f_x"], pos.astype(np.float64))
+    y = _dense(tk["f_y"], (pos[edges[:, 1]] - pos[edges[:, 0]]).astype(np.float64))
+    for k in range(cfg.mp_layers):
+        new = x.copy()
+        for i in range(len(pos)):
+            msgs = [_mlp(tk[f"f_{k + 1}"], np.concatenate([x[j] - x[i], x[j], x[i], y[e]]))
+                    for e, (s, j) in enumerate(edges) if s == i]
+            if msgs:
+                new[i] = x[i] + np.max(msgs, axis=0)
+        x = new
+    t_len = max(len(q) for q in paths)
+    toks = []
+    for q in paths:
+        q = list(q) + [q[-1]] * (t_len - len(q))
+        rho = np.stack([x[v] + np.asarray(temporal_encoding(jnp.array(t), cfg.d_model)) for t, v in enumerate(q)])
+        tau = rho.max(axis=0)
+        toks += [np.concatenate([r, tau]) for r in rho]
+    seq = np.concatenate([np.asarray(ag["global_token"]), np.stack(toks)])
+    for k in range(cfg.encoder_layers):
+        lp = ag[f"encoder_{k}"]
+        h = _ln(lp["LayerNorm_0"], seq)
+        a = lp["MultiHeadDotProductAttention_0"]
+        q = np.einsum("ld,dhk->lhk", h, a["query"]["kernel"]) + a["query"]["bias"]
+        kk = np.einsum("ld,dhk->lhk", h, a["key"]["kernel"]) + a["key"]["bias"]
+        v = np.einsum("ld,dhk->lhk", h, a["value"]["kernel"]) + a["value"]["bias"]
+        logits = np.einsum("qhk,lhk->hql", q, kk) / np.sqrt(q.shape[-1])
+        w = np.exp(logits - logits.max(-1, keepdims=True))
+        w /= w.sum(-1, keepdims=True)
+        o = np.einsum("hql,lhk->qhk", w, v)
+        seq = seq + np.einsum("qhk,hkd->qd", o, a["out"]["kernel"]) + a["out"]["bias"]
+        h = _ln(lp["LayerNorm_1"], seq)
+        seq = seq + _mlp(lp["MLP_0"], h)
+    out = _ln(ag["LayerNorm_0"], seq[0])
+    return float(_mlp(ag["head"], out)[0])
+
+
+def test_matches_unbatched_reference(setup):
+    inst, params, paths = setup
+    pos = inst.roadmap.positions[:20]
+    e = inst.roadmap.edges
+    e = e[(e[:, 0] < 20) & (e[:, 1] < 20)]
+    sol = [[0, 1, 2], [5, 5, 6, 7], [9]]
+    got = phi(params, pos, e, [sol], nv=32, ne=len(e) + 7, m=4, t=8)[0]
+    ref = reference_phi(params, CFG, pos, e, sol)
+    assert abs(got - ref) < 1e-4 * max(1.0, abs(ref))
+
+
+def test_contrastive_loss_hand_computed():
+    phi = jnp.array([[0.0, 0.5, 0.05, 9.0]])
+    positive = jnp.array([[True, False, False, True]])
+    depth = jnp.array([[2, 1, 3, 0]])
+    mask = jnp.array([[True, True, True, False]])
+    # valid pairs: (0, 1) only (sample 2 is deeper than 0; sample 3 is padding)
+    loss, acc, n = contrastive_loss(phi, positive, depth, mask, gamma=0.1)
+    assert int(n) == 1 and abs(float(loss) - max(0, 0.1 + 0.0 - 0.5)) < 1e-7 and float(acc) == 1.0
+    depth = jnp.array([[3, 1, 3, 0]])  # now (0, 2) is valid too: hinge 0.1 - 0.05 = 0.05
+    loss, acc, n = contrastive_loss(phi, positive, depth, mask, gamma=0.1)
+    assert int(n) == 2 and abs(float(loss) - 0.05 / 2) < 1e-7 and float(acc) == 1.0
+    none = contrastive_loss(phi, jnp.zeros_like(positive), depth, mask)
+    assert float(none[0]) == 0.0 and int(none[2]) == 0 and np.isfinite(float(none[0]))
+    g = jax.grad(lambda f: contrastive_loss(f, jnp.zeros_like(positive), depth, mask)[0])(phi)
+    assert np.isfinite(np.asarray(g)).all()
