@@ -179,7 +179,9 @@ class Aggregator(nn.Module):
         valid = agent_mask[:, None] & time_mask[None, :]  # [M, T]
         if c.agent_identifier:
             tau = jnp.max(jnp.where(valid[..., None], rho, -jnp.inf), axis=1)  # [M, D]
-            tau = jnp.where(agent_mask[:, None], tau, 0.0)
+            # rows with no real token (padded agents or padded samples) get 0, never -inf: the
+            # gradient of a masked-out NaN would still poison the parameters
+            tau = jnp.where(valid.any(axis=1)[:, None], tau, 0.0)
             rho = jnp.concatenate([rho, jnp.broadcast_to(tau[:, None], rho.shape)], axis=-1)
         width = rho.shape[-1]
         seq = rho.reshape(m * t, width)

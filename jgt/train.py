@@ -1,0 +1,250 @@
+"""Training the Graph Transformer with the contrastive loss: optax, data parallel, orbax.
+
+A training batch holds K whole instances (``jgt.dataset.batches``); phi is computed per instance
+(its own roadmap and its samples) and the loss pairs samples within an instance only. The train
+step is jit-compiled; with several local devices the batch is sharded along K and the parameters
+replicated, so XLA splits the work and sums the gradients.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+from jgt.loss import contrastive_loss
+from jgt.model import Graph, GraphTransformer, ModelConfig, Solutions, init_params
+from search.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    learning_rate: float = 3e-4
+    weight_decay: float = 1e-5
+    gamma: float = 0.1
+    steps: int = 1000
+    instances_per_batch: int = 4
+    max_samples: int = 32
+    eval_every: int = 100
+    checkpoint_every: int = 100
+    seed: int = 0
+
+    def to_json(self):
+        return dataclasses.asdict(self)
+
+
+def make_optimizer(cfg: TrainConfig):
+    return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
+
+
+def _graph(b, k=None):
+    pos, s, r = b["positions"], b["senders"], b["receivers"]
+    take = jax.vmap(lambda p, i: p[i])
+    feat = take(pos, r) - take(pos, s)
+    return Graph(positions=pos, senders=s, receivers=r, edge_features=feat, vertex_mask=b["vertex_mask"],
+                 edge_mask=b["edge_mask"])
+
+
+def batch_phi(model: GraphTransformer, params, b) -> jnp.ndarray:
+    """`[K, S]` phi of every sample of a loader batch (numpy or jax arrays)."""
+    g = _graph(b)
+    am = jnp.broadcast_to(b["agent_mask"][:, None, :], b["paths"].shape[:3])
+    s = Solutions(paths=b["paths"], agent_mask=am, time_mask=b["time_mask"])
+    return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
+
+
+def loss_fn(params, model, b, gamma):
+    phi = batch_phi(model, params, b)
+    loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma)
+    return loss, (acc, n)
+
+
+def make_train_step(model: GraphTransformer, opt, gamma: float):
+    @jax.jit
+    def step(params, opt_state, b):
+        (loss, (acc, n)), grads = jax.value_and_grad(loss_fn, has_aux=True)(params, model, b, gamma)
+        updates, opt_state = opt.update(grads, opt_state, params)
+        return optax.apply_updates(params, updates), opt_state, {"loss": loss, "accuracy": acc, "pairs": n}
+    return step
+
+
+def make_eval_step(model: GraphTransformer, gamma: float):
+    @jax.jit
+    def ev(params, b):
+        loss, (acc, n) = loss_fn(params, model, b, gamma)
+        return {"loss": loss, "accuracy": acc, "pairs": n}
+    return ev
+
+
+def data_parallel(batch: dict, mesh: Mesh | None):
+    """Place a loader batch on the devices, sharded along its instance axis."""
+    if mesh is None:
+        return {k: jnp.asarray(v) for k, v in batch.items()}
+    sh = NamedSharding(mesh, PartitionSpec("data"))
+    return {k: jax.device_put(v, sh) for k, v in batch.items()}
+
+
+def device_mesh() -> Mesh | None:
+    devs = jax.local_devices()
+    return Mesh(np.array(devs), ("data",)) if len(devs) > 1 else None
+
+
+def replicate(tree, mesh: Mesh | None):
+    if mesh is None:
+        return tree
+    return jax.device_put(tree, NamedSharding(mesh, PartitionSpec()))
+
+
+def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None) -> dict:
+    """Pair-weighted validation loss and ranking accuracy over whole instances."""
+    from jgt.dataset import batches
+    tot_l = tot_a = tot_n = 0.0
+    rng = np.random.default_rng(0)
+    for b in batches(shards, rng, cfg.instances_per_batch, 10**6):
+        m = jax.device_get(ev(params, data_parallel(b, mesh)))
+        n = float(m["pairs"])
+        tot_l += float(m["loss"]) * n
+        tot_a += float(m["accuracy"]) * n
+        tot_n += n
+    return {"loss": tot_l / max(tot_n, 1), "accuracy": tot_a / max(tot_n, 1), "pairs": tot_n}
+
+
+# ---- checkpoints --------------------------------------------------------------------------
+def _manager(directory: str, create: bool, keep: int = 3):
+    import orbax.checkpoint as ocp
+    directory = os.path.abspath(directory)
+    opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    return ocp.CheckpointManager(directory, options=opts, item_names=("state", "config"))
+
+
+def save_checkpoint(directory: str, step: int, params, opt_state, config: dict, best: bool = False):
+    """Save {params, opt_state, step} and the JSON configuration under ``directory`` (``best/``
+    holds the best validation score)."""
+    import orbax.checkpoint as ocp
+    target = os.path.join(directory, "best") if best else directory
+    with _manager(target, True, keep=1 if best else 3) as mngr:
+        state = {"params": params, "opt_state": opt_state, "step": step}
+        mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
+                                                config=ocp.args.JsonSave(config)), force=True)
+        mngr.wait_until_finished()
+
+
+def latest_step(directory: str) -> int | None:
+    if not os.path.isdir(directory):
+        return None
+    with _manager(directory, False) as mngr:
+        return mngr.latest_step()
+
+
+def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: int | None = None):
+    """Returns (params, opt_state or None, step, config). Clear errors for missing or corrupt
+    checkpoints."""
+    import orbax.checkpoint as ocp
+    if not os.path.isdir(directory):
+        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
+    with _manager(directory, False) as mngr:
+        step = mngr.latest_step() if step is None else step
+        if step is None:
+            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
+        try:
+            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
+            abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
+            if opt_state_like is None:
+                abstract.pop("opt_state")
+            abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, abstract)
+            state = mngr.restore(step, args=ocp.args.Composite(
+                state=ocp.args.StandardRestore(abstract, strict=False) if opt_state_like is None
+                else ocp.args.StandardRestore(abstract)))["state"]
+        except InputError:
+            raise
+        except Exception as exc:
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
+    return state["params"], state.get("opt_state"), int(state["step"]), config
+
+
+def load_model(directory: str):
+    """(model, params, config) for inference from ``directory`` (its ``best/`` if present)."""
+    best = os.path.join(directory, "best")
+    src = best if os.path.isdir(best) else directory
+    if not os.path.isdir(src):
+        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
+    import orbax.checkpoint as ocp
+    with _manager(src, False) as mngr:
+        step = mngr.latest_step()
+        if step is None:
+            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
+        try:
+            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
+        except Exception as exc:
+            raise InputError("checkpoint", f"{directory}: unreadable configuration ({str(exc)[:200]})") from None
+    if not isinstance(config, dict) or "model" not in config:
+        raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")
+    try:
+        mcfg = ModelConfig.from_json(config["model"])
+    except TypeError as exc:
+        raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
+    like = init_params(mcfg, jax.random.PRNGKey(0))
+    params, _, _, _ = restore_checkpoint(src, like, None, step)
+    return GraphTransformer(mcfg), params, config
+
+
+def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: TrainConfig,
+          data_config: dict | None = None, resume: bool = False, progress: bool = True, log=print) -> dict:
+    """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss."""
+    from tqdm import tqdm
+    from jgt.dataset import batches
+
+    if not train_shards:
+        raise InputError("data", "no training instances")
+    model = GraphTransformer(model_cfg)
+    opt = make_optimizer(cfg)
+    mesh = device_mesh()
+    if mesh is not None and cfg.instances_per_batch % len(jax.local_devices()):
+        raise InputError("instances_per_batch", f"must be a multiple of the {len(jax.local_devices())} devices")
+    params = init_params(model_cfg, jax.random.PRNGKey(cfg.seed))
+    opt_state = opt.init(params)
+    full_cfg = {"model": model_cfg.to_json(), "train": cfg.to_json(), "data": data_config or {}}
+    start = 0
+    best = {"loss": float("inf")}
+    if resume and latest_step(out_dir) is not None:
+        params, opt_state, start, old = restore_checkpoint(out_dir, params, opt_state)
+        if old.get("model") != full_cfg["model"]:
+            raise InputError("--resume", "the checkpoint's model configuration differs")
+        best = old.get("best", best)
+    params, opt_state = replicate(params, mesh), replicate(opt_state, mesh)
+    step_fn = make_train_step(model, opt, cfg.gamma)
+    ev = make_eval_step(model, cfg.gamma)
+    history = []
+    rng = np.random.default_rng([cfg.seed, start])
+    it = iter(())
+    bar = tqdm(total=cfg.steps, initial=start, disable=not progress, desc="train", dynamic_ncols=True)
+    step = start
+    while step < cfg.steps:
+        b = next(it, None)
+        if b is None:
+            it = batches(train_shards, rng, cfg.instances_per_batch, cfg.max_samples)
+            continue
+        params, opt_state, m = step_fn(params, opt_state, data_parallel(b, mesh))
+        step += 1
+        bar.update(1)
+        if step % cfg.eval_every == 0 or step == cfg.steps:
+            val = evaluate(ev, params, val_shards, cfg, mesh) if val_shards else None
+            rec = {"step": step, "train_loss": float(m["loss"]), "train_accuracy": float(m["accuracy"])}
+            if val:
+                rec.update(val_loss=val["loss"], val_accuracy=val["accuracy"])
+                bar.set_postfix(val_loss=f"{val['loss']:.4f}", val_acc=f"{val['accuracy']:.3f}")
+                if val["loss"] < best["loss"]:
+                    best = {"loss": val["loss"], "accuracy": val["accuracy"], "step": step}
+                    save_checkpoint(out_dir, step, params, opt_state, {**full_cfg, "best": best}, best=True)
+            history.append(rec)
+        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
+            save_checkpoint(out_dir, step, params, opt_state, {**full_cfg, "best": best})
+    bar.close()
+    return {"history": history, "best": best, "params": params}
