@@ -154,13 +154,11 @@ def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: i
             raise InputError("checkpoint", f"{directory}: no checkpoint in it")
         try:
             config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
-            abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
             if opt_state_like is None:
-                abstract.pop("opt_state")
+                opt_state_like = make_optimizer(TrainConfig()).init(params_like)
+            abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
             abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, abstract)
-            state = mngr.restore(step, args=ocp.args.Composite(
-                state=ocp.args.StandardRestore(abstract, strict=False) if opt_state_like is None
-                else ocp.args.StandardRestore(abstract)))["state"]
+            state = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
         except InputError:
             raise
         except Exception as exc:
@@ -191,7 +189,8 @@ def load_model(directory: str):
     except TypeError as exc:
         raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
     like = init_params(mcfg, jax.random.PRNGKey(0))
-    params, _, _, _ = restore_checkpoint(src, like, None, step)
+    opt_like = make_optimizer(TrainConfig()).init(like)  # the same tree for any learning rate
+    params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
     return GraphTransformer(mcfg), params, config
 
 

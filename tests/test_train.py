@@ -1,0 +1,112 @@
+"""Training: it learns a synthetic ranking task, data parallel equals single device, checkpoints."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from jgt.model import ModelConfig
+from jgt.synthetic import synthetic_shards
+from jgt.train import TrainConfig, evaluate, load_model, make_eval_step, restore_checkpoint, train
+from search.errors import InputError
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SMALL = ModelConfig(d_model=32, mp_layers=2, encoder_layers=2)
+
+
+def test_learns_synthetic_ranking_above_90_percent(tmp_path):
+    tr, va = synthetic_shards(400, 5, per_instance=6), synthetic_shards(40, 6)
+    cfg = TrainConfig(learning_rate=1e-3, steps=600, eval_every=50, checkpoint_every=300)
+    res = train(tr, va, str(tmp_path / "ck"), SMALL, cfg, progress=False)
+    # the best checkpoint, restored for inference, ranks the validation pairs
+    model, params, conf = load_model(str(tmp_path / "ck"))
+    val = evaluate(make_eval_step(model, 0.1), params, va, cfg)
+    assert val["accuracy"] > 0.9, res["history"]
+    assert conf["best"]["accuracy"] == pytest.approx(val["accuracy"], abs=1e-6)
+    assert conf["model"] == SMALL.to_json()
+
+
+def test_resume_continues_from_latest(tmp_path):
+    tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
+    ck = str(tmp_path / "ck")
+    train(tr, va, ck, SMALL, TrainConfig(steps=4, eval_every=2, checkpoint_every=2), progress=False)
+    res = train(tr, va, ck, SMALL, TrainConfig(steps=6, eval_every=2, checkpoint_every=2), resume=True,
+                progress=False)
+    assert [h["step"] for h in res["history"]] == [6]
+
+
+def test_checkpoint_errors_are_clear(tmp_path):
+    with pytest.raises(InputError, match="no such checkpoint"):
+        load_model(str(tmp_path / "missing"))
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no checkpoint"):
+        load_model(str(tmp_path / "empty"))
+    tr, va = synthetic_shards(4, 1), synthetic_shards(2, 2)
+    ck = tmp_path / "ck"
+    train(tr, va, str(ck), SMALL, TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
+    # mismatched: restoring with another model size fails with a message naming the checkpoint
+    from jgt.model import init_params
+    other = init_params(ModelConfig(d_model=16, mp_layers=2, encoder_layers=2), jax.random.PRNGKey(0))
+    with pytest.raises(InputError, match="mismatched"):
+        restore_checkpoint(str(ck), other)
+    # corrupt: damage every array file of the latest checkpoint
+    for root, _, files in os.walk(ck):
+        for f in files:
+            p = os.path.join(root, f)
+            if "state" in root and os.path.getsize(p) > 0:
+                with open(p, "r+b") as fh:
+                    fh.write(b"\x00garbage\x00" * 4)
+    with pytest.raises(InputError):
+        load_model(str(ck))
+
+
+DP_SCRIPT = r"""
+import os, sys, json
+sys.path.insert(0, {root!r})
+import jax, numpy as np
+from jgt.model import ModelConfig, init_params, GraphTransformer
+from jgt.synthetic import synthetic_shards
+from jgt.dataset import batches
+from jgt.train import TrainConfig, make_optimizer, make_train_step, data_parallel, device_mesh, replicate
+cfg = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
+tc = TrainConfig()
+model = GraphTransformer(cfg)
+# SGD: the update is linear in the gradient, so reduction-order rounding stays at float level
+# (Adam divides by sqrt(v), which turns rounding noise of near-zero gradients into lr-size steps)
+import optax
+opt = optax.sgd(0.1)
+params = init_params(cfg, jax.random.PRNGKey(0))
+state = opt.init(params)
+b = next(batches(synthetic_shards(4, 3), np.random.default_rng(0), 4, 8))
+mesh = device_mesh() if {parallel} else None
+step = make_train_step(model, opt, 0.1)
+p, s, m = step(replicate(params, mesh), replicate(state, mesh), data_parallel(b, mesh))
+leaves = [np.asarray(x).ravel().tolist() for x in jax.tree_util.tree_leaves(p)]
+print(json.dumps({{"devices": len(jax.local_devices()), "sharded": mesh is not None, "loss": float(m["loss"]), "leaves": leaves}}))
+"""
+
+
+def run_dp(parallel: bool):
+    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    out = subprocess.run([sys.executable, "-c", DP_SCRIPT.format(root=ROOT, parallel=parallel)],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_data_parallel_step_equals_single_device():
+    a, b = run_dp(False), run_dp(True)
+    assert b["devices"] == 2 and b["sharded"] and not a["sharded"]
+    assert abs(a["loss"] - b["loss"]) < 1e-6
+    for x, y in zip(a["leaves"], b["leaves"]):
+        np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
+
+
+def test_train_cli_bad_input(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "experiments.train", "--data", str(tmp_path / "nope"), "--out",
+                        str(tmp_path / "ck")], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 2 and "manifest" in r.stderr and "Traceback" not in r.stderr
