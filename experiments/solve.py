@@ -68,6 +68,7 @@ def parse(argv):
     p.add_argument("--w", type=str, help="suboptimality bound (focal default inf, ecbs 1.1)")
     p.add_argument("--heuristic", default="depth-conflicts", choices=sorted(HEURISTICS))
     p.add_argument("--checkpoint", help="trained model for --planner gt")
+    p.add_argument("--psi", default="depth-phi", choices=["depth-phi", "phi"], help="learned psi (--planner gt)")
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--node-limit", type=int)
     p.add_argument("--out")
@@ -84,7 +85,13 @@ def parse(argv):
 def run(inst, a):
     w = parse_w(a.w) if a.w is not None else None
     if a.planner == "gt":
-        raise InputError("--planner", "gt needs a trained checkpoint; the learned planner is not available yet")
+        if not a.checkpoint:
+            raise InputError("--checkpoint", "--planner gt needs --checkpoint DIR")
+        from jgt.heuristic import LearnedHeuristic
+        psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
+        res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed)
+        res.planner = "gt"
+        return res
     return plan(inst, a.planner, w=w, heuristic=a.heuristic, time_limit=a.time_limit, node_limit=a.node_limit,
                 seed=a.seed)
 

@@ -1,0 +1,39 @@
+"""Print phi of the solution in a result file.
+
+    python -m experiments.score --checkpoint DIR --result RESULT.json
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from experiments.cli import Parser, main_guard
+from search.errors import InputError
+from search.instance import Instance, read_json
+
+
+@main_guard
+def main(argv=None) -> int:
+    p = Parser(prog="python -m experiments.score", description=__doc__.splitlines()[0])
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--result", required=True)
+    a = p.parse_args(argv)
+    res = read_json(a.result)
+    if not isinstance(res, dict) or "instance" not in res:
+        raise InputError("instance", f"{a.result}: not a result file with an 'instance'")
+    if not res.get("paths"):
+        raise InputError("paths", f"{a.result}: the result holds no solution")
+    inst = Instance.from_json(res["instance"])
+    paths = res["paths"]
+    if len(paths) != inst.num_agents or not all(isinstance(q, list) and q for q in paths):
+        raise InputError("paths", "need one non-empty vertex list per agent")
+    from jgt.heuristic import LearnedHeuristic
+    h = LearnedHeuristic.from_checkpoint(a.checkpoint)
+    h.reset(inst)
+    print(json.dumps({"phi": float(h.phi([paths])[0])}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

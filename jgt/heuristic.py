@@ -1,0 +1,72 @@
+"""The learned focal heuristic: psi = (-depth, phi) ("Graph phi") or phi alone.
+
+Graph tokens are computed once per instance (``reset``) and cached; every call scores all newly
+generated nodes of an expansion in one jitted call. Solutions are padded to buckets (agents and
+time steps to powers of two, the batch to a power of two), so a search compiles a few times at
+most, whatever the agent count and path lengths.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import jax
+import numpy as np
+
+from jgt.model import GraphTransformer, make_graph, make_solutions
+
+TRACE_COUNTS: collections.Counter = collections.Counter()
+
+
+def _bucket(n: int, minimum: int) -> int:
+    b = minimum
+    while b < n:
+        b *= 2
+    return b
+
+
+class LearnedHeuristic:
+    def __init__(self, model: GraphTransformer, params, psi: str = "depth-phi"):
+        if psi not in ("depth-phi", "phi"):
+            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
+        self.model = model
+        self.params = params
+        self.psi = psi
+        self.name = "gt" if psi == "depth-phi" else "gt-phi"
+
+        def tok(p, g):
+            TRACE_COUNTS["tokenize", g.positions.shape, g.senders.shape] += 1
+            return model.apply(p, g, method=GraphTransformer.tokenize)
+
+        def score(p, t, s):
+            TRACE_COUNTS["score", s.paths.shape] += 1
+            return model.apply(p, t, s, method=GraphTransformer.score)
+
+        self._tokenize = jax.jit(tok)
+        self._score = jax.jit(score)
+        self.tokens = None
+
+    @classmethod
+    def from_checkpoint(cls, directory: str, psi: str = "depth-phi") -> "LearnedHeuristic":
+        from jgt.train import load_model
+        model, params, _ = load_model(directory)
+        return cls(model, params, psi)
+
+    def reset(self, instance, rng=None) -> None:
+        rm = instance.roadmap
+        g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
+        self.tokens = self._tokenize(self.params, g)
+
+    def phi(self, solutions) -> np.ndarray:
+        """`[len(solutions)]` phi of full solutions (each a list of per-agent vertex lists)."""
+        m = _bucket(max(len(s) for s in solutions), 4)
+        t = _bucket(max(len(p) for s in solutions for p in s), 8)
+        b = _bucket(len(solutions), 2)
+        s = make_solutions(solutions, m, t, b)
+        return np.asarray(self._score(self.params, self.tokens, s))[: len(solutions)]
+
+    def score(self, candidates):
+        phi = self.phi([c.paths for c in candidates])
+        if self.psi == "phi":
+            return [(float(v),) for v in phi]
+        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]

@@ -1,0 +1,94 @@
+"""The learned heuristic inside focal CBS: bounded suboptimality, caching, no recompilation."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import pytest
+
+from jgt import heuristic as H
+from jgt.heuristic import LearnedHeuristic
+from jgt.model import GraphTransformer, ModelConfig, init_params
+from search.cbs import cbs, focal_cbs
+from search.instance import random_instance
+from search.validate import validate
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CFG = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
+
+
+@pytest.fixture(scope="module")
+def learned():
+    return LearnedHeuristic(GraphTransformer(CFG), init_params(CFG, jax.random.PRNGKey(0)))
+
+
+def test_learned_focal_cbs_is_bounded_and_valid(learned):
+    solved = 0
+    for seed in range(4):
+        inst = random_instance("maze", 4, 20 + seed, num_vertices=150)  # as in test_planners
+        ref = cbs(inst, time_limit=30)
+        assert ref.status == "solved"
+        for w in (1.0, 1.1, float("inf")):
+            r = focal_cbs(inst, w=w, psi=learned, time_limit=5)
+            if w > 1 and r.status == "timeout":
+                continue  # an untrained phi is an uninformed psi: it may dive; the bound must hold
+            assert r.status == "solved" and validate(inst, r.paths).ok
+            assert r.flowtime <= w * ref.flowtime and r.lower_bound <= ref.flowtime
+            solved += 1
+    assert solved >= 4
+
+
+def test_no_recompilation_across_agent_counts_and_lengths(learned):
+    inst = random_instance("maze", 12, 3, num_vertices=300)
+    focal_cbs(inst.with_agents(3), w=float("inf"), psi=learned, time_limit=10)
+    before = sum(H.TRACE_COUNTS.values())
+    shapes = set()
+    for m in (2, 3, 4):  # 2..4 agents share the agent bucket 4
+        r = focal_cbs(inst.with_agents(m), w=float("inf"), psi=learned, time_limit=10, node_limit=30)
+        shapes.add(m)
+    after = sum(H.TRACE_COUNTS.values())
+    # only new time or batch buckets may compile; never one per node or per agent count
+    assert after - before <= 3
+
+
+def test_agent_order_invariance_of_score(learned):
+    inst = random_instance("box", 3, 1, num_vertices=200)
+    learned.reset(inst)
+    paths = [[int(inst.starts[i]), int(inst.goals[i])] for i in range(3)]
+    a = learned.phi([paths])[0]
+    b = learned.phi([paths[::-1]])[0]
+    assert abs(a - b) < 1e-5
+
+
+def test_score_and_solve_cli_with_a_checkpoint(tmp_path):
+    from jgt.synthetic import synthetic_shards
+    from jgt.train import TrainConfig, train
+    ck = tmp_path / "ck"
+    train(synthetic_shards(4, 0), synthetic_shards(2, 1), str(ck), CFG,
+          TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
+    env = {**os.environ, "PYTHONPATH": ROOT}
+    res = tmp_path / "r.json"
+    r = subprocess.run([sys.executable, "-m", "experiments.solve", "--env", "maze", "--agents", "3", "--vertices",
+                        "200", "--planner", "gt", "--checkpoint", str(ck), "--w", "1.1", "--out", str(res)],
+                       cwd=ROOT, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(res.read_text())["planner"] == "gt"
+    r = subprocess.run([sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(res)],
+                       cwd=ROOT, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    phi = json.loads(r.stdout)["phi"]
+    d = json.loads(res.read_text())
+    d["paths"] = d["paths"][::-1]
+    d["instance"]["starts"] = d["instance"]["starts"][::-1]
+    d["instance"]["goals"] = d["instance"]["goals"][::-1]
+    (tmp_path / "rev.json").write_text(json.dumps(d))
+    r2 = subprocess.run([sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result",
+                         str(tmp_path / "rev.json")], cwd=ROOT, capture_output=True, text=True, env=env)
+    assert abs(json.loads(r2.stdout)["phi"] - phi) < 1e-5
+    r = subprocess.run([sys.executable, "-m", "experiments.solve", "--env", "maze", "--agents", "2", "--planner",
+                        "gt", "--checkpoint", str(tmp_path / "none")], cwd=ROOT, capture_output=True, text=True,
+                       env=env)
+    assert r.returncode == 2 and "checkpoint" in r.stderr and "Traceback" not in r.stderr
