@@ -24,6 +24,7 @@ def parse(argv):
     p.add_argument("--lr", type=float, default=3e-4)
     p.add_argument("--weight-decay", type=float, default=1e-5)
     p.add_argument("--instances-per-batch", type=int, default=4)
+    p.add_argument("--max-samples", type=int, default=32, help="samples per instance in a batch")
     p.add_argument("--eval-every", type=int, default=100)
     p.add_argument("--checkpoint-every", type=int, default=100)
     p.add_argument("--d-model", type=int, default=64)
@@ -32,7 +33,7 @@ def parse(argv):
     p.add_argument("--no-temporal-encoding", action="store_true")
     p.add_argument("--no-agent-identifier", action="store_true")
     a = p.parse_args(argv)
-    for name in ("steps", "instances_per_batch", "eval_every", "checkpoint_every", "d_model"):
+    for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model"):
         if getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be at least 1")
     if a.d_model % 2:
@@ -58,7 +59,7 @@ def main(argv=None) -> int:
     mcfg = ModelConfig(d_model=a.d_model, mp_layers=a.mp_layers, encoder_layers=a.encoder_layers,
                        temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier)
     tcfg = TrainConfig(learning_rate=a.lr, weight_decay=a.weight_decay, steps=a.steps,
-                       instances_per_batch=a.instances_per_batch, eval_every=a.eval_every,
+                       instances_per_batch=a.instances_per_batch, max_samples=a.max_samples, eval_every=a.eval_every,
                        checkpoint_every=a.checkpoint_every, seed=a.seed)
     res = train(tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]},
                 resume=a.resume)
