@@ -46,9 +46,11 @@ def shapely_count(instance, paths) -> int:
 
 
 def sibling_sets(instance, node_limit: int):
-    s = ConflictBasedSearch(instance, w=float("inf"), psi=DepthConflicts(), record_tree=True, time_limit=60,
-                            node_limit=node_limit)
-    r = s.solve()
+    def run():
+        return ConflictBasedSearch(instance, w=float("inf"), psi=DepthConflicts(), record_tree=True, time_limit=60,
+                                   node_limit=node_limit).solve()
+    run()  # compile the conflict kernels first: the timed run is warm
+    r = run()
     tree = r.tree
     by_parent = {}
     for n in tree.nodes:

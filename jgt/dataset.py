@@ -22,6 +22,7 @@ import tempfile
 
 import numpy as np
 
+from search.conflicts import bucket as _bucket
 from search.errors import InputError
 
 SHARD_GLOB = "inst-*.npz"
@@ -215,13 +216,6 @@ def split_indices(indices, rng_seed: int = 0, fractions=(0.7, 0.15, 0.15)) -> di
     n_va = int(round(fractions[1] * len(idx)))
     return {"train": sorted(idx[perm[:n_tr]].tolist()), "validation": sorted(idx[perm[n_tr:n_tr + n_va]].tolist()),
             "test": sorted(idx[perm[n_tr + n_va:]].tolist())}
-
-
-def _bucket(n: int, minimum: int) -> int:
-    b = minimum
-    while b < n:
-        b *= 2
-    return b
 
 
 def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:

@@ -14,15 +14,9 @@ import jax
 import numpy as np
 
 from jgt.model import GraphTransformer, make_graph, make_solutions
+from search.conflicts import bucket as _bucket
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
-
-
-def _bucket(n: int, minimum: int) -> int:
-    b = minimum
-    while b < n:
-        b *= 2
-    return b
 
 
 class LearnedHeuristic:
