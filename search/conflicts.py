@@ -488,6 +488,10 @@ class ReservationTable:
         s = self.horizon + 1
         self.V = pad_paths([paths[k] for k in others], s - 1) if others else np.zeros((0, s), np.int32)
         self.P = positions[self.V]  # [K, S, 2]
+        # per step t (index t, motion t - 1 -> t): segment midpoints and half lengths
+        prev = np.concatenate([self.P[:, :1], self.P[:, :-1]], axis=1)
+        self.mid = 0.5 * (prev + self.P)
+        self.half = 0.5 * np.linalg.norm(self.P - prev, axis=-1)
         self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others \
             else np.zeros(0)
 
@@ -507,8 +511,10 @@ class ReservationTable:
             return conflict.sum(axis=1)
         b0, b1 = self.P[:, t0], self.P[:, t1]
         pu = self.positions[u]
-        lim = self.edge_reach[u] + self.rsum + EPS
-        near = np.nonzero(point_segment_dist2(np, pu[None], b0, b1) < lim * lim)[0]
+        # |u - midpoint| - half length is a lower bound on the distance from u to the segment
+        d = self.mid[:, t1] - pu
+        lim = self.edge_reach[u] + self.rsum + EPS + self.half[:, t1]
+        near = np.nonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < lim * lim)[0]
         if len(near) == 0:
             return out
         if len(near) * len(vs) <= self.NARROW_SCALAR_MAX:
