@@ -1,9 +1,9 @@
 """The learned focal heuristic: psi = (-depth, phi) ("Graph phi") or phi alone.
 
 Graph tokens are computed once per instance (``reset``) and cached; every call scores all newly
-generated nodes of an expansion in one jitted call. Solutions are padded to buckets (agents and
-time steps to powers of two, the batch to a power of two), so a search compiles a few times at
-most, whatever the agent count and path lengths.
+generated nodes of an expansion in one jitted call. Solutions are padded to buckets (agents to a
+multiple of 4, time steps to a multiple of 16, the batch to a power of two), so a search compiles
+a few times at most: the agent count is fixed within a search and path lengths grow slowly.
 """
 
 from __future__ import annotations
@@ -17,6 +17,10 @@ from jgt.model import GraphTransformer, make_graph, make_solutions
 from search.conflicts import bucket as _bucket
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
+
+
+def _round_up(n: int, k: int) -> int:
+    return -(-n // k) * k
 
 
 class LearnedHeuristic:
@@ -53,8 +57,10 @@ class LearnedHeuristic:
 
     def phi(self, solutions) -> np.ndarray:
         """`[len(solutions)]` phi of full solutions (each a list of per-agent vertex lists)."""
-        m = _bucket(max(len(s) for s in solutions), 4)
-        t = _bucket(max(len(p) for s in solutions for p in s), 8)
+        # Attention costs the square of the token count, so pad tightly: agents to a multiple of 4
+        # (fixed within one search), time to a multiple of 16, the batch to a power of two.
+        m = _round_up(max(len(s) for s in solutions), 4)
+        t = _round_up(max(len(p) for s in solutions for p in s), 16)
         b = _bucket(len(solutions), 2)
         s = make_solutions(solutions, m, t, b)
         return np.asarray(self._score(self.params, self.tokens, s))[: len(solutions)]
