@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     rows, best = [], None
     for planner, w, label in RUNS:
         r = plan(inst, planner, w=w, time_limit=a.time_limit)
-        valid = ""
+        valid = "own check" if planner == "orca" and r.solved else ""
         if r.paths is not None:
             rep = validate(inst, r.paths)
             valid = "yes" if rep.ok else "NO"
