@@ -16,10 +16,9 @@ import argparse
 import time
 
 import jax
-import numpy as np
 import shapely
 
-from benchmarks.common import machine, table, timeit, write_json
+from benchmarks.common import machine, table, write_json
 from jgt.heuristic import LearnedHeuristic
 from jgt.model import GraphTransformer, ModelConfig, init_params
 from search.cbs import ConflictBasedSearch

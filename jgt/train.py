@@ -9,7 +9,6 @@ replicated, so XLA splits the work and sums the gradients.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 
 import jax

@@ -153,7 +153,6 @@ def _all_pairs_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair
 
 def _earliest(conflict, endpoint):
     """`[..., T]` -> earliest conflicting step (1-based; NO_CONFLICT if none) and its endpoint flag."""
-    t = conflict.shape[-1]
     idx = jnp.argmax(conflict, axis=-1)
     any_ = jnp.any(conflict, axis=-1)
     ep = jnp.take_along_axis(endpoint, idx[..., None], axis=-1)[..., 0]

@@ -6,7 +6,6 @@ import subprocess
 import sys
 
 import jax
-import numpy as np
 import pytest
 
 from jgt import heuristic as H
@@ -45,10 +44,8 @@ def test_no_recompilation_across_agent_counts_and_lengths(learned):
     inst = random_instance("maze", 12, 3, num_vertices=300)
     focal_cbs(inst.with_agents(3), w=float("inf"), psi=learned, time_limit=10)
     before = sum(H.TRACE_COUNTS.values())
-    shapes = set()
     for m in (2, 3, 4):  # 2..4 agents share the agent bucket 4
-        r = focal_cbs(inst.with_agents(m), w=float("inf"), psi=learned, time_limit=10, node_limit=30)
-        shapes.add(m)
+        focal_cbs(inst.with_agents(m), w=float("inf"), psi=learned, time_limit=10, node_limit=30)
     after = sum(H.TRACE_COUNTS.values())
     # only new time or batch buckets may compile; never one per node or per agent count
     assert after - before <= 3

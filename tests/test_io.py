@@ -9,7 +9,7 @@ import pytest
 
 from search.errors import InputError
 from search.formats import load_any, load_lmrp_yaml, load_movingai
-from search.instance import Instance, load_instance, random_instance
+from search.instance import load_instance, random_instance
 
 ROOT = __import__("os").path.dirname(__import__("os").path.dirname(__import__("os").path.abspath(__file__)))
 
