@@ -81,7 +81,7 @@ def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float,
                     if h[v] < UNREACHABLE and (v, nt) not in vertex and (u, v, nt) not in motion]
             if not succ:
                 continue
-            counts = reservations.move_conflicts(u, succ, nt).tolist()
+            counts = reservations.move_conflicts(u, succ, nt)
             bound = w * f_min
             for v, k in zip(succ, counts):
                 nid = nt * n + v

@@ -26,6 +26,7 @@ call costs a fixed dispatch overhead (``benchmarks/conflicts.py`` measures the c
 from __future__ import annotations
 
 import collections
+import math
 import dataclasses
 import functools
 from typing import Sequence
@@ -473,7 +474,7 @@ class ReservationTable:
     # Broad phase, vectorised over all other agents: the distance from u to each other agent's
     # motion segment must be below the longest edge at u plus the radius sum. Narrow phase: the
     # exact test on the survivors, in NumPy when there are many, in scalar code when few.
-    NARROW_SCALAR_MAX = 12
+    NARROW_SCALAR_MAX = 96
 
     def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
                  max_edge_length: float | np.ndarray):
@@ -487,49 +488,64 @@ class ReservationTable:
         s = self.horizon + 1
         self.V = pad_paths([paths[k] for k in others], s - 1) if others else np.zeros((0, s), np.int32)
         self.P = positions[self.V]  # [K, S, 2]
-        # per step t (index t, motion t - 1 -> t): segment midpoints and half lengths
-        prev = np.concatenate([self.P[:, :1], self.P[:, :-1]], axis=1)
-        self.mid = 0.5 * (prev + self.P)
-        self.half = 0.5 * np.linalg.norm(self.P - prev, axis=-1)
         self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others \
             else np.zeros(0)
+        # per step t (index t, motion t - 1 -> t): segment midpoints and half lengths
+        prev = np.concatenate([self.P[:, :1], self.P[:, :-1]], axis=1)
+        mid = 0.5 * (prev + self.P)
+        half = 0.5 * np.linalg.norm(self.P - prev, axis=-1) + (self.rsum[:, None] if others else 0.0) + EPS
+        # the hot loop reads Python floats: per step, (mid x, mid y, half length + radius sum)
+        self.broad = np.stack([mid[..., 0], mid[..., 1], half], axis=-1).transpose(1, 0, 2).tolist()
+        self.p_list = self.P.transpose(1, 0, 2).tolist()  # [S][K] -> [x, y]
+        self.rsum_list = self.rsum.tolist()
+        self.reach_list = self.edge_reach.tolist()
 
     def _at(self, t: int):
         return min(max(t, 0), self.horizon)
 
-    def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> np.ndarray:
-        """`[len(vs)]` number of other agents each move ``u -> vs[c]`` during step ``t`` conflicts with."""
-        out = np.zeros(len(vs), dtype=np.int64)
+    def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> list[int]:
+        """Number of other agents each move ``u -> vs[c]`` during step ``t`` conflicts with."""
+        n = len(vs)
         if len(self.others) == 0:
-            return out
+            return [0] * n
         t0, t1 = self._at(t - 1), self._at(t)
-        vs = np.asarray(vs)
         if self.model == "graph":
-            conflict, _ = motion_conflicts(np, "graph", None, None, None, None, u, vs[:, None],
+            conflict, _ = motion_conflicts(np, "graph", None, None, None, None, u, np.asarray(vs)[:, None],
                                            self.V[None, :, t0], self.V[None, :, t1], None)
-            return conflict.sum(axis=1)
-        b0, b1 = self.P[:, t0], self.P[:, t1]
-        pu = self.positions[u]
-        # |u - midpoint| - half length is a lower bound on the distance from u to the segment
-        d = self.mid[:, t1] - pu
-        lim = self.edge_reach[u] + self.rsum + EPS + self.half[:, t1]
-        near = np.nonzero(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < lim * lim)[0]
-        if len(near) == 0:
-            return out
-        if len(near) * len(vs) <= self.NARROW_SCALAR_MAX:
+            return conflict.sum(axis=1).tolist()
+        px, py = self.pos_list[u]
+        reach = self.reach_list[u]
+        # |u - midpoint| - (half length) bounds the distance from u to each other agent's segment
+        near = [k for k, (mx, my, h) in enumerate(self.broad[t1])
+                if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h)]
+        if not near:
+            return [0] * n
+        if len(near) * n <= self.NARROW_SCALAR_MAX:
             pl = self.pos_list
             a0 = pl[u]
-            for k in near.tolist():
-                q0, q1, rs = b0[k].tolist(), b1[k].tolist(), float(self.rsum[k])
-                for c, v in enumerate(vs.tolist()):
-                    out[c] += _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs)
+            out = [0] * n
+            cand = []
+            for v in vs:  # midpoint and half length of each candidate move
+                vx, vy = pl[v]
+                cand.append((0.5 * (px + vx), 0.5 * (py + vy), 0.5 * math.hypot(vx - px, vy - py), pl[v]))
+            row = self.broad[t1]
+            for k in near:
+                mx, my, hb = row[k]
+                q0, q1, rs = self.p_list[t0][k], self.p_list[t1][k], self.rsum_list[k]
+                for c, (ax, ay, ha, a1) in enumerate(cand):
+                    dx, dy = ax - mx, ay - my
+                    if dx * dx + dy * dy >= (ha + hb) * (ha + hb):
+                        continue  # the two segments' bounding disks are apart
+                    out[c] += _scalar_motion_conflict(self.model, a0, a1, q0, q1, rs)
             return out
-        a0 = pu[None, None, :]
+        near = np.asarray(near)
+        vs = np.asarray(vs)
+        a0 = self.positions[u][None, None, :]
         a1 = self.positions[vs][:, None, :]
-        conflict, _ = motion_conflicts(np, self.model, a0, a1, b0[near][None], b1[near][None],
+        conflict, _ = motion_conflicts(np, self.model, a0, a1, self.P[near, t0][None], self.P[near, t1][None],
                                        u, vs[:, None], self.V[near, t0][None], self.V[near, t1][None],
                                        self.rsum[near][None])
-        return conflict.sum(axis=1)
+        return conflict.sum(axis=1).tolist()
 
     def rest_conflicts(self, v: int, t: int) -> int:
         """Number of (agent, step) conflicts of resting at ``v`` from time ``t`` on."""

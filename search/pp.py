@@ -54,7 +54,7 @@ def reserved_astar(adj, h, start, goal, res: ReservationTable, stats: SearchStat
                     static_cache[(u, v)] = res.move_conflicts(u, [v], nt)[0] == 0
                 ok.append(static_cache[(u, v)])
         else:
-            ok = (res.move_conflicts(u, succ, nt) == 0).tolist()
+            ok = [c == 0 for c in res.move_conflicts(u, succ, nt)]
         for v, good in zip(succ, ok):
             if not good:
                 continue

@@ -153,3 +153,36 @@ def test_padding_agents_and_steps_do_not_change_results():
         longer = [np.concatenate([p, np.full(7, p[-1])]) for p in paths]
         assert det.first_conflict(paths) == det.first_conflict(longer)
         np.testing.assert_array_equal(det.table(paths).earliest, det.table(longer).earliest)
+
+
+@pytest.mark.parametrize("env,model", [("maze", "swept"), ("box", "swept"), ("box", "kinematic"), ("maze", "graph")])
+def test_reservation_table_counts_match_exhaustive_check(env, model):
+    """Broad phase + pruned narrow phase against the plain vectorised test over every agent."""
+    from search.conflicts import ReservationTable, motion_conflicts, vertex_reach
+    rng = np.random.default_rng(2)
+    inst = random_instance(env, 8, 3, num_vertices=300).with_conflict_model(model)
+    rm = inst.roadmap
+    paths = random_walks(inst, rng, 15)
+    res = ReservationTable(rm.positions, inst.radii, model, paths, 0, vertex_reach(rm))
+    others = [k for k in range(1, 8)]
+    horizon = max(len(paths[k]) for k in others) - 1
+    at = lambda p, t: p[min(t, len(p) - 1)]
+    hits = 0
+    for _ in range(300):
+        t = int(rng.integers(1, horizon + 4))
+        # candidate moves from a vertex near some other agent, so that conflicts occur
+        k0 = others[int(rng.integers(len(others)))]
+        u = int(at(paths[k0], t - 1)) if rng.random() < 0.7 else int(rng.integers(rm.num_vertices))
+        vs = list(rm.neighbors(u)) + [u]
+        got = res.move_conflicts(u, vs, t)
+        pos = rm.positions
+        for c, v in enumerate(vs):
+            want = 0
+            for k in others:
+                a, b = int(at(paths[k], t - 1)), int(at(paths[k], t))
+                conf, _ = motion_conflicts(np, model, pos[u], pos[v], pos[a], pos[b], u, v, a, b,
+                                           inst.radii[0] + inst.radii[k])
+                want += int(conf)
+            assert got[c] == want
+            hits += want
+    assert hits > 20
