@@ -477,10 +477,13 @@ class ReservationTable:
     NARROW_SCALAR_MAX = 96
 
     def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
-                 max_edge_length: float | np.ndarray):
+                 max_edge_length: float | np.ndarray, lists: tuple[list, list] | None = None):
+        """``lists``: ``(positions.tolist(), reach.tolist())`` computed once by a caller that builds
+        many tables on one roadmap (the conversion costs more than a small search)."""
         self.positions = positions
-        self.pos_list = positions.tolist()
         self.edge_reach = np.broadcast_to(np.asarray(max_edge_length, dtype=np.float64), (len(positions),))
+        self.pos_list, self.reach_list = lists if lists is not None else (positions.tolist(),
+                                                                          self.edge_reach.tolist())
         self.model = model
         others = [k for k in range(len(paths)) if k != agent and paths[k] is not None]
         self.others = np.array(others, dtype=np.int64)
@@ -498,7 +501,6 @@ class ReservationTable:
         self.broad = np.stack([mid[..., 0], mid[..., 1], half], axis=-1).transpose(1, 0, 2).tolist()
         self.p_list = self.P.transpose(1, 0, 2).tolist()  # [S][K] -> [x, y]
         self.rsum_list = self.rsum.tolist()
-        self.reach_list = self.edge_reach.tolist()
 
     def _at(self, t: int):
         return min(max(t, 0), self.horizon)

@@ -25,11 +25,12 @@ class ECBS(ConflictBasedSearch):
         rm = instance.roadmap
         self.max_edge = vertex_reach(rm)
         self._radii = np.asarray(instance.radii, dtype=np.float64)
+        self._lists = (rm.positions.tolist(), np.asarray(self.max_edge).tolist())
 
     def low_level(self, agent, table, paths):
         full = list(paths) + [None] * (self.m - len(paths))
         res = ReservationTable(self.instance.roadmap.positions, self._radii, self.instance.conflict_model, full,
-                               agent, self.max_edge)
+                               agent, self.max_edge, self._lists)
         r = focal_astar(self.adj, self.h(agent), int(self.instance.starts[agent]), int(self.instance.goals[agent]),
                         table, self.w, res, self.ll_stats)
         return None if r is None else (r[0], float(r[1]))

@@ -82,6 +82,7 @@ def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) ->
     m = instance.num_agents
     rm = instance.roadmap
     max_edge = vertex_reach(rm)
+    lists = (rm.positions.tolist(), max_edge.tolist())
     radii = np.asarray(instance.radii, dtype=np.float64)
     order = list(range(m)) if order is None else list(order)
     paths: list = [None] * m
@@ -91,7 +92,7 @@ def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) ->
     else:
         try:
             for a in order:
-                res = ReservationTable(rm.positions, radii, instance.conflict_model, paths, a, max_edge)
+                res = ReservationTable(rm.positions, radii, instance.conflict_model, paths, a, max_edge, lists)
                 h = rm.hop_distances_to(int(instance.goals[a])).tolist()
                 p = reserved_astar(rm.adjacency, h, int(instance.starts[a]), int(instance.goals[a]), res, ll,
                                    t0 + time_limit)
