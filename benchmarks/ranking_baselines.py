@@ -1,0 +1,55 @@
+"""Ranking accuracy of hand-made scores on a dataset's valid (positive, negative) pairs.
+
+    python -m benchmarks.ranking_baselines DIR [--split validation]
+
+The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
+least as deep as the negative) that each score orders strictly correctly (lower for the
+positive): -depth, conflicting pairs, cost, and a seeded random score.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from jgt.dataset import read_split
+from search.conflicts import ConflictDetector
+
+
+def accuracy(shards, score) -> tuple[float, int]:
+    good = total = 0
+    for s in shards:
+        vals = np.asarray(score(s))
+        for p in np.nonzero(s.positive)[0]:
+            for n in np.nonzero(~s.positive)[0]:
+                if s.depth[p] >= s.depth[n]:
+                    total += 1
+                    good += bool(vals[p] < vals[n])
+    return good / max(total, 1), total
+
+
+def conflicts(s):
+    det = ConflictDetector(s.positions, s.radii, s.meta.get("conflict_model", "swept"))
+    return [det.table([list(p) for p in sol]).num_conflicting_pairs for sol in s.paths]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.ranking_baselines")
+    ap.add_argument("dir")
+    ap.add_argument("--split", default="validation")
+    a = ap.parse_args(argv)
+    shards = read_split(a.dir, a.split)
+    rng = np.random.default_rng(0)
+    out = {}
+    for name, f in (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
+                    ("random", lambda s: rng.random(len(s.cost)))):
+        acc, n = accuracy(shards, f)
+        out[name] = acc
+    out["pairs"] = n
+    print(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
