@@ -18,13 +18,13 @@ from jgt.dataset import read_split
 from search.conflicts import ConflictDetector
 
 
-def accuracy(shards, score) -> tuple[float, int]:
+def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
     good = total = 0
     for s in shards:
         vals = np.asarray(score(s))
         for p in np.nonzero(s.positive)[0]:
             for n in np.nonzero(~s.positive)[0]:
-                if s.depth[p] >= s.depth[n]:
+                if s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
                     total += 1
                     good += bool(vals[p] < vals[n])
     return good / max(total, 1), total
@@ -39,13 +39,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.ranking_baselines")
     ap.add_argument("dir")
     ap.add_argument("--split", default="validation")
+    ap.add_argument("--equal-depth-pairs", action="store_true", help="sibling pairs only")
     a = ap.parse_args(argv)
     shards = read_split(a.dir, a.split)
     rng = np.random.default_rng(0)
     out = {}
     for name, f in (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
                     ("random", lambda s: rng.random(len(s.cost)))):
-        acc, n = accuracy(shards, f)
+        acc, n = accuracy(shards, f, a.equal_depth_pairs)
         out[name] = acc
     out["pairs"] = n
     print(json.dumps(out, indent=1))

@@ -32,6 +32,8 @@ def parse(argv):
     p.add_argument("--encoder-layers", type=int, default=3)
     p.add_argument("--no-temporal-encoding", action="store_true")
     p.add_argument("--no-agent-identifier", action="store_true")
+    p.add_argument("--equal-depth-pairs", action="store_true",
+                   help="train and validate on sibling pairs only (default: the paper's d+ >= d- pairs)")
     a = p.parse_args(argv)
     for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model"):
         if getattr(a, name) < 1:
@@ -60,7 +62,7 @@ def main(argv=None) -> int:
                        temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier)
     tcfg = TrainConfig(learning_rate=a.lr, weight_decay=a.weight_decay, steps=a.steps,
                        instances_per_batch=a.instances_per_batch, max_samples=a.max_samples, eval_every=a.eval_every,
-                       checkpoint_every=a.checkpoint_every, seed=a.seed)
+                       checkpoint_every=a.checkpoint_every, seed=a.seed, equal_depth_pairs=a.equal_depth_pairs)
     res = train(tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]},
                 resume=a.resume)
     print(json.dumps({"best": res["best"], "last": res["history"][-1] if res["history"] else None}))

@@ -5,17 +5,20 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 
-def contrastive_loss(phi, positive, depth, sample_mask, gamma: float = 0.1):
+def contrastive_loss(phi, positive, depth, sample_mask, gamma: float = 0.1, equal_depth: bool = False):
     """Mean of max(0, gamma + phi(+) - phi(-)) over valid pairs, and the ranking accuracy.
 
     phi, positive, depth, sample_mask: `[K, S]` (K instances, S samples each). A pair (p, n) is
     valid when both are real samples of the same instance, p is positive, n is negative and
-    depth(p) >= depth(n). With no valid pair the loss is 0 (not NaN) and the accuracy is 0.
+    depth(p) >= depth(n) (the paper's rule), or depth(p) == depth(n) with ``equal_depth`` (only
+    siblings: the ties that psi = (-depth, phi) leaves to phi). With no valid pair the loss is 0
+    (not NaN) and the accuracy is 0.
     Returns ``(loss, accuracy, num_pairs)``.
     """
     pos = positive & sample_mask
     neg = (~positive) & sample_mask
-    valid = pos[:, :, None] & neg[:, None, :] & (depth[:, :, None] >= depth[:, None, :])
+    rule = (depth[:, :, None] == depth[:, None, :]) if equal_depth else (depth[:, :, None] >= depth[:, None, :])
+    valid = pos[:, :, None] & neg[:, None, :] & rule
     diff = phi[:, :, None] - phi[:, None, :]
     hinge = jnp.maximum(0.0, gamma + diff)
     n = jnp.sum(valid)

@@ -33,6 +33,7 @@ class TrainConfig:
     eval_every: int = 100
     checkpoint_every: int = 100
     seed: int = 0
+    equal_depth_pairs: bool = False  # train on sibling pairs only (see jgt.loss)
 
     def to_json(self):
         return dataclasses.asdict(self)
@@ -58,25 +59,25 @@ def batch_phi(model: GraphTransformer, params, b) -> jnp.ndarray:
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 
-def loss_fn(params, model, b, gamma):
+def loss_fn(params, model, b, gamma, equal_depth=False):
     phi = batch_phi(model, params, b)
-    loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma)
+    loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
     return loss, (acc, n)
 
 
-def make_train_step(model: GraphTransformer, opt, gamma: float):
+def make_train_step(model: GraphTransformer, opt, gamma: float, equal_depth: bool = False):
     @jax.jit
     def step(params, opt_state, b):
-        (loss, (acc, n)), grads = jax.value_and_grad(loss_fn, has_aux=True)(params, model, b, gamma)
+        (loss, (acc, n)), grads = jax.value_and_grad(loss_fn, has_aux=True)(params, model, b, gamma, equal_depth)
         updates, opt_state = opt.update(grads, opt_state, params)
         return optax.apply_updates(params, updates), opt_state, {"loss": loss, "accuracy": acc, "pairs": n}
     return step
 
 
-def make_eval_step(model: GraphTransformer, gamma: float):
+def make_eval_step(model: GraphTransformer, gamma: float, equal_depth: bool = False):
     @jax.jit
     def ev(params, b):
-        loss, (acc, n) = loss_fn(params, model, b, gamma)
+        loss, (acc, n) = loss_fn(params, model, b, gamma, equal_depth)
         return {"loss": loss, "accuracy": acc, "pairs": n}
     return ev
 
@@ -217,8 +218,8 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
             raise InputError("--resume", "the checkpoint's model configuration differs")
         best = old.get("best", best)
     params, opt_state = replicate(params, mesh), replicate(opt_state, mesh)
-    step_fn = make_train_step(model, opt, cfg.gamma)
-    ev = make_eval_step(model, cfg.gamma)
+    step_fn = make_train_step(model, opt, cfg.gamma, cfg.equal_depth_pairs)
+    ev = make_eval_step(model, cfg.gamma, cfg.equal_depth_pairs)
     history = []
     rng = np.random.default_rng([cfg.seed, start])
     it = iter(())

@@ -167,6 +167,9 @@ def test_contrastive_loss_hand_computed():
     depth = jnp.array([[3, 1, 3, 0]])  # now (0, 2) is valid too: hinge 0.1 - 0.05 = 0.05
     loss, acc, n = contrastive_loss(phi, positive, depth, mask, gamma=0.1)
     assert int(n) == 2 and abs(float(loss) - 0.05 / 2) < 1e-7 and float(acc) == 1.0
+    # sibling pairs only: (0, 2) has equal depth 3; (0, 1) is dropped
+    loss, acc, n = contrastive_loss(phi, positive, depth, mask, gamma=0.1, equal_depth=True)
+    assert int(n) == 1 and abs(float(loss) - 0.05) < 1e-7
     none = contrastive_loss(phi, jnp.zeros_like(positive), depth, mask)
     assert float(none[0]) == 0.0 and int(none[2]) == 0 and np.isfinite(float(none[0]))
     g = jax.grad(lambda f: contrastive_loss(f, jnp.zeros_like(positive), depth, mask)[0])(phi)
