@@ -55,9 +55,9 @@ def space_time_astar(adj: list[list[int]], h: list[int], start: int, goal: int, 
             _, _, _, u, t = heapq.heappop(heap)
             expansions += 1
             if t >= latest:
-                return _trace(parent, t * n + u, n) + descend(adj, h, u)
+                return trace(t * n + u, n, parent.__getitem__) + descend(adj, h, u)
             if u == goal and table.may_finish_at(t):
-                return _trace(parent, t * n + u, n)
+                return trace(t * n + u, n, parent.__getitem__)
             if max_expansions is not None and expansions > max_expansions:
                 return None
             nt = t + 1
@@ -79,10 +79,11 @@ def space_time_astar(adj: list[list[int]], h: list[int], start: int, goal: int, 
             stats.expansions += expansions
 
 
-def _trace(parent: dict, sid: int, n: int) -> list[int]:
+def trace(sid: int, n: int, parent_of) -> list[int]:
+    """Vertices from the root state to state ``sid`` (state id = t * n + v; root's parent -1)."""
     out = []
     while sid != -1:
         out.append(sid % n)
-        sid = parent[sid]
+        sid = parent_of(sid)
     out.reverse()
     return out

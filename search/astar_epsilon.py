@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import heapq
 
-from search.astar import SearchStats, descend
+from search.astar import SearchStats, descend, trace
 from search.conflicts import ReservationTable
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
@@ -71,9 +71,9 @@ def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float,
                 for k, v in enumerate(rest):
                     extra += int(reservations.move_conflicts(prev, [v], t + k + 1)[0])
                     prev = v
-                return _trace(info, sid, n) + rest, f_min, c + extra
+                return trace(sid, n, lambda k: info[k][1]) + rest, f_min, c + extra
             if u == goal and table.may_finish_at(t):
-                return _trace(info, sid, n), f_min, c + reservations.rest_conflicts(u, t)
+                return trace(sid, n, lambda k: info[k][1]), f_min, c + reservations.rest_conflicts(u, t)
             if max_expansions is not None and expansions > max_expansions:
                 return None
             nt = t + 1
@@ -104,14 +104,5 @@ def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float,
     finally:
         if stats is not None:
             stats.expansions += expansions
-
-
-def _trace(info: dict, sid: int, n: int) -> list[int]:
-    out = []
-    while sid != -1:
-        out.append(sid % n)
-        sid = info[sid][1]
-    out.reverse()
-    return out
 
 

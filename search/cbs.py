@@ -34,7 +34,7 @@ from search.sipp import sipp
 from search.conflicts import Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
-from search.result import FAILED, INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
+from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 
 INF = math.inf
 # Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
@@ -203,7 +203,6 @@ class ConflictBasedSearch:
                 return None
             paths.append(r[0])
             lbs.append(r[1])
-            self._after_root_path(a, paths)
         t = time.perf_counter()
         table = self.detector.table(paths)
         self.stats.time_conflicts_s += time.perf_counter() - t
@@ -211,9 +210,6 @@ class ConflictBasedSearch:
         node = self._new_node(None, -1, None, None, None, None, cost, float(sum(lbs)), table, paths)
         node.root_paths, node.root_table, node.root_lbs = paths, table, lbs
         return node
-
-    def _after_root_path(self, agent, paths):
-        pass
 
     @staticmethod
     def split(c: Conflict):
@@ -362,4 +358,4 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
     return s.solve()
 
 
-__all__ = ["CTNode", "ConflictBasedSearch", "SearchTree", "cbs", "focal_cbs", "collect", "FAILED"]
+__all__ = ["CTNode", "ConflictBasedSearch", "SearchTree", "cbs", "focal_cbs", "collect"]

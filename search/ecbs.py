@@ -38,9 +38,6 @@ class ECBS(ConflictBasedSearch):
     def focal_key(self, nodes, paths_list):
         return [(n.num_conflicts, n.cost) for n in nodes]
 
-    def solve(self):
-        return super().solve()
-
 
 def ecbs(instance, w: float = 1.1, **kw):
     return ECBS(instance, w=w, **kw).solve()

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from search.astar import SearchStats
+from search.astar import SearchStats, trace
 from search.conflicts import ReservationTable, vertex_reach
 from search.result import FAILED, INFEASIBLE, SOLVED, TIMEOUT, PlanResult, Stats
 from search.roadmap import UNREACHABLE
@@ -42,7 +42,7 @@ def reserved_astar(adj, h, start, goal, res: ReservationTable, stats: SearchStat
         if stats.expansions % 1024 == 0 and time.perf_counter() > deadline:
             raise TimeoutError
         if u == goal and res.rest_conflicts(u, t) == 0:
-            return _rebuild(parent, min(t, after) * n + u, n)
+            return trace(min(t, after) * n + u, n, lambda k: parent[k][0])
         nt = t + 1
         succ = [v for v in adj[u] + [u] if h[v] < UNREACHABLE and min(nt, after) * n + v not in closed]
         if not succ:
@@ -65,15 +65,6 @@ def reserved_astar(adj, h, start, goal, res: ReservationTable, stats: SearchStat
             heapq.heappush(heap, (nt + h[v], -nt, counter, v, nt))
             counter += 1
     return None
-
-
-def _rebuild(parent, k, n):
-    out = []
-    while k != -1:
-        out.append(k % n)
-        k = parent[k][0]
-    out.reverse()
-    return out
 
 
 def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) -> PlanResult:
