@@ -7,6 +7,8 @@ Nodes come from real focal CBS searches on Maze instances with 10 and 20 agents.
 (b) the vectorised conflict count (``ConflictDetector.table``), (c) a conflict count done pair by
 pair and step by step with shapely buffers (buffer both motion segments, then intersect), as in the
 authors' implementation; and (a) as a share of the mean time to expand a node in the same search.
+For (a) it also reports the floating-point operations XLA counts per node and the rate achieved,
+which bounds what any CPU implementation of the same model can reach.
 Without ``--checkpoint`` an untrained model of the default size is timed (same cost).
 """
 
@@ -73,7 +75,8 @@ def main(argv=None):
         cfg = ModelConfig()
         h = LearnedHeuristic(GraphTransformer(cfg), init_params(cfg, jax.random.PRNGKey(0)))
     res = {"machine": machine(), "checkpoint": a.checkpoint, "learned_ms_per_node": {}, "conflict_count_ms_per_node": {},
-           "shapely_count_ms_per_node": {}, "expansion_ms": {}, "learned_share_of_expansion": {}, "nodes": {}}
+           "shapely_count_ms_per_node": {}, "expansion_ms": {}, "learned_share_of_expansion": {}, "nodes": {},
+           "learned_mflop_per_node": {}, "learned_gflop_per_s": {}}
     rows = []
     for m in (10, 20):
         inst = random_instance("maze", m, 7)
@@ -88,6 +91,7 @@ def main(argv=None):
                 h.phi(sol)
                 n += len(sol)
         learned = (time.perf_counter() - t) / n
+        flops = sum(h.flops(sol) for sol in sets) / sum(len(sol) for sol in sets)
         det = ConflictDetector.for_instance(inst)
         flat = [p for sol in sets for p in sol]
         for p in flat[:4]:
@@ -109,9 +113,11 @@ def main(argv=None):
         res["expansion_ms"][key] = 1e3 * per_node
         res["learned_share_of_expansion"][key] = learned * 2 / (per_node + learned * 2)
         res["nodes"][key] = len(flat)
-        rows.append([m, len(flat), f"{1e3 * learned:.3f}", f"{1e3 * vec:.3f}", f"{1e3 * sh:.1f}",
+        res["learned_mflop_per_node"][key] = flops / 1e6
+        res["learned_gflop_per_s"][key] = flops / learned / 1e9
+        rows.append([m, len(flat), f"{1e3 * learned:.3f}", f"{flops / 1e6:.0f}", f"{flops / learned / 1e9:.1f}", f"{1e3 * vec:.3f}", f"{1e3 * sh:.1f}",
                      f"{1e3 * per_node:.3f}", f"{100 * res['learned_share_of_expansion'][key]:.0f}%"])
-    print(table(rows, ["agents", "nodes", "learned ms/node", "vectorised count ms/node", "shapely count ms/node",
+    print(table(rows, ["agents", "nodes", "learned ms/node", "learned MFLOP/node", "GFLOP/s", "vectorised count ms/node", "shapely count ms/node",
                        "expansion ms (without psi)", "learned share of expansion"]))
     write_json(a.json, res)
 

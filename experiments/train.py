@@ -1,7 +1,7 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
     python -m experiments.train --data DIR --out CKPT_DIR [--steps N] [--resume] [--seed S]
-        [--d-model 64] [--no-temporal-encoding] [--no-agent-identifier]
+        [--d-model 64] [--no-temporal-encoding] [--no-agent-identifier] [--conflict-features]
 """
 
 from __future__ import annotations
@@ -32,6 +32,8 @@ def parse(argv):
     p.add_argument("--encoder-layers", type=int, default=3)
     p.add_argument("--no-temporal-encoding", action="store_true")
     p.add_argument("--no-agent-identifier", action="store_true")
+    p.add_argument("--conflict-features", action="store_true",
+                   help="not in the paper: tokens also carry how many agents they conflict with")
     p.add_argument("--equal-depth-pairs", action="store_true",
                    help="train and validate on sibling pairs only (default: the paper's d+ >= d- pairs)")
     a = p.parse_args(argv)
@@ -58,8 +60,12 @@ def main(argv=None) -> int:
     if a.resume and latest_step(a.out) is None:
         raise InputError("--resume", f"no checkpoint in {a.out}")
     tr, va = read_split(a.data, "train", a.seed), read_split(a.data, "validation", a.seed)
+    models = {s.meta.get("conflict_model", "swept") for s in tr + va}
+    if len(models) > 1:
+        raise InputError("--data", f"instances mix conflict models {sorted(models)}")
     mcfg = ModelConfig(d_model=a.d_model, mp_layers=a.mp_layers, encoder_layers=a.encoder_layers,
-                       temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier)
+                       temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier,
+                       conflict_features=a.conflict_features, conflict_model=models.pop() if models else "swept")
     tcfg = TrainConfig(learning_rate=a.lr, weight_decay=a.weight_decay, steps=a.steps,
                        instances_per_batch=a.instances_per_batch, max_samples=a.max_samples, eval_every=a.eval_every,
                        checkpoint_every=a.checkpoint_every, seed=a.seed, equal_depth_pairs=a.equal_depth_pairs)

@@ -22,7 +22,7 @@ import tempfile
 
 import numpy as np
 
-from search.conflicts import bucket as _bucket
+from search.conflicts import bucket as _bucket, round_up
 from search.errors import InputError
 
 SHARD_GLOB = "inst-*.npz"
@@ -230,13 +230,15 @@ def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
 
 
 def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: int = 4,
-            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 8)):
+            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 16)):
     """Yield padded numpy batches, each holding whole instances (so that every positive has its
-    negatives beside it), in a seeded random order. Shapes are rounded up to buckets.
+    negatives beside it), in a seeded random order. Shapes are rounded up to buckets: vertices,
+    edges and samples to powers of two, agents to a multiple of 4 and time steps to a multiple of
+    16 (attention costs the square of agents x steps, so those two are padded tightly).
 
     Keys and shapes (K instances, N vertices, E edges, S samples, M agents, T time steps):
     ``positions`` `[K, N, 2]`, ``vertex_mask`` `[K, N]`, ``senders``/``receivers`` `[K, E]`,
-    ``edge_mask`` `[K, E]`, ``paths`` `[K, S, M, T]` (goal-padded), ``agent_mask`` `[K, M]`,
+    ``edge_mask`` `[K, E]`, ``paths`` `[K, S, M, T]` (goal-padded), ``agent_mask``/``radii`` `[K, M]`,
     ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`."""
     order = rng.permutation(len(shards))
     for b0 in range(0, len(order), instances_per_batch):
@@ -251,12 +253,12 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
         n = _bucket(max(len(s.positions) for s in group), min_buckets[0])
         e = _bucket(max(len(s.indices) for s in group), min_buckets[1])
         sm = _bucket(max(len(p) for p in picks), min_buckets[2])
-        m = _bucket(max(s.num_agents for s in group), min_buckets[3])
-        t = _bucket(max(s.paths.shape[2] for s in group), min_buckets[4])
+        m = round_up(max(s.num_agents for s in group), min_buckets[3])
+        t = round_up(max(s.paths.shape[2] for s in group), min_buckets[4])
         out = {"positions": np.zeros((k, n, 2), np.float32), "vertex_mask": np.zeros((k, n), bool),
                "senders": np.zeros((k, e), np.int32), "receivers": np.zeros((k, e), np.int32),
                "edge_mask": np.zeros((k, e), bool), "paths": np.zeros((k, sm, m, t), np.int32),
-               "agent_mask": np.zeros((k, m), bool), "time_mask": np.zeros((k, sm, t), bool),
+               "agent_mask": np.zeros((k, m), bool), "radii": np.zeros((k, m), np.float32), "time_mask": np.zeros((k, sm, t), bool),
                "positive": np.zeros((k, sm), bool), "sample_mask": np.zeros((k, sm), bool),
                "depth": np.zeros((k, sm), np.int32)}
         for g, (s, idx) in enumerate(zip(group, picks)):
@@ -272,6 +274,7 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
             out["paths"][g, : len(idx), : s.num_agents, :tt] = p
             out["paths"][g, : len(idx), : s.num_agents, tt:] = p[:, :, -1:]
             out["agent_mask"][g, : s.num_agents] = True
+            out["radii"][g, : s.num_agents] = s.radii
             out["time_mask"][g, : len(idx), :tt] = True
             out["positive"][g, : len(idx)] = s.positive[idx]
             out["sample_mask"][g, : len(idx)] = True

@@ -14,13 +14,9 @@ import jax
 import numpy as np
 
 from jgt.model import GraphTransformer, make_graph, make_solutions
-from search.conflicts import bucket as _bucket
+from search.conflicts import bucket as _bucket, round_up
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
-
-
-def _round_up(n: int, k: int) -> int:
-    return -(-n // k) * k
 
 
 class LearnedHeuristic:
@@ -36,9 +32,9 @@ class LearnedHeuristic:
             TRACE_COUNTS["tokenize", g.positions.shape, g.senders.shape] += 1
             return model.apply(p, g, method=GraphTransformer.tokenize)
 
-        def score(p, t, s):
+        def score(p, t, s, pos):
             TRACE_COUNTS["score", s.paths.shape] += 1
-            return model.apply(p, t, s, method=GraphTransformer.score)
+            return model.apply(p, t, s, pos, method=GraphTransformer.score)
 
         self._tokenize = jax.jit(tok)
         self._score = jax.jit(score)
@@ -54,16 +50,33 @@ class LearnedHeuristic:
         rm = instance.roadmap
         g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
         self.tokens = self._tokenize(self.params, g)
+        self.positions = g.positions
+        self.radii = np.asarray(instance.radii, np.float32)
+
+    def _padded(self, solutions):
+        # Attention costs the square of the token count, so pad tightly: agents to a multiple of 4
+        # (fixed within one search), time to a multiple of 16, the batch to a power of two.
+        m = round_up(max(len(s) for s in solutions), 4)
+        t = round_up(max(len(p) for s in solutions for p in s), 16)
+        return make_solutions(solutions, m, t, _bucket(len(solutions), 2), self.radii)
 
     def phi(self, solutions) -> np.ndarray:
         """`[len(solutions)]` phi of full solutions (each a list of per-agent vertex lists)."""
-        # Attention costs the square of the token count, so pad tightly: agents to a multiple of 4
-        # (fixed within one search), time to a multiple of 16, the batch to a power of two.
-        m = _round_up(max(len(s) for s in solutions), 4)
-        t = _round_up(max(len(p) for s in solutions for p in s), 16)
-        b = _bucket(len(solutions), 2)
-        s = make_solutions(solutions, m, t, b)
-        return np.asarray(self._score(self.params, self.tokens, s))[: len(solutions)]
+        s = self._padded(solutions)
+        return np.asarray(self._score(self.params, self.tokens, s, self.positions))[: len(solutions)]
+
+    def warm(self, num_agents: int, max_steps: int) -> None:
+        """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
+        (after ``reset``), so that a timed search does not pay for compilation."""
+        for t in range(16, round_up(max_steps, 16) + 1, 16):
+            self.phi([[[0] * t] * num_agents] * 2)
+
+    def flops(self, solutions) -> float:
+        """Floating-point operations XLA counts for the call that ``phi(solutions)`` makes."""
+        s = self._padded(solutions)
+        cost = self._score.lower(self.params, self.tokens, s, self.positions).compile().cost_analysis()
+        cost = cost[0] if isinstance(cost, (list, tuple)) else cost
+        return float(cost.get("flops", float("nan")))
 
     def score(self, candidates):
         phi = self.phi([c.paths for c in candidates])

@@ -22,6 +22,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from search.conflicts import step_conflicts
+
 
 @dataclasses.dataclass(frozen=True)
 class ModelConfig:
@@ -32,6 +34,10 @@ class ModelConfig:
     ff_width: int | None = None  # default 2 * d_model
     temporal_encoding: bool = True
     agent_identifier: bool = True
+    # Not in the paper: add a learned embedding of how many other agents each token (agent i at
+    # step t) is in conflict with, computed in the model from the paths and the agents' radii.
+    conflict_features: bool = False
+    conflict_model: str = "swept"
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -65,11 +71,13 @@ class Solutions:
 
     paths: `[B, M, T]` int32 vertex ids, each path padded at its goal.
     agent_mask: `[B, M]` bool real agents.  time_mask: `[B, T]` bool real time steps.
+    radii: `[B, M]` float32 agent radii; needed only by ``ModelConfig.conflict_features``.
     """
 
     paths: chex.Array
     agent_mask: chex.Array
     time_mask: chex.Array
+    radii: chex.Array | None = None
 
 
 def make_graph(positions: np.ndarray, edges: np.ndarray, num_vertices: int | None = None,
@@ -92,12 +100,17 @@ def make_graph(positions: np.ndarray, edges: np.ndarray, num_vertices: int | Non
                  edge_features=jnp.asarray(feat), vertex_mask=jnp.asarray(vm), edge_mask=jnp.asarray(em))
 
 
-def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None = None) -> Solutions:
-    """Pad solutions (each a list of per-agent vertex lists) to `[batch, num_agents, num_steps]`."""
+def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None = None,
+                   radii=None) -> Solutions:
+    """Pad solutions (each a list of per-agent vertex lists) to `[batch, num_agents, num_steps]`;
+    ``radii`` (one per agent, the same for every solution) is optional."""
     b = batch or len(solutions)
     paths = np.zeros((b, num_agents, num_steps), np.int32)
     am = np.zeros((b, num_agents), bool)
     tm = np.zeros((b, num_steps), bool)
+    rad = np.zeros((b, num_agents), np.float32)
+    if radii is not None:
+        rad[:, : len(radii)] = np.asarray(radii, np.float32)
     for k, sol in enumerate(solutions):
         length = max(len(p) for p in sol)
         for i, p in enumerate(sol):
@@ -106,7 +119,8 @@ def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None
             paths[k, i, len(p):] = p[-1]
         am[k, : len(sol)] = True
         tm[k, :length] = True
-    return Solutions(paths=jnp.asarray(paths), agent_mask=jnp.asarray(am), time_mask=jnp.asarray(tm))
+    return Solutions(paths=jnp.asarray(paths), agent_mask=jnp.asarray(am), time_mask=jnp.asarray(tm),
+                     radii=jnp.asarray(rad))
 
 
 def temporal_encoding(t: jnp.ndarray, d: int) -> jnp.ndarray:
@@ -115,6 +129,22 @@ def temporal_encoding(t: jnp.ndarray, d: int) -> jnp.ndarray:
     freq = 1.0 / (10000.0 ** (2 * k / d))
     ang = t[..., None].astype(jnp.float32) * freq
     return jnp.stack([jnp.sin(ang), jnp.cos(ang)], axis=-1).reshape(*t.shape, d)
+
+
+def token_conflicts(positions, paths, agent_mask, radii, model: str = "swept"):
+    """`[M, T]` int32: for agent i at time t, the number of other agents it conflicts with in
+    step t (the motion t - 1 -> t; 0 at t = 0), by ``search.conflicts``' pair formulas.
+    ``positions`` `[N, 2]`, ``paths`` `[M, T]`, ``agent_mask``/``radii`` `[M]`."""
+    pos = positions[paths]
+    m = paths.shape[0]
+    pa = jnp.broadcast_to(pos[:, None], (m, m) + pos.shape[1:])
+    pb = jnp.broadcast_to(pos[None, :], (m, m) + pos.shape[1:])
+    va = jnp.broadcast_to(paths[:, None], (m, m, paths.shape[1]))
+    vb = jnp.broadcast_to(paths[None, :], (m, m, paths.shape[1]))
+    conflict, _ = step_conflicts(jnp, model, pa, pb, va, vb, radii[:, None] + radii[None, :])
+    pair = agent_mask[:, None] & agent_mask[None, :] & ~jnp.eye(m, dtype=bool)
+    count = jnp.sum(conflict & pair[..., None], axis=1).astype(jnp.int32)  # [M, T - 1]
+    return jnp.concatenate([jnp.zeros((m, 1), jnp.int32), count], axis=1)
 
 
 class MLP(nn.Module):
@@ -150,13 +180,22 @@ class GraphTokenizer(nn.Module):
 
 
 class EncoderLayer(nn.Module):
+    """Pre-norm Transformer encoder layer. ``x``: `[L, W]`; ``keep``: `[L]` bool real tokens.
+    With ``first_only`` only token 0 (the global token) is updated and returned (`[1, W]`): the
+    last layer's other outputs are never read, so their queries and feed-forward are skipped."""
+
     heads: int
     ff_width: int
+    first_only: bool = False
 
     @nn.compact
-    def __call__(self, x, mask):
+    def __call__(self, x, keep):
         h = nn.LayerNorm()(x)
-        h = nn.MultiHeadDotProductAttention(num_heads=self.heads)(h, h, mask=mask)
+        if self.first_only:
+            x, q, mask = x[:1], h[:1], keep[None, None, :]
+        else:
+            q, mask = h, (keep[:, None] & keep[None, :])[None]
+        h = nn.MultiHeadDotProductAttention(num_heads=self.heads)(q, h, h, mask=mask)
         x = x + h
         h = nn.LayerNorm()(x)
         h = MLP((self.ff_width, x.shape[-1]))(h)
@@ -167,9 +206,10 @@ class Aggregator(nn.Module):
     """Stage 2 for one solution: vertex tokens `[N, D]`, paths `[M, T]` -> phi (scalar)."""
 
     config: ModelConfig
+    first_only: bool = True  # False computes every last-layer output (the same phi; for tests)
 
     @nn.compact
-    def __call__(self, tokens, paths, agent_mask, time_mask):
+    def __call__(self, tokens, positions, paths, agent_mask, time_mask, radii):
         c = self.config
         d = c.d_model
         m, t = paths.shape
@@ -177,6 +217,9 @@ class Aggregator(nn.Module):
         if c.temporal_encoding:
             rho = rho + temporal_encoding(jnp.arange(t), d)[None]
         valid = agent_mask[:, None] & time_mask[None, :]  # [M, T]
+        if c.conflict_features:
+            count = token_conflicts(positions, paths, agent_mask, radii, c.conflict_model)
+            rho = rho + nn.Embed(4, d, name="f_c")(jnp.minimum(count, 3))
         if c.agent_identifier:
             tau = jnp.max(jnp.where(valid[..., None], rho, -jnp.inf), axis=1)  # [M, D]
             # rows with no real token (padded agents or padded samples) get 0, never -inf: the
@@ -188,10 +231,10 @@ class Aggregator(nn.Module):
         glob = self.param("global_token", nn.initializers.normal(0.02), (1, width))
         seq = jnp.concatenate([glob, seq], axis=0)
         keep = jnp.concatenate([jnp.ones((1,), bool), valid.reshape(-1)])
-        mask = (keep[:, None] & keep[None, :])[None]  # [heads=1 broadcast, L, L]
         ff = c.ff_width or 2 * d
         for k in range(c.encoder_layers):
-            seq = EncoderLayer(c.heads, ff, name=f"encoder_{k}")(seq, mask)
+            last = k == c.encoder_layers - 1
+            seq = EncoderLayer(c.heads, ff, first_only=last and self.first_only, name=f"encoder_{k}")(seq, keep)
         out = nn.LayerNorm()(seq[0])
         return MLP((d, 1), name="head")(out)[0]
 
@@ -200,19 +243,27 @@ class GraphTransformer(nn.Module):
     """phi for a batch of solutions on one graph: `[B]`."""
 
     config: ModelConfig
+    first_only: bool = True
 
     def setup(self):
         self.tokenizer = GraphTokenizer(self.config)
-        self.aggregator = Aggregator(self.config)
+        self.aggregator = Aggregator(self.config, self.first_only)
 
     def __call__(self, g: Graph, s: Solutions):
-        return self.score(self.tokenize(g), s)
+        return self.score(self.tokenize(g), s, g.positions)
 
     def tokenize(self, g: Graph):
         return self.tokenizer(g)
 
-    def score(self, tokens, s: Solutions):
-        return jax.vmap(self.aggregator, in_axes=(None, 0, 0, 0))(tokens, s.paths, s.agent_mask, s.time_mask)
+    def score(self, tokens, s: Solutions, positions=None):
+        """`[B]` phi from cached vertex tokens; ``positions`` `[N, 2]` only for conflict features."""
+        radii = s.radii if s.radii is not None else jnp.zeros(s.agent_mask.shape, jnp.float32)
+        if positions is None:
+            if self.config.conflict_features:
+                raise ValueError("conflict_features needs the vertex positions")
+            positions = jnp.zeros((tokens.shape[0], 2), jnp.float32)
+        return jax.vmap(self.aggregator, in_axes=(None, None, 0, 0, 0, 0))(
+            tokens, positions, s.paths, s.agent_mask, s.time_mask, radii)
 
 
 def init_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):

@@ -55,7 +55,8 @@ def batch_phi(model: GraphTransformer, params, b) -> jnp.ndarray:
     """`[K, S]` phi of every sample of a loader batch (numpy or jax arrays)."""
     g = _graph(b)
     am = jnp.broadcast_to(b["agent_mask"][:, None, :], b["paths"].shape[:3])
-    s = Solutions(paths=b["paths"], agent_mask=am, time_mask=b["time_mask"])
+    radii = jnp.broadcast_to(jnp.asarray(b["radii"])[:, None, :], b["paths"].shape[:3])
+    s = Solutions(paths=b["paths"], agent_mask=am, time_mask=b["time_mask"], radii=radii)
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 

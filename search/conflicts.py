@@ -53,6 +53,11 @@ def bucket(n: int, minimum: int) -> int:
     return b
 
 
+def round_up(n: int, k: int) -> int:
+    """Smallest positive multiple of ``k`` that is >= ``n`` (a tighter bucket than ``bucket``)."""
+    return max(k, -(-n // k) * k)
+
+
 # ---------------------------------------------------------------------------------------
 # Geometry primitives, written once for both array modules (``xp`` is numpy or jax.numpy).
 # ---------------------------------------------------------------------------------------

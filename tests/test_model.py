@@ -174,3 +174,48 @@ def test_contrastive_loss_hand_computed():
     assert float(none[0]) == 0.0 and int(none[2]) == 0 and np.isfinite(float(none[0]))
     g = jax.grad(lambda f: contrastive_loss(f, jnp.zeros_like(positive), depth, mask)[0])(phi)
     assert np.isfinite(np.asarray(g)).all()
+
+
+def test_last_layer_global_token_only_is_exact(setup):
+    inst, params, paths = setup
+    g = make_graph(inst.roadmap.positions, inst.roadmap.edges)
+    s = make_solutions([paths, paths[::-1]], 6, 16)
+    fast = GraphTransformer(CFG).apply(params, g, s)
+    full = GraphTransformer(CFG, first_only=False).apply(params, g, s)
+    np.testing.assert_allclose(np.asarray(fast), np.asarray(full), rtol=1e-5, atol=1e-6)
+
+
+def test_token_conflicts_match_the_validator():
+    import dataclasses
+    from jgt.model import token_conflicts
+    from search.validate import validate
+    inst = random_instance("box", 6, 2, num_vertices=300)
+    paths = random_walks(inst, np.random.default_rng(5), 12)
+    inst = dataclasses.replace(inst, goals=np.array([p[-1] for p in paths]))
+    t = max(len(p) for p in paths)
+    s = make_solutions([paths], 8, t, radii=inst.radii)
+    got = np.asarray(token_conflicts(jnp.asarray(inst.roadmap.positions, jnp.float32), s.paths[0],
+                                     s.agent_mask[0], s.radii[0], inst.conflict_model))
+    want = np.zeros((8, t), int)
+    report = validate(inst, paths, max_errors=10**6)
+    for step, i, j in report.inter_agent:
+        want[i, step] += 1
+        want[j, step] += 1
+    assert report.inter_agent, "the fixture should have conflicts"
+    np.testing.assert_array_equal(got, want)
+
+
+def test_conflict_features_invariant_and_sensitive(setup):
+    inst, _, paths = setup
+    cfg = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1, conflict_features=True)
+    params = init_params(cfg, jax.random.PRNGKey(2))
+    pos, e = inst.roadmap.positions, inst.roadmap.edges
+    g = make_graph(pos, e)
+    model = GraphTransformer(cfg)
+    perm = [paths[k] for k in (2, 0, 3, 1)]
+    radii = inst.radii
+    a, b = np.asarray(model.apply(params, g, make_solutions([paths, perm], 4, 16, radii=radii)))
+    assert abs(a - b) < 1e-5
+    # the same paths with agents so large that every pair conflicts: the features change phi
+    c = np.asarray(model.apply(params, g, make_solutions([paths], 4, 16, radii=np.full(4, 5.0))))[0]
+    assert abs(a - c) > 1e-6

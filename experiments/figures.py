@@ -1,0 +1,164 @@
+"""Summaries and figures of a sweep written by ``experiments.sweep``.
+
+    python -m experiments.figures OUT [--runtime-agents M] [--limits 25 50 ...]
+
+Writes ``OUT/summary.json`` and three PNGs into OUT:
+- ``overall.png``: success rate, mean computation time (unsolved runs count with the time they
+  used, as in the paper) and mean flowtime against the number of agents (the paper's Fig. 4;
+  ablations (a) and (b) are the same figure over their planner specs). Flowtime is averaged over
+  the instances that CBS also solved when CBS is in the sweep (the paper's rule), else over each
+  planner's own solved instances.
+- ``runtime.png``: success rate against the runtime limit for one agent count (ablation (c)). A
+  search stopped at limit L behaves exactly as the first L seconds of a longer one, so the curve
+  is read off one sweep at the largest limit: solved with time <= L.
+- ``profile.png``: mean time per instance in the low level, conflict detection, the focal
+  heuristic and the rest (ablation (d)).
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+
+import numpy as np
+
+from experiments.cli import Parser, main_guard
+from search.errors import InputError
+
+PARTS = ("time_low_level_s", "time_conflicts_s", "time_heuristic_s", "time_other_s")
+
+
+def load_runs(out: str) -> tuple[dict, list[dict]]:
+    cfg_path = os.path.join(out, "sweep.json")
+    if not os.path.exists(cfg_path):
+        raise InputError("OUT", f"{out}: no sweep.json (not a sweep directory)")
+    with open(cfg_path) as f:
+        cfg = json.load(f)
+    runs = []
+    for path in sorted(glob.glob(os.path.join(out, "runs", "*", "*.json"))):
+        try:
+            with open(path) as f:
+                runs.append(json.load(f))
+        except (OSError, ValueError) as exc:
+            raise InputError("OUT", f"{path}: unreadable run ({exc})") from None
+    return cfg, runs
+
+
+def summarize(out: str, limits=None) -> dict:
+    cfg, runs = load_runs(out)
+    specs = [s for s in cfg["planners"] if any(r["spec"] == s for r in runs)]
+    agents = sorted({r["agents"] for r in runs})
+    by = {(r["spec"], r["agents"], r["k"]): r for r in runs}
+    cbs_solved = {(m, k) for (s, m, k), r in by.items() if s == "cbs" and r["status"] == "solved"}
+    have_cbs = "cbs" in specs
+    limit = cfg["time_limit"]
+    limits = sorted(limits or [limit * f for f in (1 / 12, 1 / 6, 1 / 4, 1 / 3, 1 / 2, 2 / 3, 5 / 6, 1)])
+    table = {}
+    for s in specs:
+        rows = {}
+        for m in agents:
+            rs = [r for (ss, mm, _), r in by.items() if ss == s and mm == m]
+            if not rs:
+                continue
+            solved = [r for r in rs if r["status"] == "solved"]
+            flow = [r["flowtime"] for r in solved if not have_cbs or (m, r["k"]) in cbs_solved]
+            rows[str(m)] = {
+                "runs": len(rs), "solved": len(solved), "success_rate": len(solved) / len(rs),
+                "mean_time_s": float(np.mean([min(r["time_s"], limit) for r in rs])),
+                "mean_flowtime": float(np.mean(flow)) if flow else None, "flowtime_instances": len(flow),
+                "invalid": sum(r["status"] == "invalid" for r in rs),
+                "success_by_limit": {f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs)
+                                     for L in limits},
+                "profile_s": {p: float(np.mean([r["stats"].get(p, 0.0) for r in rs])) for p in PARTS},
+            }
+        table[s] = rows
+    return {"config": cfg, "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
+            "limits": limits, "table": table}
+
+
+def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    table = summary["table"]
+    written = []
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for s, rows in table.items():
+        ms = sorted(int(m) for m in rows)
+        axes[0].plot(ms, [rows[str(m)]["success_rate"] for m in ms], marker="o", label=s)
+        axes[1].plot(ms, [rows[str(m)]["mean_time_s"] for m in ms], marker="o", label=s)
+        fl = [(m, rows[str(m)]["mean_flowtime"]) for m in ms if rows[str(m)]["mean_flowtime"] is not None]
+        if fl:
+            axes[2].plot(*zip(*fl), marker="o", label=s)
+    for ax, title in zip(axes, ("success rate", "computation time (s)", f"flowtime ({summary['flowtime_rule']})")):
+        ax.set_xlabel("agents")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{summary['config']['env']}, limit {summary['config']['time_limit']:g} s")
+    fig.tight_layout()
+    path = os.path.join(out, "overall.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+
+    all_m = sorted({int(m) for rows in table.values() for m in rows})
+    m = runtime_agents if runtime_agents is not None else (all_m[-1] if all_m else None)
+    if m is not None and any(str(m) in rows for rows in table.values()):
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        for s, rows in table.items():
+            if str(m) in rows:
+                curve = rows[str(m)]["success_by_limit"]
+                ax.plot([float(k) for k in curve], list(curve.values()), marker="o", label=s)
+        ax.set_xlabel("runtime limit (s)")
+        ax.set_ylabel("success rate")
+        ax.set_title(f"{m} agents")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = os.path.join(out, "runtime.png")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    specs = list(table)
+    bottom = np.zeros(len(specs))
+    for part in PARTS:
+        vals = np.array([np.mean([r["profile_s"][part] for r in table[s].values()]) for s in specs])
+        ax.bar(specs, vals, bottom=bottom, label=part[5:-2].replace("_", " "))
+        bottom += vals
+    ax.set_ylabel("mean time per instance (s)")
+    ax.legend(fontsize=7)
+    ax.tick_params(axis="x", labelrotation=30, labelsize=7)
+    fig.tight_layout()
+    path = os.path.join(out, "profile.png")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    written.append(path)
+    return written
+
+
+@main_guard
+def main(argv=None) -> int:
+    from search.instance import write_json_atomic
+    p = Parser(prog="python -m experiments.figures", description=__doc__.splitlines()[0])
+    p.add_argument("out")
+    p.add_argument("--runtime-agents", type=int)
+    p.add_argument("--limits", type=float, nargs="+")
+    a = p.parse_args(argv)
+    summary = summarize(a.out, a.limits)
+    if not summary["table"]:
+        raise InputError("OUT", f"{a.out}: the sweep has no finished runs yet")
+    write_json_atomic(os.path.join(a.out, "summary.json"), summary)
+    for path in plot(summary, a.out, a.runtime_agents):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

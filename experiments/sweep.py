@@ -1,0 +1,209 @@
+"""Run planners over test instances and agent counts: the data behind the paper's figures.
+
+    python -m experiments.sweep --env maze --agents 2 4 6 8 10 --instances 100 \\
+        --planners cbs ecbs@1.1 gt@1.1 gt@inf orca --checkpoint maze=DIR \\
+        --time-limit 300 --out OUT [--workers 2 | --scheduler tcp://HOST:8786] [--resume]
+
+A planner spec is ``NAME[:MODEL][@W]``: NAME is one of cbs, ecbs, pp, orca, gt (focal CBS with
+psi = (-depth, phi)), gt-phi (psi = phi, ablation (a)), or a hand-made focal heuristic
+(depth-conflicts, depth-random, conflicts); MODEL names a ``--checkpoint NAME=DIR`` (needed when
+several are given, ablation (b)); W is the suboptimality bound (a number or inf).
+
+Each run is one JSON file ``OUT/runs/SPEC/AGENTS-K.json`` written atomically, so an interrupted
+sweep continues with ``--resume``. Test instances come from seeds derived from ``--seed``, the
+agent count and the index k, apart from the training data's seeds. Every solution is checked
+by the independent validator. ``python -m experiments.figures`` turns OUT into the figures.
+
+Learned heuristics are compiled for the run's padded shapes before the clock starts (a model
+serving many searches compiles once); tokenising the roadmap is timed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+from experiments.cli import Parser, main_guard
+from search.errors import InputError
+from search.heuristics import HEURISTICS
+
+BASE = ("cbs", "ecbs", "pp", "orca", "gt", "gt-phi")
+
+
+def parse_spec(spec: str, checkpoints: dict) -> dict:
+    """``NAME[:MODEL][@W]`` -> {"spec", "name", "model", "w"}; InputError for a bad spec."""
+    body, _, w_txt = spec.partition("@")
+    name, _, model = body.partition(":")
+    if name not in BASE and name not in HEURISTICS:
+        raise InputError("--planners", f"unknown planner {name!r} in {spec!r}; choose from "
+                                       f"{sorted(set(BASE) | set(HEURISTICS))}")
+    w = None
+    if w_txt:
+        try:
+            w = math.inf if w_txt.lower() in ("inf", "infinity") else float(w_txt)
+        except ValueError:
+            raise InputError("--planners", f"bad bound in {spec!r}") from None
+        if not w >= 1:
+            raise InputError("--planners", f"bound must be >= 1 in {spec!r}")
+        if name in ("cbs", "pp", "orca"):
+            raise InputError("--planners", f"{name} takes no bound ({spec!r})")
+    learned = name in ("gt", "gt-phi")
+    if learned:
+        if not checkpoints:
+            raise InputError("--checkpoint", f"{spec!r} needs --checkpoint [NAME=]DIR")
+        if not model:
+            if len(checkpoints) > 1:
+                raise InputError("--planners", f"{spec!r}: say which model (gt:NAME), several are given")
+            model = next(iter(checkpoints))
+        if model not in checkpoints:
+            raise InputError("--planners", f"{spec!r}: no --checkpoint named {model!r}")
+    elif model:
+        raise InputError("--planners", f"{spec!r}: only gt and gt-phi take a model")
+    return {"spec": spec, "name": name, "model": model or None, "w": w}
+
+
+def instance_seed(seed: int, agents: int, k: int) -> int:
+    # "test" in the entropy keeps these apart from experiments.generate_data's seeds
+    return int(np.random.SeedSequence([seed, agents, k, 0x7E57]).generate_state(1)[0])
+
+
+_MODELS: dict = {}
+
+
+def _learned(directory: str, psi: str):
+    from jgt.heuristic import LearnedHeuristic
+    key = (directory, psi)
+    if key not in _MODELS:
+        _MODELS[key] = LearnedHeuristic.from_checkpoint(directory, psi)
+    return _MODELS[key]
+
+
+def run_one(task: dict) -> dict:
+    """Solve one instance with one planner; returns the record written for it."""
+    from search.instance import random_instance
+    from search.planners import plan
+    from search.validate import validate
+
+    p = task["planner"]
+    inst = random_instance(task["env"], task["agents"], task["instance_seed"], task["vertices"])
+    w = p["w"]
+    kw = dict(time_limit=task["time_limit"], seed=task["instance_seed"] % 2**31)
+    if p["name"] in ("gt", "gt-phi"):
+        h = _learned(task["checkpoints"][p["model"]], "depth-phi" if p["name"] == "gt" else "phi")
+        h.reset(inst)
+        h.warm(inst.num_agents, task["warm_steps"])
+        res = plan(inst, "focal", w=w, heuristic=h, **kw)
+    elif p["name"] in HEURISTICS:
+        res = plan(inst, "focal", w=w, heuristic=p["name"], **kw)
+    else:
+        res = plan(inst, p["name"], w=w, **kw)
+    rec = {"spec": p["spec"], "agents": task["agents"], "k": task["k"], "instance_seed": task["instance_seed"],
+           "status": res.status, "time_s": res.stats.time_s, "flowtime": res.flowtime, "makespan": res.makespan,
+           "w": None if res.w is None else ("inf" if res.w == math.inf else res.w), "stats": res.stats.to_json()}
+    if res.paths is not None:
+        rep = validate(inst, res.paths)
+        if not rep.ok or rep.flowtime != res.flowtime:
+            rec["status"] = "invalid"
+            rec["error"] = rep.errors[:1]
+    from search.instance import write_json_atomic
+    write_json_atomic(task["path"], rec)
+    return rec
+
+
+def spec_dir(spec: str) -> str:
+    return spec.replace("@", "_at_").replace(":", "_")
+
+
+def parse(argv):
+    p = Parser(prog="python -m experiments.sweep", description=__doc__.splitlines()[0])
+    p.add_argument("--env", choices=["maze", "box"], required=True)
+    p.add_argument("--agents", type=int, nargs="+", required=True)
+    p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
+    p.add_argument("--planners", nargs="+", required=True, metavar="SPEC")
+    p.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
+    p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument("--vertices", type=int, default=1000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=1)
+    g.add_argument("--scheduler")
+    p.add_argument("--quiet", action="store_true")
+    a = p.parse_args(argv)
+    if a.instances < 1 or a.time_limit <= 0 or a.workers < 1 or min(a.agents) < 1:
+        p.error("--instances, --time-limit, --workers and --agents must be positive")
+    return a
+
+
+def checkpoints_from(args: list[str]) -> dict:
+    out = {}
+    for item in args:
+        name, sep, directory = item.partition("=")
+        if not sep:
+            name, directory = "model", item
+        if not os.path.isdir(directory):
+            raise InputError("--checkpoint", f"{directory}: no such checkpoint directory")
+        out[name] = os.path.abspath(directory)
+    return out
+
+
+@main_guard
+def main(argv=None) -> int:
+    from experiments.runner import map_tasks
+    from search.instance import write_json_atomic
+
+    a = parse(argv)
+    ckpts = checkpoints_from(a.checkpoint)
+    planners = [parse_spec(s, ckpts) for s in a.planners]
+    if len({p["spec"] for p in planners}) != len(planners):
+        raise InputError("--planners", "a spec is repeated")
+    for p in planners:  # load each model once here: a missing or corrupt checkpoint fails now
+        if p["model"]:
+            _learned(ckpts[p["model"]], "depth-phi")
+    config = {"env": a.env, "agents": a.agents, "instances": a.instances, "planners": a.planners,
+              "checkpoints": ckpts, "time_limit": a.time_limit, "vertices": a.vertices, "seed": a.seed}
+    cfg_path = os.path.join(a.out, "sweep.json")
+    if os.path.isdir(a.out) and os.listdir(a.out):
+        if not a.resume:
+            raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
+        if not os.path.exists(cfg_path):
+            raise InputError("--resume", f"{a.out} holds no sweep.json")
+        with open(cfg_path) as f:
+            old = json.load(f)
+        if {k: old.get(k) for k in ("env", "time_limit", "vertices", "seed")} != \
+                {k: config[k] for k in ("env", "time_limit", "vertices", "seed")}:
+            raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")
+    os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
+    write_json_atomic(cfg_path, config)
+    tasks = []
+    for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
+        for m in a.agents:
+            for p in planners:
+                path = os.path.join(a.out, "runs", spec_dir(p["spec"]), f"{m}-{k}.json")
+                if os.path.exists(path):
+                    continue
+                os.makedirs(os.path.dirname(path), exist_ok=True)
+                tasks.append({"planner": p, "env": a.env, "agents": m, "k": k, "instance_seed": instance_seed(a.seed, m, k),
+                              "vertices": a.vertices, "time_limit": a.time_limit, "checkpoints": ckpts,
+                              "warm_steps": a.warm_steps, "path": path})
+    bad = 0
+    for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
+        bad += rec["status"] == "invalid"
+    from experiments.figures import summarize
+    summary = summarize(a.out)
+    write_json_atomic(os.path.join(a.out, "summary.json"), summary)
+    print(json.dumps(summary["table"], indent=1))
+    if bad:
+        print(f"error: {bad} runs returned solutions the validator rejects", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

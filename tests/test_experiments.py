@@ -1,0 +1,92 @@
+"""Sweeps and figures: records, resume, optimality across planners, summaries, bad input."""
+
+import json
+import os
+
+import pytest
+
+from experiments import figures, sweep
+from jgt.model import ModelConfig
+
+CFG = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    from jgt.synthetic import synthetic_shards
+    from jgt.train import TrainConfig, train
+    ck = tmp_path_factory.mktemp("ck") / "model"
+    train(synthetic_shards(4, 0), synthetic_shards(2, 1), str(ck), CFG,
+          TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
+    return str(ck)
+
+
+def _args(out, ck, *extra):
+    return ["--env", "maze", "--agents", "2", "3", "--instances", "2", "--vertices", "200", "--time-limit", "10",
+            "--planners", "cbs", "ecbs@1.1", "depth-random@inf", "gt@1.05", "--checkpoint", ck,
+            "--warm-steps", "32", "--out", str(out), "--quiet", *extra]
+
+
+def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
+    out = tmp_path / "sweep"
+    assert sweep.main(_args(out, checkpoint)) == 0
+    runs = {(r["spec"], r["agents"], r["k"]): r for r in figures.load_runs(str(out))[1]}
+    assert len(runs) == 4 * 2 * 2
+    for (spec, m, k), r in runs.items():
+        ref = runs[("cbs", m, k)]
+        assert r["status"] in ("solved", "timeout")
+        if r["status"] == "solved" and ref["status"] == "solved":
+            assert r["flowtime"] >= ref["flowtime"]  # CBS is optimal
+            if spec == "ecbs@1.1":
+                assert r["flowtime"] <= 1.1 * ref["flowtime"]
+            if spec == "gt@1.05":
+                assert r["flowtime"] <= 1.05 * ref["flowtime"]
+    s = json.loads((out / "summary.json").read_text())
+    for spec, rows in s["table"].items():
+        for m, row in rows.items():
+            rs = [r for (sp, mm, _), r in runs.items() if sp == spec and mm == int(m)]
+            assert row["success_rate"] == sum(r["status"] == "solved" for r in rs) / len(rs)
+            curve = list(row["success_by_limit"].values())
+            assert curve == sorted(curve) and curve[-1] == row["success_rate"]
+    # an interrupted sweep: one run lost; --resume redoes only that one
+    victim = out / "runs" / "ecbs_at_1.1" / "3-1.json"
+    before = json.loads(victim.read_text())
+    victim.unlink()
+    kept = (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns
+    assert sweep.main(_args(out, checkpoint, "--resume")) == 0
+    again = json.loads(victim.read_text())
+    assert (again["status"], again["flowtime"], again["instance_seed"]) == \
+        (before["status"], before["flowtime"], before["instance_seed"])
+    assert (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns == kept
+    assert figures.main([str(out)]) == 0
+    for name in ("overall.png", "runtime.png", "profile.png"):
+        assert (out / name).stat().st_size > 1000
+
+
+@pytest.mark.parametrize("change, needle", [
+    (["--planners", "nosuch"], "unknown planner"),
+    (["--planners", "cbs@1.1"], "takes no bound"),
+    (["--planners", "gt:other@inf"], "no --checkpoint named"),
+    (["--planners", "ecbs@0.5"], "bound"),
+])
+def test_sweep_bad_specs_exit_2(tmp_path, checkpoint, change, needle, capsys):
+    args = _args(tmp_path / "o", checkpoint)
+    i = args.index("--planners")
+    args = args[:i] + change + args[i + 5:]
+    assert sweep.main(args) == 2
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_sweep_refuses_a_non_empty_directory_and_bad_checkpoints(tmp_path, checkpoint, capsys):
+    out = tmp_path / "full"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert sweep.main(_args(out, checkpoint)) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "keep.txt").read_text() == "mine"
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    assert sweep.main(_args(tmp_path / "o2", str(bad))) == 2
+    assert "checkpoint" in capsys.readouterr().err
+    assert figures.main([str(tmp_path)]) == 2
