@@ -4,7 +4,8 @@
 
 The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
 least as deep as the negative) that each score orders strictly correctly (lower for the
-positive): -depth, conflicting pairs, cost, and a seeded random score.
+positive): -depth, conflicting pairs, cost, cost then conflicting pairs, a seeded random score,
+and with ``--checkpoint`` a trained phi.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import json
 
 import numpy as np
 
-from jgt.dataset import read_split
+from jgt.dataset import read_split, unpad_solution
 from search.conflicts import ConflictDetector
 
 
@@ -35,17 +36,34 @@ def conflicts(s):
     return [det.table([list(p) for p in sol]).num_conflicting_pairs for sol in s.paths]
 
 
+def learned(checkpoint):
+    from jgt.heuristic import LearnedHeuristic
+    h = LearnedHeuristic.from_checkpoint(checkpoint)
+
+    def score(s):
+        src = np.repeat(np.arange(len(s.positions)), np.diff(s.indptr))
+        h.set_roadmap(s.positions, np.stack([src, s.indices], 1), s.radii)
+        sols = [unpad_solution(sol) for sol in s.paths]
+        return np.concatenate([h.phi(sols[k:k + 8]) for k in range(0, len(sols), 8)])
+    return score
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.ranking_baselines")
     ap.add_argument("dir")
     ap.add_argument("--split", default="validation")
     ap.add_argument("--equal-depth-pairs", action="store_true", help="sibling pairs only")
+    ap.add_argument("--checkpoint", help="also score with a trained model (a directory or a shipped name)")
     a = ap.parse_args(argv)
     shards = read_split(a.dir, a.split)
     rng = np.random.default_rng(0)
     out = {}
-    for name, f in (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
-                    ("random", lambda s: rng.random(len(s.cost)))):
+    scores = (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
+              ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
+              ("random", lambda s: rng.random(len(s.cost))))
+    if a.checkpoint:
+        scores += (("learned phi", learned(a.checkpoint)),)
+    for name, f in scores:
         acc, n = accuracy(shards, f, a.equal_depth_pairs)
         out[name] = acc
     out["pairs"] = n

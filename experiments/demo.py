@@ -1,6 +1,9 @@
 """The README's main command: every planner on the default Maze instance, side by side.
 
     python -m experiments.demo [--env maze] [--agents 8] [--seed 0] [--time-limit 20] [--png demo.png]
+
+Where a shipped model exists for the environment (``jgt.pretrained``), focal CBS with the learned
+psi = (-depth, phi) runs too; its jitted scorer is compiled before the clock starts.
 """
 
 from __future__ import annotations
@@ -32,9 +35,17 @@ def main(argv=None) -> int:
     inst = random_instance(a.env, a.agents, a.seed)
     print(f"{a.env} seed {a.seed}: {a.agents} agents, {inst.roadmap.num_vertices} vertices, "
           f"{inst.roadmap.num_edges} directed edges, radius {inst.radius:.4f}, time limit {a.time_limit:g} s\n")
+    runs = [(planner, w, label, None) for planner, w, label in RUNS]
+    from jgt.pretrained import names
+    if a.env in names():
+        from jgt.heuristic import LearnedHeuristic
+        h = LearnedHeuristic.from_checkpoint(a.env)
+        h.reset(inst)
+        h.warm(inst.num_agents, 96)
+        runs[3:3] = [("focal", w, f"focal CBS, learned psi = (-depth, phi), w = {w:g}", h) for w in (math.inf, 1.1)]
     rows, best = [], None
-    for planner, w, label in RUNS:
-        r = plan(inst, planner, w=w, time_limit=a.time_limit)
+    for planner, w, label, psi in runs:
+        r = plan(inst, planner, w=w, time_limit=a.time_limit, **({"heuristic": psi} if psi else {}))
         valid = "own check" if planner == "orca" and r.solved else ""
         if r.paths is not None:
             rep = validate(inst, r.paths)

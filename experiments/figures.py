@@ -68,6 +68,7 @@ def summarize(out: str, limits=None) -> dict:
                 "runs": len(rs), "solved": len(solved), "success_rate": len(solved) / len(rs),
                 "mean_time_s": float(np.mean([min(r["time_s"], limit) for r in rs])),
                 "mean_flowtime": float(np.mean(flow)) if flow else None, "flowtime_instances": len(flow),
+                "mean_nodes_expanded": float(np.mean([r["stats"]["nodes_expanded"] for r in rs])),
                 "invalid": sum(r["status"] == "invalid" for r in rs),
                 "success_by_limit": {f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs)
                                      for L in limits},
@@ -143,6 +144,18 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
     return written
 
 
+def markdown(summary: dict) -> str:
+    """The summary as a Markdown table: one row per planner spec and agent count."""
+    lines = ["| planner | agents | runs | success | mean time s | mean flowtime | mean nodes expanded |",
+             "|---|---|---|---|---|---|---|"]
+    for s, rows in summary["table"].items():
+        for m, r in sorted(rows.items(), key=lambda kv: int(kv[0])):
+            flow = "-" if r["mean_flowtime"] is None else f"{r['mean_flowtime']:.1f} ({r['flowtime_instances']})"
+            lines.append(f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | "
+                         f"{r['mean_nodes_expanded']:.0f} |")
+    return "\n".join(lines)
+
+
 @main_guard
 def main(argv=None) -> int:
     from search.instance import write_json_atomic
@@ -155,6 +168,7 @@ def main(argv=None) -> int:
     if not summary["table"]:
         raise InputError("OUT", f"{a.out}: the sweep has no finished runs yet")
     write_json_atomic(os.path.join(a.out, "summary.json"), summary)
+    print(markdown(summary))
     for path in plot(summary, a.out, a.runtime_agents):
         print(path)
     return 0

@@ -147,6 +147,8 @@ def checkpoints_from(args: list[str]) -> dict:
         name, sep, directory = item.partition("=")
         if not sep:
             name, directory = "model", item
+        from jgt.pretrained import resolve
+        directory = resolve(directory)
         if not os.path.isdir(directory):
             raise InputError("--checkpoint", f"{directory}: no such checkpoint directory")
         out[name] = os.path.abspath(directory)

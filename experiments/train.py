@@ -2,6 +2,7 @@
 
     python -m experiments.train --data DIR --out CKPT_DIR [--steps N] [--resume] [--seed S]
         [--d-model 64] [--no-temporal-encoding] [--no-agent-identifier] [--conflict-features]
+        [--arrival-features]
 """
 
 from __future__ import annotations
@@ -34,6 +35,8 @@ def parse(argv):
     p.add_argument("--no-agent-identifier", action="store_true")
     p.add_argument("--conflict-features", action="store_true",
                    help="not in the paper: tokens also carry how many agents they conflict with")
+    p.add_argument("--arrival-features", action="store_true",
+                   help="not in the paper: tokens also carry whether the agent has arrived for good")
     p.add_argument("--equal-depth-pairs", action="store_true",
                    help="train and validate on sibling pairs only (default: the paper's d+ >= d- pairs)")
     a = p.parse_args(argv)
@@ -65,7 +68,8 @@ def main(argv=None) -> int:
         raise InputError("--data", f"instances mix conflict models {sorted(models)}")
     mcfg = ModelConfig(d_model=a.d_model, mp_layers=a.mp_layers, encoder_layers=a.encoder_layers,
                        temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier,
-                       conflict_features=a.conflict_features, conflict_model=models.pop() if models else "swept")
+                       conflict_features=a.conflict_features, arrival_features=a.arrival_features,
+                       conflict_model=models.pop() if models else "swept")
     tcfg = TrainConfig(learning_rate=a.lr, weight_decay=a.weight_decay, steps=a.steps,
                        instances_per_batch=a.instances_per_batch, max_samples=a.max_samples, eval_every=a.eval_every,
                        checkpoint_every=a.checkpoint_every, seed=a.seed, equal_depth_pairs=a.equal_depth_pairs)

@@ -52,6 +52,19 @@ def pad_solution(paths, length: int) -> np.ndarray:
     return out
 
 
+def arrival_steps(paths: np.ndarray) -> np.ndarray:
+    """`[..., M]` for goal-padded `[..., M, T]` paths: the first step from which each agent stays
+    at its goal (its path length minus one; stored paths end when the agent arrives for good)."""
+    at_goal = paths == paths[..., -1:]
+    trailing = np.cumprod(at_goal[..., ::-1], axis=-1).sum(axis=-1)
+    return paths.shape[-1] - trailing
+
+
+def unpad_solution(paths: np.ndarray) -> list[list[int]]:
+    """The inverse of ``pad_solution``: per-agent vertex lists ending at arrival."""
+    return [[int(v) for v in p[: a + 1]] for p, a in zip(paths, arrival_steps(paths))]
+
+
 def samples_from_tree(tree) -> dict:
     """Arrays for every labelled node of a recorded ``search.cbs.SearchTree`` with a solution."""
     recs = tree.records()
@@ -275,7 +288,9 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
             out["paths"][g, : len(idx), : s.num_agents, tt:] = p[:, :, -1:]
             out["agent_mask"][g, : s.num_agents] = True
             out["radii"][g, : s.num_agents] = s.radii
-            out["time_mask"][g, : len(idx), :tt] = True
+            # each sample's own horizon (as in a search), not the shard's longest
+            horizon = arrival_steps(p).max(axis=1) + 1
+            out["time_mask"][g, : len(idx)] = np.arange(t)[None, :] < horizon[:, None]
             out["positive"][g, : len(idx)] = s.positive[idx]
             out["sample_mask"][g, : len(idx)] = True
             out["depth"][g, : len(idx)] = s.depth[idx]

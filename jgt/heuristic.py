@@ -47,11 +47,14 @@ class LearnedHeuristic:
         return cls(model, params, psi)
 
     def reset(self, instance, rng=None) -> None:
-        rm = instance.roadmap
-        g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
+        self.set_roadmap(instance.roadmap.positions, instance.roadmap.edges, instance.radii)
+
+    def set_roadmap(self, positions, edges, radii) -> None:
+        """Tokenise a roadmap (vertex positions, directed edges `[E, 2]`) for agents of ``radii``."""
+        g = make_graph(positions, edges, _bucket(len(positions), 256), _bucket(max(len(edges), 1), 1024))
         self.tokens = self._tokenize(self.params, g)
         self.positions = g.positions
-        self.radii = np.asarray(instance.radii, np.float32)
+        self.radii = np.asarray(radii, np.float32)
 
     def _padded(self, solutions):
         # Attention costs the square of the token count, so pad tightly: agents to a multiple of 4

@@ -38,6 +38,9 @@ class ModelConfig:
     # step t) is in conflict with, computed in the model from the paths and the agents' radii.
     conflict_features: bool = False
     conflict_model: str = "swept"
+    # Not in the paper: a learned embedding of whether agent i has arrived at its goal for good at
+    # time t (so that the model can see path costs, which padding at the goal hides).
+    arrival_features: bool = False
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -147,6 +150,12 @@ def token_conflicts(positions, paths, agent_mask, radii, model: str = "swept"):
     return jnp.concatenate([jnp.zeros((m, 1), jnp.int32), count], axis=1)
 
 
+def arrived(paths):
+    """`[M, T]` bool: agent i is at its goal (``paths[i, -1]``) at t and at every later step."""
+    at_goal = paths == paths[:, -1:]
+    return jnp.flip(jnp.cumprod(jnp.flip(at_goal, axis=1), axis=1), axis=1).astype(bool)
+
+
 class MLP(nn.Module):
     widths: tuple[int, ...]
 
@@ -220,6 +229,8 @@ class Aggregator(nn.Module):
         if c.conflict_features:
             count = token_conflicts(positions, paths, agent_mask, radii, c.conflict_model)
             rho = rho + nn.Embed(4, d, name="f_c")(jnp.minimum(count, 3))
+        if c.arrival_features:
+            rho = rho + nn.Embed(2, d, name="f_a")(arrived(paths).astype(jnp.int32))
         if c.agent_identifier:
             tau = jnp.max(jnp.where(valid[..., None], rho, -jnp.inf), axis=1)  # [M, D]
             # rows with no real token (padded agents or padded samples) get 0, never -inf: the

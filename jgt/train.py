@@ -169,7 +169,10 @@ def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: i
 
 
 def load_model(directory: str):
-    """(model, params, config) for inference from ``directory`` (its ``best/`` if present)."""
+    """(model, params, config) for inference from ``directory`` (its ``best/`` if present) or
+    from a shipped model's name (``jgt.pretrained``)."""
+    from jgt.pretrained import resolve
+    directory = resolve(directory)
     best = os.path.join(directory, "best")
     src = best if os.path.isdir(best) else directory
     if not os.path.isdir(src):

@@ -170,10 +170,21 @@ def test_loader_batches_by_instance(tmp_path):
             np.testing.assert_array_equal(x[k], y[k])
     for b in b1:
         k, s, m, t = b["paths"].shape
-        assert (s & (s - 1)) == 0 and (m & (m - 1)) == 0 and (t & (t - 1)) == 0
+        assert (s & (s - 1)) == 0 and m % 4 == 0 and t % 16 == 0
         assert b["positions"].shape[1] % 256 == 0
-        # padded time steps repeat the goal
+        # padded time steps repeat the goal; each sample's horizon is its own last arrival
         for g in range(k):
             for j in np.nonzero(b["sample_mask"][g])[0]:
                 tt = b["time_mask"][g, j].sum()
+                assert b["time_mask"][g, j, :tt].all()
                 assert (b["paths"][g, j, :, tt:] == b["paths"][g, j, :, tt - 1:tt]).all()
+                real = b["agent_mask"][g]
+                assert tt == 1 or (b["paths"][g, j, real, tt - 2] != b["paths"][g, j, real, tt - 1]).any()
+
+
+def test_unpad_inverts_pad():
+    from jgt.dataset import arrival_steps, pad_solution, unpad_solution
+    sol = [[4, 5, 6], [7], [1, 2, 1, 1, 3]]
+    padded = pad_solution(sol, 8)
+    assert arrival_steps(padded).tolist() == [2, 0, 4]
+    assert unpad_solution(padded) == sol

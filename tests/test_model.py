@@ -219,3 +219,21 @@ def test_conflict_features_invariant_and_sensitive(setup):
     # the same paths with agents so large that every pair conflicts: the features change phi
     c = np.asarray(model.apply(params, g, make_solutions([paths], 4, 16, radii=np.full(4, 5.0))))[0]
     assert abs(a - c) > 1e-6
+
+
+def test_arrival_flags_and_features():
+    from jgt.model import arrived
+    paths = jnp.array([[3, 4, 5, 5, 5], [7, 7, 8, 7, 7], [2, 2, 2, 2, 2]])
+    np.testing.assert_array_equal(np.asarray(arrived(paths)),
+                                  [[0, 0, 1, 1, 1], [0, 0, 0, 1, 1], [1, 1, 1, 1, 1]])
+    inst = random_instance("maze", 2, 0, num_vertices=60)
+    g = make_graph(inst.roadmap.positions, inst.roadmap.edges)
+    u, v = (int(x) for x in inst.roadmap.edges[0])
+    # the same multiset of tokens, arriving at v at t = 2 or at t = 1: without temporal encoding
+    # and agent identifier only the arrival features can tell them apart
+    sols = make_solutions([[[v, u, v]], [[u, v, v]]], 1, 3)
+    for on in (False, True):
+        cfg = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1, temporal_encoding=False,
+                          agent_identifier=False, arrival_features=on)
+        a, b = np.asarray(GraphTransformer(cfg).apply(init_params(cfg, jax.random.PRNGKey(3)), g, sols))
+        assert (abs(a - b) > 1e-6) == on

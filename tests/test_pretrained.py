@@ -1,0 +1,51 @@
+"""The shipped model: it loads by name, keeps the invariances, and ranks fresh CBS trees."""
+
+import numpy as np
+import pytest
+
+from jgt import pretrained
+from jgt.heuristic import LearnedHeuristic
+from jgt.dataset import label_tree
+from search.cbs import ConflictBasedSearch
+from search.instance import random_instance
+
+pytestmark = pytest.mark.skipif("maze" not in pretrained.names(), reason="no shipped Maze model")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return LearnedHeuristic.from_checkpoint("maze")
+
+
+def test_loads_by_name_and_is_invariant_to_agent_order(model):
+    inst = random_instance("maze", 5, 123)
+    model.reset(inst)
+    paths = [[int(inst.starts[i]), int(inst.goals[i])] for i in range(5)]
+    a, b = model.phi([paths, paths[::-1]])
+    assert np.isfinite(a) and abs(a - b) < 1e-5
+
+
+def test_ranks_siblings_on_fresh_cbs_trees(model):
+    """Unseen instances (seeds apart from the training data's): on sibling pairs (a node on the
+    chain to the solution and a sibling off it) the shipped phi orders the chain node first
+    clearly more often than chance (about 0.5). Measured when shipped: 58 of 81 pairs."""
+    good = total = 0
+    for seed in range(10_000, 10_030):
+        inst = random_instance("maze", 6, seed)
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=400).solve()
+        if r.status != "solved":
+            continue
+        recs = r.tree.records()
+        pos, neg = label_tree([x["parent"] for x in recs], r.tree.solution_id)
+        if not neg:
+            continue
+        model.reset(inst)
+        depth = {x["id"]: x["depth"] for x in recs}
+        phi = dict(zip(pos + neg, model.phi([r.tree.paths(k) for k in pos + neg])))
+        for p in pos:
+            for n in neg:
+                if depth[p] == depth[n]:
+                    total += 1
+                    good += phi[p] < phi[n]
+    assert total >= 50
+    assert good / total > 0.6, (good, total)
