@@ -8,6 +8,7 @@ Writes ``OUT/summary.json`` and three PNGs into OUT:
   ablations (a) and (b) are the same figure over their planner specs). Flowtime is averaged over
   the instances that CBS also solved when CBS is in the sweep (the paper's rule), else over each
   planner's own solved instances.
+  The summary also gives flowtime over the instances that every planner except CBS solved.
 - ``runtime.png``: success rate against the runtime limit for one agent count (ablation (c)). A
   search stopped at limit L behaves exactly as the first L seconds of a longer one, so the curve
   is read off one sweep at the largest limit: solved with time <= L.
@@ -53,6 +54,10 @@ def summarize(out: str, limits=None) -> dict:
     by = {(r["spec"], r["agents"], r["k"]): r for r in runs}
     cbs_solved = {(m, k) for (s, m, k), r in by.items() if s == "cbs" and r["status"] == "solved"}
     have_cbs = "cbs" in specs
+    ks = {(r["agents"], r["k"]) for r in runs}
+    # instances every planner but CBS solved (CBS solves few of the large ones within the limit)
+    others = [s for s in specs if s != "cbs"] or specs
+    all_solved = {mk for mk in ks if all(by.get((s, *mk), {}).get("status") == "solved" for s in others)}
     limit = cfg["time_limit"]
     limits = sorted(limits or [limit * f for f in (1 / 12, 1 / 6, 1 / 4, 1 / 3, 1 / 2, 2 / 3, 5 / 6, 1)])
     table = {}
@@ -68,6 +73,9 @@ def summarize(out: str, limits=None) -> dict:
                 "runs": len(rs), "solved": len(solved), "success_rate": len(solved) / len(rs),
                 "mean_time_s": float(np.mean([min(r["time_s"], limit) for r in rs])),
                 "mean_flowtime": float(np.mean(flow)) if flow else None, "flowtime_instances": len(flow),
+                "mean_flowtime_all_solved": float(np.mean(f)) if (f := [r["flowtime"] for r in solved
+                                                                        if (m, r["k"]) in all_solved]) else None,
+                "all_solved_instances": sum((m, r["k"]) in all_solved for r in solved),
                 "mean_nodes_expanded": float(np.mean([r["stats"]["nodes_expanded"] for r in rs])),
                 "invalid": sum(r["status"] == "invalid" for r in rs),
                 "success_by_limit": {f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs)
@@ -146,12 +154,14 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
 
 def markdown(summary: dict) -> str:
     """The summary as a Markdown table: one row per planner spec and agent count."""
-    lines = ["| planner | agents | runs | success | mean time s | mean flowtime | mean nodes expanded |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| planner | agents | runs | success | mean time s | mean flowtime (n) | flowtime where all but CBS solved (n) "
+             "| mean nodes expanded |", "|---|---|---|---|---|---|---|---|"]
     for s, rows in summary["table"].items():
         for m, r in sorted(rows.items(), key=lambda kv: int(kv[0])):
             flow = "-" if r["mean_flowtime"] is None else f"{r['mean_flowtime']:.1f} ({r['flowtime_instances']})"
-            lines.append(f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | "
+            both = "-" if r["mean_flowtime_all_solved"] is None else \
+                f"{r['mean_flowtime_all_solved']:.1f} ({r['all_solved_instances']})"
+            lines.append(f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | {both} | "
                          f"{r['mean_nodes_expanded']:.0f} |")
     return "\n".join(lines)
 
