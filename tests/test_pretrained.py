@@ -1,4 +1,4 @@
-"""The shipped model: it loads by name, keeps the invariances, and ranks fresh CBS trees."""
+"""The shipped models: they load by name, keep the invariances, and rank fresh CBS trees."""
 
 import numpy as np
 import pytest
@@ -9,29 +9,34 @@ from jgt.dataset import label_tree
 from search.cbs import ConflictBasedSearch
 from search.instance import random_instance
 
-pytestmark = pytest.mark.skipif("maze" not in pretrained.names(), reason="no shipped Maze model")
+# environment -> agents of the fresh instances, and the sibling pairs they gave when shipped
+SHIPPED = {"maze": (6, "58 of 81"), "box": (4, "104 of 109")}
+ENVS = [pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
+        for e in SHIPPED]
 
 
-@pytest.fixture(scope="module")
-def model():
-    return LearnedHeuristic.from_checkpoint("maze")
+@pytest.fixture(scope="module", params=ENVS)
+def shipped(request):
+    return request.param, LearnedHeuristic.from_checkpoint(request.param)
 
 
-def test_loads_by_name_and_is_invariant_to_agent_order(model):
-    inst = random_instance("maze", 5, 123)
+def test_loads_by_name_and_is_invariant_to_agent_order(shipped):
+    env, model = shipped
+    inst = random_instance(env, 4, 123)
     model.reset(inst)
-    paths = [[int(inst.starts[i]), int(inst.goals[i])] for i in range(5)]
+    paths = [[int(inst.starts[i]), int(inst.goals[i])] for i in range(4)]
     a, b = model.phi([paths, paths[::-1]])
     assert np.isfinite(a) and abs(a - b) < 1e-5
 
 
-def test_ranks_siblings_on_fresh_cbs_trees(model):
+def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     """Unseen instances (seeds apart from the training data's): on sibling pairs (a node on the
     chain to the solution and a sibling off it) the shipped phi orders the chain node first
-    clearly more often than chance (about 0.5). Measured when shipped: 58 of 81 pairs."""
+    clearly more often than chance (about 0.5). Counts when shipped: see SHIPPED."""
+    env, model = shipped
     good = total = 0
     for seed in range(10_000, 10_030):
-        inst = random_instance("maze", 6, seed)
+        inst = random_instance(env, SHIPPED[env][0], seed)
         r = ConflictBasedSearch(inst, record_tree=True, node_limit=400).solve()
         if r.status != "solved":
             continue
