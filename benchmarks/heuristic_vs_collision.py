@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import argparse
 import time
+import sys
 
 import jax
 import shapely
+
+from experiments.cli import main_guard
 
 from benchmarks.common import machine, table, write_json
 from jgt.heuristic import LearnedHeuristic
@@ -62,6 +65,7 @@ def sibling_sets(instance, node_limit: int):
     return sets, per_node, r
 
 
+@main_guard
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.heuristic_vs_collision")
     ap.add_argument("--checkpoint")
@@ -123,4 +127,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

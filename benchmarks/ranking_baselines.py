@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
+
+from experiments.cli import main_guard
 
 from jgt.dataset import read_split, unpad_solution
 from search.conflicts import ConflictDetector
@@ -31,9 +34,15 @@ def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
     return good / max(total, 1), total
 
 
+_CONFLICTS: dict = {}
+
+
 def conflicts(s):
-    det = ConflictDetector(s.positions, s.radii, s.meta.get("conflict_model", "swept"))
-    return [det.table([list(p) for p in sol]).num_conflicting_pairs for sol in s.paths]
+    """Conflicting pairs of every sample (computed once per shard: two scores use them)."""
+    if s.index not in _CONFLICTS:
+        det = ConflictDetector(s.positions, s.radii, s.meta.get("conflict_model", "swept"))
+        _CONFLICTS[s.index] = [det.table([list(p) for p in sol]).num_conflicting_pairs for sol in s.paths]
+    return _CONFLICTS[s.index]
 
 
 def learned(checkpoint):
@@ -48,6 +57,7 @@ def learned(checkpoint):
     return score
 
 
+@main_guard
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.ranking_baselines")
     ap.add_argument("dir")
@@ -71,4 +81,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -40,8 +40,7 @@ def main(argv=None) -> int:
     if a.env in names():
         from jgt.heuristic import LearnedHeuristic
         h = LearnedHeuristic.from_checkpoint(a.env)
-        h.reset(inst)
-        h.warm(inst.num_agents, 96)
+        h.prepare(inst)
         runs[3:3] = [("focal", w, f"focal CBS, learned psi = (-depth, phi), w = {w:g}", h) for w in (math.inf, 1.1)]
     rows, best = [], None
     for planner, w, label, psi in runs:

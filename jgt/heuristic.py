@@ -68,6 +68,12 @@ class LearnedHeuristic:
         s = self._padded(solutions)
         return np.asarray(self._score(self.params, self.tokens, s, self.positions))[: len(solutions)]
 
+    def prepare(self, instance, max_steps: int = 96) -> None:
+        """``reset`` for ``instance`` and ``warm`` its agent count: what a caller does before a
+        timed search (the search's own ``reset`` then re-tokenises the roadmap on the clock)."""
+        self.reset(instance)
+        self.warm(instance.num_agents, max_steps)
+
     def warm(self, num_agents: int, max_steps: int) -> None:
         """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
         (after ``reset``), so that a timed search does not pay for compilation."""
