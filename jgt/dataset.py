@@ -18,12 +18,12 @@ import io
 import json
 import os
 import subprocess
-import tempfile
 
 import numpy as np
 
 from search.conflicts import bucket as _bucket, round_up
 from search.errors import InputError
+from search.instance import write_bytes_atomic
 
 SHARD_GLOB = "inst-*.npz"
 SKIP_GLOB = "inst-*.skip.json"
@@ -87,19 +87,6 @@ def shard_name(index: int) -> str:
     return f"inst-{index:06d}"
 
 
-def _atomic_bytes(path: str, data: bytes) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_shard(directory: str, index: int, instance, samples: dict, meta: dict) -> str:
     """Write one solved instance's samples; returns the file path."""
     buf = io.BytesIO()
@@ -109,13 +96,13 @@ def write_shard(directory: str, index: int, instance, samples: dict, meta: dict)
                         goals=instance.goals.astype(np.int32), radii=instance.radii.astype(np.float64),
                         meta=np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8), **samples)
     path = os.path.join(directory, shard_name(index) + ".npz")
-    _atomic_bytes(path, buf.getvalue())
+    write_bytes_atomic(path, buf.getvalue())
     return path
 
 
 def write_skip(directory: str, index: int, meta: dict) -> str:
     path = os.path.join(directory, shard_name(index) + ".skip.json")
-    _atomic_bytes(path, json.dumps(meta, sort_keys=True).encode())
+    write_bytes_atomic(path, json.dumps(meta, sort_keys=True).encode())
     return path
 
 
@@ -174,7 +161,7 @@ def write_manifest(directory: str, config: dict) -> dict:
     st = stats(directory)
     man = {"format": FORMAT, "config": config, "code_version": code_version(),
            "counts": {k: st[k] for k in ("instances", "solved", "unsolved", "samples", "positives", "negatives")}}
-    _atomic_bytes(os.path.join(directory, MANIFEST), json.dumps(man, indent=1, sort_keys=True).encode())
+    write_bytes_atomic(os.path.join(directory, MANIFEST), json.dumps(man, indent=1, sort_keys=True).encode())
     return man
 
 

@@ -8,10 +8,18 @@ deterministic.
 No horizon is needed: once t reaches the agent's latest constraint time, nothing can block it
 any more, the heuristic is exact, and the rest of the path is read off the distance table.
 States therefore never pass that time and the search always terminates.
+
+With a conflict-avoidance table (``cat``) the search is A* on the lexicographic cost (arrival
+time, conflicts with the other agents' current paths): among the cost-optimal paths it returns
+one with the fewest (agent, step) conflicts, the tie-break of ICBS. The heuristic (h, 0) stays
+consistent in that order, so the first expansion of a state is its best. Landmarks (positive
+constraints of disjoint splitting) prune states that cannot reach the next landmark in time and
+raise f to the latest landmark's time plus its distance to the goal.
 """
 
 from __future__ import annotations
 
+import bisect
 import heapq
 
 from search.constraints import ConstraintTable
@@ -37,8 +45,15 @@ def descend(adj: list[list[int]], h: list[int], v: int) -> list[int]:
 
 
 def space_time_astar(adj: list[list[int]], h: list[int], start: int, goal: int, table: ConstraintTable,
-                     stats: SearchStats | None = None, max_expansions: int | None = None) -> list[int] | None:
-    """Cost-optimal path ``[v_0 = start, ..., v_T = goal]`` obeying ``table``, or None."""
+                     stats: SearchStats | None = None, max_expansions: int | None = None, cat=None,
+                     dist_to=None) -> list[int] | None:
+    """Cost-optimal path ``[v_0 = start, ..., v_T = goal]`` obeying ``table``, or None.
+
+    ``cat``: an object with ``move_conflicts(u, vs, t) -> list[int]`` and ``rest_conflicts(v, t)``
+    (``search.cat``); among optimal paths, one with the fewest conflicts is returned.
+    ``dist_to(v)``: hop distances to vertex ``v`` (needed when ``table`` has landmarks)."""
+    if cat is not None or table.landmarks:
+        return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to)
     if stats is not None:
         stats.calls += 1
     if h[start] >= UNREACHABLE or (start, 0) in table.vertex:
@@ -72,6 +87,103 @@ def space_time_astar(adj: list[list[int]], h: list[int], start: int, goal: int, 
                     continue
                 parent[nid] = sid
                 heapq.heappush(heap, (nt + hv, -nt, counter, v, nt))
+                counter += 1
+        return None
+    finally:
+        if stats is not None:
+            stats.expansions += expansions
+
+
+class _NoConflicts:
+    horizon = 0
+
+    @staticmethod
+    def move_conflicts(u, vs, t):
+        return [0] * len(vs)
+
+    @staticmethod
+    def rest_conflicts(v, t):
+        return 0
+
+
+def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to):
+    if stats is not None:
+        stats.calls += 1
+    if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
+        return None
+    cat = cat if cat is not None else _NoConflicts
+    vertex, motion = table.vertex, table.motion
+    marks = sorted(table.landmarks.items())
+    times = [t for t, _ in marks]
+    ldist = [dist_to(v) for _, v in marks]
+    suffix = [0] * len(marks)  # suffix[k]: lower bound on the arrival time from landmarks k, k + 1, ...
+    best = 0
+    for k in range(len(marks) - 1, -1, -1):
+        tl, v = marks[k]
+        best = max(best, tl + h[v])
+        suffix[k] = best
+
+    def f_of(v, t):
+        """Lower bound on the arrival time through (v, t), or -1 when a landmark is out of reach."""
+        if not times or t > times[-1]:
+            return t + h[v]
+        k = bisect.bisect_left(times, t)
+        tl, lv = marks[k]
+        if tl == t:
+            if v != lv:
+                return -1
+        elif ldist[k][v] > tl - t:
+            return -1
+        return max(t + h[v], suffix[k])
+
+    f0 = f_of(start, 0)
+    if f0 < 0:
+        return None
+    n = len(adj)
+    info = {start: [0, -1, False]}  # state id t * n + v -> [conflicts, parent id, closed]
+    heap = [(f0, 0, 0, 0, start)]  # (f, conflicts, -t, counter, state id); state id -1 - s: finished at s
+    counter = 1
+    expansions = 0
+    try:
+        while heap:
+            f, c, negt, _, sid = heapq.heappop(heap)
+            if sid < 0:  # a finished path: the best in lexicographic order
+                return trace(-1 - sid, n, lambda k: info[k][1])
+            st = info[sid]
+            if st[2] or c != st[0]:
+                continue
+            st[2] = True
+            expansions += 1
+            t, u = divmod(sid, n)
+            if u == goal and table.may_finish_at(t):
+                heapq.heappush(heap, (t, c + cat.rest_conflicts(u, t), negt, counter, -1 - sid))
+                counter += 1
+            if max_expansions is not None and expansions > max_expansions:
+                return None
+            nt = t + 1
+            succ, fs = [], []
+            for v in adj[u] + [u]:
+                if h[v] >= UNREACHABLE or (v, nt) in vertex or (u, v, nt) in motion:
+                    continue
+                fv = f_of(v, nt)
+                if fv >= 0:
+                    succ.append(v)
+                    fs.append(fv)
+            if not succ:
+                continue
+            counts = cat.move_conflicts(u, succ, nt)
+            base = nt * n
+            for v, fv, k in zip(succ, fs, counts):
+                nid = base + v
+                nc = c + k
+                old = info.get(nid)
+                if old is None:
+                    info[nid] = [nc, sid, False]
+                elif not old[2] and nc < old[0]:
+                    old[0], old[1] = nc, sid
+                else:
+                    continue
+                heapq.heappush(heap, (fv, nc, -nt, counter, nid))
                 counter += 1
         return None
     finally:

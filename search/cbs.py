@@ -30,9 +30,12 @@ from typing import Sequence
 import numpy as np
 
 from search.astar import SearchStats, space_time_astar
+from search.cat import CATFactory
+from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
+from search.constraints import ConstraintTable, ImpliedConstraints, VertexConstraint
+from search.mdd import is_cardinal, mdd_levels
 from search.sipp import sipp
-from search.conflicts import Conflict, ConflictDetector, ConflictTable
-from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
+from search.splitting import DisjointSplitter, standard_constraints
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 
@@ -43,17 +46,19 @@ LOW_LEVELS = {"astar": space_time_astar, "sipp": sipp}
 
 class CTNode:
     """A constraint-tree node. The root holds all paths and the full conflict table; every other
-    node only what changed: one constraint, one agent's path, its conflict row and lower bound."""
+    node only what changed: its new constraints (one, or a positive one and those it implies),
+    one agent's path, its conflict row and lower bound. ``mdds``: agent -> MDD levels, cached at
+    the deepest node that changed that agent's path or constraints."""
 
-    __slots__ = ("id", "parent", "depth", "agent", "constraint", "path", "row", "agent_lb", "cost", "lb",
-                 "num_conflicts", "conflict", "closed", "root_paths", "root_table", "root_lbs")
+    __slots__ = ("id", "parent", "depth", "agent", "constraints", "path", "row", "agent_lb", "cost", "lb",
+                 "num_conflicts", "conflict", "closed", "mdds", "root_paths", "root_table", "root_lbs")
 
-    def __init__(self, id, parent, agent, constraint, path, row, agent_lb, cost, lb, num_conflicts, conflict):
+    def __init__(self, id, parent, agent, constraints, path, row, agent_lb, cost, lb, num_conflicts, conflict):
         self.id = id
         self.parent = parent
         self.depth = 0 if parent is None else parent.depth + 1
         self.agent = agent
-        self.constraint = constraint
+        self.constraints = constraints
         self.path = path
         self.row = row
         self.agent_lb = agent_lb
@@ -62,6 +67,18 @@ class CTNode:
         self.num_conflicts = num_conflicts
         self.conflict = conflict
         self.closed = False
+        self.mdds = None
+
+
+def _constraint_record(c) -> dict:
+    out = {"agent": c.agent, "t": c.t, "positive": c.positive}
+    if isinstance(c, ImpliedConstraints):
+        out["vertex"], out["motion"] = [list(x) for x in c.vertex], [list(x) for x in c.motion]
+    elif isinstance(c, VertexConstraint):
+        out["v"] = c.v
+    else:
+        out["u"], out["v"] = c.u, c.v
+    return out
 
 
 class SearchTree:
@@ -86,43 +103,48 @@ class SearchTree:
 
     def records(self) -> list[dict]:
         """One dict per node: id, parent, depth, cost, lower bound, conflicts, replanned agent, new
-        constraint, and the replanned path (unchanged paths are shared with the parent)."""
+        constraints (none for a bypass node, which only adopts a better path), and the replanned
+        path (unchanged paths are shared with the parent)."""
         out = []
         for n in self.nodes:
-            c = n.constraint
             out.append({"id": n.id, "parent": None if n.parent is None else n.parent.id, "depth": n.depth,
                         "cost": n.cost, "lower_bound": n.lb, "num_conflicts": n.num_conflicts,
-                        "agent": n.agent, "constraint": None if c is None else
-                        ({"agent": c.agent, "v": c.v, "t": c.t} if isinstance(c, VertexConstraint)
-                         else {"agent": c.agent, "u": c.u, "v": c.v, "t": c.t}),
+                        "agent": n.agent, "constraints": [_constraint_record(c) for c in n.constraints or ()],
                         "path": None if n.path is None else [int(v) for v in n.path]})
         return out
 
 
 def collect(node: CTNode, m: int):
     """One walk to the root: the node's paths, the conflict rows to apply (oldest first), each
-    agent's constraints and lower bound."""
+    agent's constraints and lower bound, the root, and per agent the node holding its MDD cache
+    (the deepest one that changed its path or constraints)."""
     paths: list = [None] * m
     lbs: list = [None] * m
+    owners: list = [None] * m
     rows = []
-    seen = set()
     cons: dict[int, list] = {}
     n = node
     while n.parent is not None:
         a = n.agent
-        if a not in seen:
-            seen.add(a)
+        if paths[a] is None:
             paths[a] = n.path
             lbs[a] = n.agent_lb
             rows.append((a, n.row[0], n.row[1]))
-        cons.setdefault(a, []).append(n.constraint)
+        if owners[a] is None:
+            owners[a] = n
+        for c in n.constraints:
+            cons.setdefault(c.agent, []).append(c)
+            if owners[c.agent] is None:
+                owners[c.agent] = n
         n = n.parent
     for k in range(m):
         if paths[k] is None:
             paths[k] = n.root_paths[k]
             lbs[k] = n.root_lbs[k]
+        if owners[k] is None:
+            owners[k] = n
     rows.reverse()
-    return paths, rows, cons, lbs, n
+    return paths, rows, cons, lbs, n, owners
 
 
 def arrival(path) -> int:
@@ -134,13 +156,27 @@ class _Deadline(Exception):
 
 
 class ConflictBasedSearch:
-    """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``."""
+    """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``.
+
+    Improvements over plain CBS, each switchable (all on by default; all off reproduces the
+    paper's CBS, ``PAPER_CBS``):
+
+    - ``cat``: the low level breaks ties among cost-optimal paths by fewest conflicts with the
+      other agents' current paths (space-time A* on (cost, conflicts); ``search.cat``);
+    - ``prioritize``: split on a cardinal conflict first, then a semi-cardinal one (ICBS; MDDs
+      from ``search.mdd``), else the earliest;
+    - ``bypass``: when a child keeps the cost and has fewer conflicting pairs, adopt its path
+      instead of branching (ICBS);
+    - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``).
+    """
 
     name = "cbs"
+    BEST_FIRST_EVERY = 8  # at w = inf (see _focal)
 
     def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None,
                  time_limit: float = 60.0, node_limit: int | None = None, record_tree: bool = False,
-                 seed: int = 0, detector_backend: str = "auto", low_level: str = "sipp"):
+                 seed: int = 0, detector_backend: str = "auto", low_level: str = "sipp",
+                 cat: bool = True, prioritize: bool = True, bypass: bool = True, disjoint: bool = True):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         self.instance = instance
@@ -153,6 +189,9 @@ class ConflictBasedSearch:
         if low_level not in LOW_LEVELS:
             raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
         self._single = LOW_LEVELS[low_level]
+        self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
+        self._cat_factory = CATFactory(instance) if cat else None
+        self._splitter = DisjointSplitter(instance) if disjoint else None
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
@@ -163,16 +202,25 @@ class ConflictBasedSearch:
         self.nodes: list[CTNode] = []
 
     # ---- pieces -------------------------------------------------------------------------
+    def dist_to(self, v: int) -> list[int]:
+        """Hop distances to vertex ``v`` (cached)."""
+        if v not in self._h:
+            self._h[v] = self.instance.roadmap.hop_distances_to(v).tolist()
+        return self._h[v]
+
     def h(self, agent: int) -> list[int]:
-        g = int(self.instance.goals[agent])
-        if g not in self._h:
-            self._h[g] = self.instance.roadmap.hop_distances_to(g).tolist()
-        return self._h[g]
+        return self.dist_to(int(self.instance.goals[agent]))
 
     def low_level(self, agent: int, table: ConstraintTable, paths: Sequence):
-        """(path, lower bound) for ``agent`` under ``table``, or None."""
-        path = self._single(self.adj, self.h(agent), int(self.instance.starts[agent]),
-                            int(self.instance.goals[agent]), table, self.ll_stats)
+        """(path, lower bound) for ``agent`` under ``table``, or None. ``paths``: the other
+        agents' current paths (for the conflict-avoidance table)."""
+        s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
+        if self.cat or table.landmarks:
+            cat = self._cat_factory(paths, agent) if self.cat and self.m > 1 else None
+            path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, cat=cat,
+                                    dist_to=self.dist_to)
+        else:
+            path = self._single(self.adj, self.h(agent), s, g, table, self.ll_stats)
         return None if path is None else (path, float(arrival(path)))
 
     def _timed_low_level(self, agent, table, paths):
@@ -182,69 +230,127 @@ class ConflictBasedSearch:
         finally:
             self.stats.time_low_level_s += time.perf_counter() - t
 
-    def _new_node(self, parent, agent, constraint, path, row, agent_lb, cost, lb, table: ConflictTable, paths):
+    def _new_node(self, parent, agent, constraints, path, row, agent_lb, cost, lb, table: ConflictTable, paths):
+        """A node, not yet part of the tree (``_commit`` gives it an id and records it)."""
         t = time.perf_counter()
         fp = table.first_pair()
         conflict = None if fp is None else self.detector._conflict(paths, *fp)
         num = table.num_conflicting_pairs
         self.stats.time_conflicts_s += time.perf_counter() - t
-        node = CTNode(self._next_id, parent, agent, constraint, path, row, agent_lb, cost, lb, num, conflict)
-        self._next_id += 1
         self.stats.nodes_generated += 1
+        return CTNode(-1, parent, agent, constraints, path, row, agent_lb, cost, lb, num, conflict)
+
+    def _commit(self, node: CTNode) -> CTNode:
+        node.id = self._next_id
+        self._next_id += 1
         if self.record_tree:
             self.nodes.append(node)
         return node
 
     def root(self) -> CTNode | None:
-        paths, lbs = [], []
+        paths: list = [None] * self.m
+        lbs = []
         for a in range(self.m):
             r = self._timed_low_level(a, ConstraintTable((), int(self.instance.goals[a])), paths)
             if r is None:
                 return None
-            paths.append(r[0])
+            paths[a] = r[0]
             lbs.append(r[1])
         t = time.perf_counter()
         table = self.detector.table(paths)
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
-        node = self._new_node(None, -1, None, None, None, None, cost, float(sum(lbs)), table, paths)
+        node = self._commit(self._new_node(None, -1, (), None, None, None, cost, float(sum(lbs)), table, paths))
         node.root_paths, node.root_table, node.root_lbs = paths, table, lbs
         return node
 
-    @staticmethod
-    def split(c: Conflict):
-        if c.kind == "vertex":
-            return [VertexConstraint(c.i, c.to_i, c.t), VertexConstraint(c.j, c.to_j, c.t)]
-        return [MotionConstraint(c.i, c.from_i, c.to_i, c.t), MotionConstraint(c.j, c.from_j, c.to_j, c.t)]
+    # ---- choosing and splitting a conflict ------------------------------------------------
+    def _mdd(self, agent, owner, cons, paths):
+        if owner.mdds is None:
+            owner.mdds = {}
+        levels = owner.mdds.get(agent)
+        if levels is None:
+            table = ConstraintTable(cons.get(agent, []), int(self.instance.goals[agent]))
+            levels = mdd_levels(self.adj, self.h(agent), int(self.instance.starts[agent]),
+                                int(self.instance.goals[agent]), table, arrival(paths[agent]), self.dist_to)
+            owner.mdds[agent] = levels
+        return levels
+
+    def choose_conflict(self, node: CTNode, table: ConflictTable, paths, cons, owners) -> tuple[Conflict, int]:
+        """The conflict to split on and how many of its two agents it is cardinal for (ICBS:
+        cardinal, then semi-cardinal, then the earliest; ties by time, then pair)."""
+        if not self.prioritize or node.num_conflicts <= 1:
+            return node.conflict, -1
+        e = table.earliest
+        iu, ju = np.nonzero(np.triu(e < NO_CONFLICT, 1))
+        order = np.lexsort((ju, iu, e[iu, ju]))
+        best, best_rank = node.conflict, -1
+        for k in order.tolist():
+            i, j = int(iu[k]), int(ju[k])
+            c = self.detector._conflict(paths, i, j, int(e[i, j]), bool(table.endpoint[i, j]))
+            rank = 0
+            for con in standard_constraints(c):
+                levels = self._mdd(con.agent, owners[con.agent], cons, paths)
+                rank += bool(levels) and is_cardinal(levels, con)
+            if rank > best_rank:
+                best, best_rank = c, rank
+                if rank == 2:
+                    break
+        return best, best_rank
+
+    def split(self, c: Conflict) -> list[tuple[tuple, int]]:
+        """``(new constraints, replanned agent)`` per child."""
+        if self._splitter is not None:
+            return self._splitter.children(c)
+        return [((con,), con.agent) for con in standard_constraints(c)]
 
     def expand(self, node: CTNode) -> tuple[list[CTNode], list]:
-        """The children of ``node`` and their full solutions."""
-        paths, rows, cons, lbs, root = collect(node, self.m)
-        t = time.perf_counter()
-        table = root.root_table.with_rows(rows)
-        self.stats.time_conflicts_s += time.perf_counter() - t
-        children, child_paths = [], []
-        for con in self.split(node.conflict):
-            self._check_deadline()
-            a = con.agent
-            ct = ConstraintTable(cons.get(a, []) + [con], int(self.instance.goals[a]))
-            r = self._timed_low_level(a, ct, paths)
-            if r is None:
-                continue
-            path, alb = r
-            path = np.asarray(path, dtype=np.int32)  # compact: 4 bytes per step
-            new_paths = list(paths)
-            new_paths[a] = path
+        """The children of ``node`` and their full solutions (with bypass, the children of the
+        node that adopted the better paths)."""
+        while True:
+            paths, rows, cons, lbs, root, owners = collect(node, self.m)
             t = time.perf_counter()
-            row = self.detector.row(new_paths, a)
-            child_table = table.with_row(a, *row)
+            table = root.root_table.with_rows(rows)
             self.stats.time_conflicts_s += time.perf_counter() - t
-            cost = node.cost - arrival(paths[a]) + arrival(path)
-            lb = node.lb - lbs[a] + alb
-            children.append(self._new_node(node, a, con, path, row, alb, cost, lb, child_table, new_paths))
-            child_paths.append(new_paths)
-        self.stats.nodes_expanded += 1
-        return children, child_paths
+            conflict, rank = self.choose_conflict(node, table, paths, cons, owners)
+            children, child_paths, child_tables = [], [], []
+            for new_cons, a in self.split(conflict):
+                self._check_deadline()
+                ct = ConstraintTable(cons.get(a, []) + [c for c in new_cons if c.agent == a],
+                                     int(self.instance.goals[a]))
+                r = self._timed_low_level(a, ct, paths)
+                if r is None:
+                    continue
+                path, alb = r
+                path = np.asarray(path, dtype=np.int32)  # compact: 4 bytes per step
+                new_paths = list(paths)
+                new_paths[a] = path
+                t = time.perf_counter()
+                row = self.detector.row(new_paths, a)
+                child_table = table.with_row(a, *row)
+                self.stats.time_conflicts_s += time.perf_counter() - t
+                cost = node.cost - arrival(paths[a]) + arrival(path)
+                lb = node.lb - lbs[a] + alb
+                children.append(self._new_node(node, a, new_cons, path, row, alb, cost, lb, child_table,
+                                               new_paths))
+                child_paths.append(new_paths)
+                child_tables.append(child_table)
+            self.stats.nodes_expanded += 1
+            if self.bypass and rank < 2:
+                better = [k for k, c in enumerate(children)
+                          if c.cost == node.cost and c.num_conflicts < node.num_conflicts]
+                if better:
+                    k = min(better, key=lambda k: children[k].num_conflicts)
+                    c = children[k]
+                    by = self._new_node(node, c.agent, (), c.path, c.row, c.agent_lb, c.cost, c.lb,
+                                        child_tables[k], child_paths[k])
+                    node.closed = True
+                    node = self._commit(by)
+                    self.stats.bypasses += 1
+                    if node.conflict is None:
+                        return [node], [child_paths[k]]
+                    continue
+            return [self._commit(c) for c in children], child_paths
 
     def _check_deadline(self):
         if time.perf_counter() > self._deadline:
@@ -310,13 +416,19 @@ class ConflictBasedSearch:
         return self.score(nodes, paths_list)
 
     def _focal(self, root):
+        """Focal search. A child that is conflict-free and within the bound when generated is
+        returned at once (its cost <= w * LB <= w * optimum). With w = inf, every
+        ``BEST_FIRST_EVERY``-th expansion takes the OPEN node of lowest lower bound instead of
+        the FOCAL choice: the nodes below the optimum are finite, so the search is complete
+        (a pure depth-first order need not be on an infinite constraint tree)."""
         w = self.w
-        open_heap = [(root.lb, root.id, root)]
+        interleave = self.BEST_FIRST_EVERY if w == INF else 0
+        open_heap = [(root.lb, root.cost, root.id, root)]
         pending: list = []  # in OPEN but not (yet) in FOCAL, by cost
         focal = [(self.focal_key([root], [root.root_paths])[0], root.cost, root.id, root)]
         lb = root.lb
         while True:
-            while open_heap and open_heap[0][2].closed:
+            while open_heap and open_heap[0][3].closed:
                 heapq.heappop(open_heap)
             if not open_heap:
                 return INFEASIBLE, None
@@ -326,8 +438,13 @@ class ConflictBasedSearch:
                 while pending and pending[0][0] <= bound:
                     _, _, n, key = heapq.heappop(pending)
                     heapq.heappush(focal, (key, n.cost, n.id, n))
-            _, _, _, node = heapq.heappop(focal)
             self._final_lb = lb
+            while focal and focal[0][3].closed:
+                heapq.heappop(focal)
+            if not focal or (interleave and self.stats.nodes_expanded % interleave == interleave - 1):
+                node = open_heap[0][3]
+            else:
+                node = heapq.heappop(focal)[3]
             if node.conflict is None:
                 return SOLVED, node
             if self._limits():
@@ -336,10 +453,13 @@ class ConflictBasedSearch:
             children, child_paths = self.expand(node)
             if not children:
                 continue
-            keys = self.focal_key(children, child_paths)
             bound = w * lb
+            for c in children:
+                if c.conflict is None and c.cost <= bound:
+                    return SOLVED, c
+            keys = self.focal_key(children, child_paths)
             for c, key in zip(children, keys):
-                heapq.heappush(open_heap, (c.lb, c.id, c))
+                heapq.heappush(open_heap, (c.lb, c.cost, c.id, c))
                 if c.cost <= bound:
                     heapq.heappush(focal, (key, c.cost, c.id, c))
                 else:

@@ -482,9 +482,16 @@ class ReservationTable:
     NARROW_SCALAR_MAX = 96
 
     def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
-                 max_edge_length: float | np.ndarray, lists: tuple[list, list] | None = None):
+                 max_edge_length: float | np.ndarray, lists: tuple[list, list] | None = None,
+                 pair_cache: dict | None = None, moves_of: list[list[int]] | None = None):
         """``lists``: ``(positions.tolist(), reach.tolist())`` computed once by a caller that builds
-        many tables on one roadmap (the conversion costs more than a small search)."""
+        many tables on one roadmap (the conversion costs more than a small search).
+        ``moves_of``: per vertex, every move out of it (its neighbours and itself); with it,
+        exact results are kept in ``pair_cache`` (shared by the tables of one search, as the same
+        motions recur across low-level calls): (u, a, b, r_sum) -> the moves out of u that
+        conflict with the motion a -> b."""
+        self.pair_cache = {} if pair_cache is None else pair_cache
+        self.moves_of = moves_of
         self.positions = positions
         self.edge_reach = np.broadcast_to(np.asarray(max_edge_length, dtype=np.float64), (len(positions),))
         self.pos_list, self.reach_list = lists if lists is not None else (positions.tolist(),
@@ -505,6 +512,7 @@ class ReservationTable:
         # the hot loop reads Python floats: per step, (mid x, mid y, half length + radius sum)
         self.broad = np.stack([mid[..., 0], mid[..., 1], half], axis=-1).transpose(1, 0, 2).tolist()
         self.p_list = self.P.transpose(1, 0, 2).tolist()  # [S][K] -> [x, y]
+        self.v_list = self.V.T.tolist()  # [S][K] vertex ids
         self.rsum_list = self.rsum.tolist()
 
     def _at(self, t: int):
@@ -527,6 +535,8 @@ class ReservationTable:
                 if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h)]
         if not near:
             return [0] * n
+        if self.moves_of is not None:
+            return self._cached_counts(u, vs, t0, t1, near)
         if len(near) * n <= self.NARROW_SCALAR_MAX:
             pl = self.pos_list
             a0 = pl[u]
@@ -553,6 +563,34 @@ class ReservationTable:
                                        u, vs[:, None], self.V[near, t0][None], self.V[near, t1][None],
                                        self.rsum[near][None])
         return conflict.sum(axis=1).tolist()
+
+    def _cached_counts(self, u, vs, t0, t1, near) -> list[int]:
+        """Per near agent k, the set of moves out of ``u`` that conflict with k's motion in this
+        step, computed once for every move of ``u`` and cached by (u, k's motion, radius sum)."""
+        cache = self.pair_cache
+        v0, v1 = self.v_list[t0], self.v_list[t1]
+        out = [0] * len(vs)
+        for k in near:
+            rs = self.rsum_list[k]
+            key = (u, v0[k], v1[k], rs)
+            hits = cache.get(key)
+            if hits is None:
+                mv = self.moves_of[u]
+                if len(mv) <= 8:
+                    pl = self.pos_list
+                    a0, q0, q1 = pl[u], self.p_list[t0][k], self.p_list[t1][k]
+                    hits = frozenset(v for v in mv if _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs))
+                else:  # many moves (dense roadmaps): one vectorised test
+                    mv = np.asarray(mv)
+                    hit, _ = motion_conflicts(np, self.model, self.positions[u], self.positions[mv],
+                                              self.P[k, t0], self.P[k, t1], u, mv, v0[k], v1[k], rs)
+                    hits = frozenset(mv[hit].tolist())
+                cache[key] = hits
+            if hits:
+                for c, v in enumerate(vs):
+                    if v in hits:
+                        out[c] += 1
+        return out
 
     def rest_conflicts(self, v: int, t: int) -> int:
         """Number of (agent, step) conflicts of resting at ``v`` from time ``t`` on."""

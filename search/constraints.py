@@ -2,11 +2,15 @@
 
 A vertex constraint (agent, v, t) forbids being at v at time t; a motion constraint
 (agent, u, v, t) forbids the move u -> v during step t (from time t - 1 to t; u == v is a wait).
+With ``positive=True`` they *require* it instead (disjoint splitting): a positive vertex
+constraint is a landmark (the agent is at v at time t), a positive motion constraint two
+landmarks (u at t - 1, v at t).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Iterable
 
 
@@ -15,6 +19,7 @@ class VertexConstraint:
     agent: int
     v: int
     t: int
+    positive: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,24 +28,68 @@ class MotionConstraint:
     u: int
     v: int
     t: int
+    positive: bool = False
 
 
-Constraint = VertexConstraint | MotionConstraint
+@dataclasses.dataclass(frozen=True, eq=False)
+class ImpliedConstraints:
+    """Many negative constraints on one agent at once: those a positive constraint on another
+    agent implies (disjoint splitting). ``vertex``: (v, t) pairs; ``motion``: (u, v, t) triples;
+    ``t``: the latest of their times."""
+
+    agent: int
+    vertex: tuple[tuple[int, int], ...]
+    motion: tuple[tuple[int, int, int], ...]
+    t: int
+    positive: bool = False
+
+    @functools.cached_property
+    def latest_at(self) -> tuple[dict[int, int], dict[int, int]]:
+        """(vertex -> latest t of a vertex constraint on it, vertex -> latest t of a wait on it)."""
+        vt: dict[int, int] = {}
+        wt: dict[int, int] = {}
+        for v, t in self.vertex:
+            vt[v] = max(vt.get(v, -1), t)
+        for u, v, t in self.motion:
+            if u == v:
+                wt[v] = max(wt.get(v, -1), t)
+        return vt, wt
+
+
+Constraint = VertexConstraint | MotionConstraint | ImpliedConstraints
 
 
 class ConstraintTable:
-    """One agent's constraints: hashed sets for the hot loop, and the times the goal test needs."""
+    """One agent's constraints: hashed sets for the hot loop, landmarks (time -> required vertex),
+    and the times the goal test needs. ``feasible`` is False when two landmarks contradict."""
 
-    __slots__ = ("vertex", "motion", "latest", "goal_vertex_latest", "goal_wait_latest")
+    __slots__ = ("vertex", "motion", "landmarks", "feasible", "latest", "goal_vertex_latest",
+                 "goal_wait_latest", "last_off_goal_landmark")
 
     def __init__(self, constraints: Iterable[Constraint], goal: int):
         self.vertex: set[tuple[int, int]] = set()
         self.motion: set[tuple[int, int, int]] = set()
+        self.landmarks: dict[int, int] = {}
+        self.feasible = True
         self.latest = 0  # latest constrained time step
         self.goal_vertex_latest = -1  # latest t with a vertex constraint on the goal
         self.goal_wait_latest = -1  # latest t with a constraint on waiting at the goal
+        self.last_off_goal_landmark = -1  # latest t at which a landmark is not the goal
         for c in constraints:
-            if isinstance(c, VertexConstraint):
+            if isinstance(c, ImpliedConstraints):
+                self.vertex.update(c.vertex)
+                self.motion.update(c.motion)
+                vt, wt = c.latest_at
+                self.goal_vertex_latest = max(self.goal_vertex_latest, vt.get(goal, -1))
+                self.goal_wait_latest = max(self.goal_wait_latest, wt.get(goal, -1))
+            elif c.positive:
+                marks = [(c.t, c.v)] if isinstance(c, VertexConstraint) else [(c.t - 1, c.u), (c.t, c.v)]
+                for t, v in marks:
+                    if self.landmarks.setdefault(t, v) != v:
+                        self.feasible = False
+                    if v != goal:
+                        self.last_off_goal_landmark = max(self.last_off_goal_landmark, t)
+            elif isinstance(c, VertexConstraint):
                 self.vertex.add((c.v, c.t))
                 if c.v == goal:
                     self.goal_vertex_latest = max(self.goal_vertex_latest, c.t)
@@ -49,11 +98,15 @@ class ConstraintTable:
                 if c.u == goal and c.v == goal:
                     self.goal_wait_latest = max(self.goal_wait_latest, c.t)
             self.latest = max(self.latest, c.t)
+        for t, v in self.landmarks.items():  # a landmark that is also forbidden
+            if (v, t) in self.vertex:
+                self.feasible = False
 
     def may_finish_at(self, t: int) -> bool:
         """Arriving at the goal at time t and staying there violates no constraint: no vertex
-        constraint on the goal at any time >= t and no wait constraint on it after t."""
-        return t > self.goal_vertex_latest and t >= self.goal_wait_latest
+        constraint on the goal at any time >= t, no wait constraint on it after t, and no landmark
+        elsewhere at or after t."""
+        return t > self.goal_vertex_latest and t >= self.goal_wait_latest and t > self.last_off_goal_landmark
 
     def __len__(self):
-        return len(self.vertex) + len(self.motion)
+        return len(self.vertex) + len(self.motion) + len(self.landmarks)

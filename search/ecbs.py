@@ -21,6 +21,10 @@ class ECBS(ConflictBasedSearch):
     name = "ecbs"
 
     def __init__(self, instance, w: float = 1.1, **kw):
+        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass and
+        # positive constraints assume an optimal low level
+        for k in ("cat", "prioritize", "bypass", "disjoint"):
+            kw.setdefault(k, False)
         super().__init__(instance, w=w, psi=None, **kw)
         rm = instance.roadmap
         self.max_edge = vertex_reach(rm)

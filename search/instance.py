@@ -150,19 +150,35 @@ def _first_overlap(xy: np.ndarray, radii: np.ndarray, verts: np.ndarray, model: 
     return -1, -1
 
 
-def write_json_atomic(path: str, obj) -> None:
-    """Write JSON to a temporary file beside ``path``, then rename it over ``path``."""
+def write_bytes_atomic(path: str, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path``, then rename it over ``path``: a reader
+    (or a killed run) never sees a partial file."""
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=".json")
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-")
     try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f)
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_json_atomic(path: str, obj) -> None:
+    write_bytes_atomic(path, json.dumps(obj).encode())
+
+
+def write_text_atomic(path: str, text: str) -> None:
+    write_bytes_atomic(path, text.encode())
 
 
 def read_json(path: str):

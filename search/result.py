@@ -11,6 +11,7 @@ SOLVED, TIMEOUT, NODE_LIMIT, INFEASIBLE, FAILED = "solved", "timeout", "node_lim
 class Stats:
     nodes_expanded: int = 0
     nodes_generated: int = 0
+    bypasses: int = 0
     low_level_calls: int = 0
     low_level_expansions: int = 0
     time_low_level_s: float = 0.0

@@ -1,0 +1,122 @@
+"""How CBS turns a conflict into children.
+
+- ``standard``: one negative constraint per agent (vertex constraint for an endpoint conflict,
+  motion constraint otherwise).
+- ``disjoint`` (Li, Harabor, Stuckey, Felner, Ma, Koenig, AAAI 2019): agent i is forbidden its
+  part of the conflict in one child and *required* to do it in the other (a positive
+  constraint); in the second child, every place and move of agent j that would conflict with the
+  required one under the instance's conflict model is forbidden to j. The two children share no
+  solution, and every conflict-free solution lies in one of them.
+
+Sound implications used for the required part (i at v at time t, or i moving u -> v in step t):
+a vertex of j whose disk overlaps i's at that time; for ``swept``, also every move of j in the
+adjacent steps whose segment passes within r_i + r_j of the required position (i's segment
+starts or ends there); for a required move, every move of j in step t that conflicts with it.
+Each is a conflict for *every* completion of i's path, so forbidding it loses no solution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from search.conflicts import EPS, Conflict, motion_conflicts, point_segment_dist2
+from search.constraints import ImpliedConstraints, MotionConstraint, VertexConstraint
+
+
+def standard_constraints(c: Conflict) -> tuple:
+    if c.kind == "vertex":
+        return VertexConstraint(c.i, c.to_i, c.t), VertexConstraint(c.j, c.to_j, c.t)
+    return MotionConstraint(c.i, c.from_i, c.to_i, c.t), MotionConstraint(c.j, c.from_j, c.to_j, c.t)
+
+
+class DisjointSplitter:
+    """Positive constraints and the negative constraints they imply, for one instance."""
+
+    def __init__(self, instance):
+        rm = instance.roadmap
+        self.model = instance.conflict_model
+        self.pos = rm.positions
+        self.radii = np.asarray(instance.radii, dtype=np.float64)
+        n = rm.num_vertices
+        # every move: the directed edges and the waits
+        self.mu = np.concatenate([rm.edges[:, 0], np.arange(n)]).astype(np.int64)
+        self.mv = np.concatenate([rm.edges[:, 1], np.arange(n)]).astype(np.int64)
+        self._near_vertex: dict = {}
+        self._near_point_moves: dict = {}
+        self._conflicting_moves: dict = {}
+
+    def _vertices_near(self, v: int, rsum: float) -> list[int]:
+        key = (v, rsum)
+        if key not in self._near_vertex:
+            if self.model == "graph":
+                out = [v]
+            else:
+                d2 = ((self.pos - self.pos[v]) ** 2).sum(axis=1)
+                out = np.nonzero(d2 < (rsum + EPS) ** 2)[0].tolist()
+            self._near_vertex[key] = out
+        return self._near_vertex[key]
+
+    def _moves_near(self, v: int, rsum: float) -> list[tuple[int, int]]:
+        """Moves (not waits) whose segment passes within ``rsum`` of vertex ``v`` (swept only)."""
+        key = (v, rsum)
+        if key not in self._near_point_moves:
+            p = self.pos[v][None]
+            d2 = point_segment_dist2(np, p, self.pos[self.mu], self.pos[self.mv])
+            hit = np.nonzero((d2 < (rsum + EPS) ** 2) & (self.mu != self.mv))[0]
+            self._near_point_moves[key] = list(zip(self.mu[hit].tolist(), self.mv[hit].tolist()))
+        return self._near_point_moves[key]
+
+    def _moves_conflicting(self, u: int, v: int, rsum: float) -> list[tuple[int, int]]:
+        key = (u, v, rsum)
+        if key not in self._conflicting_moves:
+            if self.model == "graph":
+                out = [(v, u)] if u != v else []
+            else:
+                m = len(self.mu)
+                a0 = np.broadcast_to(self.pos[u], (m, 2))
+                a1 = np.broadcast_to(self.pos[v], (m, 2))
+                hit, _ = motion_conflicts(np, self.model, a0, a1, self.pos[self.mu], self.pos[self.mv],
+                                          u, v, self.mu, self.mv, np.full(m, rsum))
+                idx = np.nonzero(hit)[0]
+                out = list(zip(self.mu[idx].tolist(), self.mv[idx].tolist()))
+            self._conflicting_moves[key] = out
+        return self._conflicting_moves[key]
+
+    def _around(self, v: int, t: int, rsum: float, steps: tuple[int, ...], vertex: list, motion: list) -> None:
+        vertex += [(w, t) for w in self._vertices_near(v, rsum)]
+        if self.model == "swept":
+            for s in steps:
+                if s >= 1:
+                    motion += [(a, b, s) for a, b in self._moves_near(v, rsum)]
+
+    def children(self, c: Conflict, agent: int | None = None) -> list[tuple[tuple, int]]:
+        """Two ``(constraints, replanned agent)`` pairs: i forbidden its part of ``c``, and i
+        required to do it with j kept clear of it. ``agent`` picks i (default ``c.i``)."""
+        neg_i, neg_j = standard_constraints(c)
+        if agent is not None and agent == c.j:
+            neg_i, neg_j = neg_j, neg_i
+        i, j = neg_i.agent, neg_j.agent
+        rsum = float(self.radii[i] + self.radii[j])
+        vertex: list = []
+        motion: list = []
+        if isinstance(neg_i, VertexConstraint):
+            pos = VertexConstraint(i, neg_i.v, neg_i.t, positive=True)
+            self._around(neg_i.v, neg_i.t, rsum, (neg_i.t, neg_i.t + 1), vertex, motion)
+        else:
+            u, v, t = neg_i.u, neg_i.v, neg_i.t
+            pos = MotionConstraint(i, u, v, t, positive=True)
+            self._around(v, t, rsum, (t + 1,), vertex, motion)
+            self._around(u, t - 1, rsum, (t - 1,), vertex, motion)
+            motion += [(a, b, t) for a, b in self._moves_conflicting(u, v, rsum)]
+        # j's own part is always among them; listed explicitly so that j is sure to move
+        if isinstance(neg_j, VertexConstraint):
+            vertex.append((neg_j.v, neg_j.t))
+        else:
+            motion.append((neg_j.u, neg_j.v, neg_j.t))
+        vertex = tuple(dict.fromkeys(vertex))
+        motion = tuple(dict.fromkeys(motion))
+        latest = max([x[-1] for x in vertex] + [x[-1] for x in motion])
+        return [((neg_i,), i), ((pos, ImpliedConstraints(j, vertex, motion, latest)), j)]
+
+
+__all__ = ["DisjointSplitter", "standard_constraints"]
