@@ -1,32 +1,155 @@
-"""Planner benchmark on seeded Maze (8, 12 agents) and Box (4, 6 agents) instances.
+"""Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
-    python -m benchmarks.planners [--json OUT.json] [--seeds 3] [--time-limit 20]
+    python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12]
+        [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
 
-Per planner and setting: success rate, mean flowtime over solved runs, mean time (failures count
-at their time), high-level nodes per second and low-level expansions per second (over the time
-spent in the low level). Memory per constraint-tree node is measured with tracemalloc on CBS
-trees and reported next to the mean replanned path length.
+Sections (seeded instances; every returned solution is validated; each run on one core):
+
+- ``parts``: CBS on Maze 8/12/16 and Box 4/6 with the improvements switched on in turn
+  (none = the paper's CBS, + CAT, + prioritisation, + bypass, + disjoint splitting = all), then
+  focal CBS (w = 1.1) without and with them: success, CT nodes expanded, time, and the share of
+  time spent computing conflict rows and tables.
+- ``planners``: every planner on the same settings (CBS, focal w = inf and 1.1, ECBS, EECBS, PP,
+  ORCA): success, flowtime, time, nodes and low-level expansions per second.
+- ``movingai``: random 32 x 32 grids with 20% blocked cells written in MovingAI format by a
+  seeded generator (``search.generators``), graph conflicts, 60 s: CBS at 10/20/30 agents,
+  EECBS (w = 1.1) at 30/50 agents.
+- ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share).
+
+Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import tempfile
 import tracemalloc
 
 import numpy as np
 
 from benchmarks.common import machine, table, write_json
-from search.cbs import ConflictBasedSearch
-from search.instance import random_instance
-from search.planners import plan
-from search.validate import validate
+from search.cbs import IMPROVEMENTS, ConflictBasedSearch
 
-SETTINGS = [("maze", 8), ("maze", 12), ("box", 4), ("box", 6)]
-PLANNERS = [("cbs", None), ("focal", math.inf), ("focal", 1.1), ("ecbs", 1.1), ("pp", None), ("orca", None)]
+SETTINGS = [("maze", 8), ("maze", 12), ("maze", 16), ("box", 4), ("box", 6)]
+# improvements switched on in turn: none (the paper's CBS), then one more at a time
+CUMULATIVE = [("none", {})] + [("+" + k, {x: True for x in IMPROVEMENTS[: i + 1]}) for i, k in enumerate(IMPROVEMENTS)]
+PLANNERS = [("cbs", None), ("focal", math.inf), ("focal", 1.1), ("ecbs", 1.1), ("eecbs", 1.1), ("pp", None),
+            ("orca", None)]
+
+
+def _options(on: dict) -> dict:
+    return {k: on.get(k, False) for k in IMPROVEMENTS}
+
+
+def run_task(task: dict) -> dict:
+    """One planner run (module-level, so that it pickles to a worker)."""
+    from search.formats import load_movingai
+    from search.generators import write_random_grid
+    from search.instance import random_instance
+    from search.planners import plan
+    from search.validate import validate
+    _warm()
+    if task["kind"] == "movingai":
+        with tempfile.TemporaryDirectory() as d:
+            mp, sc = write_random_grid(d, 32, 32, 0.2, task["agents"], task["seed"])
+            inst = load_movingai(mp, sc, task["agents"])
+    else:
+        inst = random_instance(task["env"], task["agents"], task["seed"])
+    r = plan(inst, task["planner"], w=task["w"], time_limit=task["time_limit"], seed=task["seed"], **task["options"])
+    if r.paths is not None:
+        rep = validate(inst, r.paths)
+        assert rep.ok and rep.flowtime == r.flowtime, (task, rep.errors[:1])
+    return {**{k: v for k, v in task.items() if k != "options"}, "options": task["options"],
+            "w": None if task["w"] is None else ("inf" if task["w"] == math.inf else task["w"]),
+            "status": r.status, "flowtime": r.flowtime, "stats": r.stats.to_json()}
+
+
+_WARM = False
+
+
+def _warm():
+    """Compile the conflict kernels once per process, before any timed run."""
+    global _WARM
+    if not _WARM:
+        from search.instance import random_instance
+        from search.planners import plan
+        for env in ("maze", "box"):
+            for m in (3, 12, 20):
+                plan(random_instance(env, m, 0), "cbs", time_limit=2, node_limit=3)
+        _WARM = True
+
+
+def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
+    out = []
+    base = {"kind": "roadmap", "time_limit": time_limit}
+    if "parts" in sections:
+        for env, m in SETTINGS:
+            for label, on in CUMULATIVE:
+                for s in range(seeds):
+                    out.append({**base, "section": "parts", "label": label, "env": env, "agents": m, "seed": s,
+                                "planner": "cbs", "w": None, "options": _options(on)})
+            for label, on in (("none", {}), ("all", {k: True for k in IMPROVEMENTS})):
+                for s in range(seeds):
+                    out.append({**base, "section": "parts", "label": label, "env": env, "agents": m, "seed": s,
+                                "planner": "focal", "w": 1.1, "options": _options(on)})
+    if "planners" in sections:
+        for env, m in SETTINGS:
+            for planner, w in PLANNERS:
+                for s in range(seeds):
+                    out.append({**base, "section": "planners", "label": planner, "env": env, "agents": m,
+                                "seed": s, "planner": planner, "w": w, "options": {}})
+    if "movingai" in sections:
+        for planner, w, counts in (("cbs", None, (10, 20, 30)), ("eecbs", 1.1, (30, 50))):
+            for m in counts:
+                for s in range(maps):
+                    out.append({"kind": "movingai", "time_limit": 60.0, "section": "movingai", "label": planner,
+                                "env": "random-32-32-20", "agents": m, "seed": s, "planner": planner, "w": w,
+                                "options": {}})
+    if "maze12" in sections:
+        for s in range(max(seeds, 10)):
+            out.append({"kind": "roadmap", "time_limit": 60.0, "section": "maze12", "label": "cbs", "env": "maze",
+                        "agents": 12, "seed": s, "planner": "cbs", "w": None, "options": {}})
+    for k, t in enumerate(out):
+        t["index"] = k
+    return out
+
+
+def summarise(runs: list[dict]) -> dict:
+    st = [r["stats"] for r in runs]
+    ok = [r for r in runs if r["status"] == "solved"]
+    total = sum(s["time_s"] for s in st)
+    t_ll = sum(s["time_low_level_s"] for s in st)
+    return {"runs": len(runs), "success": len(ok) / len(runs),
+            "flowtime_mean": float(np.mean([r["flowtime"] for r in ok])) if ok else None,
+            "nodes_mean": float(np.mean([s["nodes_expanded"] for s in st])),
+            "nodes_median": float(np.median([s["nodes_expanded"] for s in st])),
+            "time_s_mean": float(np.mean([s["time_s"] for s in st])),
+            "time_s_median": float(np.median([s["time_s"] for s in st])),
+            "conflict_share": sum(s["time_conflicts_s"] for s in st) / total if total > 0 else None,
+            "low_level_share": t_ll / total if total > 0 else None,
+            "hl_nodes_per_s": sum(s["nodes_expanded"] for s in st) / max(total, 1e-9),
+            "ll_expansions_per_s": sum(s["low_level_expansions"] for s in st) / t_ll if t_ll > 0 else None}
+
+
+def grouped(results, section):
+    keys = []
+    for r in results:
+        if r["section"] == section:
+            k = (r["env"], r["agents"], r["planner"], r["w"], r["label"])
+            if k not in keys:
+                keys.append(k)
+    return [(k, summarise([r for r in results if r["section"] == section
+                           and (r["env"], r["agents"], r["planner"], r["w"], r["label"]) == k])) for k in keys]
+
+
+def fmt(x, spec=".2f"):
+    return "-" if x is None else format(x, spec)
 
 
 def node_memory(env: str, m: int, seed: int, time_limit: float):
+    from search.instance import random_instance
     inst = random_instance(env, m, seed)
     s = ConflictBasedSearch(inst, record_tree=True, time_limit=time_limit)
     s.root()  # compile and warm the detector outside the measurement
@@ -43,49 +166,42 @@ def node_memory(env: str, m: int, seed: int, time_limit: float):
 
 
 def main(argv=None):
+    from experiments.runner import map_tasks
     ap = argparse.ArgumentParser(prog="python -m benchmarks.planners")
     ap.add_argument("--json")
+    ap.add_argument("--sections", nargs="+", default=["parts", "planners", "movingai", "maze12"],
+                    choices=["parts", "planners", "movingai", "maze12", "memory"])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
+    ap.add_argument("--maps", type=int, default=20)
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     a = ap.parse_args(argv)
-    plan(random_instance("maze", 3, 0), "cbs", time_limit=10)  # JIT warm-up
-    results, rows = [], []
-    for env, m in SETTINGS:
-        for planner, w in PLANNERS:
-            runs = []
-            for seed in range(a.seeds):
-                inst = random_instance(env, m, seed)
-                r = plan(inst, planner, w=w, time_limit=a.time_limit, seed=seed)
-                if r.paths is not None:
-                    assert validate(inst, r.paths).ok
-                runs.append(r)
-            st = [r.stats for r in runs]
-            ok = [r for r in runs if r.solved]
-            t_ll = sum(s.time_low_level_s for s in st)
-            rec = {"env": env, "agents": m, "planner": planner, "w": w if w is None or w < math.inf else "inf",
-                   "success": len(ok) / len(runs),
-                   "flowtime_mean": float(np.mean([r.flowtime for r in ok])) if ok else None,
-                   "time_s_mean": float(np.mean([s.time_s for s in st])),
-                   "hl_nodes_per_s": sum(s.nodes_expanded for s in st) / max(sum(s.time_s for s in st), 1e-9),
-                   "ll_expansions_per_s": sum(s.low_level_expansions for s in st) / t_ll if t_ll > 0 else None,
-                   "time_split_s": {k: float(np.mean([getattr(s, k) for s in st])) for k in
-                                    ("time_low_level_s", "time_conflicts_s", "time_heuristic_s", "time_other_s")}}
-            results.append(rec)
-            label = planner + ("" if w is None else f" w={rec['w']}")
-            rows.append([f"{env} {m}", label, f"{rec['success']:.2f}",
-                         "-" if rec["flowtime_mean"] is None else f"{rec['flowtime_mean']:.1f}",
-                         f"{rec['time_s_mean']:.2f}", f"{rec['hl_nodes_per_s']:.0f}",
-                         "-" if rec["ll_expansions_per_s"] is None else f"{rec['ll_expansions_per_s']:.0f}"])
-            print(rows[-1], flush=True)
-    mem = [node_memory("maze", 12, 0, 10.0), node_memory("maze", 20, 1, 10.0)]
-    print()
-    print(table(rows, ["setting", "planner", "success", "flowtime", "time s", "HL nodes/s", "LL expansions/s"]))
-    print()
-    print(table([[f"{x['env']} {x['agents']}", x["nodes"], f"{x['bytes_per_node']:.0f}",
-                  f"{x['mean_replanned_path_steps']:.1f}"] for x in mem],
-                ["CBS tree", "nodes", "bytes per node", "mean replanned path steps"]))
-    write_json(a.json, {"machine": machine(), "seeds": a.seeds, "time_limit_s": a.time_limit,
-                        "results": results, "node_memory": mem})
+    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps)
+    results = sorted(map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"),
+                     key=lambda r: r["index"])
+    out = {"machine": machine(), "seeds": a.seeds, "time_limit_s": a.time_limit, "workers": a.workers,
+           "results": results, "summary": {}}
+    hdr = ["setting", "planner", "CBS parts", "success", "nodes (mean)", "nodes (median)", "time s (mean)",
+           "conflict share", "flowtime"]
+    for section in ("parts", "maze12", "planners", "movingai"):
+        rows = []
+        for (env, m, planner, w, label), s in grouped(results, section):
+            out["summary"].setdefault(section, []).append({"env": env, "agents": m, "planner": planner, "w": w,
+                                                           "label": label, **s})
+            name = planner + ("" if w is None else f" w={w}")
+            rows.append([f"{env} {m}", name, label if section == "parts" else "all" if planner in ("cbs", "focal")
+                         else "-", fmt(s["success"]), fmt(s["nodes_mean"], ".0f"), fmt(s["nodes_median"], ".0f"),
+                         fmt(s["time_s_mean"]), fmt(s["conflict_share"], ".0%"), fmt(s["flowtime_mean"], ".1f")])
+        if rows:
+            print(f"\n{section}\n" + table(rows, hdr))
+    if "memory" in a.sections:
+        _warm()
+        mem = [node_memory("maze", 12, 0, 10.0), node_memory("maze", 20, 1, 10.0)]
+        out["node_memory"] = mem
+        print(table([[f"{x['env']} {x['agents']}", x["nodes"], f"{x['bytes_per_node']:.0f}",
+                      f"{x['mean_replanned_path_steps']:.1f}"] for x in mem],
+                    ["CBS tree", "nodes", "bytes per node", "mean replanned path steps"]))
+    write_json(a.json, out)
 
 
 if __name__ == "__main__":

@@ -31,3 +31,18 @@ def main_guard(fn):
             return EXIT_BAD_INPUT
 
     return wrapper
+
+
+def add_cbs_options(p: argparse.ArgumentParser) -> None:
+    """``--paper-cbs`` and ``--no-cat`` / ``--no-prioritize`` / ``--no-bypass`` / ``--no-disjoint``."""
+    from search.cbs import IMPROVEMENTS
+    g = p.add_argument_group("CBS improvements (all on by default)")
+    g.add_argument("--paper-cbs", action="store_true", help="plain CBS as in the paper: every improvement off")
+    for k in IMPROVEMENTS:
+        g.add_argument(f"--no-{k}", action="store_true", help=f"switch off {k}")
+
+
+def cbs_options(a) -> dict:
+    """The options given by ``add_cbs_options``, as keyword arguments (only those switched off)."""
+    from search.cbs import IMPROVEMENTS
+    return {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}

@@ -18,6 +18,7 @@ from search.validate import validate
 
 RUNS = [("cbs", None, "CBS"), ("focal", math.inf, "focal CBS, psi = (-depth, conflicts), w = inf"),
         ("focal", 1.1, "focal CBS, psi = (-depth, conflicts), w = 1.1"), ("ecbs", 1.1, "ECBS, w = 1.1"),
+        ("eecbs", 1.1, "EECBS, w = 1.1"),
         ("pp", None, "prioritized planning"), ("orca", None, "ORCA")]
 
 

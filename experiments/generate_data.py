@@ -1,10 +1,11 @@
 """Generate training data from CBS search trees.
 
     python -m experiments.generate_data --env maze --instances 2700 --agents 2 10 --seed 0
-        --time-limit 60 --out DIR [--node-limit N] [--workers K | --scheduler ADDR] [--resume]
+        --time-limit 60 --out DIR [--node-limit N] [--workers K | --scheduler ADDR] [--resume] [--paper-cbs]
 
 Instance i uses the seed derived from (seed, i) and an agent count drawn uniformly from
-[MIN, MAX]. CBS runs with the time limit (and node limit, which unlike the time limit does not
+[MIN, MAX]. CBS (every improvement on unless ``--paper-cbs`` or ``--no-*``: the trees, hence the data,
+differ) runs with the time limit (and node limit, which unlike the time limit does not
 depend on the machine's speed: use it when the dataset must be reproducible bit for bit). An
 instance CBS does not solve gives no samples and a ``.skip.json`` marker.
 """
@@ -17,7 +18,7 @@ import time
 
 import numpy as np
 
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
 from experiments.runner import map_tasks
 from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
 from search.errors import InputError
@@ -45,7 +46,8 @@ def generate_one(task: dict) -> dict:
 
     t0 = time.perf_counter()
     inst = random_instance(task["env"], task["num_agents"], task["instance_seed"], task["vertices"])
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"])
+    s = ConflictBasedSearch(inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"],
+                            **task["cbs_options"])
     r = s.solve()
     meta = {"index": task["index"], "env": task["env"], "agents": task["num_agents"], "seed": task["instance_seed"],
             "status": r.status, "nodes_generated": r.stats.nodes_generated, "flowtime": r.flowtime}
@@ -72,6 +74,7 @@ def parse(argv):
     g.add_argument("--scheduler")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    add_cbs_options(p)
     a = p.parse_args(argv)
     if a.instances < 1:
         p.error("--instances must be at least 1")
@@ -88,7 +91,8 @@ def parse(argv):
 
 def config_of(a) -> dict:
     return {"env": a.env, "instances": a.instances, "agents": list(a.agents), "seed": a.seed,
-            "time_limit": a.time_limit, "node_limit": a.node_limit, "vertices": a.vertices}
+            "time_limit": a.time_limit, "node_limit": a.node_limit, "vertices": a.vertices,
+            "cbs_options": cbs_options(a)}
 
 
 @main_guard

@@ -1,7 +1,7 @@
 """Solve one instance with one planner.
 
     python -m experiments.solve [--env maze|box --agents M --seed S | --instance FILE [--scen FILE]]
-        [--planner cbs|focal|ecbs|pp|orca] [--w W] [--heuristic NAME] [--conflicts MODEL]
+        [--planner cbs|focal|ecbs|eecbs|pp|orca] [--w W] [--heuristic NAME] [--conflicts MODEL]
         [--time-limit SEC] [--out RESULT.json] [--png FILE] [--gif FILE]
 
 Exit code 0: solved; 2: bad input or usage; 3: not solved (timeout, node limit, infeasible, failed).
@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import sys
 
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
@@ -71,6 +71,7 @@ def parse(argv):
     p.add_argument("--psi", default="depth-phi", choices=["depth-phi", "phi"], help="learned psi (--planner gt)")
     p.add_argument("--time-limit", type=float, default=60.0)
     p.add_argument("--node-limit", type=int)
+    add_cbs_options(p)
     p.add_argument("--out")
     p.add_argument("--png")
     p.add_argument("--gif")
@@ -90,11 +91,15 @@ def run(inst, a):
         from jgt.heuristic import LearnedHeuristic
         psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
         psi.prepare(inst)  # compile before the clock starts, as experiments.sweep does
-        res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed)
+        res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed,
+                   **cbs_options(a))
         res.planner = "gt"
         return res
+    opts = cbs_options(a)
+    if opts and a.planner not in ("cbs", "focal"):
+        raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
     return plan(inst, a.planner, w=w, heuristic=a.heuristic, time_limit=a.time_limit, node_limit=a.node_limit,
-                seed=a.seed)
+                seed=a.seed, **opts)
 
 
 @main_guard

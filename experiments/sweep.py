@@ -4,7 +4,7 @@
         --planners cbs ecbs@1.1 gt@1.1 gt@inf orca --checkpoint maze=DIR \\
         --time-limit 300 --out OUT [--workers 2 | --scheduler tcp://HOST:8786] [--resume]
 
-A planner spec is ``NAME[:MODEL][@W]``: NAME is one of cbs, ecbs, pp, orca, gt (focal CBS with
+A planner spec is ``NAME[:MODEL][@W]``: NAME is one of cbs, ecbs, eecbs, pp, orca, gt (focal CBS with
 psi = (-depth, phi)), gt-phi (psi = phi, ablation (a)), or a hand-made focal heuristic
 (depth-conflicts, depth-random, conflicts); MODEL names a ``--checkpoint NAME=DIR`` (needed when
 several are given, ablation (b)); W is the suboptimality bound (a number or inf).
@@ -31,7 +31,7 @@ from experiments.cli import Parser, main_guard
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 
-BASE = ("cbs", "ecbs", "pp", "orca", "gt", "gt-phi")
+BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
 
 
 def parse_spec(spec: str, checkpoints: dict) -> dict:

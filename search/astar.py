@@ -116,11 +116,14 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     marks = sorted(table.landmarks.items())
     times = [t for t, _ in marks]
     ldist = [dist_to(v) for _, v in marks]
-    suffix = [0] * len(marks)  # suffix[k]: lower bound on the arrival time from landmarks k, k + 1, ...
+    # suffix[k]: lower bound on the arrival time from landmarks k, k + 1, ...; a landmark on the
+    # goal bounds nothing (the agent may have arrived earlier and rest there through it)
+    suffix = [0] * len(marks)
     best = 0
     for k in range(len(marks) - 1, -1, -1):
         tl, v = marks[k]
-        best = max(best, tl + h[v])
+        if v != goal:
+            best = max(best, tl + h[v])
         suffix[k] = best
 
     def f_of(v, t):

@@ -40,6 +40,9 @@ from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 
 INF = math.inf
+# The improvements over plain CBS (see ConflictBasedSearch); all off is the paper's CBS.
+IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
+PAPER_CBS = {k: False for k in IMPROVEMENTS}
 # Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
 LOW_LEVELS = {"astar": space_time_astar, "sipp": sipp}
 
@@ -168,6 +171,11 @@ class ConflictBasedSearch:
     - ``bypass``: when a child keeps the cost and has fewer conflicting pairs, adopt its path
       instead of branching (ICBS);
     - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``).
+
+    Conflicts: the root's table and each child's row come from ``search.conflicts`` with the
+    NumPy backend by default (a row is screened by bounding circles first; at the sizes of a
+    search this beats a jitted call, and nothing is compiled inside the clock);
+    ``detector_backend="jax"`` or ``"auto"`` use the vmapped kernels.
     """
 
     name = "cbs"
@@ -175,7 +183,7 @@ class ConflictBasedSearch:
 
     def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None,
                  time_limit: float = 60.0, node_limit: int | None = None, record_tree: bool = False,
-                 seed: int = 0, detector_backend: str = "auto", low_level: str = "sipp",
+                 seed: int = 0, detector_backend: str = "numpy", low_level: str = "sipp",
                  cat: bool = True, prioritize: bool = True, bypass: bool = True, disjoint: bool = True):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
@@ -478,4 +486,4 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
     return s.solve()
 
 
-__all__ = ["CTNode", "ConflictBasedSearch", "SearchTree", "cbs", "focal_cbs", "collect"]
+__all__ = ["CTNode", "ConflictBasedSearch", "IMPROVEMENTS", "PAPER_CBS", "SearchTree", "cbs", "collect", "focal_cbs"]

@@ -393,6 +393,8 @@ class ConflictDetector:
         n_steps = max(len(p) for p in paths) - 1
         if m < 2 or n_steps < 1:
             return np.full(m, NO_CONFLICT, dtype=np.int32), np.zeros(m, dtype=bool)
+        if self.model != "graph" and self.backend != "jax":
+            return self._pruned_row(paths, k, n_steps)
         if self._use_numpy(n_steps, m - 1):
             others = np.arange(m)
             conflict, ep = self._np_pairs(paths, np.full(m, k), others)
@@ -403,6 +405,50 @@ class ConflictDetector:
         v, n_steps = self._padded(paths)
         e, p = jax.device_get(_row_kernel(self._positions, v, self._radii, self._mask, n_steps, k, model=self.model))
         return e[:m], p[:m]
+
+    ROW_SCALAR_MAX = 48
+
+    def _pruned_row(self, paths, k: int, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """``row`` for the geometric models: a midpoint/half-length screen over every (agent,
+        step) (two moving disks whose bounding circles are apart cannot touch, for ``swept`` and
+        ``kinematic`` alike), then the exact test on the survivors only. Most (agent, step) pairs
+        of a roadmap solution are far apart, so this does far less work than the full test."""
+        m = self.num_agents
+        v = pad_paths(paths, n_steps)
+        p = self.positions_np[v]  # [M, S + 1, 2]
+        p0, p1 = p[:, :-1], p[:, 1:]
+        mid = 0.5 * (p0 + p1)
+        half = 0.5 * np.sqrt(((p1 - p0) ** 2).sum(-1))
+        rsum = self.radii_np + self.radii_np[k]
+        d = mid - mid[k]
+        lim = half + half[k] + (rsum + EPS)[:, None]
+        cand = (d ** 2).sum(-1) < lim * lim
+        cand[k] = False
+        earliest = np.full(m, NO_CONFLICT, dtype=np.int32)
+        endpoint = np.zeros(m, dtype=bool)
+        js, ts = np.nonzero(cand)  # sorted by agent, then step
+        if len(js) == 0:
+            return earliest, endpoint
+        if len(js) <= self.ROW_SCALAR_MAX:  # few survivors: scalar tests beat NumPy's call overhead
+            pk0, pk1, pj0, pj1 = p0[k, ts].tolist(), p1[k, ts].tolist(), p0[js, ts].tolist(), p1[js, ts].tolist()
+            rs = rsum[js].tolist()
+            thr = [(r + EPS) ** 2 for r in rs]
+            for c, (j, t) in enumerate(zip(js.tolist(), ts.tolist())):
+                if earliest[j] != NO_CONFLICT:
+                    continue
+                if _scalar_motion_conflict(self.model, pk0[c], pk1[c], pj0[c], pj1[c], rs[c]):
+                    earliest[j] = t + 1
+                    ex, ey = pk1[c][0] - pj1[c][0], pk1[c][1] - pj1[c][1]
+                    endpoint[j] = ex * ex + ey * ey < thr[c]
+            return earliest, endpoint
+        conflict, ep = motion_conflicts(np, self.model, p0[k, ts], p1[k, ts], p0[js, ts], p1[js, ts],
+                                        v[k, ts], v[k, ts + 1], v[js, ts], v[js, ts + 1], rsum[js])
+        hit = np.nonzero(conflict)[0]
+        if len(hit):
+            first_j, first = np.unique(js[hit], return_index=True)
+            earliest[first_j] = ts[hit[first]] + 1
+            endpoint[first_j] = ep[hit[first]]
+        return earliest, endpoint
 
     def update(self, table: ConflictTable, paths, k: int) -> ConflictTable:
         """The table after agent ``k``'s path changed to ``paths[k]``."""

@@ -10,11 +10,12 @@
 
 from __future__ import annotations
 
-import numpy as np
+import heapq
 
 from search.astar_epsilon import focal_astar
+from search.cat import CATFactory
 from search.cbs import ConflictBasedSearch
-from search.conflicts import ReservationTable, vertex_reach
+from search.result import INFEASIBLE, NODE_LIMIT, SOLVED
 
 
 class ECBS(ConflictBasedSearch):
@@ -26,15 +27,10 @@ class ECBS(ConflictBasedSearch):
         for k in ("cat", "prioritize", "bypass", "disjoint"):
             kw.setdefault(k, False)
         super().__init__(instance, w=w, psi=None, **kw)
-        rm = instance.roadmap
-        self.max_edge = vertex_reach(rm)
-        self._radii = np.asarray(instance.radii, dtype=np.float64)
-        self._lists = (rm.positions.tolist(), np.asarray(self.max_edge).tolist())
+        self._reservations = CATFactory(instance)
 
     def low_level(self, agent, table, paths):
-        full = list(paths) + [None] * (self.m - len(paths))
-        res = ReservationTable(self.instance.roadmap.positions, self._radii, self.instance.conflict_model, full,
-                               agent, self.max_edge, self._lists)
+        res = self._reservations(paths, agent)
         r = focal_astar(self.adj, self.h(agent), int(self.instance.starts[agent]), int(self.instance.goals[agent]),
                         table, self.w, res, self.ll_stats)
         return None if r is None else (r[0], float(r[1]))
@@ -45,3 +41,94 @@ class ECBS(ConflictBasedSearch):
 
 def ecbs(instance, w: float = 1.1, **kw):
     return ECBS(instance, w=w, **kw).solve()
+
+
+class EECBS(ECBS):
+    """Explicit Estimation CBS (Li, Ruml, Koenig, AAAI 2021): ECBS's low level, and a high level
+    that runs explicit estimation search over three orders of the open nodes.
+
+    - CLEANUP by lower bound ``lb`` (sum of the agents' f_min): the guarantee;
+    - OPEN by f-hat = cost + h-hat, an inadmissible estimate of the solution cost below a node;
+    - FOCAL = {f-hat <= w * min f-hat} by (conflicting pairs, cost): the distance to a solution.
+
+    Each step takes FOCAL's best if its cost is within w * LB, else OPEN's best if within w * LB,
+    else CLEANUP's best (which raises LB). h-hat is learned online: after every expansion, the
+    one-step errors of the child with fewest conflicts, e_h = cost(child) - cost(parent) and
+    e_d = conflicts(child) - (conflicts(parent) - 1), are averaged; then d-hat = conflicts /
+    (1 - mean e_d) and h-hat = mean e_h * d-hat. A selected node costs at most w * LB, so the
+    solution costs at most w times the optimum.
+    """
+
+    name = "eecbs"
+    MAX_DISTANCE_ERROR = 1 - 1e-3
+
+    def _f_hat(self, node) -> float:
+        if self._learn_n == 0 or node.num_conflicts == 0:
+            return float(node.cost)
+        e_d = min(self._sum_ed / self._learn_n, self.MAX_DISTANCE_ERROR)
+        e_h = max(self._sum_eh / self._learn_n, 0.0)
+        return node.cost + e_h * node.num_conflicts / (1 - e_d)
+
+    def _focal(self, root):
+        w = self.w
+        self._sum_eh = self._sum_ed = 0.0
+        self._learn_n = 0
+        cleanup = [(root.lb, root.id, root)]
+        f0 = self._f_hat(root)
+        open_ = [(f0, root.id, root)]
+        focal = [(root.num_conflicts, root.cost, root.id, root)]
+        pending = []  # open nodes not yet in FOCAL, by f-hat
+        f_min = f0
+
+        def top(heap, k):
+            while heap and heap[0][k].closed:
+                heapq.heappop(heap)
+            return heap[0][k] if heap else None
+
+        while True:
+            best_lb = top(cleanup, 2)
+            if best_lb is None:
+                return INFEASIBLE, None
+            best_f = top(open_, 2)
+            if open_[0][0] > f_min:  # FOCAL's threshold rose: admit the nodes now within it
+                f_min = open_[0][0]
+                while pending and pending[0][0] <= w * f_min:
+                    _, _, n = heapq.heappop(pending)
+                    if not n.closed:
+                        heapq.heappush(focal, (n.num_conflicts, n.cost, n.id, n))
+            best_d = top(focal, 3)
+            lb = best_lb.lb
+            self._final_lb = lb
+            if best_d is not None and best_d.cost <= w * lb:
+                node = best_d
+                self.stats.eecbs_focal += 1
+            elif best_f.cost <= w * lb:
+                node = best_f
+                self.stats.eecbs_open += 1
+            else:
+                node = best_lb
+                self.stats.eecbs_cleanup += 1
+            if node.conflict is None:
+                return SOLVED, node
+            if self._limits():
+                return NODE_LIMIT, None
+            node.closed = True
+            children, _ = self.expand(node)
+            if not children:
+                continue
+            c = min(children, key=lambda n: (n.num_conflicts, n.cost))
+            self._sum_eh += c.cost - node.cost
+            self._sum_ed += c.num_conflicts - (node.num_conflicts - 1)
+            self._learn_n += 1
+            for c in children:
+                f = self._f_hat(c)
+                heapq.heappush(cleanup, (c.lb, c.id, c))
+                heapq.heappush(open_, (f, c.id, c))
+                if f <= w * f_min:
+                    heapq.heappush(focal, (c.num_conflicts, c.cost, c.id, c))
+                else:
+                    heapq.heappush(pending, (f, c.id, c))
+
+
+def eecbs(instance, w: float = 1.1, **kw):
+    return EECBS(instance, w=w, **kw).solve()

@@ -12,6 +12,9 @@ class Stats:
     nodes_expanded: int = 0
     nodes_generated: int = 0
     bypasses: int = 0
+    eecbs_focal: int = 0  # EECBS: expansions chosen from FOCAL, OPEN (f-hat) and CLEANUP (lower bound)
+    eecbs_open: int = 0
+    eecbs_cleanup: int = 0
     low_level_calls: int = 0
     low_level_expansions: int = 0
     time_low_level_s: float = 0.0

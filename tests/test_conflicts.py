@@ -163,7 +163,8 @@ def test_reservation_table_counts_match_exhaustive_check(env, model):
     inst = random_instance(env, 8, 3, num_vertices=300).with_conflict_model(model)
     rm = inst.roadmap
     paths = random_walks(inst, rng, 15)
-    res = ReservationTable(rm.positions, inst.radii, model, paths, 0, vertex_reach(rm))
+    from search.cat import CATFactory
+    tables = [ReservationTable(rm.positions, inst.radii, model, paths, 0, vertex_reach(rm)), CATFactory(inst)(paths, 0)]
     others = [k for k in range(1, 8)]
     horizon = max(len(paths[k]) for k in others) - 1
     at = lambda p, t: p[min(t, len(p) - 1)]
@@ -174,7 +175,7 @@ def test_reservation_table_counts_match_exhaustive_check(env, model):
         k0 = others[int(rng.integers(len(others)))]
         u = int(at(paths[k0], t - 1)) if rng.random() < 0.7 else int(rng.integers(rm.num_vertices))
         vs = list(rm.neighbors(u)) + [u]
-        got = res.move_conflicts(u, vs, t)
+        got = [res.move_conflicts(u, vs, t) for res in tables]  # plain, cached (or GraphCAT)
         pos = rm.positions
         for c, v in enumerate(vs):
             want = 0
@@ -183,6 +184,6 @@ def test_reservation_table_counts_match_exhaustive_check(env, model):
                 conf, _ = motion_conflicts(np, model, pos[u], pos[v], pos[a], pos[b], u, v, a, b,
                                            inst.radii[0] + inst.radii[k])
                 want += int(conf)
-            assert got[c] == want
+            assert got[0][c] == want and got[1][c] == want
             hits += want
     assert hits > 20

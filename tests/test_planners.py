@@ -1,5 +1,6 @@
 """Planners: optimality against an independent oracle, bounded suboptimality, validity, limits."""
 
+import dataclasses
 import math
 import time
 
@@ -8,9 +9,10 @@ import pytest
 
 from search.astar import space_time_astar
 from search.sipp import safe_intervals, sipp
-from search.cbs import ConflictBasedSearch, cbs, focal_cbs
+from search.cbs import IMPROVEMENTS, PAPER_CBS, ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
-from search.ecbs import ecbs
+from search.ecbs import ecbs, eecbs
+from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
 from search.pp import prioritized_planning
@@ -56,6 +58,10 @@ def independent_lower_bound(inst):
     return sum(int(inst.roadmap.hop_distances_to(int(g))[s]) for s, g in zip(inst.starts, inst.goals))
 
 
+# each improvement alone, all of them, none (the paper's CBS)
+OPTION_SETS = [{}, PAPER_CBS] + [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
+
+
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_cbs_is_optimal_against_joint_state_oracle(model):
     solved = 0
@@ -64,31 +70,262 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
         # CBS is exponential in (optimum - lower bound); keep the puzzles it can finish quickly.
         if opt is None or opt - independent_lower_bound(inst) > 5:
             continue
-        r = cbs(inst, time_limit=20)
-        assert r.status == "solved", (model, r.status)
-        assert r.flowtime == opt
-        rep = validate(inst, r.paths)
-        assert rep.ok and rep.flowtime == opt
+        for options in OPTION_SETS:
+            r = cbs(inst, time_limit=20, **options)
+            assert r.status == "solved", (model, options, r.status)
+            assert r.flowtime == opt, options
+            rep = validate(inst, r.paths)
+            assert rep.ok and rep.flowtime == opt
         solved += 1
-        # w = 1 is optimal too, for focal CBS and ECBS
+        # w = 1 is optimal too, for focal CBS, ECBS and EECBS
         assert focal_cbs(inst, w=1.0, time_limit=20).flowtime == opt
         assert ecbs(inst, w=1.0, time_limit=20).flowtime == opt
+        assert eecbs(inst, w=1.0, time_limit=20).flowtime == opt
+        # w = inf is complete for every psi (bounded by nothing, but it must finish)
+        for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
+            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=2000, time_limit=60)
+            assert r.status == "solved" and validate(inst, r.paths).ok, (psi.name, r.status)
     assert solved >= 6
+
+
+@pytest.mark.parametrize("model,seeds", [("swept", 100), ("kinematic", 40)])
+def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
+    """Overlapping disks on neighbouring vertices: plain CBS needs thousands of nodes on some of
+    these (12 of 98 solvable swept instances exceed 1000); with disjoint splitting and the other
+    improvements every solvable one is solved optimally within 1000."""
+    feasible = 0
+    for seed in range(seeds):
+        inst = dense_roadmap(seed, model=model)
+        opt = optimal_flowtime(inst)
+        if opt is None:  # no solution exists (CBS cannot prove that; the oracle can)
+            continue
+        feasible += 1
+        r = cbs(inst, node_limit=1000, time_limit=120)
+        assert r.status == "solved" and r.flowtime == opt, (seed, r.status, r.flowtime, opt)
+        assert validate(inst, r.paths).ok
+    assert feasible >= 0.9 * seeds
+
+
+def test_focal_w_inf_completes_a_two_agent_swap():
+    # a line A-B-C with a side vertex D at B; agents A -> C and C -> A
+    inst = line_instance([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0]], [0, 2], [2, 0], radius=0.2,
+                         edges=[(0, 1), (1, 2), (1, 3)])
+    opt = optimal_flowtime(inst)
+    for options in ({}, PAPER_CBS):
+        for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
+            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=5000, time_limit=60, **options)
+            assert r.status == "solved" and validate(inst, r.paths).ok, (options, psi.name)
+            assert r.flowtime >= opt
 
 
 def brute_force_single(adj, start, goal, table, horizon):
     """Breadth-first over (v, t) up to ``horizon``: earliest time an allowed path can finish."""
-    frontier = {start} if (start, 0) not in table.vertex else set()
-    for t in range(horizon + 1):
+    levels = brute_force_levels(adj, start, table, horizon)
+    for t, frontier in enumerate(levels):
         if goal in frontier and table.may_finish_at(t):
             return t
+    return None
+
+
+def brute_force_levels(adj, start, table, horizon):
+    """The vertices reachable at each time 0..horizon under ``table`` (landmarks included)."""
+    def keep(vs, t):
+        if t in table.landmarks:
+            vs = vs & {table.landmarks[t]}
+        return {v for v in vs if (v, t) not in table.vertex}
+    frontier = keep({start}, 0)
+    out = [frontier]
+    for t in range(horizon):
         nxt = set()
         for u in frontier:
             for v in adj[u] + [u]:
-                if (v, t + 1) not in table.vertex and (u, v, t + 1) not in table.motion:
+                if (u, v, t + 1) not in table.motion:
                     nxt.add(v)
-        frontier = nxt
-    return None
+        frontier = keep(nxt, t + 1)
+        out.append(frontier)
+    return out
+
+
+def random_table(rng, rm, free, g, positive=True):
+    cons = []
+    for _ in range(int(rng.integers(1, 25))):
+        t = int(rng.integers(1, len(free) + 4))
+        v = free[min(t, len(free) - 1)] if rng.random() < 0.6 else int(rng.integers(rm.num_vertices))
+        r = rng.random()
+        if r < 0.5:
+            cons.append(VertexConstraint(0, v, t))
+        elif r < 0.65:
+            cons.append(MotionConstraint(0, v, v, t))  # a wait constraint
+        elif r < 0.9 or not positive:
+            u = free[min(t - 1, len(free) - 1)]
+            nb = rm.neighbors(u)
+            cons.append(MotionConstraint(0, u, int(nb[0]) if rng.random() < 0.5 else u, t))
+        else:  # a landmark: near the free path, so that it is often reachable
+            w = free[min(t, len(free) - 1)]
+            nb = rm.neighbors(w)
+            cons.append(VertexConstraint(0, int(nb[rng.integers(len(nb))]) if rng.random() < 0.5 else w, t,
+                                         positive=True))
+    return ConstraintTable(cons, g)
+
+
+@pytest.mark.parametrize("env,model", [("maze", "swept"), ("box", "kinematic"), ("maze", "graph")])
+def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
+    """Against a brute-force dynamic programme over (vertex, time): the same optimal cost under
+    random constraints and landmarks, and the fewest conflicts with the other agents' paths."""
+    from search.cat import CATFactory
+    from helpers import random_walks
+    inst = random_instance(env, 6, 4, num_vertices=120).with_conflict_model(model)
+    rm = inst.roadmap
+    rng = np.random.default_rng(1)
+    factory = CATFactory(inst)
+    checked = 0
+    for trial in range(200):
+        s, g = int(inst.starts[0]), int(rng.integers(rm.num_vertices))
+        if not rm.reachable(s, g) or s == g:
+            continue
+        others = random_walks(inst, rng, 12)
+        cat = factory([None] + others[1:], 0)
+        h = rm.hop_distances_to(g).tolist()
+        free = space_time_astar(rm.adjacency, h, s, g, ConstraintTable((), g))
+        table = random_table(rng, rm, free, g)
+        horizon = table.latest + rm.num_vertices
+        ref = brute_force_single(rm.adjacency, s, g, table, horizon)
+        dist = lambda v: rm.hop_distances_to(v).tolist()
+        path = space_time_astar(rm.adjacency, h, s, g, table, cat=cat, dist_to=dist)
+        if ref is None:
+            assert path is None
+            continue
+        T = len(path) - 1
+        assert T == ref and path[0] == s and path[-1] == g and table.may_finish_at(T)
+        for t in range(1, T + 1):
+            assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
+            assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
+        assert all(path[t] == v for t, v in table.landmarks.items() if t <= T)
+        # fewest conflicts among all allowed paths that arrive at T, by dynamic programming
+        levels = brute_force_levels(rm.adjacency, s, table, T)
+        best = {s: 0}
+        for t in range(1, T + 1):
+            nxt = {}
+            for u, c in best.items():
+                for v in rm.adjacency[u] + [u]:
+                    if v in levels[t] and (u, v, t) not in table.motion:
+                        k = c + cat.move_conflicts(u, [v], t)[0]
+                        if k < nxt.get(v, 1 << 30):
+                            nxt[v] = k
+            best = nxt
+        got = sum(cat.move_conflicts(path[t - 1], [path[t]], t)[0] for t in range(1, T + 1)) \
+            + cat.rest_conflicts(g, T)
+        assert got == best[g] + cat.rest_conflicts(g, T)
+        checked += 1
+        if checked == 25:
+            break
+    assert checked >= 20
+
+
+def test_mdd_levels_are_the_vertices_of_optimal_paths():
+    from search.mdd import is_cardinal, mdd_levels
+    inst = random_instance("maze", 1, 5, num_vertices=120)
+    rm = inst.roadmap
+    rng = np.random.default_rng(3)
+    checked = 0
+    for trial in range(60):
+        s, g = (int(x) for x in rng.choice(rm.num_vertices, 2, replace=False))
+        if not rm.reachable(s, g):
+            continue
+        h = rm.hop_distances_to(g).tolist()
+        free = space_time_astar(rm.adjacency, h, s, g, ConstraintTable((), g))
+        table = random_table(rng, rm, free, g)
+        dist = lambda v: rm.hop_distances_to(v).tolist()
+        path = space_time_astar(rm.adjacency, h, s, g, table, dist_to=dist)
+        if path is None:
+            continue
+        T = len(path) - 1
+        levels = mdd_levels(rm.adjacency, h, s, g, table, T, dist)
+        # brute force: forward-reachable states that can still reach (g, T)
+        fwd = brute_force_levels(rm.adjacency, s, table, T)
+        back = [set() for _ in range(T + 1)]
+        back[T] = {g} & fwd[T]
+        for t in range(T, 0, -1):
+            back[t - 1] = {u for u in fwd[t - 1] if any(v in back[t] and (u, v, t) not in table.motion
+                                                         for v in rm.adjacency[u] + [u])}
+        assert levels == back
+        assert all(path[t] in levels[t] for t in range(T + 1))
+        # a constraint on a width-one level is cardinal: the optimal cost rises
+        for t in range(1, T + 1):
+            con = VertexConstraint(0, path[t], t)
+            worse = space_time_astar(rm.adjacency, h, s, g, ConstraintTable(list(_all(table)) + [con], g),
+                                     dist_to=dist)
+            raised = worse is None or len(worse) - 1 > T
+            assert is_cardinal(levels, con) == raised
+        checked += 1
+    assert checked >= 15
+
+
+def _all(table):
+    for v, t in table.vertex:
+        yield VertexConstraint(0, v, t)
+    for u, v, t in table.motion:
+        yield MotionConstraint(0, u, v, t)
+    for t, v in table.landmarks.items():
+        yield VertexConstraint(0, v, t, positive=True)
+
+
+@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
+def test_disjoint_splitting_implies_only_true_conflicts(model):
+    """Every constraint the positive child puts on j conflicts with i's required part for any
+    completion of i's path (checked by the independent validator on the exact moves)."""
+    from search.splitting import DisjointSplitter
+    from oracle import pair_move_table
+    checked = 0
+    for seed in range(6):
+        inst = dense_roadmap(seed, model=model)
+        rm = inst.roadmap
+        moves = pair_move_table(inst, 0, 1)  # {((u_i, v_i), (u_j, v_j)): conflict}
+        det = ConflictBasedSearch(inst).detector
+        sp = DisjointSplitter(inst)
+        rng = np.random.default_rng(seed)
+        from helpers import random_walks
+        for _ in range(20):
+            paths = random_walks(inst, rng, 6)[:2] + [np.array([inst.starts[2]])]
+            sub = dataclasses.replace(inst, starts=inst.starts, goals=inst.goals)
+            c = det.first_conflict(paths)
+            if c is None or {c.i, c.j} != {0, 1}:
+                continue
+            (neg,), i = sp.children(c)[0]
+            (pos, implied), j = sp.children(c)[1]
+            assert i == c.i and j == c.j and pos.positive and not neg.positive
+            n = rm.num_vertices
+            all_moves = [(u, u) for u in range(n)] + [tuple(e) for e in rm.edges.tolist()]
+            key = (lambda a, b: (a, b)) if i == 0 else (lambda a, b: (b, a))
+            if isinstance(pos, VertexConstraint):  # i ends one move at pos.v at pos.t and starts the next
+                into = [m for m in all_moves if m[1] == pos.v]
+                outof = [m for m in all_moves if m[0] == pos.v]
+                for w, t in implied.vertex:
+                    assert t == pos.t
+                    assert all(moves[key(a, b)] for a in into for b in all_moves if b[1] == w)
+                for a_, b_, t in implied.motion:
+                    side = into if t == pos.t else outof
+                    assert t in (pos.t, pos.t + 1)
+                    assert all(moves[key(a, (a_, b_))] for a in side)
+            else:
+                req = (pos.u, pos.v)
+                for w, t in implied.vertex:
+                    assert t in (pos.t, pos.t - 1)
+                    if t == pos.t:
+                        assert all(moves[key(req, b)] for b in all_moves if b[1] == w)
+                    else:
+                        assert all(moves[key(a, b)] for a in all_moves if a[1] == pos.u
+                                   for b in all_moves if b[1] == w)
+                for a_, b_, t in implied.motion:
+                    if t == pos.t:
+                        assert moves[key(req, (a_, b_))]
+                    elif t == pos.t + 1:
+                        assert all(moves[key(a, (a_, b_))] for a in all_moves if a[0] == pos.v)
+                    else:
+                        assert t == pos.t - 1
+                        assert all(moves[key(a, (a_, b_))] for a in all_moves if a[1] == pos.u)
+            checked += 1
+    assert checked >= 10
 
 
 @pytest.mark.parametrize("env", ["maze", "box"])
@@ -175,11 +412,12 @@ def test_bounded_suboptimality(w):
             assert r.status == "solved" and validate(inst, r.paths).ok
             assert r.flowtime <= w * ref.flowtime + 1e-9
             assert r.lower_bound <= ref.flowtime
-        r = ecbs(inst, w=w, time_limit=30)
-        assert r.status == "solved" and validate(inst, r.paths).ok
-        assert r.flowtime <= w * ref.flowtime + 1e-9 and r.lower_bound <= ref.flowtime
-        if w == 1.0:
-            assert r.flowtime == ref.flowtime
+        for f in (ecbs, eecbs):
+            r = f(inst, w=w, time_limit=30)
+            assert r.status == "solved" and validate(inst, r.paths).ok
+            assert r.flowtime <= w * ref.flowtime + 1e-9 and r.lower_bound <= ref.flowtime
+            if w == 1.0:
+                assert r.flowtime == ref.flowtime
 
 
 def test_focal_w_inf_and_box_solutions_are_valid():
