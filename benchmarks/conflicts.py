@@ -67,6 +67,38 @@ def maze_walks(m: int, steps: int, seed: int):
     return inst, paths
 
 
+def full_numpy_row(det, paths, k):
+    """A child's conflict row by the full NumPy test over every (agent, step): what
+    ``ConflictDetector.row`` did before its bounding-circle screen."""
+    m = det.num_agents
+    others = np.arange(m)
+    conflict, ep = det._np_pairs(paths, np.full(m, k), others)
+    conflict[k] = False
+    any_ = conflict.any(axis=1)
+    idx = conflict.argmax(axis=1)
+    return np.where(any_, idx + 1, C.NO_CONFLICT).astype(np.int32), ep[others, idx] & any_
+
+
+def cbs_rows() -> list[dict]:
+    """ms per conflict row on the root solutions CBS plans (Maze, 1000 vertices), three ways."""
+    from search.cbs import ConflictBasedSearch
+    out = []
+    for m in (12, 20, 26):
+        inst = random_instance("maze", m, 0)
+        s = ConflictBasedSearch(inst)
+        paths = s.root().root_paths
+        dn = ConflictDetector.for_instance(inst, backend="numpy")
+        dj = ConflictDetector.for_instance(inst, backend="jax")
+        for k in range(m):  # all three agree
+            a, b, c = dn.row(paths, k), full_numpy_row(dn, paths, k), dj.row(paths, k)
+            assert all(np.array_equal(x[0], a[0]) and np.array_equal(x[1], a[1]) for x in (b, c))
+        run = lambda f: 1e3 * timeit(lambda: [f(paths, k) for k in range(m)], repeat=10) / m
+        out.append({"agents": m, "steps": max(len(p) for p in paths) - 1,
+                    "pruned_numpy_ms": run(dn.row), "full_numpy_ms": run(lambda p, k: full_numpy_row(dn, p, k)),
+                    "jax_ms": run(dj.row)})
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.conflicts")
     ap.add_argument("--json")
@@ -108,6 +140,7 @@ def main(argv=None):
     res["pair_table_ms"] = table_ms
     res["incremental_ms"] = inc[20]
     res["incremental_ms_by_agents"] = inc
+    res["cbs_rows"] = cbs_rows()
     # Tiny inputs: the fixed cost of a jitted call against NumPy.
     tiny = []
     for m, steps in ((2, 4), (2, 10), (3, 10), (4, 20), (6, 20), (6, 40), (8, 30), (8, 60), (10, 40)):
@@ -131,6 +164,10 @@ def main(argv=None):
     print()
     print(table([[t["agents"], t["steps"], t["pair_steps"], f"{t['jax_ms']:.3f}", f"{t['numpy_ms']:.3f}"] for t in tiny],
                 ["agents", "steps", "pair-steps", "JAX ms", "NumPy ms"]))
+    print()
+    print(table([[r["agents"], r["steps"], f"{r['pruned_numpy_ms']:.3f}", f"{r['full_numpy_ms']:.3f}",
+                  f"{r['jax_ms']:.3f}"] for r in res["cbs_rows"]],
+                ["agents (CBS root)", "steps", "row ms (screened NumPy)", "row ms (full NumPy)", "row ms (JAX)"]))
     print(f"\nshapely agreement on {k} pairs: {agree:.4f}")
     write_json(a.json, res)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 
+from search.environments import ENV_NAMES
 from experiments.cli import Parser, main_guard
 from search.instance import random_instance
 from search.planners import plan
@@ -25,7 +26,7 @@ RUNS = [("cbs", None, "CBS"), ("focal", math.inf, "focal CBS, psi = (-depth, con
 @main_guard
 def main(argv=None) -> int:
     p = Parser(prog="python -m experiments.demo", description=__doc__.splitlines()[0])
-    p.add_argument("--env", default="maze", choices=["maze", "box"])
+    p.add_argument("--env", default="maze", choices=ENV_NAMES)
     p.add_argument("--agents", type=int, default=8)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--time-limit", type=float, default=20.0)

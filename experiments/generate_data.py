@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from search.environments import ENV_NAMES
 from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
 from experiments.runner import map_tasks
 from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
@@ -61,7 +62,7 @@ def generate_one(task: dict) -> dict:
 
 def parse(argv):
     p = Parser(prog="python -m experiments.generate_data", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=["maze", "box"], required=True)
+    p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--instances", type=int, required=True)
     p.add_argument("--agents", type=int, nargs=2, metavar=("MIN", "MAX"), required=True)
     p.add_argument("--seed", type=int, default=0)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import sys
 
+from search.environments import ENV_NAMES
 from experiments.cli import Parser, main_guard
 from search.errors import InputError
 from search.instance import CONFLICT_MODELS, random_instance
@@ -16,7 +17,7 @@ from search.instance import CONFLICT_MODELS, random_instance
 
 def parse(argv):
     p = Parser(prog="python -m experiments.instances", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=["maze", "box"], required=True)
+    p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--agents", type=int, required=True)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--vertices", type=int, default=1000)

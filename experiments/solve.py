@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import sys
 
+from search.environments import ENV_NAMES
 from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
 from search.errors import InputError
 from search.heuristics import HEURISTICS
@@ -33,7 +34,7 @@ def parse_w(s: str) -> float:
 
 
 def add_instance_args(p):
-    p.add_argument("--env", choices=["maze", "box"])
+    p.add_argument("--env", choices=ENV_NAMES)
     p.add_argument("--agents", type=int)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--vertices", type=int, default=1000)

@@ -27,6 +27,7 @@ import sys
 
 import numpy as np
 
+from search.environments import ENV_NAMES
 from experiments.cli import Parser, main_guard
 from search.errors import InputError
 from search.heuristics import HEURISTICS
@@ -119,7 +120,7 @@ def spec_dir(spec: str) -> str:
 
 def parse(argv):
     p = Parser(prog="python -m experiments.sweep", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=["maze", "box"], required=True)
+    p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--agents", type=int, nargs="+", required=True)
     p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
     p.add_argument("--planners", nargs="+", required=True, metavar="SPEC")

@@ -245,12 +245,12 @@ class ConflictBasedSearch:
         conflict = None if fp is None else self.detector._conflict(paths, *fp)
         num = table.num_conflicting_pairs
         self.stats.time_conflicts_s += time.perf_counter() - t
-        self.stats.nodes_generated += 1
         return CTNode(-1, parent, agent, constraints, path, row, agent_lb, cost, lb, num, conflict)
 
     def _commit(self, node: CTNode) -> CTNode:
         node.id = self._next_id
         self._next_id += 1
+        self.stats.nodes_generated += 1  # nodes of the tree (children a bypass discards are not)
         if self.record_tree:
             self.nodes.append(node)
         return node

@@ -1,7 +1,11 @@
 """The paper's two environments, generated from a seed.
 
-Maze: a 15 x 15 occupancy grid (walled border, one-cell corridors, a few opened walls that make
-small rooms, about 41% walls, every free cell reachable), normalised to [-1, 1]^2, radius 0.02.
+Maze: a 15 x 15 occupancy grid (walled border, one-cell corridors, opened walls that make small
+rooms, every free cell reachable), normalised to [-1, 1]^2, radius 0.02. Each map's wall fraction
+is drawn uniformly from [0.25, 0.57] (the perfect maze's own fraction is 0.569), and walls are
+opened preferring those that free a 2 x 2 block, so that the maps match the statistics of the
+authors' 3000 published mazes (wall fraction mean 0.41, sd 0.09, range 0.25-0.57; 56 free 2 x 2
+blocks on average). ``maze-fixed`` is the earlier generator: always 41% walls, opened uniformly.
 
 Box: a walled arena 8 x 10 box lengths with up to eight randomly placed and rotated boxes
 (base box 0.485 m x 0.31 m), scaled so that its larger half-extent is 1; radius 0.175 m scaled.
@@ -19,7 +23,9 @@ from search.workspace import Workspace
 
 MAZE_SIZE = 15
 MAZE_RADIUS = 0.02
-MAZE_WALL_FRACTION = 0.41
+MAZE_WALL_FRACTION = 0.41  # maze-fixed
+MAZE_WALL_RANGE = (0.25, 0.57)
+MAZE_ROOM_BIAS = 1.0  # weight 1 + bias * (2 x 2 blocks a candidate wall would free)
 
 BOX_LENGTH, BOX_WIDTH = 0.485, 0.31
 BOX_ARENA = (8, 10)  # box lengths in x and y
@@ -41,10 +47,12 @@ class Environment:
     meta: dict
 
 
-def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE,
-              wall_fraction: float = MAZE_WALL_FRACTION) -> np.ndarray:
+def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE, wall_fraction: float = MAZE_WALL_FRACTION,
+              room_bias: float = 0.0) -> np.ndarray:
     """`[size, size]` bool, True = wall. Perfect maze by randomised depth-first search on the
-    odd cells, then random interior walls removed until ``wall_fraction`` is reached."""
+    odd cells, then interior walls removed until ``wall_fraction`` is reached: uniformly at
+    random (``room_bias = 0``), or each with weight ``1 + room_bias * b`` where b is the number
+    of 2 x 2 blocks that removing it would make free."""
     if size < 5 or size % 2 == 0:
         raise ValueError("maze size must be odd and >= 5")
     wall = np.ones((size, size), dtype=bool)
@@ -63,15 +71,31 @@ def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE,
         wall[(r + nr) // 2, (c + nc) // 2] = False
         wall[nr, nc] = False
         stack.append((nr, nc))
-    # Opening walls only adds free cells next to corridors, so connectivity is kept.
-    interior = [(r, c) for r in range(1, size - 1) for c in range(1, size - 1) if wall[r, c]]
-    order = rng.permutation(len(interior))
     target = int(round(wall_fraction * size * size))
-    for k in order:
-        if wall.sum() <= target:
-            break
-        wall[interior[k]] = False
+    if room_bias == 0:  # the earlier generator, kept as it was
+        interior = [(r, c) for r in range(1, size - 1) for c in range(1, size - 1) if wall[r, c]]
+        order = rng.permutation(len(interior))
+        for k in order:
+            if wall.sum() <= target:
+                break
+            wall[interior[k]] = False
+        return wall
+    while wall.sum() > target:
+        # only walls next to a free cell, so that every free cell stays reachable
+        cand = [(r, c) for r in range(1, size - 1) for c in range(1, size - 1)
+                if wall[r, c] and not (wall[r - 1, c] and wall[r + 1, c] and wall[r, c - 1] and wall[r, c + 1])]
+        # a 2 x 2 block with this wall as its only wall becomes free when it opens
+        gain = np.array([sum(int(wall[r + dr:r + dr + 2, c + dc:c + dc + 2].sum() == 1)
+                             for dr in (-1, 0) for dc in (-1, 0)) for r, c in cand], dtype=float)
+        weights = 1.0 + room_bias * gain
+        wall[cand[rng.choice(len(cand), p=weights / weights.sum())]] = False
     return wall
+
+
+def free_blocks(wall: np.ndarray) -> int:
+    """Number of 2 x 2 blocks of free cells."""
+    f = ~wall
+    return int((f[:-1, :-1] & f[1:, :-1] & f[:-1, 1:] & f[1:, 1:]).sum())
 
 
 def grid_obstacles(wall: np.ndarray, cell: float, origin: tuple[float, float]) -> shapely.Geometry:
@@ -83,15 +107,22 @@ def grid_obstacles(wall: np.ndarray, cell: float, origin: tuple[float, float]) -
     return shapely.union_all(boxes)
 
 
-def make_maze(seed: int) -> Environment:
+def make_maze(seed: int, variant: str = "paper") -> Environment:
+    """``variant``: ``paper`` (the authors' map statistics) or ``fixed`` (41% walls, uniform openings)."""
     rng = np.random.default_rng(seed)
-    wall = maze_grid(rng)
+    if variant == "paper":
+        wall = maze_grid(rng, wall_fraction=float(rng.uniform(*MAZE_WALL_RANGE)), room_bias=MAZE_ROOM_BIAS)
+    elif variant == "fixed":
+        wall = maze_grid(rng)
+    else:
+        raise ValueError(f"unknown maze variant {variant!r}")
     cell = 2.0 / MAZE_SIZE
     geom = grid_obstacles(wall, cell, (-1.0, -1.0))
     ws = Workspace.from_geometry((-1.0, -1.0, 1.0, 1.0), geom)
-    meta = {"env": "maze", "seed": int(seed), "grid": ["".join("#" if w else "." for w in row) for row in wall],
-            "wall_fraction": float(wall.mean())}
-    return Environment("maze", ws, MAZE_RADIUS, meta)
+    name = "maze" if variant == "paper" else "maze-fixed"
+    meta = {"env": name, "seed": int(seed), "grid": ["".join("#" if w else "." for w in row) for row in wall],
+            "wall_fraction": float(wall.mean()), "free_2x2_blocks": free_blocks(wall)}
+    return Environment(name, ws, MAZE_RADIUS, meta)
 
 
 def _rect(cx: float, cy: float, lx: float, ly: float, angle: float) -> shapely.Polygon:
@@ -140,11 +171,11 @@ def make_box(seed: int) -> Environment:
     return Environment("box", ws, BOX_RADIUS_M * scale, meta)
 
 
-ENVIRONMENTS = {"maze": make_maze, "box": make_box}
+ENVIRONMENTS = {"maze": make_maze, "box": make_box, "maze-fixed": lambda seed: make_maze(seed, "fixed")}
+ENV_NAMES = tuple(ENVIRONMENTS)
 
 
 def make_environment(name: str, seed: int) -> Environment:
-    try:
-        return ENVIRONMENTS[name](seed)
-    except KeyError:
-        raise ValueError(f"unknown environment {name!r}; choose from {sorted(ENVIRONMENTS)}") from None
+    if name not in ENVIRONMENTS:
+        raise ValueError(f"unknown environment {name!r}; choose from {sorted(ENVIRONMENTS)}")
+    return ENVIRONMENTS[name](seed)

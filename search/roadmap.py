@@ -174,4 +174,4 @@ def build_roadmap(ws: Workspace, radius: float, n: int = 1000, *, k: int | None 
 
 
 # The paper's settings per environment.
-ROADMAP_DEFAULTS = {"maze": {"k": 6}, "box": {"connect_radius": 0.125}}
+ROADMAP_DEFAULTS = {"maze": {"k": 6}, "maze-fixed": {"k": 6}, "box": {"connect_radius": 0.125}}

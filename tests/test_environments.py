@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import shapely
 
-from search.environments import make_box, make_maze, maze_grid
+from search.environments import free_blocks, make_box, make_maze, maze_grid
 from search.instance import random_instance
 from search.roadmap import build_roadmap
 
@@ -36,6 +36,26 @@ def test_maze_grid_properties(seed):
     inner = ~wall[1:-1, 1:-1]
     corridor = inner & ((wall[:-2, 1:-1] & wall[2:, 1:-1]) | (wall[1:-1, :-2] & wall[1:-1, 2:]))
     assert corridor.any()
+
+
+def test_maze_map_statistics_match_the_papers_maps():
+    """Over many seeds: wall fraction mean 0.41, sd 0.09, range within 0.25-0.57, and about 56
+    free 2 x 2 blocks per map (the authors' 3000 maps); every map connected."""
+    fracs, blocks = [], []
+    for seed in range(600):
+        env = make_maze(seed)
+        wall = np.array([[ch == "#" for ch in row] for row in env.meta["grid"]])
+        assert free_cells_connected(wall)
+        assert env.meta["free_2x2_blocks"] == free_blocks(wall)
+        fracs.append(wall.mean())
+        blocks.append(free_blocks(wall))
+    # 600 maps: the mean of U(0.25, 0.57) has sd 0.004 (these seeds draw 0.419, and 3000 seeds
+    # 0.411 with 57.3 blocks); fewer walls, more blocks
+    assert abs(np.mean(fracs) - 0.41) < 0.015 and abs(np.std(fracs) - 0.09) < 0.01
+    assert 0.245 <= min(fracs) and max(fracs) <= 0.57
+    assert 51 <= np.mean(blocks) <= 61
+    # the earlier generator stays selectable, unchanged: always 41% walls
+    assert all(abs(make_maze(s, "fixed").meta["wall_fraction"] - 0.409) < 0.001 for s in range(5))
 
 
 def test_maze_workspace_matches_grid():

@@ -129,6 +129,9 @@ def brute_force_single(adj, start, goal, table, horizon):
 
 def brute_force_levels(adj, start, table, horizon):
     """The vertices reachable at each time 0..horizon under ``table`` (landmarks included)."""
+    if not table.feasible:  # two landmarks at one time
+        return [set() for _ in range(horizon + 1)]
+
     def keep(vs, t):
         if t in table.landmarks:
             vs = vs & {table.landmarks[t]}
