@@ -46,3 +46,27 @@ def cbs_options(a) -> dict:
     """The options given by ``add_cbs_options``, as keyword arguments (only those switched off)."""
     from search.cbs import IMPROVEMENTS
     return {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
+
+
+def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[str, ...] = ()) -> None:
+    """One option per field of the frozen dataclass ``cls`` (``field_name`` -> ``--field-name``;
+    booleans as ``--x/--no-x``), with the dataclass's own default: defaults live in one place."""
+    import dataclasses
+    import typing
+    hints = typing.get_type_hints(cls)
+    g = p.add_argument_group(title)
+    for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        kind = hints[f.name]
+        if kind is bool:
+            g.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default)
+            continue
+        args = [a for a in typing.get_args(kind) if a is not type(None)]  # X | None -> X
+        g.add_argument(flag, type=args[0] if args else kind, default=f.default, metavar=f.name.upper())
+
+
+def dataclass_from_args(cls, a, **extra):
+    import dataclasses
+    return cls(**{f.name: getattr(a, f.name) for f in dataclasses.fields(cls) if hasattr(a, f.name)}, **extra)

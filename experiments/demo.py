@@ -41,8 +41,7 @@ def main(argv=None) -> int:
     from jgt.pretrained import names
     if a.env in names():
         from jgt.heuristic import LearnedHeuristic
-        h = LearnedHeuristic.from_checkpoint(a.env)
-        h.prepare(inst)
+        h = LearnedHeuristic.from_checkpoint(a.env)  # the planner compiles it before its clock
         runs[3:3] = [("focal", w, f"focal CBS, learned psi = (-depth, phi), w = {w:g}", h) for w in (math.inf, 1.1)]
     rows, best = [], None
     for planner, w, label, psi in runs:

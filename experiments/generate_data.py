@@ -51,6 +51,7 @@ def generate_one(task: dict) -> dict:
                             **task["cbs_options"])
     r = s.solve()
     meta = {"index": task["index"], "env": task["env"], "agents": task["num_agents"], "seed": task["instance_seed"],
+            "conflict_model": inst.conflict_model, "lower_bound": r.lower_bound,
             "status": r.status, "nodes_generated": r.stats.nodes_generated, "flowtime": r.flowtime}
     if r.status != "solved":
         write_skip(task["out"], task["index"], meta)

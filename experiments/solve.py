@@ -91,7 +91,6 @@ def run(inst, a):
             raise InputError("--checkpoint", "--planner gt needs --checkpoint DIR")
         from jgt.heuristic import LearnedHeuristic
         psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
-        psi.prepare(inst)  # compile before the clock starts, as experiments.sweep does
         res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed,
                    **cbs_options(a))
         res.planner = "gt"

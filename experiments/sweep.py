@@ -95,7 +95,7 @@ def run_one(task: dict) -> dict:
     kw = dict(time_limit=task["time_limit"], seed=task["instance_seed"] % 2**31)
     if p["name"] in ("gt", "gt-phi"):
         h = _learned(task["checkpoints"][p["model"]], "depth-phi" if p["name"] == "gt" else "phi")
-        h.prepare(inst, task["warm_steps"])
+        h.warm_steps = task["warm_steps"]
         res = plan(inst, "focal", w=w, heuristic=h, **kw)
     elif p["name"] in HEURISTICS:
         res = plan(inst, "focal", w=w, heuristic=p["name"], **kw)

@@ -1,8 +1,12 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
-    python -m experiments.train --data DIR --out CKPT_DIR [--steps N] [--resume] [--seed S]
-        [--d-model 64] [--no-temporal-encoding] [--no-agent-identifier] [--conflict-features]
-        [--arrival-features]
+    python -m experiments.train --data DIR --out CKPT_DIR [--arch paper|fast] [--steps N] [--resume]
+        [--seed S] [--learning-rate LR] [--no-temporal-encoding] [--no-agent-identifier]
+        [--conflict-features] [--arrival-features] [--path-layers K] ...
+
+Every field of ``jgt.model.ModelConfig`` and ``jgt.train.TrainConfig`` is an option with the
+dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-path architecture
+(``jgt.fast``, defaults: 2 path layers, 2 interaction layers, unless given).
 """
 
 from __future__ import annotations
@@ -11,42 +15,38 @@ import json
 import os
 import sys
 
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, add_dataclass_args, dataclass_from_args, main_guard
 from search.errors import InputError
+
+FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2}
 
 
 def parse(argv):
+    from jgt.model import ModelConfig
+    from jgt.train import TrainConfig
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True)
-    p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--resume", action="store_true")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--lr", type=float, default=3e-4)
-    p.add_argument("--weight-decay", type=float, default=1e-5)
-    p.add_argument("--instances-per-batch", type=int, default=4)
-    p.add_argument("--max-samples", type=int, default=32, help="samples per instance in a batch")
-    p.add_argument("--eval-every", type=int, default=100)
-    p.add_argument("--checkpoint-every", type=int, default=100)
-    p.add_argument("--d-model", type=int, default=64)
-    p.add_argument("--mp-layers", type=int, default=3)
-    p.add_argument("--encoder-layers", type=int, default=3)
-    p.add_argument("--no-temporal-encoding", action="store_true")
-    p.add_argument("--no-agent-identifier", action="store_true")
-    p.add_argument("--conflict-features", action="store_true",
-                   help="not in the paper: tokens also carry how many agents they conflict with")
-    p.add_argument("--arrival-features", action="store_true",
-                   help="not in the paper: tokens also carry whether the agent has arrived for good")
-    p.add_argument("--equal-depth-pairs", action="store_true",
-                   help="train and validate on sibling pairs only (default: the paper's d+ >= d- pairs)")
+    add_dataclass_args(p, ModelConfig, "model (jgt.model.ModelConfig)", skip=("conflict_model",))
+    add_dataclass_args(p, TrainConfig, "training (jgt.train.TrainConfig)")
+    given = {x.split("=")[0] for x in (argv if argv is not None else sys.argv[1:]) if x.startswith("--")}
     a = p.parse_args(argv)
-    for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model"):
+    from jgt.model import ARCHS
+    if a.arch not in ARCHS:
+        p.error(f"--arch must be one of {', '.join(ARCHS)}")
+    if a.arch == "fast":
+        for k, v in FAST_DEFAULTS.items():
+            if "--" + k.replace("_", "-") not in given:
+                setattr(a, k, v)
+    for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model",
+                 "heads", "encoder_layers"):
         if getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be at least 1")
-    if a.d_model % 2:
-        p.error("--d-model must be even (temporal encoding pairs)")
-    if a.lr <= 0:
-        p.error("--lr must be positive")
+    if a.d_model % 2 or a.d_model % a.heads:
+        p.error("--d-model must be even (temporal encoding pairs) and a multiple of --heads")
+    if a.learning_rate <= 0:
+        p.error("--learning-rate must be positive")
     return a
 
 
@@ -66,13 +66,8 @@ def main(argv=None) -> int:
     models = {s.meta.get("conflict_model", "swept") for s in tr + va}
     if len(models) > 1:
         raise InputError("--data", f"instances mix conflict models {sorted(models)}")
-    mcfg = ModelConfig(d_model=a.d_model, mp_layers=a.mp_layers, encoder_layers=a.encoder_layers,
-                       temporal_encoding=not a.no_temporal_encoding, agent_identifier=not a.no_agent_identifier,
-                       conflict_features=a.conflict_features, arrival_features=a.arrival_features,
-                       conflict_model=models.pop() if models else "swept")
-    tcfg = TrainConfig(learning_rate=a.lr, weight_decay=a.weight_decay, steps=a.steps,
-                       instances_per_batch=a.instances_per_batch, max_samples=a.max_samples, eval_every=a.eval_every,
-                       checkpoint_every=a.checkpoint_every, seed=a.seed, equal_depth_pairs=a.equal_depth_pairs)
+    mcfg = dataclass_from_args(ModelConfig, a, conflict_model=models.pop() if models else "swept")
+    tcfg = dataclass_from_args(TrainConfig, a)
     res = train(tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]},
                 resume=a.resume)
     print(json.dumps({"best": res["best"], "last": res["history"][-1] if res["history"] else None}))

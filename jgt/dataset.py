@@ -136,6 +136,40 @@ class Shard:
     def num_agents(self) -> int:
         return self.paths.shape[1]
 
+    @property
+    def conflict_model(self) -> str:
+        return self.meta.get("conflict_model", "swept")
+
+    def conflict_tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """`[S, M, M]` earliest conflicting step per pair and endpoint flag, as CBS computes them
+        (``search.conflicts.ConflictDetector``, NumPy), for every sample; computed once."""
+        if getattr(self, "_tables", None) is None:
+            from search.conflicts import ConflictDetector
+            det = ConflictDetector(self.positions, self.radii, self.conflict_model, backend="numpy")
+            tabs = [det.table(unpad_solution(p)) for p in self.paths]
+            self._tables = (np.stack([t.earliest for t in tabs]), np.stack([t.endpoint for t in tabs]))
+        return self._tables
+
+    def node_features(self) -> np.ndarray:
+        """`[S, F]` ``jgt.linear`` features of every sample (the replanned agent found by
+        comparing with the parent sample; CBS trees have lower bound = cost)."""
+        if getattr(self, "_features", None) is None:
+            from jgt.linear import node_features
+            e, ep = self.conflict_tables()
+            by_id = {int(n): k for k, n in enumerate(self.node_id)}
+            sols = [unpad_solution(p) for p in self.paths]
+            out = []
+            for k, sol in enumerate(sols):
+                parent = by_id.get(int(self.parent_id[k]))
+                agent = -1
+                if parent is not None:
+                    diff = [i for i in range(len(sol)) if sol[i] != sols[parent][i]]
+                    agent = diff[0] if diff else -1
+                out.append(node_features(int(self.depth[k]), float(self.cost[k]), float(self.cost[k]),
+                                         [len(p) for p in sol], agent, e[k], ep[k]))
+            self._features = np.stack(out)
+        return self._features
+
 
 def read_shard(path: str) -> Shard:
     try:
@@ -230,7 +264,8 @@ def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
 
 
 def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: int = 4,
-            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 16)):
+            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 16), tables: bool = False,
+            features: bool = False):
     """Yield padded numpy batches, each holding whole instances (so that every positive has its
     negatives beside it), in a seeded random order. Shapes are rounded up to buckets: vertices,
     edges and samples to powers of two, agents to a multiple of 4 and time steps to a multiple of
@@ -239,7 +274,10 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
     Keys and shapes (K instances, N vertices, E edges, S samples, M agents, T time steps):
     ``positions`` `[K, N, 2]`, ``vertex_mask`` `[K, N]`, ``senders``/``receivers`` `[K, E]`,
     ``edge_mask`` `[K, E]`, ``paths`` `[K, S, M, T]` (goal-padded), ``agent_mask``/``radii`` `[K, M]`,
-    ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`."""
+    ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`; with
+    ``tables``, ``earliest`` `[K, S, M, M]` int32 and ``endpoint`` `[K, S, M, M]` bool (each
+    sample's conflict table, as the search passes it to psi); with ``features``, ``features``
+    `[K, S, F]` (``jgt.linear``)."""
     order = rng.permutation(len(shards))
     for b0 in range(0, len(order), instances_per_batch):
         group = [shards[k] for k in order[b0:b0 + instances_per_batch]]
@@ -261,6 +299,13 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
                "agent_mask": np.zeros((k, m), bool), "radii": np.zeros((k, m), np.float32), "time_mask": np.zeros((k, sm, t), bool),
                "positive": np.zeros((k, sm), bool), "sample_mask": np.zeros((k, sm), bool),
                "depth": np.zeros((k, sm), np.int32)}
+        if features:
+            from jgt.linear import FEATURES
+            out["features"] = np.zeros((k, sm, len(FEATURES)), np.float32)
+        if tables:
+            from search.conflicts import NO_CONFLICT
+            out["earliest"] = np.full((k, sm, m, m), NO_CONFLICT, np.int32)
+            out["endpoint"] = np.zeros((k, sm, m, m), bool)
         for g, (s, idx) in enumerate(zip(group, picks)):
             nv = len(s.positions)
             out["positions"][g, :nv] = s.positions
@@ -281,4 +326,10 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
             out["positive"][g, : len(idx)] = s.positive[idx]
             out["sample_mask"][g, : len(idx)] = True
             out["depth"][g, : len(idx)] = s.depth[idx]
+            if features:
+                out["features"][g, : len(idx)] = s.node_features()[idx]
+            if tables:
+                e, ep = s.conflict_tables()
+                out["earliest"][g, : len(idx), : s.num_agents, : s.num_agents] = e[idx]
+                out["endpoint"][g, : len(idx), : s.num_agents, : s.num_agents] = ep[idx]
         yield out

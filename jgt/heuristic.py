@@ -1,9 +1,15 @@
-"""The learned focal heuristic: psi = (-depth, phi) ("Graph phi") or phi alone.
+"""The learned focal heuristics: psi = (-depth, phi) ("Graph phi") or phi alone.
 
-Graph tokens are computed once per instance (``reset``) and cached; every call scores all newly
-generated nodes of an expansion in one jitted call. Solutions are padded to buckets (agents to a
-multiple of 4, time steps to a multiple of 16, the batch to a power of two), so a search compiles
-a few times at most: the agent count is fixed within a search and path lengths grow slowly.
+- ``LearnedHeuristic`` (the paper's architecture): graph tokens are computed once per instance
+  (``reset``); every call scores all newly generated nodes of an expansion in one jitted call
+  over every agent x step token.
+- ``FastHeuristic`` (``jgt.fast``): each path's embedding is cached by path object (a child
+  shares all but one path with its parent), so a call encodes only the new paths, then runs the
+  small interaction stage on the cached embeddings and the conflict tables the search passes.
+
+Shapes are padded to buckets (agents to a multiple of 4, time steps to a multiple of 16, batches
+to powers of two), so a search compiles a few times at most; ``warm_up`` compiles them before
+the planner's clock starts. ``load_heuristic`` picks the class from the checkpoint.
 """
 
 from __future__ import annotations
@@ -14,7 +20,7 @@ import jax
 import numpy as np
 
 from jgt.model import GraphTransformer, make_graph, make_solutions
-from search.conflicts import bucket as _bucket, round_up
+from search.conflicts import NO_CONFLICT, bucket as _bucket, round_up
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
 
@@ -41,10 +47,9 @@ class LearnedHeuristic:
         self.tokens = None
 
     @classmethod
-    def from_checkpoint(cls, directory: str, psi: str = "depth-phi") -> "LearnedHeuristic":
-        from jgt.train import load_model
-        model, params, _ = load_model(directory)
-        return cls(model, params, psi)
+    def from_checkpoint(cls, directory: str, psi: str = "depth-phi"):
+        """The heuristic for a checkpoint of either architecture (see ``load_heuristic``)."""
+        return load_heuristic(directory, psi)
 
     def reset(self, instance, rng=None) -> None:
         self.set_roadmap(instance.roadmap.positions, instance.roadmap.edges, instance.radii)
@@ -68,11 +73,15 @@ class LearnedHeuristic:
         s = self._padded(solutions)
         return np.asarray(self._score(self.params, self.tokens, s, self.positions))[: len(solutions)]
 
-    def prepare(self, instance, max_steps: int = 96) -> None:
-        """``reset`` for ``instance`` and ``warm`` its agent count: what a caller does before a
-        timed search (the search's own ``reset`` then re-tokenises the roadmap on the clock)."""
+    def warm_up(self, instance, max_steps: int | None = None) -> None:
+        """The ``FocalHeuristic`` hook a planner calls before its clock: tokenise ``instance``'s
+        roadmap once (compiling for its shape) and compile scoring for its agent count and every
+        time bucket up to ``max_steps`` (default ``self.warm_steps``). The search's own ``reset``
+        then tokenises again, on the clock."""
         self.reset(instance)
-        self.warm(instance.num_agents, max_steps)
+        self.warm(instance.num_agents, self.warm_steps if max_steps is None else max_steps)
+
+    warm_steps = 96
 
     def warm(self, num_agents: int, max_steps: int) -> None:
         """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
@@ -89,6 +98,126 @@ class LearnedHeuristic:
 
     def score(self, candidates):
         phi = self.phi([c.paths for c in candidates])
+        if self.psi == "phi":
+            return [(float(v),) for v in phi]
+        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]
+
+
+def load_heuristic(directory: str, psi: str = "depth-phi"):
+    """The focal heuristic of a checkpoint directory or shipped model name, by its architecture."""
+    from jgt.train import load_model
+    model, params, config = load_model(directory)
+    arch = config["model"].get("arch", "paper")
+    if arch == "fast":
+        return FastHeuristic(model, params, psi)
+    if arch == "linear":
+        from jgt.linear import LinearHeuristic
+        return LinearHeuristic(params, psi)
+    return LearnedHeuristic(model, params, psi)
+
+
+def _arrival(path) -> int:
+    """First step from which ``path`` stays at its last vertex (as ``jgt.fast.path_arrival``)."""
+    k = len(path) - 1
+    g = path[-1]
+    while k > 0 and path[k - 1] == g:
+        k -= 1
+    return k
+
+
+class FastHeuristic:
+    """psi from ``jgt.fast.FastRanker``, with path embeddings cached across the search."""
+
+    warm_steps = 96
+
+    def __init__(self, model, params, psi: str = "depth-phi"):
+        if psi not in ("depth-phi", "phi"):
+            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
+        from jgt.fast import FastRanker
+        self.model, self.params, self.psi = model, params, psi
+        self.name = "gt" if psi == "depth-phi" else "gt-phi"
+
+        def tok(p, g):
+            TRACE_COUNTS["fast-tokenize", g.positions.shape, g.senders.shape] += 1
+            return model.apply(p, g, method=FastRanker.tokenize)
+
+        def enc(p, tokens, paths, arrival):
+            TRACE_COUNTS["fast-encode", paths.shape] += 1
+            return model.apply(p, tokens, paths, arrival, method=FastRanker.encode)
+
+        def inter(p, emb, mask, earliest, endpoint, horizon):
+            TRACE_COUNTS["fast-interact", emb.shape] += 1
+            return model.apply(p, emb, mask, earliest, endpoint, horizon, method=FastRanker.interact)
+
+        self._tokenize, self._encode, self._interact = jax.jit(tok), jax.jit(enc), jax.jit(inter)
+        self.tokens = None
+        self._cache: dict = {}
+        self.encoded = 0  # paths encoded since reset (a counter for tests and benchmarks)
+
+    def reset(self, instance, rng=None) -> None:
+        rm = instance.roadmap
+        g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
+        self.tokens = self._tokenize(self.params, g)
+        self._cache = {}
+        self.encoded = 0
+
+    def warm_up(self, instance, max_steps: int | None = None) -> None:
+        """Compile tokenisation, path encoding (a batch of 2 and the root's batch of every agent)
+        and the interaction (batches 2, 4) for every time bucket up to ``max_steps``."""
+        self.reset(instance)
+        m = instance.num_agents
+        top = round_up(self.warm_steps if max_steps is None else max_steps, 16)
+        for t in range(16, top + 1, 16):
+            for k in sorted({2, _bucket(m, 2)}):  # a child's one or two new paths; the root's m
+                self._encode(self.params, self.tokens, np.zeros((k, t), np.int32), np.zeros(k, np.int32))
+        mb = round_up(m, 4)
+        for b in (2, 4):
+            self._interact(self.params, np.zeros((b, mb, self.model.config.d_model), np.float32),
+                           np.ones((b, mb), bool), np.full((b, mb, mb), NO_CONFLICT, np.int32),
+                           np.zeros((b, mb, mb), bool), np.ones(b, np.float32))
+        self.reset(instance)
+
+    def _embed_new(self, paths: dict) -> None:
+        items = list(paths.items())
+        k = _bucket(len(items), 2)
+        t = round_up(max(len(p) for _, p in items), 16)
+        arr = np.zeros((k, t), np.int32)
+        arrival = np.zeros(k, np.int32)
+        for r, (_, p) in enumerate(items):
+            arr[r, : len(p)] = p
+            arr[r, len(p):] = p[-1]
+            arrival[r] = _arrival(p)
+        emb = np.asarray(self._encode(self.params, self.tokens, arr, arrival))
+        for r, (key, p) in enumerate(items):
+            self._cache[key] = (p, emb[r])  # the path object is kept alive, so its id stays unique
+        self.encoded += len(items)
+
+    def phi(self, candidates) -> np.ndarray:
+        new = {}
+        for c in candidates:
+            for p in c.paths:
+                if id(p) not in self._cache:
+                    new.setdefault(id(p), p)
+        if new:
+            self._embed_new(new)
+        n = len(candidates)
+        m = len(candidates[0].paths)
+        b, mb = _bucket(n, 2), round_up(m, 4)
+        emb = np.zeros((b, mb, self.model.config.d_model), np.float32)
+        mask = np.zeros((b, mb), bool)
+        earliest = np.full((b, mb, mb), NO_CONFLICT, np.int32)
+        endpoint = np.zeros((b, mb, mb), bool)
+        horizon = np.ones(b, np.float32)
+        for r, c in enumerate(candidates):
+            emb[r, :m] = [self._cache[id(p)][1] for p in c.paths]
+            mask[r, :m] = True
+            earliest[r, :m, :m] = c.earliest
+            endpoint[r, :m, :m] = c.endpoint
+            horizon[r] = max(len(p) for p in c.paths)
+        return np.asarray(self._interact(self.params, emb, mask, earliest, endpoint, horizon))[:n]
+
+    def score(self, candidates):
+        phi = self.phi(candidates)
         if self.psi == "phi":
             return [(float(v),) for v in phi]
         return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]

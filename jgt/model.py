@@ -41,6 +41,14 @@ class ModelConfig:
     # Not in the paper: a learned embedding of whether agent i has arrived at its goal for good at
     # time t (so that the model can see path costs, which padding at the goal hides).
     arrival_features: bool = False
+    # "paper": attention over every agent x step token (the paper's model); "fast": per-path
+    # encoders cached across the tree and a small Transformer over agents (``jgt.fast``);
+    # "linear": a linear function of hand-made node features (``jgt.linear``).
+    arch: str = "paper"
+    # message-passing layers along each agent's path (consecutive steps linked) before the agent
+    # identifier; the authors' model has 3 (``reference-setup.md``), the shipped paper-arch
+    # models were trained with 0; the fast arch's path encoder uses it too.
+    path_layers: int = 0
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
@@ -168,6 +176,28 @@ class MLP(nn.Module):
         return x
 
 
+class PathMessagePassing(nn.Module):
+    """``layers`` rounds of h_t <- h_t + MLP([h_{t-1} - h_t, h_{t+1} - h_t, h_t]) along the time
+    axis of `[..., T, D]` tokens, over the real steps ``valid`` `[..., T]` only (a missing
+    neighbour is the token itself)."""
+
+    layers: int
+
+    @nn.compact
+    def __call__(self, h, valid):
+        d = h.shape[-1]
+        nxt_ok = jnp.concatenate([valid[..., 1:], jnp.zeros_like(valid[..., :1])], axis=-1) & valid
+        prv_ok = jnp.concatenate([jnp.zeros_like(valid[..., :1]), valid[..., :-1]], axis=-1) & valid
+        for k in range(self.layers):
+            prev = jnp.concatenate([h[..., :1, :], h[..., :-1, :]], axis=-2)
+            nxt = jnp.concatenate([h[..., 1:, :], h[..., -1:, :]], axis=-2)
+            prev = jnp.where(prv_ok[..., None], prev, h)
+            nxt = jnp.where(nxt_ok[..., None], nxt, h)
+            msg = MLP((d, d), name=f"g_{k + 1}")(jnp.concatenate([prev - h, nxt - h, h], axis=-1))
+            h = jnp.where(valid[..., None], h + msg, h)
+        return h
+
+
 class GraphTokenizer(nn.Module):
     """Stage 1: `[N, D]` vertex tokens."""
 
@@ -231,6 +261,8 @@ class Aggregator(nn.Module):
             rho = rho + nn.Embed(4, d, name="f_c")(jnp.minimum(count, 3))
         if c.arrival_features:
             rho = rho + nn.Embed(2, d, name="f_a")(arrived(paths).astype(jnp.int32))
+        if c.path_layers:
+            rho = PathMessagePassing(c.path_layers, name="path_mp")(rho, valid)
         if c.agent_identifier:
             tau = jnp.max(jnp.where(valid[..., None], rho, -jnp.inf), axis=1)  # [M, D]
             # rows with no real token (padded agents or padded samples) get 0, never -inf: the
@@ -277,7 +309,29 @@ class GraphTransformer(nn.Module):
             tokens, positions, s.paths, s.agent_mask, s.time_mask, radii)
 
 
+ARCHS = ("paper", "fast", "linear")
+
+
+def build_model(config: ModelConfig):
+    """The Flax module for ``config.arch``."""
+    if config.arch == "fast":
+        from jgt.fast import FastRanker
+        return FastRanker(config)
+    if config.arch == "linear":
+        from jgt.linear import LinearRanker
+        return LinearRanker()
+    if config.arch != "paper":
+        raise ValueError(f"unknown arch {config.arch!r}; choose from {list(ARCHS)}")
+    return GraphTransformer(config)
+
+
 def init_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):
+    if config.arch == "fast":
+        from jgt.fast import init_fast_params
+        return init_fast_params(config, rng)
+    if config.arch == "linear":
+        from jgt.linear import init_linear_params
+        return init_linear_params(rng)
     model = GraphTransformer(config)
     g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), num_vertices, num_edges)
     s = make_solutions([[[0, 1]]], 2, 4)

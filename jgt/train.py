@@ -18,7 +18,7 @@ import optax
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from jgt.loss import contrastive_loss
-from jgt.model import Graph, GraphTransformer, ModelConfig, Solutions, init_params
+from jgt.model import Graph, ModelConfig, Solutions, build_model, init_params
 from search.errors import InputError
 
 
@@ -51,12 +51,25 @@ def _graph(b, k=None):
                  edge_mask=b["edge_mask"])
 
 
-def batch_phi(model: GraphTransformer, params, b) -> jnp.ndarray:
+def arch_of(model) -> str:
+    return getattr(getattr(model, "config", None), "arch", "linear")
+
+
+def loader_options(arch: str) -> dict:
+    """What ``jgt.dataset.batches`` must add for an architecture."""
+    return {"tables": arch == "fast", "features": arch == "linear"}
+
+
+def batch_phi(model, params, b) -> jnp.ndarray:
     """`[K, S]` phi of every sample of a loader batch (numpy or jax arrays)."""
     g = _graph(b)
     am = jnp.broadcast_to(b["agent_mask"][:, None, :], b["paths"].shape[:3])
     radii = jnp.broadcast_to(jnp.asarray(b["radii"])[:, None, :], b["paths"].shape[:3])
     s = Solutions(paths=b["paths"], agent_mask=am, time_mask=b["time_mask"], radii=radii)
+    if arch_of(model) == "linear":
+        return model.apply(params, b["features"])
+    if model.config.arch == "fast":
+        return jax.vmap(lambda gg, ss, e, p: model.apply(params, gg, ss, e, p))(g, s, b["earliest"], b["endpoint"])
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 
@@ -66,7 +79,7 @@ def loss_fn(params, model, b, gamma, equal_depth=False):
     return loss, (acc, n)
 
 
-def make_train_step(model: GraphTransformer, opt, gamma: float, equal_depth: bool = False):
+def make_train_step(model, opt, gamma: float, equal_depth: bool = False):
     @jax.jit
     def step(params, opt_state, b):
         (loss, (acc, n)), grads = jax.value_and_grad(loss_fn, has_aux=True)(params, model, b, gamma, equal_depth)
@@ -75,7 +88,7 @@ def make_train_step(model: GraphTransformer, opt, gamma: float, equal_depth: boo
     return step
 
 
-def make_eval_step(model: GraphTransformer, gamma: float, equal_depth: bool = False):
+def make_eval_step(model, gamma: float, equal_depth: bool = False):
     @jax.jit
     def ev(params, b):
         loss, (acc, n) = loss_fn(params, model, b, gamma, equal_depth)
@@ -102,12 +115,12 @@ def replicate(tree, mesh: Mesh | None):
     return jax.device_put(tree, NamedSharding(mesh, PartitionSpec()))
 
 
-def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None) -> dict:
+def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None, arch: str = "paper") -> dict:
     """Pair-weighted validation loss and ranking accuracy over whole instances."""
     from jgt.dataset import batches
     tot_l = tot_a = tot_n = 0.0
     rng = np.random.default_rng(0)
-    for b in batches(shards, rng, cfg.instances_per_batch, 10**6):
+    for b in batches(shards, rng, cfg.instances_per_batch, 10**6, **loader_options(arch)):
         m = jax.device_get(ev(params, data_parallel(b, mesh)))
         n = float(m["pairs"])
         tot_l += float(m["loss"]) * n
@@ -195,7 +208,7 @@ def load_model(directory: str):
     like = init_params(mcfg, jax.random.PRNGKey(0))
     opt_like = make_optimizer(TrainConfig()).init(like)  # the same tree for any learning rate
     params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
-    return GraphTransformer(mcfg), params, config
+    return build_model(mcfg), params, config
 
 
 def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: TrainConfig,
@@ -206,7 +219,7 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
 
     if not train_shards:
         raise InputError("data", "no training instances")
-    model = GraphTransformer(model_cfg)
+    model = build_model(model_cfg)
     opt = make_optimizer(cfg)
     mesh = device_mesh()
     if mesh is not None and cfg.instances_per_batch % len(jax.local_devices()):
@@ -232,13 +245,13 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
     while step < cfg.steps:
         b = next(it, None)
         if b is None:
-            it = batches(train_shards, rng, cfg.instances_per_batch, cfg.max_samples)
+            it = batches(train_shards, rng, cfg.instances_per_batch, cfg.max_samples, **loader_options(model_cfg.arch))
             continue
         params, opt_state, m = step_fn(params, opt_state, data_parallel(b, mesh))
         step += 1
         bar.update(1)
         if step % cfg.eval_every == 0 or step == cfg.steps:
-            val = evaluate(ev, params, val_shards, cfg, mesh) if val_shards else None
+            val = evaluate(ev, params, val_shards, cfg, mesh, model_cfg.arch) if val_shards else None
             rec = {"step": step, "train_loss": float(m["loss"]), "train_accuracy": float(m["accuracy"])}
             if val:
                 rec.update(val_loss=val["loss"], val_accuracy=val["accuracy"])

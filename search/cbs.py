@@ -312,9 +312,9 @@ class ConflictBasedSearch:
             return self._splitter.children(c)
         return [((con,), con.agent) for con in standard_constraints(c)]
 
-    def expand(self, node: CTNode) -> tuple[list[CTNode], list]:
-        """The children of ``node`` and their full solutions (with bypass, the children of the
-        node that adopted the better paths)."""
+    def expand(self, node: CTNode) -> tuple[list[CTNode], list, list[ConflictTable]]:
+        """The children of ``node``, their full solutions and conflict tables (with bypass, the
+        children of the node that adopted the better paths)."""
         while True:
             paths, rows, cons, lbs, root, owners = collect(node, self.m)
             t = time.perf_counter()
@@ -356,23 +356,34 @@ class ConflictBasedSearch:
                     node = self._commit(by)
                     self.stats.bypasses += 1
                     if node.conflict is None:
-                        return [node], [child_paths[k]]
+                        return [node], [child_paths[k]], [child_tables[k]]
                     continue
-            return [self._commit(c) for c in children], child_paths
+            return [self._commit(c) for c in children], child_paths, child_tables
 
     def _check_deadline(self):
         if time.perf_counter() > self._deadline:
             raise _Deadline
 
-    def score(self, nodes, paths_list) -> list[tuple]:
+    def score(self, nodes, paths_list, tables) -> list[tuple]:
         t = time.perf_counter()
-        keys = self.psi.score([Candidate(n.id, n.depth, n.cost, n.num_conflicts, p)
-                               for n, p in zip(nodes, paths_list)])
+        keys = self.psi.score([Candidate(n.id, n.depth, n.cost, n.num_conflicts, p, n.lb, n.agent,
+                                         -1 if n.parent is None else n.parent.id, tb.earliest, tb.endpoint)
+                               for n, p, tb in zip(nodes, paths_list, tables)])
         self.stats.time_heuristic_s += time.perf_counter() - t
         return keys
 
     # ---- search -------------------------------------------------------------------------
+    def warm_up(self) -> None:
+        """One-time work before the clock: the focal heuristic's (compiling a model for this
+        instance's shapes). The conflict detector runs NumPy by default and needs none (the JAX
+        backends compile per shape bucket on first use)."""
+        t = time.perf_counter()
+        if self.psi is not None:
+            self.psi.warm_up(self.instance)
+        self.stats.time_warmup_s += time.perf_counter() - t
+
     def solve(self) -> PlanResult:
+        self.warm_up()
         t0 = time.perf_counter()
         self._deadline = t0 + self.time_limit
         status, node = INFEASIBLE, None
@@ -415,13 +426,13 @@ class ConflictBasedSearch:
                 return SOLVED, node
             if self._limits():
                 return NODE_LIMIT, None
-            children, _ = self.expand(node)
+            children, _, _ = self.expand(node)
             for c in children:
                 heapq.heappush(heap, (c.cost, c.num_conflicts, c.id, c))
         return INFEASIBLE, None
 
-    def focal_key(self, nodes, paths_list):
-        return self.score(nodes, paths_list)
+    def focal_key(self, nodes, paths_list, tables):
+        return self.score(nodes, paths_list, tables)
 
     def _focal(self, root):
         """Focal search. A child that is conflict-free and within the bound when generated is
@@ -433,7 +444,7 @@ class ConflictBasedSearch:
         interleave = self.BEST_FIRST_EVERY if w == INF else 0
         open_heap = [(root.lb, root.cost, root.id, root)]
         pending: list = []  # in OPEN but not (yet) in FOCAL, by cost
-        focal = [(self.focal_key([root], [root.root_paths])[0], root.cost, root.id, root)]
+        focal = [(self.focal_key([root], [root.root_paths], [root.root_table])[0], root.cost, root.id, root)]
         lb = root.lb
         while True:
             while open_heap and open_heap[0][3].closed:
@@ -458,14 +469,14 @@ class ConflictBasedSearch:
             if self._limits():
                 return NODE_LIMIT, None
             node.closed = True
-            children, child_paths = self.expand(node)
+            children, child_paths, child_tables = self.expand(node)
             if not children:
                 continue
             bound = w * lb
             for c in children:
                 if c.conflict is None and c.cost <= bound:
                     return SOLVED, c
-            keys = self.focal_key(children, child_paths)
+            keys = self.focal_key(children, child_paths, child_tables)
             for c, key in zip(children, keys):
                 heapq.heappush(open_heap, (c.lb, c.cost, c.id, c))
                 if c.cost <= bound:

@@ -35,7 +35,7 @@ class ECBS(ConflictBasedSearch):
                         table, self.w, res, self.ll_stats)
         return None if r is None else (r[0], float(r[1]))
 
-    def focal_key(self, nodes, paths_list):
+    def focal_key(self, nodes, paths_list, tables):
         return [(n.num_conflicts, n.cost) for n in nodes]
 
 
@@ -113,7 +113,7 @@ class EECBS(ECBS):
             if self._limits():
                 return NODE_LIMIT, None
             node.closed = True
-            children, _ = self.expand(node)
+            children, _, _ = self.expand(node)
             if not children:
                 continue
             c = min(children, key=lambda n: (n.num_conflicts, n.cost))

@@ -21,7 +21,8 @@ class Stats:
     time_conflicts_s: float = 0.0
     time_heuristic_s: float = 0.0
     time_other_s: float = 0.0
-    time_s: float = 0.0
+    time_s: float = 0.0  # the search's own clock (what a time limit bounds)
+    time_warmup_s: float = 0.0  # one-time work before the clock (compilation), not in time_s
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)

@@ -6,11 +6,12 @@ import pytest
 from jgt import pretrained
 from jgt.heuristic import LearnedHeuristic
 from jgt.dataset import label_tree
-from search.cbs import ConflictBasedSearch
+from search.cbs import PAPER_CBS, ConflictBasedSearch
 from search.instance import random_instance
 
-# environment -> agents of the fresh instances, and the sibling pairs they gave when shipped
-SHIPPED = {"maze": (6, "58 of 81"), "box": (4, "104 of 109")}
+# model -> (environment and CBS it was trained on, agents of the fresh instances, the sibling
+# pairs they gave when shipped)
+SHIPPED = {"maze": ("maze-fixed", PAPER_CBS, 6, "58 of 81"), "box": ("box", PAPER_CBS, 4, "104 of 109")}
 ENVS = [pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
         for e in SHIPPED]
 
@@ -33,11 +34,12 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     """Unseen instances (seeds apart from the training data's): on sibling pairs (a node on the
     chain to the solution and a sibling off it) the shipped phi orders the chain node first
     clearly more often than chance (about 0.5). Counts when shipped: see SHIPPED."""
-    env, model = shipped
+    name, model = shipped
+    env, options, agents, _ = SHIPPED[name]
     good = total = 0
     for seed in range(10_000, 10_030):
-        inst = random_instance(env, SHIPPED[env][0], seed)
-        r = ConflictBasedSearch(inst, record_tree=True, node_limit=400).solve()
+        inst = random_instance(env, agents, seed)
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=400, **options).solve()
         if r.status != "solved":
             continue
         recs = r.tree.records()
