@@ -148,12 +148,13 @@ def fmt(x, spec=".2f"):
     return "-" if x is None else format(x, spec)
 
 
-def node_memory(env: str, m: int, seed: int, time_limit: float):
+def node_memory(env: str, m: int, seed: int, node_limit: int, options: dict):
+    """Memory held after a search (tree, caches), per constraint-tree node, on a tree grown to
+    ``node_limit`` nodes: the per-search caches (distance tables, MDDs, move-pair results) are
+    bounded by the instance, so only large trees show the cost per node."""
     from search.instance import random_instance
     inst = random_instance(env, m, seed)
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=time_limit)
-    s.root()  # compile and warm the detector outside the measurement
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=time_limit)
+    s = ConflictBasedSearch(inst, record_tree=True, time_limit=300, node_limit=node_limit, **options)
     tracemalloc.start()
     before = tracemalloc.get_traced_memory()[0]
     r = s.solve()
@@ -161,8 +162,9 @@ def node_memory(env: str, m: int, seed: int, time_limit: float):
     tracemalloc.stop()
     nodes = s.nodes
     steps = np.mean([len(n.path) for n in nodes if n.path is not None]) if len(nodes) > 1 else 0.0
-    return {"env": env, "agents": m, "nodes": len(nodes), "bytes_per_node": held / max(len(nodes), 1),
-            "mean_replanned_path_steps": float(steps), "status": r.status}
+    return {"env": env, "agents": m, "seed": seed, "options": options, "nodes": len(nodes),
+            "bytes_per_node": held / max(len(nodes), 1), "mean_replanned_path_steps": float(steps),
+            "status": r.status}
 
 
 def main(argv=None):
@@ -196,11 +198,13 @@ def main(argv=None):
             print(f"\n{section}\n" + table(rows, hdr))
     if "memory" in a.sections:
         _warm()
-        mem = [node_memory("maze", 12, 0, 10.0), node_memory("maze", 20, 1, 10.0)]
+        from search.cbs import PAPER_CBS
+        mem = [node_memory("maze", 12, 0, 3000, PAPER_CBS), node_memory("maze", 12, 5, 400, {}),
+               node_memory("maze", 20, 1, 3000, PAPER_CBS)]
         out["node_memory"] = mem
-        print(table([[f"{x['env']} {x['agents']}", x["nodes"], f"{x['bytes_per_node']:.0f}",
-                      f"{x['mean_replanned_path_steps']:.1f}"] for x in mem],
-                    ["CBS tree", "nodes", "bytes per node", "mean replanned path steps"]))
+        print(table([[f"{x['env']} {x['agents']} seed {x['seed']}", "none" if x["options"] else "all", x["nodes"],
+                      f"{x['bytes_per_node']:.0f}", f"{x['mean_replanned_path_steps']:.1f}"] for x in mem],
+                    ["CBS tree", "CBS parts", "nodes", "bytes per node", "mean replanned path steps"]))
     write_json(a.json, out)
 
 

@@ -22,6 +22,7 @@ is recomputed (O(M T)).
 
 from __future__ import annotations
 
+import collections
 import heapq
 import math
 import time
@@ -33,7 +34,7 @@ from search.astar import SearchStats, space_time_astar
 from search.cat import CATFactory
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable, ImpliedConstraints, VertexConstraint
-from search.mdd import is_cardinal, mdd_levels
+from search.mdd import is_cardinal, mdd_levels, singletons
 from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
@@ -50,11 +51,10 @@ LOW_LEVELS = {"astar": space_time_astar, "sipp": sipp}
 class CTNode:
     """A constraint-tree node. The root holds all paths and the full conflict table; every other
     node only what changed: its new constraints (one, or a positive one and those it implies),
-    one agent's path, its conflict row and lower bound. ``mdds``: agent -> MDD levels, cached at
-    the deepest node that changed that agent's path or constraints."""
+    one agent's path, its conflict row and lower bound."""
 
     __slots__ = ("id", "parent", "depth", "agent", "constraints", "path", "row", "agent_lb", "cost", "lb",
-                 "num_conflicts", "conflict", "closed", "mdds", "root_paths", "root_table", "root_lbs")
+                 "num_conflicts", "conflict", "closed", "root_paths", "root_table", "root_lbs")
 
     def __init__(self, id, parent, agent, constraints, path, row, agent_lb, cost, lb, num_conflicts, conflict):
         self.id = id
@@ -70,7 +70,6 @@ class CTNode:
         self.num_conflicts = num_conflicts
         self.conflict = conflict
         self.closed = False
-        self.mdds = None
 
 
 def _constraint_record(c) -> dict:
@@ -206,6 +205,7 @@ class ConflictBasedSearch:
         self.ll_stats = SearchStats()
         self.stats = Stats()
         self._h: dict[int, list[int]] = {}
+        self._mdds: collections.OrderedDict = collections.OrderedDict()  # (owner node id, agent) -> MDD
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
@@ -273,15 +273,22 @@ class ConflictBasedSearch:
         return node
 
     # ---- choosing and splitting a conflict ------------------------------------------------
+    MDD_CACHE = 4096  # MDDs kept (least recently used dropped): memory stays bounded
+
     def _mdd(self, agent, owner, cons, paths):
-        if owner.mdds is None:
-            owner.mdds = {}
-        levels = owner.mdds.get(agent)
+        key = (owner.id, agent)
+        cache = self._mdds
+        levels = cache.get(key)
         if levels is None:
             table = ConstraintTable(cons.get(agent, []), int(self.instance.goals[agent]))
-            levels = mdd_levels(self.adj, self.h(agent), int(self.instance.starts[agent]),
-                                int(self.instance.goals[agent]), table, arrival(paths[agent]), self.dist_to)
-            owner.mdds[agent] = levels
+            levels = singletons(mdd_levels(self.adj, self.h(agent), int(self.instance.starts[agent]),
+                                           int(self.instance.goals[agent]), table, arrival(paths[agent]),
+                                           self.dist_to))
+            cache[key] = levels
+            if len(cache) > self.MDD_CACHE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(key)
         return levels
 
     def choose_conflict(self, node: CTNode, table: ConflictTable, paths, cons, owners) -> tuple[Conflict, int]:

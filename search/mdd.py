@@ -55,16 +55,23 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
     return levels
 
 
-def is_cardinal(levels: list[set[int]], constraint) -> bool:
-    """Does adding negative ``constraint`` raise the agent's optimal cost (``len(levels) - 1``)?"""
-    cost = len(levels) - 1
+def singletons(levels: list[set[int]]) -> tuple[int, ...]:
+    """Per level, its only vertex, or -1 when it has several: all that ``is_cardinal`` needs,
+    in 8 bytes a level (searches cache these, not the levels)."""
+    return tuple(next(iter(lv)) if len(lv) == 1 else -1 for lv in levels)
+
+
+def is_cardinal(single: tuple[int, ...], constraint) -> bool:
+    """Does adding negative ``constraint`` raise the agent's optimal cost (``len(single) - 1``)?
+    ``single``: ``singletons`` of the agent's MDD."""
+    cost = len(single) - 1
     t = constraint.t
     if t > cost:  # after arrival the agent sits at its goal: any constraint there delays arrival
         return True
     if isinstance(constraint, VertexConstraint):
-        return levels[t] == {constraint.v}
+        return single[t] == constraint.v
     assert isinstance(constraint, MotionConstraint)
-    return levels[t - 1] == {constraint.u} and levels[t] == {constraint.v}
+    return single[t - 1] == constraint.u and single[t] == constraint.v
 
 
-__all__ = ["is_cardinal", "mdd_levels"]
+__all__ = ["is_cardinal", "mdd_levels", "singletons"]

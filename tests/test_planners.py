@@ -226,7 +226,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
 
 
 def test_mdd_levels_are_the_vertices_of_optimal_paths():
-    from search.mdd import is_cardinal, mdd_levels
+    from search.mdd import is_cardinal, mdd_levels, singletons
     inst = random_instance("maze", 1, 5, num_vertices=120)
     rm = inst.roadmap
     rng = np.random.default_rng(3)
@@ -259,7 +259,7 @@ def test_mdd_levels_are_the_vertices_of_optimal_paths():
             worse = space_time_astar(rm.adjacency, h, s, g, ConstraintTable(list(_all(table)) + [con], g),
                                      dist_to=dist)
             raised = worse is None or len(worse) - 1 > T
-            assert is_cardinal(levels, con) == raised
+            assert is_cardinal(singletons(levels), con) == raised
         checked += 1
     assert checked >= 15
 

@@ -1,0 +1,146 @@
+"""The fast architecture and the learned linear baseline: incremental scoring equals scoring from
+scratch on real CBS trees, invariances, padding, no compilation inside a search, learning."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jgt import heuristic as H
+from jgt.dataset import read_split, unpad_solution
+from jgt.fast import FastRanker
+from jgt.heuristic import FastHeuristic
+from jgt.linear import LinearHeuristic, candidate_features
+from jgt.model import ModelConfig, init_params, make_graph, make_solutions
+from jgt.synthetic import synthetic_shards
+from jgt.train import TrainConfig, train
+from search.cbs import PAPER_CBS, ConflictBasedSearch, focal_cbs
+from search.conflicts import NO_CONFLICT, ConflictDetector
+from search.heuristics import Candidate
+from search.instance import random_instance
+from search.validate import validate
+
+CFG = ModelConfig(arch="fast", d_model=16, mp_layers=1, encoder_layers=2, path_layers=2, heads=2)
+
+
+@pytest.fixture(scope="module")
+def fast():
+    return FastHeuristic(FastRanker(CFG), init_params(CFG, jax.random.PRNGKey(1)))
+
+
+def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None):
+    """phi from scratch: every path encoded, one padded batch, the table recomputed."""
+    rm = inst.roadmap
+    g = make_graph(rm.positions, rm.edges, n_pad or rm.num_vertices, rm.num_edges)
+    m = len(sols[0])
+    mp = m_pad or m
+    tp = t_pad or max(len(p) for s in sols for p in s)
+    det = ConflictDetector.for_instance(inst, backend="numpy")
+    e = np.full((len(sols), mp, mp), NO_CONFLICT, np.int32)
+    ep = np.zeros((len(sols), mp, mp), bool)
+    for k, s in enumerate(sols):
+        tab = det.table(s)
+        e[k, :m, :m], ep[k, :m, :m] = tab.earliest, tab.endpoint
+    s = make_solutions(sols, mp, tp)
+    return np.asarray(model.apply(params, g, s, jnp.asarray(e), jnp.asarray(ep)))
+
+
+@pytest.mark.parametrize("env,agents,seed", [("maze", 6, 3), ("maze", 8, 5), ("box", 5, 1)])
+def test_incremental_scores_equal_scores_from_scratch_on_cbs_trees(fast, env, agents, seed):
+    inst = random_instance(env, agents, seed, num_vertices=300)
+    # the paper's CBS: larger trees than with its improvements
+    s = ConflictBasedSearch(inst, w=math.inf, psi=fast, record_tree=True, node_limit=40, time_limit=60, **PAPER_CBS)
+    r = s.solve()
+    assert r.stats.nodes_generated >= 3
+    tree = r.tree
+    # the search scored every node incrementally; score them again in the same order and compare
+    fast.reset(inst)
+    det = ConflictDetector.for_instance(inst, backend="numpy")
+    got, want_sols = [], []
+    for n in tree.nodes:
+        paths = tree.paths(n.id)
+        tab = det.table(paths)
+        c = Candidate(n.id, n.depth, n.cost, n.num_conflicts, paths, n.lb, n.agent, -1, tab.earliest, tab.endpoint)
+        got.append(fast.phi([c])[0])
+        want_sols.append(paths)
+    want = full_phi(fast.model, fast.params, inst, want_sols)
+    np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+    # incremental: a child re-encodes only its new path (the shared ones are cached objects)
+    fast.reset(inst)
+    c0 = [Candidate(0, 0, 0, 0, tree.paths(0), 0, -1, -1, *_tab(det, tree.paths(0)))]
+    fast.phi(c0)
+    assert fast.encoded == agents
+    child = list(c0[0].paths)
+    child[1] = list(child[1]) + [child[1][-1]] if len(child[1]) < 2 else list(child[1])[::-1]
+    fast.phi([Candidate(1, 1, 0, 0, child, 0, 1, 0, *_tab(det, child))])
+    assert fast.encoded == agents + 1
+
+
+def _tab(det, paths):
+    t = det.table(paths)
+    return t.earliest, t.endpoint
+
+
+def test_fast_model_invariances_and_padding(fast):
+    inst = random_instance("maze", 5, 7, num_vertices=200)
+    s = ConflictBasedSearch(inst)
+    paths = s.root().root_paths
+    a = full_phi(fast.model, fast.params, inst, [paths])[0]
+    # agent order
+    perm = [3, 0, 4, 1, 2]
+    b = full_phi(fast.model, fast.params, inst, [[paths[k] for k in perm]])[0]
+    # padded agents, steps and vertices
+    c = full_phi(fast.model, fast.params, inst, [paths], m_pad=8, t_pad=64, n_pad=256)[0]
+    assert abs(a - b) < 1e-5 and abs(a - c) < 1e-5
+    # vertex relabelling: permute the roadmap and the paths with it
+    rm = inst.roadmap
+    rng = np.random.default_rng(0)
+    new = rng.permutation(rm.num_vertices)  # old id -> new id
+    pos = np.zeros_like(rm.positions)
+    pos[new] = rm.positions
+    from search.roadmap import Roadmap
+    rm2 = Roadmap.from_edges(pos, new[rm.edges], rm.num_vertices)
+    import dataclasses
+    inst2 = dataclasses.replace(inst, roadmap=rm2, starts=new[inst.starts], goals=new[inst.goals])
+    d = full_phi(fast.model, fast.params, inst2, [[new[np.asarray(p)] for p in paths]])[0]
+    assert abs(a - d) < 1e-4
+
+
+def test_no_compilation_inside_searches_after_warm_up(fast):
+    inst = random_instance("maze", 8, 4, num_vertices=300)
+    for m in (3, 5, 8):
+        sub = inst.with_agents(m)
+        fast.warm_up(sub)
+        before = sum(H.TRACE_COUNTS.values())
+        r = focal_cbs(sub, w=math.inf, psi=fast, time_limit=30, node_limit=60)
+        assert r.stats.time_warmup_s > 0
+        assert sum(H.TRACE_COUNTS.values()) == before, m  # warm_up ran inside solve too: nothing new
+        if r.paths is not None:
+            assert validate(sub, r.paths).ok
+
+
+def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_path):
+    cfg = ModelConfig(arch="linear")
+    res = train(synthetic_shards(12, 0), synthetic_shards(4, 1), str(tmp_path / "lin"), cfg,
+                TrainConfig(steps=300, eval_every=100, checkpoint_every=300, learning_rate=0.05), progress=False)
+    assert res["best"]["accuracy"] > 0.9
+    h = H.load_heuristic(str(tmp_path / "lin"))
+    assert isinstance(h, LinearHeuristic)
+    # the features a search passes equal the dataset's for the same node (CBS tree shards)
+    inst = random_instance("maze", 5, 11, num_vertices=200)
+    r = ConflictBasedSearch(inst, record_tree=True, time_limit=30).solve()
+    assert r.status == "solved"
+    from jgt.dataset import samples_from_tree, write_shard, read_shard
+    path = write_shard(str(tmp_path), 0, inst, samples_from_tree(r.tree), {"conflict_model": "swept"})
+    shard = read_shard(path)
+    det = ConflictDetector.for_instance(inst, backend="numpy")
+    recs = {x["id"]: x for x in r.tree.records()}
+    for k, nid in enumerate(shard.node_id):
+        rec = recs[int(nid)]
+        sol = unpad_solution(shard.paths[k])
+        tab = det.table(sol)
+        c = Candidate(int(nid), rec["depth"], rec["cost"], rec["num_conflicts"], sol, rec["lower_bound"],
+                      rec["agent"] if rec["constraints"] else -1, -1, tab.earliest, tab.endpoint)
+        np.testing.assert_allclose(candidate_features(c), shard.node_features()[k], rtol=1e-6)
