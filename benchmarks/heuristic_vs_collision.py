@@ -1,6 +1,12 @@
 """The learned heuristic against collision checking, per constraint-tree node.
 
-    python -m benchmarks.heuristic_vs_collision [--checkpoint DIR] [--json OUT.json]
+    python -m benchmarks.heuristic_vs_collision [--checkpoint [NAME=]DIR ...] [--json OUT.json]
+
+Part 1 (each checkpoint, any architecture: paper, fast, linear): focal CBS (w = inf) with the
+learned psi on Maze instances of 10, 20 and 26 agents (seeds 7-9, node limit 60 each), warmed up
+before the clock as every planner is: the heuristic's time per expansion and its share of the
+search time, in the search it guides (the fast architecture's per-path cache only pays off
+there). Part 2 (the paper architecture, on the nodes of a (-depth, conflicts) search):
 
 Nodes come from real focal CBS searches on Maze instances with 10 and 20 agents. Per node:
 (a) the jitted learned heuristic (graph tokens cached, both children of an expansion in one call),
@@ -8,8 +14,8 @@ Nodes come from real focal CBS searches on Maze instances with 10 and 20 agents.
 pair and step by step with shapely buffers (buffer both motion segments, then intersect), as in the
 authors' implementation; and (a) as a share of the mean time to expand a node in the same search.
 For (a) it also reports the floating-point operations XLA counts per node and the rate achieved,
-which bounds what any CPU implementation of the same model can reach.
-Without ``--checkpoint`` an untrained model of the default size is timed (same cost).
+which bounds what any CPU implementation of the same model can reach (an untrained model of
+the default size: the same cost as a trained one).
 """
 
 from __future__ import annotations
@@ -65,22 +71,56 @@ def sibling_sets(instance, node_limit: int):
     return sets, per_node, r
 
 
+def share_in_search(h, m: int, seeds, node_limit: int) -> dict:
+    """Totals over focal CBS (w = inf) searches guided by ``h``."""
+    tot = {"nodes_expanded": 0, "nodes_generated": 0, "time_s": 0.0, "time_heuristic_s": 0.0, "time_warmup_s": 0.0}
+    for seed in seeds:
+        inst = random_instance("maze", m, seed)
+        r = ConflictBasedSearch(inst, w=float("inf"), psi=h, time_limit=120, node_limit=node_limit).solve()
+        for k in tot:
+            tot[k] += getattr(r.stats, k)
+    tot["heuristic_ms_per_expansion"] = 1e3 * tot["time_heuristic_s"] / max(tot["nodes_expanded"], 1)
+    tot["heuristic_share_of_search"] = tot["time_heuristic_s"] / max(tot["time_s"], 1e-9)
+    rest = tot["time_s"] - tot["time_heuristic_s"]
+    tot["expansion_ms_without_psi"] = 1e3 * rest / max(tot["nodes_expanded"], 1)
+    return tot
+
+
 @main_guard
 def main(argv=None):
+    from jgt.heuristic import load_heuristic
     ap = argparse.ArgumentParser(prog="python -m benchmarks.heuristic_vs_collision")
-    ap.add_argument("--checkpoint")
+    ap.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
     ap.add_argument("--json")
     ap.add_argument("--node-limit", type=int, default=80)
+    ap.add_argument("--search-node-limit", type=int, default=60)
     ap.add_argument("--shapely-nodes", type=int, default=4)
     a = ap.parse_args(argv)
-    if a.checkpoint:
-        h = LearnedHeuristic.from_checkpoint(a.checkpoint)
-    else:
-        cfg = ModelConfig()
-        h = LearnedHeuristic(GraphTransformer(cfg), init_params(cfg, jax.random.PRNGKey(0)))
-    res = {"machine": machine(), "checkpoint": a.checkpoint, "learned_ms_per_node": {}, "conflict_count_ms_per_node": {},
-           "shapely_count_ms_per_node": {}, "expansion_ms": {}, "learned_share_of_expansion": {}, "nodes": {},
-           "learned_mflop_per_node": {}, "learned_gflop_per_s": {}}
+    named = [c.split("=", 1) if "=" in c else (c, c) for c in a.checkpoint]
+    res = {"machine": machine(), "checkpoints": dict(named), "in_search": {}}
+    rows = []
+    for name, ck in named:
+        h = load_heuristic(ck)
+        arch = {"LearnedHeuristic": "paper", "FastHeuristic": "fast", "LinearHeuristic": "linear"}[type(h).__name__]
+        res["in_search"][name] = {"arch": arch}
+        for m in (10, 20, 26):
+            t = share_in_search(h, m, (7, 8, 9), a.search_node_limit)
+            res["in_search"][name][str(m)] = t
+            rows.append([name, arch, m, t["nodes_expanded"], f"{t['heuristic_ms_per_expansion']:.3f}",
+                         f"{t['expansion_ms_without_psi']:.3f}", f"{100 * t['heuristic_share_of_search']:.1f}%"])
+            print(rows[-1], flush=True)
+    if rows:
+        print(table(rows, ["model", "arch", "agents", "expansions", "psi ms/expansion", "rest ms/expansion",
+                           "psi share of search"]))
+    # the shipped (or first) model's share, keyed by agent count
+    if named:
+        first = res["in_search"][named[0][0]]
+        res["learned_share_of_expansion"] = {k: v["heuristic_share_of_search"] for k, v in first.items() if k != "arch"}
+    # Part 2: the paper architecture per node, against conflict counting
+    cfg = ModelConfig()
+    h = LearnedHeuristic(GraphTransformer(cfg), init_params(cfg, jax.random.PRNGKey(0)))
+    part2 = {"learned_ms_per_node": {}, "conflict_count_ms_per_node": {}, "shapely_count_ms_per_node": {},
+             "nodes": {}, "learned_mflop_per_node": {}, "learned_gflop_per_s": {}}
     rows = []
     for m in (10, 20):
         inst = random_instance("maze", m, 7)
@@ -94,8 +134,8 @@ def main(argv=None):
             for sol in sets:
                 h.phi(sol)
                 n += len(sol)
-        learned = (time.perf_counter() - t) / n
-        flops = sum(h.flops(sol) for sol in sets) / sum(len(sol) for sol in sets)
+        learned = (time.perf_counter() - t) / max(n, 1)
+        flops = sum(h.flops(sol) for sol in sets) / max(sum(len(sol) for sol in sets), 1)
         det = ConflictDetector.for_instance(inst)
         flat = [p for sol in sets for p in sol]
         for p in flat[:4]:
@@ -104,25 +144,24 @@ def main(argv=None):
         for _ in range(3):
             for p in flat:
                 det.table(p).num_conflicting_pairs
-        vec = (time.perf_counter() - t) / (3 * len(flat))
+        vec = (time.perf_counter() - t) / max(3 * len(flat), 1)
         sample = flat[: a.shapely_nodes]
         t = time.perf_counter()
         for p in sample:
             shapely_count(inst, p)
-        sh = (time.perf_counter() - t) / len(sample)
+        sh = (time.perf_counter() - t) / max(len(sample), 1)
         key = str(m)
-        res["learned_ms_per_node"][key] = 1e3 * learned
-        res["conflict_count_ms_per_node"][key] = 1e3 * vec
-        res["shapely_count_ms_per_node"][key] = 1e3 * sh
-        res["expansion_ms"][key] = 1e3 * per_node
-        res["learned_share_of_expansion"][key] = learned * 2 / (per_node + learned * 2)
-        res["nodes"][key] = len(flat)
-        res["learned_mflop_per_node"][key] = flops / 1e6
-        res["learned_gflop_per_s"][key] = flops / learned / 1e9
-        rows.append([m, len(flat), f"{1e3 * learned:.3f}", f"{flops / 1e6:.0f}", f"{flops / learned / 1e9:.1f}", f"{1e3 * vec:.3f}", f"{1e3 * sh:.1f}",
-                     f"{1e3 * per_node:.3f}", f"{100 * res['learned_share_of_expansion'][key]:.0f}%"])
-    print(table(rows, ["agents", "nodes", "learned ms/node", "learned MFLOP/node", "GFLOP/s", "vectorised count ms/node", "shapely count ms/node",
-                       "expansion ms (without psi)", "learned share of expansion"]))
+        part2["learned_ms_per_node"][key] = 1e3 * learned
+        part2["conflict_count_ms_per_node"][key] = 1e3 * vec
+        part2["shapely_count_ms_per_node"][key] = 1e3 * sh
+        part2["nodes"][key] = len(flat)
+        part2["learned_mflop_per_node"][key] = flops / 1e6
+        part2["learned_gflop_per_s"][key] = flops / max(learned, 1e-12) / 1e9
+        rows.append([m, len(flat), f"{1e3 * learned:.3f}", f"{flops / 1e6:.0f}", f"{flops / max(learned, 1e-12) / 1e9:.1f}",
+                     f"{1e3 * vec:.3f}", f"{1e3 * sh:.1f}"])
+    res["paper_arch_per_node"] = part2
+    print(table(rows, ["agents", "nodes", "paper-arch ms/node", "MFLOP/node", "GFLOP/s", "vectorised count ms/node",
+                       "shapely count ms/node"]))
     write_json(a.json, res)
 
 

@@ -28,8 +28,8 @@ def main(argv=None) -> int:
     paths = res["paths"]
     if len(paths) != inst.num_agents or not all(isinstance(q, list) and q for q in paths):
         raise InputError("paths", "need one non-empty vertex list per agent")
-    from jgt.heuristic import LearnedHeuristic
-    h = LearnedHeuristic.from_checkpoint(a.checkpoint)
+    from jgt.heuristic import load_heuristic
+    h = load_heuristic(a.checkpoint)
     h.reset(inst)
     print(json.dumps({"phi": float(h.phi([paths])[0])}))
     return 0

@@ -116,6 +116,23 @@ def load_heuristic(directory: str, psi: str = "depth-phi"):
     return LearnedHeuristic(model, params, psi)
 
 
+def as_candidates(items, instance_or_detector) -> list:
+    """``items`` as ``search.Candidate``: candidates stay; a bare solution (one vertex list per
+    agent) becomes a depth-0 candidate with its conflict table computed (NumPy detector)."""
+    from search.heuristics import Candidate
+    out = []
+    det = instance_or_detector
+    for x in items:
+        if isinstance(x, Candidate):
+            out.append(x)
+            continue
+        tab = det.table(x)
+        cost = sum(len(p) - 1 for p in x)
+        out.append(Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest,
+                             tab.endpoint))
+    return out
+
+
 def _arrival(path) -> int:
     """First step from which ``path`` stays at its last vertex (as ``jgt.fast.path_arrival``)."""
     k = len(path) - 1
@@ -155,11 +172,14 @@ class FastHeuristic:
         self.encoded = 0  # paths encoded since reset (a counter for tests and benchmarks)
 
     def reset(self, instance, rng=None) -> None:
+        from search.conflicts import ConflictDetector
+        self._detector = ConflictDetector.for_instance(instance, backend="numpy")
         rm = instance.roadmap
         g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
         self.tokens = self._tokenize(self.params, g)
         self._cache = {}
         self.encoded = 0
+        self._root_batch = instance.num_agents
 
     def warm_up(self, instance, max_steps: int | None = None) -> None:
         """Compile tokenisation, path encoding (a batch of 2 and the root's batch of every agent)
@@ -168,7 +188,7 @@ class FastHeuristic:
         m = instance.num_agents
         top = round_up(self.warm_steps if max_steps is None else max_steps, 16)
         for t in range(16, top + 1, 16):
-            for k in sorted({2, _bucket(m, 2)}):  # a child's one or two new paths; the root's m
+            for k in sorted({2, 4, _bucket(m, 2)}):  # a child's new paths (and a bypass's); the root's m
                 self._encode(self.params, self.tokens, np.zeros((k, t), np.int32), np.zeros(k, np.int32))
         mb = round_up(m, 4)
         for b in (2, 4):
@@ -177,8 +197,14 @@ class FastHeuristic:
                            np.zeros((b, mb, mb), bool), np.ones(b, np.float32))
         self.reset(instance)
 
+    ENCODE_CHUNK = 4  # new paths per encode call beyond the root's: batches of 2 or 4 only
+
     def _embed_new(self, paths: dict) -> None:
         items = list(paths.items())
+        if self.ENCODE_CHUNK < len(items) < self._root_batch:  # chained bypasses: rare
+            for k in range(0, len(items), self.ENCODE_CHUNK):
+                self._embed_new(dict(items[k:k + self.ENCODE_CHUNK]))
+            return
         k = _bucket(len(items), 2)
         t = round_up(max(len(p) for _, p in items), 16)
         arr = np.zeros((k, t), np.int32)
@@ -193,6 +219,8 @@ class FastHeuristic:
         self.encoded += len(items)
 
     def phi(self, candidates) -> np.ndarray:
+        """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
+        candidates = as_candidates(candidates, self._detector)
         new = {}
         for c in candidates:
             for p in c.paths:

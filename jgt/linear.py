@@ -76,9 +76,14 @@ class LinearHeuristic:
         pass
 
     def reset(self, instance, rng=None):
-        pass
+        from search.conflicts import ConflictDetector
+        self._detector = ConflictDetector.for_instance(instance, backend="numpy")
 
     def phi(self, candidates) -> np.ndarray:
+        """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
+        from jgt.heuristic import as_candidates
+        if any(not hasattr(c, "depth") for c in candidates):
+            candidates = as_candidates(candidates, self._detector)
         return np.array([candidate_features(c) @ self.w + self.b for c in candidates])
 
     def score(self, candidates):

@@ -4,16 +4,21 @@ No neural-network code lives here; ``jgt`` plugs into the planners through their
 interface.
 """
 
+from search.cbs import PAPER_CBS, ConflictBasedSearch
 from search.conflicts import Conflict, ConflictDetector, ConflictTable
 from search.environments import Environment, make_box, make_environment, make_maze
 from search.errors import InputError
+from search.heuristics import Candidate, FocalHeuristic, make_heuristic
 from search.instance import Instance, load_instance, random_agents, random_instance
+from search.planners import PLANNERS, plan
+from search.result import PlanResult, Stats
 from search.roadmap import Roadmap, build_roadmap
 from search.validate import validate
 from search.workspace import Obstacle, Workspace
 
 __all__ = [
-    "Conflict", "ConflictDetector", "ConflictTable", "Environment", "InputError", "Instance", "Obstacle",
-    "Roadmap", "Workspace", "build_roadmap", "load_instance", "make_box", "make_environment", "make_maze",
-    "random_agents", "random_instance", "validate",
+    "PAPER_CBS", "PLANNERS", "Candidate", "Conflict", "ConflictBasedSearch", "ConflictDetector", "ConflictTable",
+    "Environment", "FocalHeuristic", "InputError", "Instance", "Obstacle", "PlanResult", "Roadmap", "Stats",
+    "Workspace", "build_roadmap", "load_instance", "make_box", "make_environment", "make_heuristic", "make_maze",
+    "plan", "random_agents", "random_instance", "validate",
 ]

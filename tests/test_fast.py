@@ -27,7 +27,9 @@ CFG = ModelConfig(arch="fast", d_model=16, mp_layers=1, encoder_layers=2, path_l
 
 @pytest.fixture(scope="module")
 def fast():
-    return FastHeuristic(FastRanker(CFG), init_params(CFG, jax.random.PRNGKey(1)))
+    h = FastHeuristic(FastRanker(CFG), init_params(CFG, jax.random.PRNGKey(1)))
+    h.warm_steps = 48  # paths on these 300-vertex roadmaps stay shorter: fewer compilations
+    return h
 
 
 def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None):
