@@ -56,8 +56,13 @@ def arch_of(model) -> str:
 
 
 def loader_options(arch: str) -> dict:
-    """What ``jgt.dataset.batches`` must add for an architecture."""
-    return {"tables": arch == "fast", "features": arch == "linear"}
+    """What ``jgt.dataset.batches`` must add for an architecture. The fast and linear models
+    cost little per padded entry, so their batches are padded coarsely (vertices to 1024, edges
+    to 8192, samples to 32, agents to 12, steps to a multiple of 32): a handful of shapes, so
+    training compiles a handful of times instead of once per new combination."""
+    if arch == "paper":
+        return {}
+    return {"tables": arch == "fast", "features": arch == "linear", "min_buckets": (1024, 8192, 32, 12, 32)}
 
 
 def batch_phi(model, params, b) -> jnp.ndarray:
