@@ -46,14 +46,15 @@ def conflicts(s):
 
 
 def learned(checkpoint):
-    from jgt.heuristic import LearnedHeuristic
-    h = LearnedHeuristic.from_checkpoint(checkpoint)
+    """phi of a checkpoint of any architecture, each sample scored as the search would score it
+    (the candidate with its conflict table, depth and replanned agent)."""
+    from jgt.heuristic import load_heuristic
+    h = load_heuristic(checkpoint)
 
     def score(s):
-        src = np.repeat(np.arange(len(s.positions)), np.diff(s.indptr))
-        h.set_roadmap(s.positions, np.stack([src, s.indices], 1), s.radii)
-        sols = [unpad_solution(sol) for sol in s.paths]
-        return np.concatenate([h.phi(sols[k:k + 8]) for k in range(0, len(sols), 8)])
+        h.reset(s.instance())
+        cands = s.candidates()
+        return np.concatenate([h.phi(cands[k:k + 8]) for k in range(0, len(cands), 8)])
     return score
 
 
@@ -63,7 +64,8 @@ def main(argv=None):
     ap.add_argument("dir")
     ap.add_argument("--split", default="validation")
     ap.add_argument("--equal-depth-pairs", action="store_true", help="sibling pairs only")
-    ap.add_argument("--checkpoint", help="also score with a trained model (a directory or a shipped name)")
+    ap.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR",
+                    help="also score with trained models (directories or shipped names)")
     a = ap.parse_args(argv)
     shards = read_split(a.dir, a.split)
     rng = np.random.default_rng(0)
@@ -71,8 +73,9 @@ def main(argv=None):
     scores = (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
               ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
               ("random", lambda s: rng.random(len(s.cost))))
-    if a.checkpoint:
-        scores += (("learned phi", learned(a.checkpoint)),)
+    for spec in a.checkpoint:
+        name, _, ck = spec.rpartition("=")
+        scores += ((f"learned phi ({name or ck})", learned(ck)),)
     for name, f in scores:
         acc, n = accuracy(shards, f, a.equal_depth_pairs)
         out[name] = acc

@@ -150,23 +150,48 @@ class Shard:
             self._tables = (np.stack([t.earliest for t in tabs]), np.stack([t.endpoint for t in tabs]))
         return self._tables
 
+    def instance(self):
+        """The instance the samples were planned on (roadmap, agents, radii; no obstacles)."""
+        from search.instance import Instance
+        from search.roadmap import Roadmap
+        from search.workspace import Workspace
+        src = np.repeat(np.arange(len(self.positions)), np.diff(self.indptr))
+        rm = Roadmap.from_edges(self.positions, np.stack([src, self.indices], 1), len(self.positions))
+        lo, hi = self.positions.min(0) - 1, self.positions.max(0) + 1
+        return Instance(rm, Workspace((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))),
+                        np.asarray(self.starts), np.asarray(self.goals), np.asarray(self.radii), self.conflict_model)
+
+    def replanned_agents(self) -> list[int]:
+        """Per sample, the agent whose path differs from its parent sample's (-1: the root)."""
+        by_id = {int(n): k for k, n in enumerate(self.node_id)}
+        sols = [unpad_solution(p) for p in self.paths]
+        out = []
+        for k, sol in enumerate(sols):
+            parent = by_id.get(int(self.parent_id[k]))
+            diff = [] if parent is None else [i for i in range(len(sol)) if sol[i] != sols[parent][i]]
+            out.append(diff[0] if diff else -1)
+        return out
+
+    def candidates(self) -> list:
+        """Every sample as the ``search.Candidate`` a search would have passed to psi."""
+        from search.conflicts import NO_CONFLICT
+        from search.heuristics import Candidate
+        e, ep = self.conflict_tables()
+        agents = self.replanned_agents()
+        out = []
+        for k, p in enumerate(self.paths):
+            sol = unpad_solution(p)
+            pairs = int((np.triu(e[k], 1) < NO_CONFLICT).sum())
+            out.append(Candidate(int(self.node_id[k]), int(self.depth[k]), int(self.cost[k]), pairs, sol,
+                                 float(self.cost[k]), agents[k], int(self.parent_id[k]), e[k], ep[k]))
+        return out
+
     def node_features(self) -> np.ndarray:
         """`[S, F]` ``jgt.linear`` features of every sample (the replanned agent found by
         comparing with the parent sample; CBS trees have lower bound = cost)."""
         if getattr(self, "_features", None) is None:
-            from jgt.linear import node_features
-            e, ep = self.conflict_tables()
-            by_id = {int(n): k for k, n in enumerate(self.node_id)}
-            sols = [unpad_solution(p) for p in self.paths]
-            out = []
-            for k, sol in enumerate(sols):
-                parent = by_id.get(int(self.parent_id[k]))
-                agent = -1
-                if parent is not None:
-                    diff = [i for i in range(len(sol)) if sol[i] != sols[parent][i]]
-                    agent = diff[0] if diff else -1
-                out.append(node_features(int(self.depth[k]), float(self.cost[k]), float(self.cost[k]),
-                                         [len(p) for p in sol], agent, e[k], ep[k]))
+            from jgt.linear import candidate_features
+            out = [candidate_features(c) for c in self.candidates()]
             self._features = np.stack(out)
         return self._features
 
