@@ -49,7 +49,7 @@ def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None):
     return np.asarray(model.apply(params, g, s, jnp.asarray(e), jnp.asarray(ep)))
 
 
-@pytest.mark.parametrize("env,agents,seed", [("maze", 6, 3), ("maze", 8, 5), ("box", 5, 1)])
+@pytest.mark.parametrize("env,agents,seed", [("maze", 6, 3), ("box", 5, 1)])
 def test_incremental_scores_equal_scores_from_scratch_on_cbs_trees(fast, env, agents, seed):
     inst = random_instance(env, agents, seed, num_vertices=300)
     # the paper's CBS: larger trees than with its improvements

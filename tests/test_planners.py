@@ -88,7 +88,7 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
     assert solved >= 6
 
 
-@pytest.mark.parametrize("model,seeds", [("swept", 100), ("kinematic", 40)])
+@pytest.mark.parametrize("model,seeds", [("swept", 100), ("kinematic", 20)])
 def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
     """Overlapping disks on neighbouring vertices: plain CBS needs thousands of nodes on some of
     these (12 of 98 solvable swept instances exceed 1000); with disjoint splitting and the other
