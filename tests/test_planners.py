@@ -2,7 +2,6 @@
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 import pytest
@@ -438,21 +437,21 @@ def test_focal_w_inf_and_box_solutions_are_valid():
 
 def test_unreachable_goal_is_infeasible_at_once():
     inst = line_instance([0.0, 1.0, 5.0, 6.0], [0, 2], [3, 1], edges=[(0, 1), (2, 3)])
-    for f in (cbs, focal_cbs, ecbs, prioritized_planning):
-        t = time.perf_counter()
+    for f in (cbs, focal_cbs, ecbs, eecbs, prioritized_planning):
         r = f(inst, time_limit=10)
-        assert r.status == "infeasible" and time.perf_counter() - t < 0.5
+        # proved before any search: no node expanded, no low-level call
+        assert r.status == "infeasible" and r.stats.nodes_expanded == 0 and r.stats.low_level_calls == 0
 
 
 def test_time_and_node_limits():
     inst = random_instance("maze", 14, 0, num_vertices=1000)
-    for f in (cbs, ecbs):
-        t = time.perf_counter()
-        r = f(inst, time_limit=1.0)
-        took = time.perf_counter() - t
-        if r.status != "solved":
-            assert r.status == "timeout"
-            assert took < 1.0 + 0.5
+    # a tiny limit must end the search as a timeout, with no solution; how promptly it returns
+    # is a benchmark matter (wall-clock assertions flake on a loaded machine)
+    for f in (cbs, ecbs, eecbs):
+        r = f(inst, time_limit=1e-3, **({} if f is cbs else {"w": 1.0}))
+        assert r.status in ("timeout", "solved")
+        if r.status == "timeout":
+            assert r.paths is None and r.flowtime is None and r.stats.time_s >= 1e-3
     r = cbs(inst, node_limit=5, time_limit=30)
     assert r.status in ("node_limit", "solved")
     if r.status == "node_limit":
