@@ -195,7 +195,6 @@ class FastHeuristic:
             self._interact(self.params, np.zeros((b, mb, self.model.config.d_model), np.float32),
                            np.ones((b, mb), bool), np.full((b, mb, mb), NO_CONFLICT, np.int32),
                            np.zeros((b, mb, mb), bool), np.ones(b, np.float32))
-        self.reset(instance)
 
     ENCODE_CHUNK = 4  # new paths per encode call beyond the root's: batches of 2 or 4 only
 
