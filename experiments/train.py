@@ -6,7 +6,7 @@
 
 Every field of ``jgt.model.ModelConfig`` and ``jgt.train.TrainConfig`` is an option with the
 dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-path architecture
-(``jgt.fast``, defaults: 2 path layers, 2 interaction layers, unless given).
+(``jgt.fast``, defaults: 2 path layers, 2 interaction layers, the node features, unless given).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import sys
 from experiments.cli import Parser, add_dataclass_args, dataclass_from_args, main_guard
 from search.errors import InputError
 
-FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2}
+FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
 
 
 def parse(argv):
@@ -37,7 +37,8 @@ def parse(argv):
         p.error(f"--arch must be one of {', '.join(ARCHS)}")
     if a.arch == "fast":
         for k, v in FAST_DEFAULTS.items():
-            if "--" + k.replace("_", "-") not in given:
+            flag = k.replace("_", "-")
+            if "--" + flag not in given and "--no-" + flag not in given:
                 setattr(a, k, v)
     for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model",
                  "heads", "encoder_layers"):
@@ -47,7 +48,42 @@ def parse(argv):
         p.error("--d-model must be even (temporal encoding pairs) and a multiple of --heads")
     if a.learning_rate <= 0:
         p.error("--learning-rate must be positive")
+    if a.patience < 0 or a.warmup_steps < 0:
+        p.error("--patience and --warmup-steps must be at least 0")
+    from jgt.train import LR_SCHEDULES
+    if a.lr_schedule not in LR_SCHEDULES:
+        p.error(f"--lr-schedule must be one of {', '.join(LR_SCHEDULES)}")
     return a
+
+
+def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
+    """Training and validation loss and accuracy against the step, the best step marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from search.instance import write_bytes_atomic
+    steps = [r["step"] for r in history]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
+    for key, label, ax in (("train_loss", "train", ax1), ("val_loss", "validation", ax1),
+                           ("train_accuracy", "train", ax2), ("val_accuracy", "validation", ax2)):
+        pts = [(s, r[key]) for s, r in zip(steps, history) if key in r]
+        if pts:
+            ax.plot(*zip(*pts), label=label, marker="o", markersize=2)
+    for ax, name in ((ax1, "hinge contrastive loss"), (ax2, "pair ranking accuracy")):
+        if best.get("step") is not None:
+            ax.axvline(best["step"], color="grey", linestyle=":", linewidth=1)
+        ax.set_xlabel("step")
+        ax.set_ylabel(name)
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    import io
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    write_bytes_atomic(path, buf.getvalue())
 
 
 @main_guard
@@ -70,7 +106,11 @@ def main(argv=None) -> int:
     tcfg = dataclass_from_args(TrainConfig, a)
     res = train(tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]},
                 resume=a.resume)
-    print(json.dumps({"best": res["best"], "last": res["history"][-1] if res["history"] else None}))
+    if res["history"]:
+        plot_curve(res["history"], res["best"], os.path.join(a.out, "curve.png"),
+                   f"{mcfg.arch} model on {os.path.basename(os.path.abspath(a.data))}")
+    print(json.dumps({"best": res["best"], "last": res["history"][-1] if res["history"] else None,
+                      "stopped_early": res.get("stopped_early", False)}))
     return 0
 
 

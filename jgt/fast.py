@@ -12,7 +12,8 @@ A CBS child differs from its parent in one agent's path and in that agent's conf
    not, endpoint or motion, the earliest conflicting step relative to the horizon); each agent
    token also gets an embedding of how many agents it conflicts with. Cost O(M^2 D), not
    O((M T)^2 D).
-4. An MLP head on the global token.
+4. An MLP head on the global token (optionally, ``node_features``, fed the node's hand-made
+   features of ``jgt.linear``: depth, cost, cost over the lower bound, conflict counts).
 
 Properties kept from the paper's model: any number of agents, vertices and steps; invariance to
 agent order (pairs and agents enter symmetrically; no positional encoding over agents) and to
@@ -27,6 +28,7 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from jgt.linear import FEATURES
 from jgt.model import MLP, Graph, GraphTokenizer, ModelConfig, PathMessagePassing, Solutions, temporal_encoding
 
 NO_CONFLICT = 2 ** 30
@@ -97,7 +99,7 @@ class Interaction(nn.Module):
     config: ModelConfig
 
     @nn.compact
-    def __call__(self, agents, agent_mask, earliest, endpoint, horizon):
+    def __call__(self, agents, agent_mask, earliest, endpoint, horizon, features=None):
         c = self.config
         d = c.d_model
         m = agents.shape[0]
@@ -111,6 +113,9 @@ class Interaction(nn.Module):
         bias = jnp.where(pair[..., None], bias, 0.0)
         bias = jnp.pad(jnp.moveaxis(bias, -1, 0), ((0, 0), (1, 0), (1, 0)))  # the global token: no bias
         glob = self.param("global_token", nn.initializers.normal(0.02), (1, d))
+        if c.node_features:  # signed log scale: depth and cost grow with the tree and the instance
+            f = jnp.sign(features) * jnp.log1p(jnp.abs(features))
+            glob = glob + MLP((d, d), name="f_node")(f)[None, :]
         seq = jnp.concatenate([glob, x], axis=0)
         keep = jnp.concatenate([jnp.ones((1,), bool), agent_mask])
         ff = c.ff_width or 2 * d
@@ -130,14 +135,15 @@ class FastRanker(nn.Module):
         self.encoder = PathEncoder(self.config)
         self.interaction = Interaction(self.config)
 
-    def __call__(self, g: Graph, s: Solutions, earliest, endpoint):
-        """`[B]` phi; ``earliest``/``endpoint`` `[B, M, M]`."""
+    def __call__(self, g: Graph, s: Solutions, earliest, endpoint, features=None):
+        """`[B]` phi; ``earliest``/``endpoint`` `[B, M, M]`; ``features`` `[B, F]` (``jgt.linear``;
+        used when ``config.node_features``)."""
         tokens = self.tokenize(g)
         arrival = path_arrival(s.paths, s.time_mask)  # [B, M]
         b, m, t = s.paths.shape
         emb = self.encode(tokens, s.paths.reshape(b * m, t), arrival.reshape(b * m)).reshape(b, m, -1)
         horizon = jnp.sum(s.time_mask, axis=-1).astype(jnp.float32)
-        return self.interact(emb, s.agent_mask, earliest, endpoint, horizon)
+        return self.interact(emb, s.agent_mask, earliest, endpoint, horizon, features)
 
     def tokenize(self, g: Graph):
         return self.tokenizer(g)
@@ -146,10 +152,12 @@ class FastRanker(nn.Module):
         """`[K, D]` embeddings of `[K, T]` paths with their arrival steps `[K]`."""
         return jax.vmap(self.encoder, in_axes=(None, 0, 0))(tokens, paths, arrival)
 
-    def interact(self, emb, agent_mask, earliest, endpoint, horizon):
+    def interact(self, emb, agent_mask, earliest, endpoint, horizon, features=None):
         """`[B]` phi from agent embeddings `[B, M, D]`, masks `[B, M]`, tables `[B, M, M]`,
-        horizons `[B]` (steps in each solution)."""
-        return jax.vmap(self.interaction)(emb, agent_mask, earliest, endpoint, horizon)
+        horizons `[B]` (steps in each solution), node features `[B, F]`."""
+        if features is None:
+            features = jnp.zeros((emb.shape[0], len(FEATURES)), jnp.float32)
+        return jax.vmap(self.interaction)(emb, agent_mask, earliest, endpoint, horizon, features)
 
 
 def init_fast_params(config: ModelConfig, rng: jax.Array):
@@ -158,7 +166,7 @@ def init_fast_params(config: ModelConfig, rng: jax.Array):
     g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), 8, 8)
     s = make_solutions([[[0, 1]]], 2, 4)
     e = jnp.full((1, 2, 2), NO_CONFLICT, jnp.int32)
-    return FastRanker(config).init(rng, g, s, e, jnp.zeros((1, 2, 2), bool))
+    return FastRanker(config).init(rng, g, s, e, jnp.zeros((1, 2, 2), bool), jnp.zeros((1, len(FEATURES)), jnp.float32))
 
 
 __all__ = ["FastRanker", "init_fast_params", "path_arrival"]

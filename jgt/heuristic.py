@@ -19,6 +19,7 @@ import collections
 import jax
 import numpy as np
 
+from jgt.linear import FEATURES, candidate_features
 from jgt.model import GraphTransformer, make_graph, make_solutions
 from search.conflicts import NO_CONFLICT, bucket as _bucket, round_up
 
@@ -162,9 +163,9 @@ class FastHeuristic:
             TRACE_COUNTS["fast-encode", paths.shape] += 1
             return model.apply(p, tokens, paths, arrival, method=FastRanker.encode)
 
-        def inter(p, emb, mask, earliest, endpoint, horizon):
+        def inter(p, emb, mask, earliest, endpoint, horizon, features):
             TRACE_COUNTS["fast-interact", emb.shape] += 1
-            return model.apply(p, emb, mask, earliest, endpoint, horizon, method=FastRanker.interact)
+            return model.apply(p, emb, mask, earliest, endpoint, horizon, features, method=FastRanker.interact)
 
         self._tokenize, self._encode, self._interact = jax.jit(tok), jax.jit(enc), jax.jit(inter)
         self.tokens = None
@@ -194,7 +195,7 @@ class FastHeuristic:
         for b in (2, 4):
             self._interact(self.params, np.zeros((b, mb, self.model.config.d_model), np.float32),
                            np.ones((b, mb), bool), np.full((b, mb, mb), NO_CONFLICT, np.int32),
-                           np.zeros((b, mb, mb), bool), np.ones(b, np.float32))
+                           np.zeros((b, mb, mb), bool), np.ones(b, np.float32), np.zeros((b, len(FEATURES)), np.float32))
 
     ENCODE_CHUNK = 4  # new paths per encode call beyond the root's: batches of 2 or 4 only
 
@@ -235,13 +236,17 @@ class FastHeuristic:
         earliest = np.full((b, mb, mb), NO_CONFLICT, np.int32)
         endpoint = np.zeros((b, mb, mb), bool)
         horizon = np.ones(b, np.float32)
+        feats = np.zeros((b, len(FEATURES)), np.float32)
+        with_features = self.model.config.node_features
         for r, c in enumerate(candidates):
             emb[r, :m] = [self._cache[id(p)][1] for p in c.paths]
             mask[r, :m] = True
             earliest[r, :m, :m] = c.earliest
             endpoint[r, :m, :m] = c.endpoint
             horizon[r] = max(len(p) for p in c.paths)
-        return np.asarray(self._interact(self.params, emb, mask, earliest, endpoint, horizon))[:n]
+            if with_features:
+                feats[r] = candidate_features(c)
+        return np.asarray(self._interact(self.params, emb, mask, earliest, endpoint, horizon, feats))[:n]
 
     def score(self, candidates):
         phi = self.phi(candidates)

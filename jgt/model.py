@@ -49,6 +49,9 @@ class ModelConfig:
     # identifier; the authors' model has 3 (``reference-setup.md``), the shipped paper-arch
     # models were trained with 0; the fast arch's path encoder uses it too.
     path_layers: int = 0
+    # Not in the paper (fast arch only): the node's hand-made features of ``jgt.linear`` (depth,
+    # cost, cost over the lower bound, conflict counts, ...) added to the global token.
+    node_features: bool = False
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)

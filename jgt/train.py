@@ -34,13 +34,31 @@ class TrainConfig:
     checkpoint_every: int = 100
     seed: int = 0
     equal_depth_pairs: bool = False  # train on sibling pairs only (see jgt.loss)
+    patience: int = 0  # stop after this many evaluations without a better validation loss (0: never)
+    lr_schedule: str = "constant"  # or "cosine": linear warm-up, then cosine decay to 0 at ``steps``
+    warmup_steps: int = 0
+
+    @classmethod
+    def from_json(cls, d: dict) -> "TrainConfig":
+        """From a checkpoint's ``train`` entry (fields added later take their defaults)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in (d or {}).items() if k in names})
 
     def to_json(self):
         return dataclasses.asdict(self)
 
 
+LR_SCHEDULES = ("constant", "cosine")
+
+
 def make_optimizer(cfg: TrainConfig):
-    return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
+    if cfg.lr_schedule == "constant":
+        return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
+    if cfg.lr_schedule == "cosine":
+        lr = optax.warmup_cosine_decay_schedule(0.0, cfg.learning_rate, max(cfg.warmup_steps, 1),
+                                                max(cfg.steps, cfg.warmup_steps + 1))
+        return optax.adamw(lr, weight_decay=cfg.weight_decay)
+    raise InputError("lr_schedule", f"unknown schedule {cfg.lr_schedule!r}; choose from {', '.join(LR_SCHEDULES)}")
 
 
 def _graph(b, k=None):
@@ -62,7 +80,7 @@ def loader_options(arch: str) -> dict:
     training compiles a handful of times instead of once per new combination."""
     if arch == "paper":
         return {}
-    return {"tables": arch == "fast", "features": arch == "linear", "min_buckets": (1024, 8192, 32, 12, 32)}
+    return {"tables": arch == "fast", "features": arch in ("linear", "fast"), "min_buckets": (1024, 8192, 32, 12, 32)}
 
 
 def batch_phi(model, params, b) -> jnp.ndarray:
@@ -74,7 +92,8 @@ def batch_phi(model, params, b) -> jnp.ndarray:
     if arch_of(model) == "linear":
         return model.apply(params, b["features"])
     if model.config.arch == "fast":
-        return jax.vmap(lambda gg, ss, e, p: model.apply(params, gg, ss, e, p))(g, s, b["earliest"], b["endpoint"])
+        return jax.vmap(lambda gg, ss, e, p, f: model.apply(params, gg, ss, e, p, f))(
+            g, s, b["earliest"], b["endpoint"], b["features"])
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 
@@ -211,7 +230,7 @@ def load_model(directory: str):
     except TypeError as exc:
         raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
     like = init_params(mcfg, jax.random.PRNGKey(0))
-    opt_like = make_optimizer(TrainConfig()).init(like)  # the same tree for any learning rate
+    opt_like = make_optimizer(TrainConfig.from_json(config.get("train"))).init(like)
     params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
     return build_model(mcfg), params, config
 
@@ -234,20 +253,26 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
     full_cfg = {"model": model_cfg.to_json(), "train": cfg.to_json(), "data": data_config or {}}
     start = 0
     best = {"loss": float("inf")}
+    history = []
     if resume and latest_step(out_dir) is not None:
         params, opt_state, start, old = restore_checkpoint(out_dir, params, opt_state)
         if old.get("model") != full_cfg["model"]:
             raise InputError("--resume", "the checkpoint's model configuration differs")
         best = old.get("best", best)
+        history = [r for r in old.get("history", []) if r["step"] <= start]
+        if old.get("stopped_early"):
+            return {"history": history, "best": best, "params": params, "stopped_early": True}
     params, opt_state = replicate(params, mesh), replicate(opt_state, mesh)
     step_fn = make_train_step(model, opt, cfg.gamma, cfg.equal_depth_pairs)
     ev = make_eval_step(model, cfg.gamma, cfg.equal_depth_pairs)
-    history = []
     rng = np.random.default_rng([cfg.seed, start])
     it = iter(())
     bar = tqdm(total=cfg.steps, initial=start, disable=not progress, desc="train", dynamic_ncols=True)
     step = start
-    while step < cfg.steps:
+    window = []  # (loss, accuracy, pairs) of the steps since the last evaluation
+    stale = 0  # evaluations since the best one
+    stopped = False
+    while step < cfg.steps and not stopped:
         b = next(it, None)
         if b is None:
             it = batches(train_shards, rng, cfg.instances_per_batch, cfg.max_samples, **loader_options(model_cfg.arch))
@@ -255,17 +280,30 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
         params, opt_state, m = step_fn(params, opt_state, data_parallel(b, mesh))
         step += 1
         bar.update(1)
+        window.append(m)
         if step % cfg.eval_every == 0 or step == cfg.steps:
             val = evaluate(ev, params, val_shards, cfg, mesh, model_cfg.arch) if val_shards else None
-            rec = {"step": step, "train_loss": float(m["loss"]), "train_accuracy": float(m["accuracy"])}
+            w = jax.device_get(window)
+            n = sum(float(x["pairs"]) for x in w) or 1.0
+            rec = {"step": step, "train_loss": sum(float(x["loss"]) * float(x["pairs"]) for x in w) / n,
+                   "train_accuracy": sum(float(x["accuracy"]) * float(x["pairs"]) for x in w) / n}
+            window = []
             if val:
                 rec.update(val_loss=val["loss"], val_accuracy=val["accuracy"])
                 bar.set_postfix(val_loss=f"{val['loss']:.4f}", val_acc=f"{val['accuracy']:.3f}")
                 if val["loss"] < best["loss"]:
                     best = {"loss": val["loss"], "accuracy": val["accuracy"], "step": step}
+                    stale = 0
                     save_checkpoint(out_dir, step, params, opt_state, {**full_cfg, "best": best}, best=True)
+                else:
+                    stale += 1
+                    stopped = cfg.patience > 0 and stale >= cfg.patience
             history.append(rec)
-        if step % cfg.checkpoint_every == 0 or step == cfg.steps:
-            save_checkpoint(out_dir, step, params, opt_state, {**full_cfg, "best": best})
+        if step % cfg.checkpoint_every == 0 or step == cfg.steps or stopped:
+            save_checkpoint(out_dir, step, params, opt_state,
+                            {**full_cfg, "best": best, "history": history, "stopped_early": stopped})
     bar.close()
-    return {"history": history, "best": best, "params": params}
+    if stopped:
+        log(f"early stop at step {step}: no better validation loss in {cfg.patience} evaluations "
+            f"(best {best['loss']:.4f} at step {best.get('step')})")
+    return {"history": history, "best": best, "params": params, "stopped_early": stopped}

@@ -112,7 +112,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
         return None
     cat = cat if cat is not None else _NoConflicts
-    vertex, motion = table.vertex, table.motion
+    by_time = table.by_time()
     marks = sorted(table.landmarks.items())
     times = [t for t, _ in marks]
     ldist = [dist_to(v) for _, v in marks]
@@ -125,10 +125,11 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
         if v != goal:
             best = max(best, tl + h[v])
         suffix[k] = best
+    last_mark = times[-1] if times else -1
 
     def f_of(v, t):
         """Lower bound on the arrival time through (v, t), or -1 when a landmark is out of reach."""
-        if not times or t > times[-1]:
+        if t > last_mark:
             return t + h[v]
         k = bisect.bisect_left(times, t)
         tl, lv = marks[k]
@@ -149,7 +150,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     expansions = 0
     try:
         while heap:
-            f, c, negt, _, sid = heapq.heappop(heap)
+            f, c, _, _, sid = heapq.heappop(heap)
             if sid < 0:  # a finished path: the best in lexicographic order
                 return trace(-1 - sid, n, lambda k: info[k][1])
             st = info[sid]
@@ -159,24 +160,29 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             expansions += 1
             t, u = divmod(sid, n)
             if u == goal and table.may_finish_at(t):
-                heapq.heappush(heap, (t, c + cat.rest_conflicts(u, t), negt, counter, -1 - sid))
+                heapq.heappush(heap, (t, c + cat.rest_conflicts(u, t), -t, counter, -1 - sid))
                 counter += 1
             if max_expansions is not None and expansions > max_expansions:
                 return None
             nt = t + 1
-            succ, fs = [], []
-            for v in adj[u] + [u]:
-                if h[v] >= UNREACHABLE or (v, nt) in vertex or (u, v, nt) in motion:
-                    continue
-                fv = f_of(v, nt)
-                if fv >= 0:
-                    succ.append(v)
-                    fs.append(fv)
+            blocked = by_time.get(nt)
+            if blocked is None:
+                succ = adj[u] + [u]
+            else:
+                bv, bm = blocked
+                succ = [v for v in adj[u] + [u] if v not in bv and (u, v) not in bm]
+            if nt <= last_mark:
+                fs = [f_of(v, nt) for v in succ]
+            else:
+                fs = [nt + h[v] for v in succ]
             if not succ:
                 continue
             counts = cat.move_conflicts(u, succ, nt)
             base = nt * n
+            negt = -nt
             for v, fv, k in zip(succ, fs, counts):
+                if fv < 0:
+                    continue
                 nid = base + v
                 nc = c + k
                 old = info.get(nid)
@@ -186,7 +192,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
                     old[0], old[1] = nc, sid
                 else:
                     continue
-                heapq.heappush(heap, (fv, nc, -nt, counter, nid))
+                heapq.heappush(heap, (fv, nc, negt, counter, nid))
                 counter += 1
         return None
     finally:

@@ -615,7 +615,7 @@ class ReservationTable:
         step, computed once for every move of ``u`` and cached by (u, k's motion, radius sum)."""
         cache = self.pair_cache
         v0, v1 = self.v_list[t0], self.v_list[t1]
-        out = [0] * len(vs)
+        out = None
         for k in near:
             rs = self.rsum_list[k]
             key = (u, v0[k], v1[k], rs)
@@ -633,10 +633,14 @@ class ReservationTable:
                     hits = frozenset(mv[hit].tolist())
                 cache[key] = hits
             if hits:
-                for c, v in enumerate(vs):
-                    if v in hits:
+                if out is None:
+                    out = [0] * len(vs)
+                    index = {v: c for c, v in enumerate(vs)}
+                for v in hits:
+                    c = index.get(v)
+                    if c is not None:
                         out[c] += 1
-        return out
+        return out if out is not None else [0] * len(vs)
 
     def rest_conflicts(self, v: int, t: int) -> int:
         """Number of (agent, step) conflicts of resting at ``v`` from time ``t`` on."""

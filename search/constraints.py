@@ -64,7 +64,7 @@ class ConstraintTable:
     and the times the goal test needs. ``feasible`` is False when two landmarks contradict."""
 
     __slots__ = ("vertex", "motion", "landmarks", "feasible", "latest", "goal_vertex_latest",
-                 "goal_wait_latest", "last_off_goal_landmark")
+                 "goal_wait_latest", "last_off_goal_landmark", "_by_time")
 
     def __init__(self, constraints: Iterable[Constraint], goal: int):
         self.vertex: set[tuple[int, int]] = set()
@@ -75,6 +75,7 @@ class ConstraintTable:
         self.goal_vertex_latest = -1  # latest t with a vertex constraint on the goal
         self.goal_wait_latest = -1  # latest t with a constraint on waiting at the goal
         self.last_off_goal_landmark = -1  # latest t at which a landmark is not the goal
+        self._by_time = None
         for c in constraints:
             if isinstance(c, ImpliedConstraints):
                 self.vertex.update(c.vertex)
@@ -101,6 +102,19 @@ class ConstraintTable:
         for t, v in self.landmarks.items():  # a landmark that is also forbidden
             if (v, t) in self.vertex:
                 self.feasible = False
+
+    def by_time(self) -> dict[int, tuple[frozenset, frozenset]]:
+        """t -> (vertices forbidden at t, moves (u, v) forbidden during step t); only the times
+        that have a constraint (the low level's inner loop skips the tests everywhere else)."""
+        if self._by_time is None:
+            vs: dict[int, set] = {}
+            ms: dict[int, set] = {}
+            for v, t in self.vertex:
+                vs.setdefault(t, set()).add(v)
+            for u, v, t in self.motion:
+                ms.setdefault(t, set()).add((u, v))
+            self._by_time = {t: (frozenset(vs.get(t, ())), frozenset(ms.get(t, ()))) for t in vs.keys() | ms.keys()}
+        return self._by_time
 
     def may_finish_at(self, t: int) -> bool:
         """Arriving at the goal at time t and staying there violates no constraint: no vertex

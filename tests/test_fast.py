@@ -22,7 +22,7 @@ from search.heuristics import Candidate
 from search.instance import random_instance
 from search.validate import validate
 
-CFG = ModelConfig(arch="fast", d_model=16, mp_layers=1, encoder_layers=2, path_layers=2, heads=2)
+CFG = ModelConfig(arch="fast", d_model=16, mp_layers=1, encoder_layers=2, path_layers=2, heads=2, node_features=True)
 
 
 @pytest.fixture(scope="module")
@@ -32,8 +32,9 @@ def fast():
     return h
 
 
-def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None):
-    """phi from scratch: every path encoded, one padded batch, the table recomputed."""
+def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None, feats=None):
+    """phi from scratch: every path encoded, one padded batch, the table recomputed; ``feats``:
+    the node features `[B, F]` (zeros if None)."""
     rm = inst.roadmap
     g = make_graph(rm.positions, rm.edges, n_pad or rm.num_vertices, rm.num_edges)
     m = len(sols[0])
@@ -46,7 +47,8 @@ def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None):
         tab = det.table(s)
         e[k, :m, :m], ep[k, :m, :m] = tab.earliest, tab.endpoint
     s = make_solutions(sols, mp, tp)
-    return np.asarray(model.apply(params, g, s, jnp.asarray(e), jnp.asarray(ep)))
+    f = None if feats is None else jnp.asarray(np.stack(feats), jnp.float32)
+    return np.asarray(model.apply(params, g, s, jnp.asarray(e), jnp.asarray(ep), f))
 
 
 @pytest.mark.parametrize("env,agents,seed", [("maze", 6, 3), ("box", 5, 1)])
@@ -60,14 +62,16 @@ def test_incremental_scores_equal_scores_from_scratch_on_cbs_trees(fast, env, ag
     # the search scored every node incrementally; score them again in the same order and compare
     fast.reset(inst)
     det = ConflictDetector.for_instance(inst, backend="numpy")
-    got, want_sols = [], []
+    got, want_sols, feats = [], [], []
     for n in tree.nodes:
         paths = tree.paths(n.id)
         tab = det.table(paths)
         c = Candidate(n.id, n.depth, n.cost, n.num_conflicts, paths, n.lb, n.agent, -1, tab.earliest, tab.endpoint)
         got.append(fast.phi([c])[0])
         want_sols.append(paths)
-    want = full_phi(fast.model, fast.params, inst, want_sols)
+        feats.append(candidate_features(c))
+    assert len({tuple(f) for f in feats}) > 1  # the node features vary across the tree
+    want = full_phi(fast.model, fast.params, inst, want_sols, feats=feats)
     np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
     # incremental: a child re-encodes only its new path (the shared ones are cached objects)
     fast.reset(inst)

@@ -36,7 +36,24 @@ def test_resume_continues_from_latest(tmp_path):
     train(tr, va, ck, SMALL, TrainConfig(steps=4, eval_every=2, checkpoint_every=2), progress=False)
     res = train(tr, va, ck, SMALL, TrainConfig(steps=6, eval_every=2, checkpoint_every=2), resume=True,
                 progress=False)
-    assert [h["step"] for h in res["history"]] == [6]
+    assert [h["step"] for h in res["history"]] == [2, 4, 6]  # the first run's history is kept
+
+
+def test_early_stopping_history_and_schedule(tmp_path):
+    """With a learning rate of 0 the validation loss cannot improve after the first evaluation,
+    so patience 2 stops training at the third; the history survives in the checkpoint, a resumed
+    run does not train past the stop, and the cosine schedule's optimizer state restores."""
+    tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
+    ck = str(tmp_path / "ck")
+    cfg = TrainConfig(learning_rate=0.0, steps=50, eval_every=2, checkpoint_every=10, patience=2,
+                      lr_schedule="cosine", warmup_steps=3)
+    res = train(tr, va, ck, SMALL, cfg, progress=False, log=lambda *a: None)
+    assert res["stopped_early"] and [h["step"] for h in res["history"]] == [2, 4, 6]
+    assert res["best"]["step"] == 2
+    again = train(tr, va, ck, SMALL, cfg, resume=True, progress=False)
+    assert again["stopped_early"] and [h["step"] for h in again["history"]] == [2, 4, 6]
+    model, params, conf = load_model(ck)  # the schedule's optimizer state tree restores
+    assert conf["train"]["lr_schedule"] == "cosine" and conf["best"]["step"] == 2
 
 
 def test_checkpoint_errors_are_clear(tmp_path):
