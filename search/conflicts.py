@@ -31,8 +31,6 @@ import dataclasses
 import functools
 from typing import Sequence
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 EPS = 1e-6
@@ -128,77 +126,6 @@ def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
     ``endpoint``, both `[..., S - 1]` bool, entry ``t - 1`` for step t."""
     return motion_conflicts(xp, model, pa[..., :-1, :], pa[..., 1:, :], pb[..., :-1, :], pb[..., 1:, :],
                             va[..., :-1], va[..., 1:], vb[..., :-1], vb[..., 1:], rsum[..., None])
-
-
-# ---------------------------------------------------------------------------------------
-# Jitted kernels over padded arrays.
-# ---------------------------------------------------------------------------------------
-def _pair_fn(model):
-    def f(pa, pb, va, vb, rsum):
-        return step_conflicts(jnp, model, pa, pb, va, vb, rsum)
-    return f
-
-
-def _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
-    """``positions`` `[N, 2]`; ``paths`` `[M, S]` int32 (goal-padded); ``radii``, ``agent_mask``
-    `[M]`; ``n_steps`` scalar: steps 1..n_steps are real; ``pair_i``, ``pair_j`` `[P]` the
-    upper-triangle pairs in lexicographic order. Returns ``conflict``, ``endpoint`` `[P, S - 1]`."""
-    pos = positions[paths]  # [M, S, 2]
-    conflict, endpoint = jax.vmap(_pair_fn(model))(pos[pair_i], pos[pair_j], paths[pair_i], paths[pair_j],
-                                                   radii[pair_i] + radii[pair_j])
-    steps = jnp.arange(1, paths.shape[1])
-    valid = (agent_mask[pair_i] & agent_mask[pair_j])[:, None] & (steps <= n_steps)[None, :]
-    return conflict & valid, endpoint & valid
-
-
-@functools.partial(jax.jit, static_argnames=("model",))
-def _all_pairs_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
-    TRACE_COUNTS["all_pairs", model, paths.shape] += 1
-    return _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model)
-
-
-def _earliest(conflict, endpoint):
-    """`[..., T]` -> earliest conflicting step (1-based; NO_CONFLICT if none) and its endpoint flag."""
-    idx = jnp.argmax(conflict, axis=-1)
-    any_ = jnp.any(conflict, axis=-1)
-    ep = jnp.take_along_axis(endpoint, idx[..., None], axis=-1)[..., 0]
-    return jnp.where(any_, idx + 1, NO_CONFLICT).astype(jnp.int32), ep & any_
-
-
-@functools.partial(jax.jit, static_argnames=("model",))
-def _first_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
-    TRACE_COUNTS["first", model, paths.shape] += 1
-    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
-                                 pair_i, pair_j, model)
-    npairs, t = conflict.shape
-    # Earliest step first, then the lexicographically smallest pair (i, j).
-    key = jnp.where(conflict.T, jnp.arange(t)[:, None] * npairs + jnp.arange(npairs)[None, :], NO_CONFLICT)
-    k = jnp.argmin(key.reshape(-1))
-    found = key.reshape(-1)[k] < NO_CONFLICT
-    step, pair = k // npairs, k % npairs
-    return found, step + 1, pair, endpoint[pair, step], jnp.sum(jnp.any(conflict, axis=1))
-
-
-@functools.partial(jax.jit, static_argnames=("model",))
-def _table_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
-    TRACE_COUNTS["table", model, paths.shape] += 1
-    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
-                                 pair_i, pair_j, model)
-    return _earliest(conflict, endpoint)
-
-
-@functools.partial(jax.jit, static_argnames=("model",))
-def _row_kernel(positions, paths, radii, agent_mask, n_steps, k, model):
-    """Agent ``k`` against every agent: `[M]` earliest step and endpoint flag. O(M * S) work."""
-    TRACE_COUNTS["row", model, paths.shape] += 1
-    pos = positions[paths]
-    m = paths.shape[0]
-    pk = jnp.broadcast_to(pos[k], pos.shape)
-    vk = jnp.broadcast_to(paths[k], paths.shape)
-    conflict, endpoint = jax.vmap(_pair_fn(model))(pk, pos, vk, paths, radii[k] + radii)
-    steps = jnp.arange(1, paths.shape[1])
-    valid = (agent_mask & agent_mask[k] & (jnp.arange(m) != k))[:, None] & (steps <= n_steps)[None, :]
-    return _earliest(conflict & valid, endpoint & valid)
 
 
 # ---------------------------------------------------------------------------------------
@@ -300,17 +227,18 @@ class ConflictDetector:
         self.radii_np = np.asarray(radii, dtype=np.float64)
         self.num_agents = len(self.radii_np)
         self.agent_bucket = bucket(self.num_agents, 4)
-        self._positions = jnp.asarray(self.positions_np, dtype=jnp.float32)
-        r = np.zeros(self.agent_bucket)
-        r[: self.num_agents] = self.radii_np
-        self._radii = jnp.asarray(r, dtype=jnp.float32)
-        mask = np.zeros(self.agent_bucket, dtype=bool)
-        mask[: self.num_agents] = True
-        self._mask = jnp.asarray(mask)
-        iu, ju = np.triu_indices(self.agent_bucket, 1)
-        self._bucket_i, self._bucket_j = iu, ju
-        self._pair_i, self._pair_j = jnp.asarray(iu, jnp.int32), jnp.asarray(ju, jnp.int32)
+        self._bucket_i, self._bucket_j = np.triu_indices(self.agent_bucket, 1)
         self._iu_np, self._ju_np = np.triu_indices(self.num_agents, 1)
+        self._dev = None  # the JAX side (``search.conflicts_jax``), made on first use
+
+    @property
+    def jax(self):
+        """The jitted kernels bound to this detector's device arrays (imports JAX on first use:
+        a NumPy-only search never pays for it)."""
+        if self._dev is None:
+            from search.conflicts_jax import DeviceKernels
+            self._dev = DeviceKernels(self.positions_np, self.radii_np, self.agent_bucket, self.model)
+        return self._dev
 
     @classmethod
     def for_instance(cls, instance, backend: str = "auto") -> "ConflictDetector":
@@ -354,8 +282,7 @@ class ConflictDetector:
             s, k = hit[0]
             return self._conflict(paths, int(self._iu_np[k]), int(self._ju_np[k]), int(s) + 1, bool(endpoint[k, s]))
         v, n_steps = self._padded(paths)
-        found, t, pair, ep, _ = jax.device_get(_first_kernel(self._positions, v, self._radii, self._mask, n_steps,
-                                                             self._pair_i, self._pair_j, model=self.model))
+        found, t, pair, ep, _ = self.jax.first(v, n_steps)
         if not found:
             return None
         return self._conflict(paths, int(self._bucket_i[pair]), int(self._bucket_j[pair]), int(t), bool(ep))
@@ -377,9 +304,7 @@ class ConflictDetector:
             iu, ju = self._iu_np, self._ju_np
         else:
             v, n_steps = self._padded(paths)
-            e, p = _table_kernel(self._positions, v, self._radii, self._mask, n_steps, self._pair_i,
-                                 self._pair_j, model=self.model)
-            e, p = jax.device_get((e, p))
+            e, p = self.jax.table(v, n_steps)
             keep = self._bucket_j < m
             e, p = e[keep], p[keep]
             iu, ju = self._bucket_i[keep], self._bucket_j[keep]
@@ -403,7 +328,7 @@ class ConflictDetector:
             idx = conflict.argmax(axis=1)
             return (np.where(any_, idx + 1, NO_CONFLICT).astype(np.int32), ep[others, idx] & any_)
         v, n_steps = self._padded(paths)
-        e, p = jax.device_get(_row_kernel(self._positions, v, self._radii, self._mask, n_steps, k, model=self.model))
+        e, p = self.jax.row(v, n_steps, k)
         return e[:m], p[:m]
 
     ROW_SCALAR_MAX = 48
@@ -471,9 +396,7 @@ class ConflictDetector:
             iu, ju = self._iu_np, self._ju_np
         else:
             v, n_steps = self._padded(paths)
-            conflict, endpoint = _all_pairs_kernel(self._positions, v, self._radii, self._mask, n_steps,
-                                                   self._pair_i, self._pair_j, model=self.model)
-            conflict, endpoint = jax.device_get((conflict, endpoint))
+            conflict, endpoint = self.jax.all_pairs(v, n_steps)
             iu, ju = self._bucket_i, self._bucket_j
         out = []
         for s, k in np.argwhere(conflict.T):

@@ -14,7 +14,6 @@ import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
 from scipy.spatial import cKDTree
-from scipy.stats import qmc
 
 from search.errors import InputError
 from search.workspace import Workspace
@@ -116,6 +115,7 @@ class Roadmap:
 def halton_points(n: int, bounds, rng: np.random.Generator) -> np.ndarray:
     """`[n, 2]` scrambled Halton points in ``bounds``."""
     xmin, ymin, xmax, ymax = bounds
+    from scipy.stats import qmc  # imported here: scipy.stats costs about 0.4 s to import
     h = qmc.Halton(d=2, scramble=True, seed=rng)
     return qmc.scale(h.random(n), [xmin, ymin], [xmax, ymax])
 
@@ -132,6 +132,7 @@ def sample_free(ws: Workspace, radius: float, n: int, rng: np.random.Generator,
                 sampler: str = "halton", max_rounds: int = 50) -> np.ndarray:
     """`[n, 2]` points whose disks are free, drawn from one low-discrepancy stream with rejection."""
     if sampler == "halton":
+        from scipy.stats import qmc
         stream = qmc.Halton(d=2, scramble=True, seed=rng)
         draw = lambda k: qmc.scale(stream.random(k), ws.bounds[:2], ws.bounds[2:])
     elif sampler == "uniform":

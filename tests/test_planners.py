@@ -1,6 +1,7 @@
 """Planners: optimality against an independent oracle, bounded suboptimality, validity, limits."""
 
 import dataclasses
+import os
 import math
 
 import numpy as np
@@ -484,3 +485,19 @@ def test_search_tree_recording():
         pp, cp = tree.paths(rec["parent"]), tree.paths(rec["id"])
         diff = [k for k in range(inst.num_agents) if list(pp[k]) != list(cp[k])]
         assert set(diff) <= {rec["agent"]}
+
+
+def test_classical_planning_does_not_import_jax():
+    """A classical search uses NumPy only: importing ``search`` and solving must not import JAX
+    (about 1.5 s of start-up for every command)."""
+    code = ("import sys\n"
+            "from search import plan\n"
+            "from search.instance import random_instance\n"
+            "r = plan(random_instance('maze', 4, 1, 200), 'cbs', time_limit=30)\n"
+            "assert r.status == 'solved', r.status\n"
+            "print('jax' in sys.modules, 'flax' in sys.modules)\n")
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert out.stdout.split() == ["False", "False"]
