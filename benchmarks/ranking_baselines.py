@@ -18,7 +18,7 @@ import numpy as np
 
 from experiments.cli import main_guard
 
-from jgt.dataset import read_split, unpad_solution
+from jgt.dataset import read_split
 from search.conflicts import ConflictDetector
 
 

@@ -33,6 +33,58 @@ def main_guard(fn):
     return wrapper
 
 
+def seed_int(s: str) -> int:
+    """argparse type of a seed: an integer >= 0 (NumPy's seeding rejects negative ones)."""
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {s!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def time_limit(s: str) -> float:
+    """argparse type of a time limit in seconds: a positive number (``inf``: none); not NaN."""
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {s!r}") from None
+    if not v > 0:  # also rejects nan
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {s}")
+    return v
+
+
+def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None = None) -> None:
+    """Fail before any work if ``path`` cannot be written: its folder missing or not writable, a
+    folder in its place, or a suffix outside ``suffixes``."""
+    import os
+    if path is None:
+        return
+    if suffixes is not None and not path.lower().endswith(suffixes):
+        raise InputError(flag, f"{path}: unsupported file type; use {', '.join(suffixes)}")
+    if os.path.isdir(path):
+        raise InputError(flag, f"{path} is a folder; give a file name")
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d):
+        raise InputError(flag, f"{d}: no such folder")
+    if not os.access(d, os.W_OK):
+        raise InputError(flag, f"{d}: not writable")
+
+
+def check_output_dir(path: str, flag: str) -> None:
+    """Fail before any work if ``path`` is an existing file or its parent cannot be written."""
+    import os
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise InputError(flag, f"{path} is a file; give a folder")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(path) and not (os.path.isdir(parent) and os.access(parent, os.W_OK)):
+        raise InputError(flag, f"{parent}: no such folder or not writable")
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+
+
 def add_cbs_options(p: argparse.ArgumentParser) -> None:
     """``--paper-cbs`` and ``--no-cat`` / ``--no-prioritize`` / ``--no-bypass`` / ``--no-disjoint``."""
     from search.cbs import IMPROVEMENTS

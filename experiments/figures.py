@@ -27,7 +27,9 @@ import numpy as np
 
 from experiments.cli import Parser, main_guard
 from search.errors import InputError
+from search.instance import read_json
 
+RUN_KEYS = frozenset({"spec", "agents", "k", "status", "flowtime", "time_s", "stats"})
 PARTS = ("time_low_level_s", "time_conflicts_s", "time_heuristic_s", "time_other_s")
 
 
@@ -35,8 +37,9 @@ def load_runs(out: str) -> tuple[dict, list[dict]]:
     cfg_path = os.path.join(out, "sweep.json")
     if not os.path.exists(cfg_path):
         raise InputError("OUT", f"{out}: no sweep.json (not a sweep directory)")
-    with open(cfg_path) as f:
-        cfg = json.load(f)
+    cfg = read_json(cfg_path)
+    if not isinstance(cfg, dict) or not {"env", "agents", "planners"} <= set(cfg):
+        raise InputError("OUT", f"{cfg_path}: not a sweep configuration")
     runs = []
     for path in sorted(glob.glob(os.path.join(out, "runs", "*", "*.json"))):
         try:
@@ -44,6 +47,9 @@ def load_runs(out: str) -> tuple[dict, list[dict]]:
                 runs.append(json.load(f))
         except (OSError, ValueError) as exc:
             raise InputError("OUT", f"{path}: unreadable run ({exc})") from None
+        missing = RUN_KEYS - set(runs[-1]) if isinstance(runs[-1], dict) else RUN_KEYS
+        if missing:
+            raise InputError("OUT", f"{path}: not a run record (missing {', '.join(sorted(missing))})")
     return cfg, runs
 
 

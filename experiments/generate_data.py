@@ -19,10 +19,12 @@ import time
 import numpy as np
 
 from search.environments import ENV_NAMES
-from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
+from experiments.cli import (Parser, add_cbs_options, cbs_options, check_output_dir, main_guard, seed_int,
+                             time_limit)
 from experiments.runner import map_tasks
 from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
 from search.errors import InputError
+from search.instance import read_json
 
 
 def task_seed(seed: int, index: int) -> int:
@@ -66,8 +68,8 @@ def parse(argv):
     p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--instances", type=int, required=True)
     p.add_argument("--agents", type=int, nargs=2, metavar=("MIN", "MAX"), required=True)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--seed", type=seed_int, default=0)
+    p.add_argument("--time-limit", type=time_limit, default=60.0)
     p.add_argument("--node-limit", type=int)
     p.add_argument("--vertices", type=int, default=1000)
     p.add_argument("--out", required=True)
@@ -102,17 +104,17 @@ def main(argv=None) -> int:
     a = parse(argv)
     cfg = config_of(a)
     out = a.out
-    if os.path.exists(out) and not os.path.isdir(out):
-        raise InputError("--out", f"{out} exists and is not a directory")
+    check_output_dir(out, "--out")
     existing = os.path.isdir(out) and bool(os.listdir(out))
     if existing and not a.resume:
         raise InputError("--out", f"{out} is not empty; pass --resume to continue it")
     if existing:
-        import json
         man_path = os.path.join(out, "manifest.json")
         if os.path.exists(man_path):
-            with open(man_path) as f:
-                old = json.load(f).get("config", {})
+            old = read_json(man_path)
+            old = old.get("config", {}) if isinstance(old, dict) else None
+            if not isinstance(old, dict):
+                raise InputError("--resume", f"{man_path}: not a dataset manifest")
             if old and {k: v for k, v in old.items() if k != "instances"} != {k: v for k, v in cfg.items() if k != "instances"}:
                 raise InputError("--resume", f"configuration differs from the one in {man_path}")
     os.makedirs(out, exist_ok=True)

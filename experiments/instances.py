@@ -10,7 +10,7 @@ import os
 import sys
 
 from search.environments import ENV_NAMES
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, main_guard, seed_int
 from search.errors import InputError
 from search.instance import CONFLICT_MODELS, random_instance
 
@@ -19,7 +19,7 @@ def parse(argv):
     p = Parser(prog="python -m experiments.instances", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--agents", type=int, required=True)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0)
     p.add_argument("--vertices", type=int, default=1000)
     p.add_argument("--conflicts", choices=CONFLICT_MODELS, default="swept")
     p.add_argument("--out", help="one instance: JSON file to write")

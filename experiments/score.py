@@ -28,6 +28,11 @@ def main(argv=None) -> int:
     paths = res["paths"]
     if len(paths) != inst.num_agents or not all(isinstance(q, list) and q for q in paths):
         raise InputError("paths", "need one non-empty vertex list per agent")
+    n = inst.roadmap.num_vertices
+    for i, q in enumerate(paths):
+        bad = next((v for v in q if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < n), None)
+        if bad is not None:
+            raise InputError("paths", f"agent {i}: {bad!r} is not a vertex id of this roadmap (0..{n - 1})")
     from jgt.heuristic import load_heuristic
     h = load_heuristic(a.checkpoint)
     h.reset(inst)

@@ -13,7 +13,8 @@ import math
 import sys
 
 from search.environments import ENV_NAMES
-from experiments.cli import Parser, add_cbs_options, cbs_options, main_guard
+from experiments.cli import (IMAGE_SUFFIXES, Parser, add_cbs_options, cbs_options, check_output, main_guard, seed_int,
+                             time_limit)
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
@@ -21,6 +22,7 @@ from search.planners import PLANNERS, plan
 from search.validate import validate
 
 EXIT_UNSOLVED = 3
+NO_W = ("cbs", "pp", "orca")  # planners without a suboptimality bound
 
 
 def parse_w(s: str) -> float:
@@ -36,7 +38,7 @@ def parse_w(s: str) -> float:
 def add_instance_args(p):
     p.add_argument("--env", choices=ENV_NAMES)
     p.add_argument("--agents", type=int)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0)
     p.add_argument("--vertices", type=int, default=1000)
     p.add_argument("--instance", help="jgt-instance JSON, libMultiRobotPlanning YAML, or MovingAI .map")
     p.add_argument("--scen", help="MovingAI scenario for a .map instance")
@@ -56,6 +58,8 @@ def load_from_args(p, a):
             p.error("give --env and --agents, or --instance FILE")
         if a.agents < 1:
             p.error("--agents must be at least 1")
+        if a.vertices < 2:
+            p.error("--vertices must be at least 2")
         inst = random_instance(a.env, a.agents, a.seed, a.vertices)
     if a.conflicts:
         inst = inst.with_conflict_model(a.conflicts)
@@ -70,17 +74,20 @@ def parse(argv):
     p.add_argument("--heuristic", default="depth-conflicts", choices=sorted(HEURISTICS))
     p.add_argument("--checkpoint", help="trained model for --planner gt")
     p.add_argument("--psi", default="depth-phi", choices=["depth-phi", "phi"], help="learned psi (--planner gt)")
-    p.add_argument("--time-limit", type=float, default=60.0)
+    p.add_argument("--time-limit", type=time_limit, default=60.0)
     p.add_argument("--node-limit", type=int)
     add_cbs_options(p)
     p.add_argument("--out")
     p.add_argument("--png")
     p.add_argument("--gif")
     a = p.parse_args(argv)
-    if a.time_limit <= 0:
-        p.error("--time-limit must be positive")
     if a.node_limit is not None and a.node_limit < 1:
         p.error("--node-limit must be at least 1")
+    if a.w is not None and a.planner in NO_W:
+        p.error(f"--w: {a.planner} has no suboptimality bound (it takes none)")
+    check_output(a.out, "--out", (".json",))
+    check_output(a.png, "--png", IMAGE_SUFFIXES)
+    check_output(a.gif, "--gif", (".gif",))
     return p, a
 
 
@@ -91,6 +98,11 @@ def run(inst, a):
             raise InputError("--checkpoint", "--planner gt needs --checkpoint DIR")
         from jgt.heuristic import LearnedHeuristic
         psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
+        env = inst.meta.get("env") if isinstance(inst.meta, dict) else None
+        trained = getattr(psi, "trained_on", None)
+        if env and trained and env.split("-")[0] != trained.split("-")[0]:
+            print(f"warning: the model in {a.checkpoint} was trained on {trained} instances, this one is {env}",
+                  file=sys.stderr)
         res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed,
                    **cbs_options(a))
         res.planner = "gt"
@@ -100,6 +112,17 @@ def run(inst, a):
         raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
     return plan(inst, a.planner, w=w, heuristic=a.heuristic, time_limit=a.time_limit, node_limit=a.node_limit,
                 seed=a.seed, **opts)
+
+
+def _why(inst, res) -> str:
+    """Why an infeasible instance is infeasible, naming the agents when their goals are cut off."""
+    if res.status != "infeasible":
+        return ""
+    cut = inst.unreachable_agents()
+    if cut:
+        who = ", ".join(map(str, cut[:5])) + (" ..." if len(cut) > 5 else "")
+        return f" (agent{'s' if len(cut) > 1 else ''} {who}: goal not reachable from the start)"
+    return " (proved: no conflict-free solution exists)"
 
 
 @main_guard
@@ -115,7 +138,7 @@ def main(argv=None) -> int:
     w = "" if res.w is None else f" w={res.w:g}"
     print(f"{res.planner}{w}: {res.status}, flowtime {res.flowtime}, makespan {res.makespan}, "
           f"{res.stats.time_s:.3f} s, {res.stats.nodes_expanded} nodes expanded, "
-          f"{res.stats.low_level_expansions} low-level expansions")
+          f"{res.stats.low_level_expansions} low-level expansions{_why(inst, res)}")
     if a.out:
         out = res.to_json(inst)
         if getattr(res, "trajectories", None) is not None:

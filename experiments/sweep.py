@@ -28,8 +28,9 @@ import sys
 import numpy as np
 
 from search.environments import ENV_NAMES
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
 from search.errors import InputError
+from search.instance import read_json
 from search.heuristics import HEURISTICS
 
 BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
@@ -125,9 +126,9 @@ def parse(argv):
     p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
     p.add_argument("--planners", nargs="+", required=True, metavar="SPEC")
     p.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
-    p.add_argument("--time-limit", type=float, default=300.0)
+    p.add_argument("--time-limit", type=time_limit, default=300.0)
     p.add_argument("--vertices", type=int, default=1000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0)
     p.add_argument("--out", required=True)
     p.add_argument("--resume", action="store_true")
     p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
@@ -138,6 +139,8 @@ def parse(argv):
     a = p.parse_args(argv)
     if a.instances < 1 or a.time_limit <= 0 or a.workers < 1 or min(a.agents) < 1:
         p.error("--instances, --time-limit, --workers and --agents must be positive")
+    if a.vertices < 2:
+        p.error("--vertices must be at least 2")
     return a
 
 
@@ -161,6 +164,7 @@ def main(argv=None) -> int:
     from search.instance import write_json_atomic
 
     a = parse(argv)
+    check_output_dir(a.out, "--out")
     ckpts = checkpoints_from(a.checkpoint)
     planners = [parse_spec(s, ckpts) for s in a.planners]
     if len({p["spec"] for p in planners}) != len(planners):
@@ -176,8 +180,9 @@ def main(argv=None) -> int:
             raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
         if not os.path.exists(cfg_path):
             raise InputError("--resume", f"{a.out} holds no sweep.json")
-        with open(cfg_path) as f:
-            old = json.load(f)
+        old = read_json(cfg_path)
+        if not isinstance(old, dict):
+            raise InputError("--resume", f"{cfg_path}: not a sweep configuration")
         if {k: old.get(k) for k in ("env", "time_limit", "vertices", "seed")} != \
                 {k: config[k] for k in ("env", "time_limit", "vertices", "seed")}:
             raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")

@@ -15,7 +15,7 @@ import json
 import os
 import sys
 
-from experiments.cli import Parser, add_dataclass_args, dataclass_from_args, main_guard
+from experiments.cli import Parser, add_dataclass_args, check_output_dir, dataclass_from_args, main_guard
 from search.errors import InputError
 
 FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
@@ -94,6 +94,7 @@ def main(argv=None) -> int:
     from jgt.train import TrainConfig, latest_step, train
 
     man = read_manifest(a.data)
+    check_output_dir(a.out, "--out")
     if os.path.isdir(a.out) and os.listdir(a.out) and not a.resume:
         raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
     if a.resume and latest_step(a.out) is None:

@@ -110,11 +110,14 @@ def load_heuristic(directory: str, psi: str = "depth-phi"):
     model, params, config = load_model(directory)
     arch = config["model"].get("arch", "paper")
     if arch == "fast":
-        return FastHeuristic(model, params, psi)
-    if arch == "linear":
+        h = FastHeuristic(model, params, psi)
+    elif arch == "linear":
         from jgt.linear import LinearHeuristic
-        return LinearHeuristic(params, psi)
-    return LearnedHeuristic(model, params, psi)
+        h = LinearHeuristic(params, psi)
+    else:
+        h = LearnedHeuristic(model, params, psi)
+    h.trained_on = (config.get("data") or {}).get("env")  # the environment of its training data
+    return h
 
 
 def as_candidates(items, instance_or_detector) -> list:

@@ -97,6 +97,15 @@ def batch_phi(model, params, b) -> jnp.ndarray:
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 
+def has_pairs(shard, equal_depth: bool = False) -> bool:
+    """Whether the shard gives the contrastive loss at least one (positive, negative) pair."""
+    pos = np.asarray(shard.positive, bool)
+    if not equal_depth:
+        return bool(pos.any() and (~pos).any())
+    d = np.asarray(shard.depth)
+    return bool(set(d[pos].tolist()) & set(d[~pos].tolist()))
+
+
 def loss_fn(params, model, b, gamma, equal_depth=False):
     phi = batch_phi(model, params, b)
     loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
@@ -243,6 +252,9 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
 
     if not train_shards:
         raise InputError("data", "no training instances")
+    if not any(has_pairs(s, cfg.equal_depth_pairs) for s in train_shards):
+        raise InputError("data", "no valid training pairs (no instance has a positive and a negative"
+                         + (" at the same depth)" if cfg.equal_depth_pairs else ")"))
     model = build_model(model_cfg)
     opt = make_optimizer(cfg)
     mesh = device_mesh()

@@ -1,7 +1,6 @@
 """Sweeps and figures: records, resume, optimality across planners, summaries, bad input."""
 
 import json
-import os
 
 import pytest
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from jgt import heuristic as H
-from jgt.dataset import read_split, unpad_solution
+from jgt.dataset import unpad_solution
 from jgt.fast import FastRanker
 from jgt.heuristic import FastHeuristic
 from jgt.linear import LinearHeuristic, candidate_features

@@ -1,6 +1,5 @@
 """Planners: optimality against an independent oracle, bounded suboptimality, validity, limits."""
 
-import dataclasses
 import os
 import math
 
@@ -290,7 +289,6 @@ def test_disjoint_splitting_implies_only_true_conflicts(model):
         from helpers import random_walks
         for _ in range(20):
             paths = random_walks(inst, rng, 6)[:2] + [np.array([inst.starts[2]])]
-            sub = dataclasses.replace(inst, starts=inst.starts, goals=inst.goals)
             c = det.first_conflict(paths)
             if c is None or {c.i, c.j} != {0, 1}:
                 continue

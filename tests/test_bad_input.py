@@ -1,0 +1,128 @@
+"""Every command's bad input: one line on stderr naming the problem, exit code 2, no traceback,
+and nothing already on disk changed or half made (table-driven, in process)."""
+
+import hashlib
+import importlib
+import json
+import os
+
+import pytest
+
+from search.instance import random_instance
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bad")
+    inst = random_instance("maze", 2, 1, 200)
+    inst.save(str(d / "i.json"))
+    (d / "afile").write_text("x")
+    (d / "ds").mkdir()
+    (d / "ds" / "manifest.json").write_text("{not json")
+    (d / "sw").mkdir()
+    (d / "sw" / "sweep.json").write_text("{")
+    (d / "sw2" / "runs" / "cbs").mkdir(parents=True)
+    (d / "sw2" / "sweep.json").write_text(json.dumps({"env": "maze", "agents": [2], "planners": ["cbs"]}))
+    (d / "sw2" / "runs" / "cbs" / "2-0.json").write_text(json.dumps({"spec": "cbs", "agents": 2}))
+    res = {"instance": inst.to_json()}
+    (d / "oor.json").write_text(json.dumps({**res, "paths": [[0, 99999], [1]]}))
+    (d / "str.json").write_text(json.dumps({**res, "paths": [["a", "b"], [1]]}))
+    (d / "nopaths.json").write_text(json.dumps({**res, "paths": None}))
+    (d / "oneagent.json").write_text(json.dumps({**res, "paths": [[0]]}))
+    return d
+
+
+M2 = ["--env", "maze", "--agents", "2"]
+CASES = [
+    # (command, arguments, a word the message must contain)
+    ("instances", M2 + ["--seed", "-1", "--out", "o.json"], "--seed"),
+    ("instances", M2 + ["--vertices", "1", "--out", "o.json"], "--vertices"),
+    ("instances", M2 + ["--count", "0", "--out-dir", "od"], "--count"),
+    ("instances", ["--env", "maze", "--agents", "0", "--out", "o.json"], "--agents"),
+    ("solve", M2 + ["--seed", "-1"], "--seed"),
+    ("solve", M2 + ["--vertices", "0"], "--vertices"),
+    ("solve", M2 + ["--vertices", "1"], "--vertices"),
+    ("solve", M2 + ["--time-limit", "nan"], "--time-limit"),
+    ("solve", M2 + ["--time-limit", "-1"], "--time-limit"),
+    ("solve", M2 + ["--png", "x.xyz"], "--png"),
+    ("solve", M2 + ["--gif", "x.png"], "--gif"),
+    ("solve", M2 + ["--out", "nodir/sub/r.json"], "--out"),
+    ("solve", M2 + ["--out", "."], "--out"),
+    ("solve", M2 + ["--planner", "cbs", "--w", "1.5"], "--w"),
+    ("solve", M2 + ["--planner", "focal", "--w", "0.5"], "--w"),
+    ("solve", M2 + ["--planner", "focal", "--w", "abc"], "--w"),
+    ("solve", M2 + ["--planner", "magic"], "--planner"),
+    ("solve", M2 + ["--conflicts", "sideways"], "--conflicts"),
+    ("solve", M2 + ["--node-limit", "-3"], "--node-limit"),
+    ("solve", ["--env", "nowhere", "--agents", "2"], "--env"),
+    ("solve", ["--env", "maze"], "--agents"),
+    ("solve", ["--instance", "missing.json"], "no such file"),
+    ("solve", ["--instance", "{files}/afile"], "malformed"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "gt"], "--checkpoint"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "gt", "--checkpoint", "nodir/ck"], "checkpoint"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--no-cat"], "--no-"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--seed", "-1", "--out", "g"],
+     "--seed"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "3", "2", "--out", "g"], "--agents"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--time-limit", "nan",
+                       "--out", "g"], "--time-limit"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "{files}/afile"],
+     "--out"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "{files}/ds",
+                       "--resume"], "malformed"),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "{files}/ds"],
+     "--resume"),
+    ("sweep", M2 + ["--instances", "1", "--seed", "-1", "--out", "s", "--planners", "cbs"], "--seed"),
+    ("sweep", M2 + ["--instances", "1", "--vertices", "1", "--out", "s", "--planners", "cbs"], "--vertices"),
+    ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "magic"], "magic"),
+    ("sweep", M2 + ["--instances", "1", "--out", "{files}/sw", "--resume", "--planners", "cbs"], "malformed"),
+    ("sweep", M2 + ["--instances", "1", "--out", "{files}/afile", "--planners", "cbs"], "--out"),
+    ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "gt@inf"], "checkpoint"),
+    ("figures", ["{files}/sw2"], "missing"),
+    ("figures", ["{files}/sw"], "malformed"),
+    ("figures", ["nowhere"], "sweep.json"),
+    ("score", ["--result", "{files}/oor.json", "--checkpoint", "maze-linear"], "vertex id"),
+    ("score", ["--result", "{files}/str.json", "--checkpoint", "maze-linear"], "vertex id"),
+    ("score", ["--result", "{files}/nopaths.json", "--checkpoint", "maze-linear"], "no solution"),
+    ("score", ["--result", "{files}/oneagent.json", "--checkpoint", "maze-linear"], "per agent"),
+    ("score", ["--result", "missing.json", "--checkpoint", "maze-linear"], "no such file"),
+    ("train", ["--data", "{files}/ds", "--out", "ck"], "malformed"),
+    ("train", ["--data", "nowhere", "--out", "ck"], "manifest"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--steps", "0"], "--steps"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--lr-schedule", "wavy"], "--lr-schedule"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--arch", "huge"], "--arch"),
+    ("dataset_stats", ["nowhere"], "manifest"),
+    ("dataset_stats", ["{files}/ds"], "malformed"),
+]
+
+
+def _snapshot(d):
+    out = {}
+    for root, _, names in os.walk(d):
+        for n in names:
+            p = os.path.join(root, n)
+            with open(p, "rb") as f:
+                out[p] = hashlib.sha1(f.read()).hexdigest()
+    return out
+
+
+@pytest.mark.parametrize("command,argv,needle", CASES, ids=[f"{c}-{i}" for i, (c, _, _) in enumerate(CASES)])
+def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    argv = [a.replace("{files}", str(files)) for a in argv]
+    before = _snapshot(files)
+    main = importlib.import_module(f"experiments.{command}").main
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        rc = exc.code
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, (rc, err)
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert needle in err, err
+    assert _snapshot(files) == before  # nothing already written changed
+    assert os.listdir(tmp_path) == []  # and nothing half made
+
+
+def test_there_are_at_least_thirty_cases():
+    assert len(CASES) >= 30 and len({c for c, _, _ in CASES}) == 8
