@@ -9,6 +9,7 @@ import sys
 from search.errors import InputError
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130  # the shell's code for a run stopped by Ctrl-C
 
 
 class Parser(argparse.ArgumentParser):
@@ -17,7 +18,8 @@ class Parser(argparse.ArgumentParser):
 
 
 def main_guard(fn):
-    """Run ``fn`` and turn InputError and OSError into ``error: ...`` and exit code 2."""
+    """Run ``fn`` and turn InputError and OSError into ``error: ...`` and exit code 2, and an
+    interruption (Ctrl-C, SIGTERM during ``map_tasks``) into one line and exit code 130."""
 
     @functools.wraps(fn)
     def wrapper(argv=None):
@@ -29,6 +31,15 @@ def main_guard(fn):
         except OSError as exc:
             print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
+        except KeyboardInterrupt:
+            print("interrupted: what finished is kept; rerun with --resume to continue", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except Exception as exc:
+            from experiments.runner import Interrupted
+            if not isinstance(exc, Interrupted):
+                raise
+            print(f"interrupted ({exc}): what finished is kept; rerun with --resume to continue", file=sys.stderr)
+            return EXIT_INTERRUPTED
 
     return wrapper
 

@@ -122,11 +122,13 @@ def main(argv=None) -> int:
     tasks = make_tasks({**cfg, "out": out}, done_indices(out))
     t0 = time.perf_counter()
     solved = samples = 0
-    for r in map_tasks(generate_one, tasks, workers=a.workers, scheduler=a.scheduler, progress=not a.quiet,
-                       desc=f"{a.env} instances"):
-        solved += r["status"] == "solved"
-        samples += r["samples"]
-    man = write_manifest(out, cfg)
+    try:
+        for r in map_tasks(generate_one, tasks, workers=a.workers, scheduler=a.scheduler, progress=not a.quiet,
+                           desc=f"{a.env} instances"):
+            solved += r["status"] == "solved"
+            samples += r["samples"]
+    finally:  # interrupted too: the manifest counts what is on disk
+        man = write_manifest(out, cfg)
     dt = time.perf_counter() - t0
     print(f"{len(tasks)} instances in {dt:.1f} s ({solved} solved, {samples} samples); dataset now "
           f"{man['counts']['instances']} instances, {man['counts']['samples']} samples")

@@ -15,35 +15,95 @@ then pass ``--scheduler tcp://SCHEDULER:8786``. On SLURM, dask-jobqueue's ``SLUR
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable, Iterable, Iterator
 
 from tqdm import tqdm
 
 
+class Interrupted(Exception):
+    """Ctrl-C or SIGTERM reached ``map_tasks``: the workers are stopped, the finished results
+    were yielded, the rest never started or was cut short (``--resume`` redoes it)."""
+
+
+def _worker_init(parent: int) -> None:
+    """In each worker: leave Ctrl-C to the parent (which stops the pool), and exit when the
+    parent is gone (killed with -9, say) instead of living on as an orphan."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch():
+        while True:
+            if os.getppid() != parent:
+                os._exit(1)
+            time.sleep(1.0)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
 def map_tasks(fn: Callable, tasks: Iterable, workers: int = 1, scheduler: str | None = None,
               progress: bool = True, desc: str = "tasks") -> Iterator:
+    """Yield ``fn(task)`` for every task as each finishes. On Ctrl-C or SIGTERM, pending tasks are
+    cancelled, running workers terminated, and ``Interrupted`` is raised."""
     tasks = list(tasks)
     bar = tqdm(total=len(tasks), desc=desc, disable=not progress, dynamic_ncols=True)
+    main_thread = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, _raise_interrupted) if main_thread else None
     try:
         if scheduler:
             from distributed import Client, as_completed as dask_completed
             with Client(scheduler) as client:
                 futures = client.map(fn, tasks, pure=False)
-                for fut in dask_completed(futures):
-                    bar.update(1)
-                    yield fut.result()
+                try:
+                    for fut in dask_completed(futures):
+                        bar.update(1)
+                        yield fut.result()
+                except KeyboardInterrupt:
+                    client.cancel(futures)
+                    raise Interrupted("SIGINT") from None
         elif workers <= 1:
-            for t in tasks:
-                r = fn(t)
-                bar.update(1)
-                yield r
+            try:
+                for t in tasks:
+                    r = fn(t)
+                    bar.update(1)
+                    yield r
+            except KeyboardInterrupt:
+                raise Interrupted("SIGINT") from None
         else:
             ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                       initargs=(os.getpid(),))
+            try:
                 futures = [pool.submit(fn, t) for t in tasks]
                 for fut in as_completed(futures):
                     bar.update(1)
                     yield fut.result()
+            except (KeyboardInterrupt, Interrupted) as exc:
+                _stop(pool)
+                raise Interrupted(str(exc) or "SIGINT") from None
+            except BaseException:
+                _stop(pool)
+                raise
+            pool.shutdown(wait=True)
     finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, old_term)
         bar.close()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel what has not started and terminate the workers now (not after their tasks)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)

@@ -36,3 +36,10 @@ def grid_instance_open(w, h, starts, goals, radius=0.35, model="graph"):
     blocked = np.zeros((h, w), dtype=bool)
     agents = [(s % w, s // w, g % w, g // w) for s, g in zip(starts, goals)]
     return grid_instance(blocked, agents, radius=radius, conflict_model=model)
+
+
+def sleep_and_return(seconds: float) -> float:
+    """A task for ``experiments.runner.map_tasks`` tests (module level: it pickles)."""
+    import time
+    time.sleep(seconds)
+    return seconds

@@ -1,6 +1,7 @@
 """Sweeps and figures: records, resume, optimality across planners, summaries, bad input."""
 
 import json
+import os
 
 import pytest
 
@@ -89,3 +90,23 @@ def test_sweep_refuses_a_non_empty_directory_and_bad_checkpoints(tmp_path, check
     assert sweep.main(_args(tmp_path / "o2", str(bad))) == 2
     assert "checkpoint" in capsys.readouterr().err
     assert figures.main([str(tmp_path)]) == 2
+
+
+def test_sigterm_stops_a_parallel_run_and_its_workers():
+    """SIGTERM (as Ctrl-C) during ``map_tasks``: the finished results were yielded, the pending
+    tasks cancelled, the running workers terminated (not left to finish their 60 s tasks)."""
+    import multiprocessing
+    import signal
+    import threading
+
+    from experiments.runner import Interrupted, map_tasks
+    from helpers import sleep_and_return
+
+    got = []
+    with pytest.raises(Interrupted):
+        for r in map_tasks(sleep_and_return, [0.0, 0.0] + [60.0] * 4, workers=2, progress=False):
+            got.append(r)
+            if len(got) == 2:
+                threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGTERM)).start()
+    assert got == [0.0, 0.0]
+    assert multiprocessing.active_children() == []
