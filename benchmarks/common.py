@@ -21,15 +21,23 @@ def timeit(fn, repeat: int = 20, number: int = 1, warmup: int = 2) -> float:
 
 
 def machine() -> dict:
-    import jax
     import os
-    return {"python": platform.python_version(), "jax": jax.__version__, "device": str(jax.devices()[0]),
-            "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}
+
+    import jax
+
+    return {
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "device": str(jax.devices()[0]),
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
 
 
 def write_json(path: str | None, obj: dict) -> None:
     if path:
         from search.instance import write_json_atomic
+
         write_json_atomic(path, obj)
 
 

@@ -48,8 +48,11 @@ def shapely_pairs(a0, a1, b0, b1, r):
     out = np.empty(len(a0), dtype=bool)
     for k in range(len(a0)):
         sa = shapely.LineString([a0[k], a1[k]]).buffer(r)
-        sb = shapely.LineString([b0[k], b1[k]]).buffer(r) if not np.array_equal(b0[k], b1[k]) \
+        sb = (
+            shapely.LineString([b0[k], b1[k]]).buffer(r)
+            if not np.array_equal(b0[k], b1[k])
             else shapely.Point(b0[k]).buffer(r)
+        )
         out[k] = sa.intersects(sb)
     return out
 
@@ -82,6 +85,7 @@ def full_numpy_row(det, paths, k):
 def cbs_rows() -> list[dict]:
     """ms per conflict row on the root solutions CBS plans (Maze, 1000 vertices), three ways."""
     from search.cbs import ConflictBasedSearch
+
     out = []
     for m in (12, 20, 26):
         inst = random_instance("maze", m, 0)
@@ -93,9 +97,15 @@ def cbs_rows() -> list[dict]:
             a, b, c = dn.row(paths, k), full_numpy_row(dn, paths, k), dj.row(paths, k)
             assert all(np.array_equal(x[0], a[0]) and np.array_equal(x[1], a[1]) for x in (b, c))
         run = lambda f: 1e3 * timeit(lambda: [f(paths, k) for k in range(m)], repeat=10) / m
-        out.append({"agents": m, "steps": max(len(p) for p in paths) - 1,
-                    "pruned_numpy_ms": run(dn.row), "full_numpy_ms": run(lambda p, k: full_numpy_row(dn, p, k)),
-                    "jax_ms": run(dj.row)})
+        out.append(
+            {
+                "agents": m,
+                "steps": max(len(p) for p in paths) - 1,
+                "pruned_numpy_ms": run(dn.row),
+                "full_numpy_ms": run(lambda p, k: full_numpy_row(dn, p, k)),
+                "jax_ms": run(dj.row),
+            }
+        )
     return out
 
 
@@ -152,22 +162,53 @@ def main(argv=None):
         tiny.append({"agents": m, "steps": steps, "pair_steps": m * (m - 1) // 2 * steps, "jax_ms": tj, "numpy_ms": tn})
     res["tiny_first_conflict"] = tiny
     res["numpy_max_pair_steps"] = C.NUMPY_MAX_PAIR_STEPS
-    print(table([["vectorised (JAX, jit + vmap)", f"{res['vectorised_pairs_per_s']:.3g}"],
-                 ["NumPy", f"{res['numpy_pairs_per_s']:.3g}"],
-                 ["shapely buffer + intersect, per pair", f"{res['shapely_pairs_per_s']:.3g}"],
-                 ["speedup vectorised / shapely", f"{res['speedup_vs_shapely']:.0f}x"]],
-                ["swept pair checks", f"pairs/s ({a.pairs} pairs)"]))
+    print(
+        table(
+            [
+                ["vectorised (JAX, jit + vmap)", f"{res['vectorised_pairs_per_s']:.3g}"],
+                ["NumPy", f"{res['numpy_pairs_per_s']:.3g}"],
+                ["shapely buffer + intersect, per pair", f"{res['shapely_pairs_per_s']:.3g}"],
+                ["speedup vectorised / shapely", f"{res['speedup_vs_shapely']:.0f}x"],
+            ],
+            ["swept pair checks", f"pairs/s ({a.pairs} pairs)"],
+        )
+    )
     print()
-    print(table([[m, f"{first[m]:.3f}", f"{first_np[m]:.3f}", f"{table_ms[m]:.3f}", f"{inc[m]:.3f}"] for m in first],
-                ["agents (60 steps)", "first conflict ms (JAX)", "first conflict ms (NumPy)",
-                 "all-pairs table ms", "incremental row ms"]))
+    print(
+        table(
+            [[m, f"{first[m]:.3f}", f"{first_np[m]:.3f}", f"{table_ms[m]:.3f}", f"{inc[m]:.3f}"] for m in first],
+            [
+                "agents (60 steps)",
+                "first conflict ms (JAX)",
+                "first conflict ms (NumPy)",
+                "all-pairs table ms",
+                "incremental row ms",
+            ],
+        )
+    )
     print()
-    print(table([[t["agents"], t["steps"], t["pair_steps"], f"{t['jax_ms']:.3f}", f"{t['numpy_ms']:.3f}"] for t in tiny],
-                ["agents", "steps", "pair-steps", "JAX ms", "NumPy ms"]))
+    print(
+        table(
+            [[t["agents"], t["steps"], t["pair_steps"], f"{t['jax_ms']:.3f}", f"{t['numpy_ms']:.3f}"] for t in tiny],
+            ["agents", "steps", "pair-steps", "JAX ms", "NumPy ms"],
+        )
+    )
     print()
-    print(table([[r["agents"], r["steps"], f"{r['pruned_numpy_ms']:.3f}", f"{r['full_numpy_ms']:.3f}",
-                  f"{r['jax_ms']:.3f}"] for r in res["cbs_rows"]],
-                ["agents (CBS root)", "steps", "row ms (screened NumPy)", "row ms (full NumPy)", "row ms (JAX)"]))
+    print(
+        table(
+            [
+                [
+                    r["agents"],
+                    r["steps"],
+                    f"{r['pruned_numpy_ms']:.3f}",
+                    f"{r['full_numpy_ms']:.3f}",
+                    f"{r['jax_ms']:.3f}",
+                ]
+                for r in res["cbs_rows"]
+            ],
+            ["agents (CBS root)", "steps", "row ms (screened NumPy)", "row ms (full NumPy)", "row ms (JAX)"],
+        )
+    )
     print(f"\nshapely agreement on {k} pairs: {agree:.4f}")
     write_json(a.json, res)
 

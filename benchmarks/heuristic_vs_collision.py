@@ -21,15 +21,14 @@ the default size: the same cost as a trained one).
 from __future__ import annotations
 
 import argparse
-import time
 import sys
+import time
 
 import jax
 import shapely
 
-from experiments.cli import main_guard
-
 from benchmarks.common import machine, table, write_json
+from experiments.cli import main_guard
 from jgt.heuristic import LearnedHeuristic
 from jgt.model import GraphTransformer, ModelConfig, init_params
 from search.cbs import ConflictBasedSearch
@@ -57,8 +56,10 @@ def shapely_count(instance, paths) -> int:
 
 def sibling_sets(instance, node_limit: int):
     def run():
-        return ConflictBasedSearch(instance, w=float("inf"), psi=DepthConflicts(), record_tree=True, time_limit=60,
-                                   node_limit=node_limit).solve()
+        return ConflictBasedSearch(
+            instance, w=float("inf"), psi=DepthConflicts(), record_tree=True, time_limit=60, node_limit=node_limit
+        ).solve()
+
     run()  # compile the conflict kernels first: the timed run is warm
     r = run()
     tree = r.tree
@@ -89,6 +90,7 @@ def share_in_search(h, m: int, seeds, node_limit: int) -> dict:
 @main_guard
 def main(argv=None):
     from jgt.heuristic import load_heuristic
+
     ap = argparse.ArgumentParser(prog="python -m benchmarks.heuristic_vs_collision")
     ap.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
     ap.add_argument("--json")
@@ -106,12 +108,33 @@ def main(argv=None):
         for m in (10, 20, 26):
             t = share_in_search(h, m, (7, 8, 9), a.search_node_limit)
             res["in_search"][name][str(m)] = t
-            rows.append([name, arch, m, t["nodes_expanded"], f"{t['heuristic_ms_per_expansion']:.3f}",
-                         f"{t['expansion_ms_without_psi']:.3f}", f"{100 * t['heuristic_share_of_search']:.1f}%"])
+            rows.append(
+                [
+                    name,
+                    arch,
+                    m,
+                    t["nodes_expanded"],
+                    f"{t['heuristic_ms_per_expansion']:.3f}",
+                    f"{t['expansion_ms_without_psi']:.3f}",
+                    f"{100 * t['heuristic_share_of_search']:.1f}%",
+                ]
+            )
             print(rows[-1], flush=True)
     if rows:
-        print(table(rows, ["model", "arch", "agents", "expansions", "psi ms/expansion", "rest ms/expansion",
-                           "psi share of search"]))
+        print(
+            table(
+                rows,
+                [
+                    "model",
+                    "arch",
+                    "agents",
+                    "expansions",
+                    "psi ms/expansion",
+                    "rest ms/expansion",
+                    "psi share of search",
+                ],
+            )
+        )
     # the shipped (or first) model's share, keyed by agent count
     if named:
         first = res["in_search"][named[0][0]]
@@ -119,8 +142,14 @@ def main(argv=None):
     # Part 2: the paper architecture per node, against conflict counting
     cfg = ModelConfig()
     h = LearnedHeuristic(GraphTransformer(cfg), init_params(cfg, jax.random.PRNGKey(0)))
-    part2 = {"learned_ms_per_node": {}, "conflict_count_ms_per_node": {}, "shapely_count_ms_per_node": {},
-             "nodes": {}, "learned_mflop_per_node": {}, "learned_gflop_per_s": {}}
+    part2 = {
+        "learned_ms_per_node": {},
+        "conflict_count_ms_per_node": {},
+        "shapely_count_ms_per_node": {},
+        "nodes": {},
+        "learned_mflop_per_node": {},
+        "learned_gflop_per_s": {},
+    }
     rows = []
     for m in (10, 20):
         inst = random_instance("maze", m, 7)
@@ -143,7 +172,7 @@ def main(argv=None):
         t = time.perf_counter()
         for _ in range(3):
             for p in flat:
-                det.table(p).num_conflicting_pairs
+                _ = det.table(p).num_conflicting_pairs  # the count the search reads
         vec = (time.perf_counter() - t) / max(3 * len(flat), 1)
         sample = flat[: a.shapely_nodes]
         t = time.perf_counter()
@@ -157,11 +186,32 @@ def main(argv=None):
         part2["nodes"][key] = len(flat)
         part2["learned_mflop_per_node"][key] = flops / 1e6
         part2["learned_gflop_per_s"][key] = flops / max(learned, 1e-12) / 1e9
-        rows.append([m, len(flat), f"{1e3 * learned:.3f}", f"{flops / 1e6:.0f}", f"{flops / max(learned, 1e-12) / 1e9:.1f}",
-                     f"{1e3 * vec:.3f}", f"{1e3 * sh:.1f}"])
+        rows.append(
+            [
+                m,
+                len(flat),
+                f"{1e3 * learned:.3f}",
+                f"{flops / 1e6:.0f}",
+                f"{flops / max(learned, 1e-12) / 1e9:.1f}",
+                f"{1e3 * vec:.3f}",
+                f"{1e3 * sh:.1f}",
+            ]
+        )
     res["paper_arch_per_node"] = part2
-    print(table(rows, ["agents", "nodes", "paper-arch ms/node", "MFLOP/node", "GFLOP/s", "vectorised count ms/node",
-                       "shapely count ms/node"]))
+    print(
+        table(
+            rows,
+            [
+                "agents",
+                "nodes",
+                "paper-arch ms/node",
+                "MFLOP/node",
+                "GFLOP/s",
+                "vectorised count ms/node",
+                "shapely count ms/node",
+            ],
+        )
+    )
     write_json(a.json, res)
 
 

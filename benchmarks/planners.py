@@ -35,8 +35,15 @@ from search.cbs import IMPROVEMENTS, ConflictBasedSearch
 SETTINGS = [("maze", 8), ("maze", 12), ("maze", 16), ("box", 4), ("box", 6)]
 # improvements switched on in turn: none (the paper's CBS), then one more at a time
 CUMULATIVE = [("none", {})] + [("+" + k, {x: True for x in IMPROVEMENTS[: i + 1]}) for i, k in enumerate(IMPROVEMENTS)]
-PLANNERS = [("cbs", None), ("focal", math.inf), ("focal", 1.1), ("ecbs", 1.1), ("eecbs", 1.1), ("pp", None),
-            ("orca", None)]
+PLANNERS = [
+    ("cbs", None),
+    ("focal", math.inf),
+    ("focal", 1.1),
+    ("ecbs", 1.1),
+    ("eecbs", 1.1),
+    ("pp", None),
+    ("orca", None),
+]
 
 
 def _options(on: dict) -> dict:
@@ -50,6 +57,7 @@ def run_task(task: dict) -> dict:
     from search.instance import random_instance
     from search.planners import plan
     from search.validate import validate
+
     _warm()
     if task["kind"] == "movingai":
         with tempfile.TemporaryDirectory() as d:
@@ -61,9 +69,14 @@ def run_task(task: dict) -> dict:
     if r.paths is not None:
         rep = validate(inst, r.paths)
         assert rep.ok and rep.flowtime == r.flowtime, (task, rep.errors[:1])
-    return {**{k: v for k, v in task.items() if k != "options"}, "options": task["options"],
-            "w": None if task["w"] is None else ("inf" if task["w"] == math.inf else task["w"]),
-            "status": r.status, "flowtime": r.flowtime, "stats": r.stats.to_json()}
+    return {
+        **{k: v for k, v in task.items() if k != "options"},
+        "options": task["options"],
+        "w": None if task["w"] is None else ("inf" if task["w"] == math.inf else task["w"]),
+        "status": r.status,
+        "flowtime": r.flowtime,
+        "stats": r.stats.to_json(),
+    }
 
 
 _WARM = False
@@ -75,6 +88,7 @@ def _warm():
     if not _WARM:
         from search.instance import random_instance
         from search.planners import plan
+
         for env in ("maze", "box"):
             for m in (3, 12, 20):
                 plan(random_instance(env, m, 0), "cbs", time_limit=2, node_limit=3)
@@ -88,29 +102,85 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
         for env, m in SETTINGS:
             for label, on in CUMULATIVE:
                 for s in range(seeds):
-                    out.append({**base, "section": "parts", "label": label, "env": env, "agents": m, "seed": s,
-                                "planner": "cbs", "w": None, "options": _options(on)})
+                    out.append(
+                        {
+                            **base,
+                            "section": "parts",
+                            "label": label,
+                            "env": env,
+                            "agents": m,
+                            "seed": s,
+                            "planner": "cbs",
+                            "w": None,
+                            "options": _options(on),
+                        }
+                    )
             for label, on in (("none", {}), ("all", {k: True for k in IMPROVEMENTS})):
                 for s in range(seeds):
-                    out.append({**base, "section": "parts", "label": label, "env": env, "agents": m, "seed": s,
-                                "planner": "focal", "w": 1.1, "options": _options(on)})
+                    out.append(
+                        {
+                            **base,
+                            "section": "parts",
+                            "label": label,
+                            "env": env,
+                            "agents": m,
+                            "seed": s,
+                            "planner": "focal",
+                            "w": 1.1,
+                            "options": _options(on),
+                        }
+                    )
     if "planners" in sections:
         for env, m in SETTINGS:
             for planner, w in PLANNERS:
                 for s in range(seeds):
-                    out.append({**base, "section": "planners", "label": planner, "env": env, "agents": m,
-                                "seed": s, "planner": planner, "w": w, "options": {}})
+                    out.append(
+                        {
+                            **base,
+                            "section": "planners",
+                            "label": planner,
+                            "env": env,
+                            "agents": m,
+                            "seed": s,
+                            "planner": planner,
+                            "w": w,
+                            "options": {},
+                        }
+                    )
     if "movingai" in sections:
         for planner, w, counts in (("cbs", None, (10, 20, 30)), ("eecbs", 1.1, (30, 50))):
             for m in counts:
                 for s in range(maps):
-                    out.append({"kind": "movingai", "time_limit": 60.0, "section": "movingai", "label": planner,
-                                "env": "random-32-32-20", "agents": m, "seed": s, "planner": planner, "w": w,
-                                "options": {}})
+                    out.append(
+                        {
+                            "kind": "movingai",
+                            "time_limit": 60.0,
+                            "section": "movingai",
+                            "label": planner,
+                            "env": "random-32-32-20",
+                            "agents": m,
+                            "seed": s,
+                            "planner": planner,
+                            "w": w,
+                            "options": {},
+                        }
+                    )
     if "maze12" in sections:
         for s in range(max(seeds, 10)):
-            out.append({"kind": "roadmap", "time_limit": 60.0, "section": "maze12", "label": "cbs", "env": "maze",
-                        "agents": 12, "seed": s, "planner": "cbs", "w": None, "options": {}})
+            out.append(
+                {
+                    "kind": "roadmap",
+                    "time_limit": 60.0,
+                    "section": "maze12",
+                    "label": "cbs",
+                    "env": "maze",
+                    "agents": 12,
+                    "seed": s,
+                    "planner": "cbs",
+                    "w": None,
+                    "options": {},
+                }
+            )
     for k, t in enumerate(out):
         t["index"] = k
     return out
@@ -121,16 +191,19 @@ def summarise(runs: list[dict]) -> dict:
     ok = [r for r in runs if r["status"] == "solved"]
     total = sum(s["time_s"] for s in st)
     t_ll = sum(s["time_low_level_s"] for s in st)
-    return {"runs": len(runs), "success": len(ok) / len(runs),
-            "flowtime_mean": float(np.mean([r["flowtime"] for r in ok])) if ok else None,
-            "nodes_mean": float(np.mean([s["nodes_expanded"] for s in st])),
-            "nodes_median": float(np.median([s["nodes_expanded"] for s in st])),
-            "time_s_mean": float(np.mean([s["time_s"] for s in st])),
-            "time_s_median": float(np.median([s["time_s"] for s in st])),
-            "conflict_share": sum(s["time_conflicts_s"] for s in st) / total if total > 0 else None,
-            "low_level_share": t_ll / total if total > 0 else None,
-            "hl_nodes_per_s": sum(s["nodes_expanded"] for s in st) / max(total, 1e-9),
-            "ll_expansions_per_s": sum(s["low_level_expansions"] for s in st) / t_ll if t_ll > 0 else None}
+    return {
+        "runs": len(runs),
+        "success": len(ok) / len(runs),
+        "flowtime_mean": float(np.mean([r["flowtime"] for r in ok])) if ok else None,
+        "nodes_mean": float(np.mean([s["nodes_expanded"] for s in st])),
+        "nodes_median": float(np.median([s["nodes_expanded"] for s in st])),
+        "time_s_mean": float(np.mean([s["time_s"] for s in st])),
+        "time_s_median": float(np.median([s["time_s"] for s in st])),
+        "conflict_share": sum(s["time_conflicts_s"] for s in st) / total if total > 0 else None,
+        "low_level_share": t_ll / total if total > 0 else None,
+        "hl_nodes_per_s": sum(s["nodes_expanded"] for s in st) / max(total, 1e-9),
+        "ll_expansions_per_s": sum(s["low_level_expansions"] for s in st) / t_ll if t_ll > 0 else None,
+    }
 
 
 def grouped(results, section):
@@ -140,8 +213,19 @@ def grouped(results, section):
             k = (r["env"], r["agents"], r["planner"], r["w"], r["label"])
             if k not in keys:
                 keys.append(k)
-    return [(k, summarise([r for r in results if r["section"] == section
-                           and (r["env"], r["agents"], r["planner"], r["w"], r["label"]) == k])) for k in keys]
+    return [
+        (
+            k,
+            summarise(
+                [
+                    r
+                    for r in results
+                    if r["section"] == section and (r["env"], r["agents"], r["planner"], r["w"], r["label"]) == k
+                ]
+            ),
+        )
+        for k in keys
+    ]
 
 
 def fmt(x, spec=".2f"):
@@ -153,6 +237,7 @@ def node_memory(env: str, m: int, seed: int, node_limit: int, options: dict):
     ``node_limit`` nodes: the per-search caches (distance tables, MDDs, move-pair results) are
     bounded by the instance, so only large trees show the cost per node."""
     from search.instance import random_instance
+
     inst = random_instance(env, m, seed)
     s = ConflictBasedSearch(inst, record_tree=True, time_limit=300, node_limit=node_limit, **options)
     tracemalloc.start()
@@ -162,49 +247,104 @@ def node_memory(env: str, m: int, seed: int, node_limit: int, options: dict):
     tracemalloc.stop()
     nodes = s.nodes
     steps = np.mean([len(n.path) for n in nodes if n.path is not None]) if len(nodes) > 1 else 0.0
-    return {"env": env, "agents": m, "seed": seed, "options": options, "nodes": len(nodes),
-            "bytes_per_node": held / max(len(nodes), 1), "mean_replanned_path_steps": float(steps),
-            "status": r.status}
+    return {
+        "env": env,
+        "agents": m,
+        "seed": seed,
+        "options": options,
+        "nodes": len(nodes),
+        "bytes_per_node": held / max(len(nodes), 1),
+        "mean_replanned_path_steps": float(steps),
+        "status": r.status,
+    }
 
 
 def main(argv=None):
     from experiments.runner import map_tasks
+
     ap = argparse.ArgumentParser(prog="python -m benchmarks.planners")
     ap.add_argument("--json")
-    ap.add_argument("--sections", nargs="+", default=["parts", "planners", "movingai", "maze12"],
-                    choices=["parts", "planners", "movingai", "maze12", "memory"])
+    ap.add_argument(
+        "--sections",
+        nargs="+",
+        default=["parts", "planners", "movingai", "maze12"],
+        choices=["parts", "planners", "movingai", "maze12", "memory"],
+    )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--maps", type=int, default=20)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     a = ap.parse_args(argv)
     tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps)
-    results = sorted(map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"),
-                     key=lambda r: r["index"])
-    out = {"machine": machine(), "seeds": a.seeds, "time_limit_s": a.time_limit, "workers": a.workers,
-           "results": results, "summary": {}}
-    hdr = ["setting", "planner", "CBS parts", "success", "nodes (mean)", "nodes (median)", "time s (mean)",
-           "conflict share", "flowtime"]
+    results = sorted(
+        map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"), key=lambda r: r["index"]
+    )
+    out = {
+        "machine": machine(),
+        "seeds": a.seeds,
+        "time_limit_s": a.time_limit,
+        "workers": a.workers,
+        "results": results,
+        "summary": {},
+    }
+    hdr = [
+        "setting",
+        "planner",
+        "CBS parts",
+        "success",
+        "nodes (mean)",
+        "nodes (median)",
+        "time s (mean)",
+        "conflict share",
+        "flowtime",
+    ]
     for section in ("parts", "maze12", "planners", "movingai"):
         rows = []
         for (env, m, planner, w, label), s in grouped(results, section):
-            out["summary"].setdefault(section, []).append({"env": env, "agents": m, "planner": planner, "w": w,
-                                                           "label": label, **s})
+            out["summary"].setdefault(section, []).append(
+                {"env": env, "agents": m, "planner": planner, "w": w, "label": label, **s}
+            )
             name = planner + ("" if w is None else f" w={w}")
-            rows.append([f"{env} {m}", name, label if section == "parts" else "all" if planner in ("cbs", "focal")
-                         else "-", fmt(s["success"]), fmt(s["nodes_mean"], ".0f"), fmt(s["nodes_median"], ".0f"),
-                         fmt(s["time_s_mean"]), fmt(s["conflict_share"], ".0%"), fmt(s["flowtime_mean"], ".1f")])
+            rows.append(
+                [
+                    f"{env} {m}",
+                    name,
+                    label if section == "parts" else "all" if planner in ("cbs", "focal") else "-",
+                    fmt(s["success"]),
+                    fmt(s["nodes_mean"], ".0f"),
+                    fmt(s["nodes_median"], ".0f"),
+                    fmt(s["time_s_mean"]),
+                    fmt(s["conflict_share"], ".0%"),
+                    fmt(s["flowtime_mean"], ".1f"),
+                ]
+            )
         if rows:
             print(f"\n{section}\n" + table(rows, hdr))
     if "memory" in a.sections:
         _warm()
         from search.cbs import PAPER_CBS
-        mem = [node_memory("maze", 12, 0, 3000, PAPER_CBS), node_memory("maze", 12, 5, 400, {}),
-               node_memory("maze", 20, 1, 3000, PAPER_CBS)]
+
+        mem = [
+            node_memory("maze", 12, 0, 3000, PAPER_CBS),
+            node_memory("maze", 12, 5, 400, {}),
+            node_memory("maze", 20, 1, 3000, PAPER_CBS),
+        ]
         out["node_memory"] = mem
-        print(table([[f"{x['env']} {x['agents']} seed {x['seed']}", "none" if x["options"] else "all", x["nodes"],
-                      f"{x['bytes_per_node']:.0f}", f"{x['mean_replanned_path_steps']:.1f}"] for x in mem],
-                    ["CBS tree", "CBS parts", "nodes", "bytes per node", "mean replanned path steps"]))
+        print(
+            table(
+                [
+                    [
+                        f"{x['env']} {x['agents']} seed {x['seed']}",
+                        "none" if x["options"] else "all",
+                        x["nodes"],
+                        f"{x['bytes_per_node']:.0f}",
+                        f"{x['mean_replanned_path_steps']:.1f}",
+                    ]
+                    for x in mem
+                ],
+                ["CBS tree", "CBS parts", "nodes", "bytes per node", "mean replanned path steps"],
+            )
+        )
     write_json(a.json, out)
 
 

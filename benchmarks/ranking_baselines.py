@@ -17,7 +17,6 @@ import sys
 import numpy as np
 
 from experiments.cli import main_guard
-
 from jgt.dataset import read_split
 from search.conflicts import ConflictDetector
 
@@ -49,12 +48,14 @@ def learned(checkpoint):
     """phi of a checkpoint of any architecture, each sample scored as the search would score it
     (the candidate with its conflict table, depth and replanned agent)."""
     from jgt.heuristic import load_heuristic
+
     h = load_heuristic(checkpoint)
 
     def score(s):
         h.reset(s.instance())
         cands = s.candidates()
-        return np.concatenate([h.phi(cands[k:k + 8]) for k in range(0, len(cands), 8)])
+        return np.concatenate([h.phi(cands[k : k + 8]) for k in range(0, len(cands), 8)])
+
     return score
 
 
@@ -64,15 +65,24 @@ def main(argv=None):
     ap.add_argument("dir")
     ap.add_argument("--split", default="validation")
     ap.add_argument("--equal-depth-pairs", action="store_true", help="sibling pairs only")
-    ap.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR",
-                    help="also score with trained models (directories or shipped names)")
+    ap.add_argument(
+        "--checkpoint",
+        action="append",
+        default=[],
+        metavar="[NAME=]DIR",
+        help="also score with trained models (directories or shipped names)",
+    )
     a = ap.parse_args(argv)
     shards = read_split(a.dir, a.split)
     rng = np.random.default_rng(0)
     out = {}
-    scores = (("-depth", lambda s: -s.depth), ("conflicting pairs", conflicts), ("cost", lambda s: s.cost),
-              ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
-              ("random", lambda s: rng.random(len(s.cost))))
+    scores = (
+        ("-depth", lambda s: -s.depth),
+        ("conflicting pairs", conflicts),
+        ("cost", lambda s: s.cost),
+        ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
+        ("random", lambda s: rng.random(len(s.cost))),
+    )
     for spec in a.checkpoint:
         name, _, ck = spec.rpartition("=")
         scores += ((f"learned phi ({name or ck})", learned(ck)),)

@@ -1,6 +1,6 @@
 """Time to build the paper's roadmaps (1000 vertices) and whole instances.
 
-    python -m benchmarks.roadmaps [--json OUT.json] [--seeds 5]
+python -m benchmarks.roadmaps [--json OUT.json] [--seeds 5]
 """
 
 from __future__ import annotations
@@ -35,12 +35,16 @@ def main(argv=None):
             t = time.perf_counter()
             random_instance(env, 10 if env == "maze" else 5, s, a.vertices)
             whole.append(time.perf_counter() - t)
-        res[env] = {"roadmap_s_median": float(np.median(build)), "roadmap_s_max": float(np.max(build)),
-                    "instance_s_median": float(np.median(whole)), "directed_edges_mean": float(np.mean(edges))}
-        rows.append([env, f"{np.median(build):.3f}", f"{np.max(build):.3f}", f"{np.median(whole):.3f}",
-                     f"{np.mean(edges):.0f}"])
-    print(table(rows, ["env", "roadmap s (median)", "roadmap s (max)", "whole instance s (median)",
-                       "directed edges"]))
+        res[env] = {
+            "roadmap_s_median": float(np.median(build)),
+            "roadmap_s_max": float(np.max(build)),
+            "instance_s_median": float(np.median(whole)),
+            "directed_edges_mean": float(np.mean(edges)),
+        }
+        rows.append(
+            [env, f"{np.median(build):.3f}", f"{np.max(build):.3f}", f"{np.median(whole):.3f}", f"{np.mean(edges):.0f}"]
+        )
+    print(table(rows, ["env", "roadmap s (median)", "roadmap s (max)", "whole instance s (median)", "directed edges"]))
     write_json(a.json, res)
 
 

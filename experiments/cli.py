@@ -36,6 +36,7 @@ def main_guard(fn):
             return EXIT_INTERRUPTED
         except Exception as exc:
             from experiments.runner import Interrupted
+
             if not isinstance(exc, Interrupted):
                 raise
             print(f"interrupted ({exc}): what finished is kept; rerun with --resume to continue", file=sys.stderr)
@@ -70,6 +71,7 @@ def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None =
     """Fail before any work if ``path`` cannot be written: its folder missing or not writable, a
     folder in its place, or a suffix outside ``suffixes``."""
     import os
+
     if path is None:
         return
     if suffixes is not None and not path.lower().endswith(suffixes):
@@ -86,6 +88,7 @@ def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None =
 def check_output_dir(path: str, flag: str) -> None:
     """Fail before any work if ``path`` is an existing file or its parent cannot be written."""
     import os
+
     if os.path.exists(path) and not os.path.isdir(path):
         raise InputError(flag, f"{path} is a file; give a folder")
     parent = os.path.dirname(os.path.abspath(path))
@@ -99,6 +102,7 @@ IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 def add_cbs_options(p: argparse.ArgumentParser) -> None:
     """``--paper-cbs`` and ``--no-cat`` / ``--no-prioritize`` / ``--no-bypass`` / ``--no-disjoint``."""
     from search.cbs import IMPROVEMENTS
+
     g = p.add_argument_group("CBS improvements (all on by default)")
     g.add_argument("--paper-cbs", action="store_true", help="plain CBS as in the paper: every improvement off")
     for k in IMPROVEMENTS:
@@ -108,6 +112,7 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
 def cbs_options(a) -> dict:
     """The options given by ``add_cbs_options``, as keyword arguments (only those switched off)."""
     from search.cbs import IMPROVEMENTS
+
     return {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
 
 
@@ -116,6 +121,7 @@ def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[
     booleans as ``--x/--no-x``), with the dataclass's own default: defaults live in one place."""
     import dataclasses
     import typing
+
     hints = typing.get_type_hints(cls)
     g = p.add_argument_group(title)
     for f in dataclasses.fields(cls):
@@ -132,4 +138,5 @@ def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[
 
 def dataclass_from_args(cls, a, **extra):
     import dataclasses
+
     return cls(**{f.name: getattr(a, f.name) for f in dataclasses.fields(cls) if hasattr(a, f.name)}, **extra)

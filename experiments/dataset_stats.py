@@ -1,6 +1,6 @@
 """Print a dataset's statistics as JSON.
 
-    python -m experiments.dataset_stats DIR
+python -m experiments.dataset_stats DIR
 """
 
 from __future__ import annotations

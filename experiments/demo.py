@@ -11,16 +11,21 @@ from __future__ import annotations
 import math
 import sys
 
-from search.environments import ENV_NAMES
 from experiments.cli import Parser, main_guard
+from search.environments import ENV_NAMES
 from search.instance import random_instance
 from search.planners import plan
 from search.validate import validate
 
-RUNS = [("cbs", None, "CBS"), ("focal", math.inf, "focal CBS, psi = (-depth, conflicts), w = inf"),
-        ("focal", 1.1, "focal CBS, psi = (-depth, conflicts), w = 1.1"), ("ecbs", 1.1, "ECBS, w = 1.1"),
-        ("eecbs", 1.1, "EECBS, w = 1.1"),
-        ("pp", None, "prioritized planning"), ("orca", None, "ORCA")]
+RUNS = [
+    ("cbs", None, "CBS"),
+    ("focal", math.inf, "focal CBS, psi = (-depth, conflicts), w = inf"),
+    ("focal", 1.1, "focal CBS, psi = (-depth, conflicts), w = 1.1"),
+    ("ecbs", 1.1, "ECBS, w = 1.1"),
+    ("eecbs", 1.1, "EECBS, w = 1.1"),
+    ("pp", None, "prioritized planning"),
+    ("orca", None, "ORCA"),
+]
 
 
 @main_guard
@@ -35,12 +40,16 @@ def main(argv=None) -> int:
     if a.agents < 1 or a.time_limit <= 0:
         p.error("--agents must be >= 1 and --time-limit positive")
     inst = random_instance(a.env, a.agents, a.seed)
-    print(f"{a.env} seed {a.seed}: {a.agents} agents, {inst.roadmap.num_vertices} vertices, "
-          f"{inst.roadmap.num_edges} directed edges, radius {inst.radius:.4f}, time limit {a.time_limit:g} s\n")
+    print(
+        f"{a.env} seed {a.seed}: {a.agents} agents, {inst.roadmap.num_vertices} vertices, "
+        f"{inst.roadmap.num_edges} directed edges, radius {inst.radius:.4f}, time limit {a.time_limit:g} s\n"
+    )
     runs = [(planner, w, label, None) for planner, w, label in RUNS]
     from jgt.pretrained import names
+
     if a.env in names():
         from jgt.heuristic import LearnedHeuristic
+
         h = LearnedHeuristic.from_checkpoint(a.env)  # the planner compiles it before its clock
         runs[3:3] = [("focal", w, f"focal CBS, learned psi = (-depth, phi), w = {w:g}", h) for w in (math.inf, 1.1)]
     rows, best = [], None
@@ -52,14 +61,23 @@ def main(argv=None) -> int:
             valid = "yes" if rep.ok else "NO"
             if rep.ok and (best is None or r.flowtime < best[1].flowtime):
                 best = (label, r)
-        rows.append([label, r.status, r.flowtime if r.flowtime is not None else "-", f"{r.stats.time_s:.3f}",
-                     r.stats.nodes_expanded, valid or "-"])
+        rows.append(
+            [
+                label,
+                r.status,
+                r.flowtime if r.flowtime is not None else "-",
+                f"{r.stats.time_s:.3f}",
+                r.stats.nodes_expanded,
+                valid or "-",
+            ]
+        )
     head = ["planner", "status", "flowtime", "time s", "nodes", "valid"]
     w = [max(len(str(x[k])) for x in rows + [head]) for k in range(len(head))]
     for r in [head] + rows:
         print("  ".join(str(c).ljust(w[k]) for k, c in enumerate(r)))
     if best is not None:
         from search.plotting import plot_solution
+
         plot_solution(inst, best[1].paths, a.png, title=f"{best[0]}: flowtime {best[1].flowtime}")
         print(f"\nwrote {a.png} ({best[0]})")
     return 0

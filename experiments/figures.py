@@ -76,25 +76,35 @@ def summarize(out: str, limits=None) -> dict:
             solved = [r for r in rs if r["status"] == "solved"]
             flow = [r["flowtime"] for r in solved if not have_cbs or (m, r["k"]) in cbs_solved]
             rows[str(m)] = {
-                "runs": len(rs), "solved": len(solved), "success_rate": len(solved) / len(rs),
+                "runs": len(rs),
+                "solved": len(solved),
+                "success_rate": len(solved) / len(rs),
                 "mean_time_s": float(np.mean([min(r["time_s"], limit) for r in rs])),
-                "mean_flowtime": float(np.mean(flow)) if flow else None, "flowtime_instances": len(flow),
-                "mean_flowtime_all_solved": float(np.mean(f)) if (f := [r["flowtime"] for r in solved
-                                                                        if (m, r["k"]) in all_solved]) else None,
+                "mean_flowtime": float(np.mean(flow)) if flow else None,
+                "flowtime_instances": len(flow),
+                "mean_flowtime_all_solved": float(np.mean(f))
+                if (f := [r["flowtime"] for r in solved if (m, r["k"]) in all_solved])
+                else None,
                 "all_solved_instances": sum((m, r["k"]) in all_solved for r in solved),
                 "mean_nodes_expanded": float(np.mean([r["stats"]["nodes_expanded"] for r in rs])),
                 "invalid": sum(r["status"] == "invalid" for r in rs),
-                "success_by_limit": {f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs)
-                                     for L in limits},
+                "success_by_limit": {
+                    f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs) for L in limits
+                },
                 "profile_s": {p: float(np.mean([r["stats"].get(p, 0.0) for r in rs])) for p in PARTS},
             }
         table[s] = rows
-    return {"config": cfg, "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
-            "limits": limits, "table": table}
+    return {
+        "config": cfg,
+        "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
+        "limits": limits,
+        "table": table,
+    }
 
 
 def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -160,21 +170,30 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
 
 def markdown(summary: dict) -> str:
     """The summary as a Markdown table: one row per planner spec and agent count."""
-    lines = ["| planner | agents | runs | success | mean time s | mean flowtime (n) | flowtime where all but CBS solved (n) "
-             "| mean nodes expanded |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| planner | agents | runs | success | mean time s | mean flowtime (n) | flowtime where all but CBS solved (n) "
+        "| mean nodes expanded |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for s, rows in summary["table"].items():
         for m, r in sorted(rows.items(), key=lambda kv: int(kv[0])):
             flow = "-" if r["mean_flowtime"] is None else f"{r['mean_flowtime']:.1f} ({r['flowtime_instances']})"
-            both = "-" if r["mean_flowtime_all_solved"] is None else \
-                f"{r['mean_flowtime_all_solved']:.1f} ({r['all_solved_instances']})"
-            lines.append(f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | {both} | "
-                         f"{r['mean_nodes_expanded']:.0f} |")
+            both = (
+                "-"
+                if r["mean_flowtime_all_solved"] is None
+                else f"{r['mean_flowtime_all_solved']:.1f} ({r['all_solved_instances']})"
+            )
+            lines.append(
+                f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | {both} | "
+                f"{r['mean_nodes_expanded']:.0f} |"
+            )
     return "\n".join(lines)
 
 
 @main_guard
 def main(argv=None) -> int:
     from search.instance import write_json_atomic
+
     p = Parser(prog="python -m experiments.figures", description=__doc__.splitlines()[0])
     p.add_argument("out")
     p.add_argument("--runtime-agents", type=int)

@@ -18,11 +18,10 @@ import time
 
 import numpy as np
 
-from search.environments import ENV_NAMES
-from experiments.cli import (Parser, add_cbs_options, cbs_options, check_output_dir, main_guard, seed_int,
-                             time_limit)
+from experiments.cli import Parser, add_cbs_options, cbs_options, check_output_dir, main_guard, seed_int, time_limit
 from experiments.runner import map_tasks
 from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
+from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import read_json
 
@@ -49,12 +48,21 @@ def generate_one(task: dict) -> dict:
 
     t0 = time.perf_counter()
     inst = random_instance(task["env"], task["num_agents"], task["instance_seed"], task["vertices"])
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"],
-                            **task["cbs_options"])
+    s = ConflictBasedSearch(
+        inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], **task["cbs_options"]
+    )
     r = s.solve()
-    meta = {"index": task["index"], "env": task["env"], "agents": task["num_agents"], "seed": task["instance_seed"],
-            "conflict_model": inst.conflict_model, "lower_bound": r.lower_bound,
-            "status": r.status, "nodes_generated": r.stats.nodes_generated, "flowtime": r.flowtime}
+    meta = {
+        "index": task["index"],
+        "env": task["env"],
+        "agents": task["num_agents"],
+        "seed": task["instance_seed"],
+        "conflict_model": inst.conflict_model,
+        "lower_bound": r.lower_bound,
+        "status": r.status,
+        "nodes_generated": r.stats.nodes_generated,
+        "flowtime": r.flowtime,
+    }
     if r.status != "solved":
         write_skip(task["out"], task["index"], meta)
         return {**meta, "samples": 0, "time_s": time.perf_counter() - t0}
@@ -94,9 +102,16 @@ def parse(argv):
 
 
 def config_of(a) -> dict:
-    return {"env": a.env, "instances": a.instances, "agents": list(a.agents), "seed": a.seed,
-            "time_limit": a.time_limit, "node_limit": a.node_limit, "vertices": a.vertices,
-            "cbs_options": cbs_options(a)}
+    return {
+        "env": a.env,
+        "instances": a.instances,
+        "agents": list(a.agents),
+        "seed": a.seed,
+        "time_limit": a.time_limit,
+        "node_limit": a.node_limit,
+        "vertices": a.vertices,
+        "cbs_options": cbs_options(a),
+    }
 
 
 @main_guard
@@ -115,7 +130,9 @@ def main(argv=None) -> int:
             old = old.get("config", {}) if isinstance(old, dict) else None
             if not isinstance(old, dict):
                 raise InputError("--resume", f"{man_path}: not a dataset manifest")
-            if old and {k: v for k, v in old.items() if k != "instances"} != {k: v for k, v in cfg.items() if k != "instances"}:
+            if old and {k: v for k, v in old.items() if k != "instances"} != {
+                k: v for k, v in cfg.items() if k != "instances"
+            }:
                 raise InputError("--resume", f"configuration differs from the one in {man_path}")
     os.makedirs(out, exist_ok=True)
     write_manifest(out, cfg)  # the configuration is on disk before any work starts
@@ -123,15 +140,23 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     solved = samples = 0
     try:
-        for r in map_tasks(generate_one, tasks, workers=a.workers, scheduler=a.scheduler, progress=not a.quiet,
-                           desc=f"{a.env} instances"):
+        for r in map_tasks(
+            generate_one,
+            tasks,
+            workers=a.workers,
+            scheduler=a.scheduler,
+            progress=not a.quiet,
+            desc=f"{a.env} instances",
+        ):
             solved += r["status"] == "solved"
             samples += r["samples"]
     finally:  # interrupted too: the manifest counts what is on disk
         man = write_manifest(out, cfg)
     dt = time.perf_counter() - t0
-    print(f"{len(tasks)} instances in {dt:.1f} s ({solved} solved, {samples} samples); dataset now "
-          f"{man['counts']['instances']} instances, {man['counts']['samples']} samples")
+    print(
+        f"{len(tasks)} instances in {dt:.1f} s ({solved} solved, {samples} samples); dataset now "
+        f"{man['counts']['instances']} instances, {man['counts']['samples']} samples"
+    )
     return 0
 
 

@@ -1,7 +1,7 @@
 """Write seeded random instances.
 
-    python -m experiments.instances --env maze --agents 10 --seed 0 --out inst.json --png inst.png
-    python -m experiments.instances --env box --agents 4 --seed 0 --count 20 --out-dir DIR
+python -m experiments.instances --env maze --agents 10 --seed 0 --out inst.json --png inst.png
+python -m experiments.instances --env box --agents 4 --seed 0 --count 20 --out-dir DIR
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 import os
 import sys
 
-from search.environments import ENV_NAMES
 from experiments.cli import Parser, main_guard, seed_int
+from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import CONFLICT_MODELS, random_instance
 
@@ -47,9 +47,12 @@ def main(argv=None) -> int:
         inst.save(a.out)
         if a.png:
             from search.plotting import plot_instance
+
             plot_instance(inst, a.png)
-        print(f"wrote {a.out}: {a.env}, {inst.num_agents} agents, {inst.roadmap.num_vertices} vertices, "
-              f"{inst.roadmap.num_edges} directed edges")
+        print(
+            f"wrote {a.out}: {a.env}, {inst.num_agents} agents, {inst.roadmap.num_vertices} vertices, "
+            f"{inst.roadmap.num_edges} directed edges"
+        )
         return 0
     if os.path.exists(a.out_dir) and not os.path.isdir(a.out_dir):
         raise InputError("--out-dir", f"{a.out_dir} is not a directory")

@@ -19,8 +19,8 @@ import os
 import signal
 import threading
 import time
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Callable, Iterable, Iterator
 
 from tqdm import tqdm
 
@@ -48,8 +48,14 @@ def _raise_interrupted(signum, frame):
     raise Interrupted(signal.Signals(signum).name)
 
 
-def map_tasks(fn: Callable, tasks: Iterable, workers: int = 1, scheduler: str | None = None,
-              progress: bool = True, desc: str = "tasks") -> Iterator:
+def map_tasks(
+    fn: Callable,
+    tasks: Iterable,
+    workers: int = 1,
+    scheduler: str | None = None,
+    progress: bool = True,
+    desc: str = "tasks",
+) -> Iterator:
     """Yield ``fn(task)`` for every task as each finishes. On Ctrl-C or SIGTERM, pending tasks are
     cancelled, running workers terminated, and ``Interrupted`` is raised."""
     tasks = list(tasks)
@@ -58,7 +64,9 @@ def map_tasks(fn: Callable, tasks: Iterable, workers: int = 1, scheduler: str | 
     old_term = signal.signal(signal.SIGTERM, _raise_interrupted) if main_thread else None
     try:
         if scheduler:
-            from distributed import Client, as_completed as dask_completed
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+
             with Client(scheduler) as client:
                 futures = client.map(fn, tasks, pure=False)
                 try:
@@ -78,8 +86,9 @@ def map_tasks(fn: Callable, tasks: Iterable, workers: int = 1, scheduler: str | 
                 raise Interrupted("SIGINT") from None
         else:
             ctx = multiprocessing.get_context("spawn")
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                                       initargs=(os.getpid(),))
+            pool = ProcessPoolExecutor(
+                max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+            )
             try:
                 futures = [pool.submit(fn, t) for t in tasks]
                 for fut in as_completed(futures):

@@ -1,6 +1,6 @@
 """Print phi of the solution in a result file.
 
-    python -m experiments.score --checkpoint DIR --result RESULT.json
+python -m experiments.score --checkpoint DIR --result RESULT.json
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ def main(argv=None) -> int:
         if bad is not None:
             raise InputError("paths", f"agent {i}: {bad!r} is not a vertex id of this roadmap (0..{n - 1})")
     from jgt.heuristic import load_heuristic
+
     h = load_heuristic(a.checkpoint)
     h.reset(inst)
     print(json.dumps({"phi": float(h.phi([paths])[0])}))

@@ -12,9 +12,17 @@ from __future__ import annotations
 import math
 import sys
 
+from experiments.cli import (
+    IMAGE_SUFFIXES,
+    Parser,
+    add_cbs_options,
+    cbs_options,
+    check_output,
+    main_guard,
+    seed_int,
+    time_limit,
+)
 from search.environments import ENV_NAMES
-from experiments.cli import (IMAGE_SUFFIXES, Parser, add_cbs_options, cbs_options, check_output, main_guard, seed_int,
-                             time_limit)
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
@@ -48,6 +56,7 @@ def add_instance_args(p):
 def load_from_args(p, a):
     if a.instance:
         from search.formats import load_any
+
         inst = load_any(a.instance, a.scen, a.agents)
         if a.agents is not None and not a.instance.lower().endswith(".map"):
             if not 1 <= a.agents <= inst.num_agents:
@@ -97,21 +106,40 @@ def run(inst, a):
         if not a.checkpoint:
             raise InputError("--checkpoint", "--planner gt needs --checkpoint DIR")
         from jgt.heuristic import LearnedHeuristic
+
         psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
         env = inst.meta.get("env") if isinstance(inst.meta, dict) else None
         trained = getattr(psi, "trained_on", None)
         if env and trained and env.split("-")[0] != trained.split("-")[0]:
-            print(f"warning: the model in {a.checkpoint} was trained on {trained} instances, this one is {env}",
-                  file=sys.stderr)
-        res = plan(inst, "focal", w=w, heuristic=psi, time_limit=a.time_limit, node_limit=a.node_limit, seed=a.seed,
-                   **cbs_options(a))
+            print(
+                f"warning: the model in {a.checkpoint} was trained on {trained} instances, this one is {env}",
+                file=sys.stderr,
+            )
+        res = plan(
+            inst,
+            "focal",
+            w=w,
+            heuristic=psi,
+            time_limit=a.time_limit,
+            node_limit=a.node_limit,
+            seed=a.seed,
+            **cbs_options(a),
+        )
         res.planner = "gt"
         return res
     opts = cbs_options(a)
     if opts and a.planner not in ("cbs", "focal"):
         raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
-    return plan(inst, a.planner, w=w, heuristic=a.heuristic, time_limit=a.time_limit, node_limit=a.node_limit,
-                seed=a.seed, **opts)
+    return plan(
+        inst,
+        a.planner,
+        w=w,
+        heuristic=a.heuristic,
+        time_limit=a.time_limit,
+        node_limit=a.node_limit,
+        seed=a.seed,
+        **opts,
+    )
 
 
 def _why(inst, res) -> str:
@@ -136,9 +164,11 @@ def main(argv=None) -> int:
             print(f"error: internal: {res.planner} returned an invalid solution: {rep.errors[:1]}", file=sys.stderr)
             return 1
     w = "" if res.w is None else f" w={res.w:g}"
-    print(f"{res.planner}{w}: {res.status}, flowtime {res.flowtime}, makespan {res.makespan}, "
-          f"{res.stats.time_s:.3f} s, {res.stats.nodes_expanded} nodes expanded, "
-          f"{res.stats.low_level_expansions} low-level expansions{_why(inst, res)}")
+    print(
+        f"{res.planner}{w}: {res.status}, flowtime {res.flowtime}, makespan {res.makespan}, "
+        f"{res.stats.time_s:.3f} s, {res.stats.nodes_expanded} nodes expanded, "
+        f"{res.stats.low_level_expansions} low-level expansions{_why(inst, res)}"
+    )
     if a.out:
         out = res.to_json(inst)
         if getattr(res, "trajectories", None) is not None:
@@ -146,6 +176,7 @@ def main(argv=None) -> int:
         write_json_atomic(a.out, out)
     if res.paths is not None and (a.png or a.gif):
         from search.plotting import animate_solution, plot_solution
+
         if a.png:
             plot_solution(inst, res.paths, a.png, title=f"{res.planner}: flowtime {res.flowtime}")
         if a.gif:

@@ -27,11 +27,11 @@ import sys
 
 import numpy as np
 
-from search.environments import ENV_NAMES
 from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
+from search.environments import ENV_NAMES
 from search.errors import InputError
-from search.instance import read_json
 from search.heuristics import HEURISTICS
+from search.instance import read_json
 
 BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
 
@@ -41,8 +41,9 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
     body, _, w_txt = spec.partition("@")
     name, _, model = body.partition(":")
     if name not in BASE and name not in HEURISTICS:
-        raise InputError("--planners", f"unknown planner {name!r} in {spec!r}; choose from "
-                                       f"{sorted(set(BASE) | set(HEURISTICS))}")
+        raise InputError(
+            "--planners", f"unknown planner {name!r} in {spec!r}; choose from {sorted(set(BASE) | set(HEURISTICS))}"
+        )
     w = None
     if w_txt:
         try:
@@ -78,6 +79,7 @@ _MODELS: dict = {}
 
 def _learned(directory: str, psi: str):
     from jgt.heuristic import LearnedHeuristic
+
     key = (directory, psi)
     if key not in _MODELS:
         _MODELS[key] = LearnedHeuristic.from_checkpoint(directory, psi)
@@ -102,15 +104,25 @@ def run_one(task: dict) -> dict:
         res = plan(inst, "focal", w=w, heuristic=p["name"], **kw)
     else:
         res = plan(inst, p["name"], w=w, **kw)
-    rec = {"spec": p["spec"], "agents": task["agents"], "k": task["k"], "instance_seed": task["instance_seed"],
-           "status": res.status, "time_s": res.stats.time_s, "flowtime": res.flowtime, "makespan": res.makespan,
-           "w": None if res.w is None else ("inf" if res.w == math.inf else res.w), "stats": res.stats.to_json()}
+    rec = {
+        "spec": p["spec"],
+        "agents": task["agents"],
+        "k": task["k"],
+        "instance_seed": task["instance_seed"],
+        "status": res.status,
+        "time_s": res.stats.time_s,
+        "flowtime": res.flowtime,
+        "makespan": res.makespan,
+        "w": None if res.w is None else ("inf" if res.w == math.inf else res.w),
+        "stats": res.stats.to_json(),
+    }
     if res.paths is not None:
         rep = validate(inst, res.paths)
         if not rep.ok or rep.flowtime != res.flowtime:
             rec["status"] = "invalid"
             rec["error"] = rep.errors[:1]
     from search.instance import write_json_atomic
+
     write_json_atomic(task["path"], rec)
     return rec
 
@@ -151,6 +163,7 @@ def checkpoints_from(args: list[str]) -> dict:
         if not sep:
             name, directory = "model", item
         from jgt.pretrained import resolve
+
         directory = resolve(directory)
         if not os.path.isdir(directory):
             raise InputError("--checkpoint", f"{directory}: no such checkpoint directory")
@@ -172,8 +185,16 @@ def main(argv=None) -> int:
     for p in planners:  # load each model once here: a missing or corrupt checkpoint fails now
         if p["model"]:
             _learned(ckpts[p["model"]], "depth-phi")
-    config = {"env": a.env, "agents": a.agents, "instances": a.instances, "planners": a.planners,
-              "checkpoints": ckpts, "time_limit": a.time_limit, "vertices": a.vertices, "seed": a.seed}
+    config = {
+        "env": a.env,
+        "agents": a.agents,
+        "instances": a.instances,
+        "planners": a.planners,
+        "checkpoints": ckpts,
+        "time_limit": a.time_limit,
+        "vertices": a.vertices,
+        "seed": a.seed,
+    }
     cfg_path = os.path.join(a.out, "sweep.json")
     if os.path.isdir(a.out) and os.listdir(a.out):
         if not a.resume:
@@ -183,8 +204,9 @@ def main(argv=None) -> int:
         old = read_json(cfg_path)
         if not isinstance(old, dict):
             raise InputError("--resume", f"{cfg_path}: not a sweep configuration")
-        if {k: old.get(k) for k in ("env", "time_limit", "vertices", "seed")} != \
-                {k: config[k] for k in ("env", "time_limit", "vertices", "seed")}:
+        if {k: old.get(k) for k in ("env", "time_limit", "vertices", "seed")} != {
+            k: config[k] for k in ("env", "time_limit", "vertices", "seed")
+        }:
             raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")
     os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
     write_json_atomic(cfg_path, config)
@@ -196,13 +218,25 @@ def main(argv=None) -> int:
                 if os.path.exists(path):
                     continue
                 os.makedirs(os.path.dirname(path), exist_ok=True)
-                tasks.append({"planner": p, "env": a.env, "agents": m, "k": k, "instance_seed": instance_seed(a.seed, m, k),
-                              "vertices": a.vertices, "time_limit": a.time_limit, "checkpoints": ckpts,
-                              "warm_steps": a.warm_steps, "path": path})
+                tasks.append(
+                    {
+                        "planner": p,
+                        "env": a.env,
+                        "agents": m,
+                        "k": k,
+                        "instance_seed": instance_seed(a.seed, m, k),
+                        "vertices": a.vertices,
+                        "time_limit": a.time_limit,
+                        "checkpoints": ckpts,
+                        "warm_steps": a.warm_steps,
+                        "path": path,
+                    }
+                )
     bad = 0
     for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
         bad += rec["status"] == "invalid"
     from experiments.figures import summarize
+
     summary = summarize(a.out)
     write_json_atomic(os.path.join(a.out, "summary.json"), summary)
     print(json.dumps(summary["table"], indent=1))

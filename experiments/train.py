@@ -24,6 +24,7 @@ FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
 def parse(argv):
     from jgt.model import ModelConfig
     from jgt.train import TrainConfig
+
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True)
@@ -33,6 +34,7 @@ def parse(argv):
     given = {x.split("=")[0] for x in (argv if argv is not None else sys.argv[1:]) if x.startswith("--")}
     a = p.parse_args(argv)
     from jgt.model import ARCHS
+
     if a.arch not in ARCHS:
         p.error(f"--arch must be one of {', '.join(ARCHS)}")
     if a.arch == "fast":
@@ -40,8 +42,16 @@ def parse(argv):
             flag = k.replace("_", "-")
             if "--" + flag not in given and "--no-" + flag not in given:
                 setattr(a, k, v)
-    for name in ("steps", "instances_per_batch", "max_samples", "eval_every", "checkpoint_every", "d_model",
-                 "heads", "encoder_layers"):
+    for name in (
+        "steps",
+        "instances_per_batch",
+        "max_samples",
+        "eval_every",
+        "checkpoint_every",
+        "d_model",
+        "heads",
+        "encoder_layers",
+    ):
         if getattr(a, name) < 1:
             p.error(f"--{name.replace('_', '-')} must be at least 1")
     if a.d_model % 2 or a.d_model % a.heads:
@@ -51,6 +61,7 @@ def parse(argv):
     if a.patience < 0 or a.warmup_steps < 0:
         p.error("--patience and --warmup-steps must be at least 0")
     from jgt.train import LR_SCHEDULES
+
     if a.lr_schedule not in LR_SCHEDULES:
         p.error(f"--lr-schedule must be one of {', '.join(LR_SCHEDULES)}")
     return a
@@ -59,14 +70,20 @@ def parse(argv):
 def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
     """Training and validation loss and accuracy against the step, the best step marked."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from search.instance import write_bytes_atomic
+
     steps = [r["step"] for r in history]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
-    for key, label, ax in (("train_loss", "train", ax1), ("val_loss", "validation", ax1),
-                           ("train_accuracy", "train", ax2), ("val_accuracy", "validation", ax2)):
+    for key, label, ax in (
+        ("train_loss", "train", ax1),
+        ("val_loss", "validation", ax1),
+        ("train_accuracy", "train", ax2),
+        ("val_accuracy", "validation", ax2),
+    ):
         pts = [(s, r[key]) for s, r in zip(steps, history) if key in r]
         if pts:
             ax.plot(*zip(*pts), label=label, marker="o", markersize=2)
@@ -80,6 +97,7 @@ def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
     fig.suptitle(title)
     fig.tight_layout()
     import io
+
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
@@ -105,13 +123,25 @@ def main(argv=None) -> int:
         raise InputError("--data", f"instances mix conflict models {sorted(models)}")
     mcfg = dataclass_from_args(ModelConfig, a, conflict_model=models.pop() if models else "swept")
     tcfg = dataclass_from_args(TrainConfig, a)
-    res = train(tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]},
-                resume=a.resume)
+    res = train(
+        tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]}, resume=a.resume
+    )
     if res["history"]:
-        plot_curve(res["history"], res["best"], os.path.join(a.out, "curve.png"),
-                   f"{mcfg.arch} model on {os.path.basename(os.path.abspath(a.data))}")
-    print(json.dumps({"best": res["best"], "last": res["history"][-1] if res["history"] else None,
-                      "stopped_early": res.get("stopped_early", False)}))
+        plot_curve(
+            res["history"],
+            res["best"],
+            os.path.join(a.out, "curve.png"),
+            f"{mcfg.arch} model on {os.path.basename(os.path.abspath(a.data))}",
+        )
+    print(
+        json.dumps(
+            {
+                "best": res["best"],
+                "last": res["history"][-1] if res["history"] else None,
+                "stopped_early": res.get("stopped_early", False),
+            }
+        )
+    )
     return 0
 
 

@@ -21,7 +21,8 @@ import subprocess
 
 import numpy as np
 
-from search.conflicts import bucket as _bucket, round_up
+from search.conflicts import bucket as _bucket
+from search.conflicts import round_up
 from search.errors import InputError
 from search.instance import write_bytes_atomic
 
@@ -48,7 +49,7 @@ def pad_solution(paths, length: int) -> np.ndarray:
     out = np.empty((len(paths), length), dtype=np.int64)
     for i, p in enumerate(paths):
         out[i, : len(p)] = p
-        out[i, len(p):] = p[-1]
+        out[i, len(p) :] = p[-1]
     return out
 
 
@@ -75,12 +76,14 @@ def samples_from_tree(tree) -> dict:
     length = max(len(p) for s in sols for p in s)
     paths = np.stack([pad_solution(s, length) for s in sols])
     dtype = np.int16 if paths.max(initial=0) < np.iinfo(np.int16).max else np.int32
-    return {"node_id": np.array(ids, dtype=np.int32),
-            "parent_id": np.array([-1 if parents[k] is None else parents[k] for k in ids], dtype=np.int32),
-            "positive": np.array([True] * len(pos) + [False] * len(neg)),
-            "depth": np.array([recs[k]["depth"] for k in ids], dtype=np.int32),
-            "cost": np.array([recs[k]["cost"] for k in ids], dtype=np.int32),
-            "paths": paths.astype(dtype)}
+    return {
+        "node_id": np.array(ids, dtype=np.int32),
+        "parent_id": np.array([-1 if parents[k] is None else parents[k] for k in ids], dtype=np.int32),
+        "positive": np.array([True] * len(pos) + [False] * len(neg)),
+        "depth": np.array([recs[k]["depth"] for k in ids], dtype=np.int32),
+        "cost": np.array([recs[k]["cost"] for k in ids], dtype=np.int32),
+        "paths": paths.astype(dtype),
+    }
 
 
 def shard_name(index: int) -> str:
@@ -91,10 +94,17 @@ def write_shard(directory: str, index: int, instance, samples: dict, meta: dict)
     """Write one solved instance's samples; returns the file path."""
     buf = io.BytesIO()
     rm = instance.roadmap
-    np.savez_compressed(buf, positions=rm.positions.astype(np.float64), indptr=rm.indptr.astype(np.int32),
-                        indices=rm.indices.astype(np.int32), starts=instance.starts.astype(np.int32),
-                        goals=instance.goals.astype(np.int32), radii=instance.radii.astype(np.float64),
-                        meta=np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8), **samples)
+    np.savez_compressed(
+        buf,
+        positions=rm.positions.astype(np.float64),
+        indptr=rm.indptr.astype(np.int32),
+        indices=rm.indices.astype(np.int32),
+        starts=instance.starts.astype(np.int32),
+        goals=instance.goals.astype(np.int32),
+        radii=instance.radii.astype(np.float64),
+        meta=np.frombuffer(json.dumps(meta, sort_keys=True).encode(), dtype=np.uint8),
+        **samples,
+    )
     path = os.path.join(directory, shard_name(index) + ".npz")
     write_bytes_atomic(path, buf.getvalue())
     return path
@@ -145,6 +155,7 @@ class Shard:
         (``search.conflicts.ConflictDetector``, NumPy), for every sample; computed once."""
         if getattr(self, "_tables", None) is None:
             from search.conflicts import ConflictDetector
+
             det = ConflictDetector(self.positions, self.radii, self.conflict_model, backend="numpy")
             tabs = [det.table(unpad_solution(p)) for p in self.paths]
             self._tables = (np.stack([t.earliest for t in tabs]), np.stack([t.endpoint for t in tabs]))
@@ -155,11 +166,18 @@ class Shard:
         from search.instance import Instance
         from search.roadmap import Roadmap
         from search.workspace import Workspace
+
         src = np.repeat(np.arange(len(self.positions)), np.diff(self.indptr))
         rm = Roadmap.from_edges(self.positions, np.stack([src, self.indices], 1), len(self.positions))
         lo, hi = self.positions.min(0) - 1, self.positions.max(0) + 1
-        return Instance(rm, Workspace((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))),
-                        np.asarray(self.starts), np.asarray(self.goals), np.asarray(self.radii), self.conflict_model)
+        return Instance(
+            rm,
+            Workspace((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))),
+            np.asarray(self.starts),
+            np.asarray(self.goals),
+            np.asarray(self.radii),
+            self.conflict_model,
+        )
 
     def replanned_agents(self) -> list[int]:
         """Per sample, the agent whose path differs from its parent sample's (-1: the root)."""
@@ -176,14 +194,27 @@ class Shard:
         """Every sample as the ``search.Candidate`` a search would have passed to psi."""
         from search.conflicts import NO_CONFLICT
         from search.heuristics import Candidate
+
         e, ep = self.conflict_tables()
         agents = self.replanned_agents()
         out = []
         for k, p in enumerate(self.paths):
             sol = unpad_solution(p)
             pairs = int((np.triu(e[k], 1) < NO_CONFLICT).sum())
-            out.append(Candidate(int(self.node_id[k]), int(self.depth[k]), int(self.cost[k]), pairs, sol,
-                                 float(self.cost[k]), agents[k], int(self.parent_id[k]), e[k], ep[k]))
+            out.append(
+                Candidate(
+                    int(self.node_id[k]),
+                    int(self.depth[k]),
+                    int(self.cost[k]),
+                    pairs,
+                    sol,
+                    float(self.cost[k]),
+                    agents[k],
+                    int(self.parent_id[k]),
+                    e[k],
+                    ep[k],
+                )
+            )
         return out
 
     def node_features(self) -> np.ndarray:
@@ -191,6 +222,7 @@ class Shard:
         comparing with the parent sample; CBS trees have lower bound = cost)."""
         if getattr(self, "_features", None) is None:
             from jgt.linear import candidate_features
+
             out = [candidate_features(c) for c in self.candidates()]
             self._features = np.stack(out)
         return self._features
@@ -210,16 +242,24 @@ def read_shard(path: str) -> Shard:
 def code_version() -> str:
     try:
         here = os.path.dirname(os.path.abspath(__file__))
-        return subprocess.run(["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5).stdout.strip() or "unknown"
+        return (
+            subprocess.run(
+                ["git", "-C", here, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+            ).stdout.strip()
+            or "unknown"
+        )
     except Exception:
         return "unknown"
 
 
 def write_manifest(directory: str, config: dict) -> dict:
     st = stats(directory)
-    man = {"format": FORMAT, "config": config, "code_version": code_version(),
-           "counts": {k: st[k] for k in ("instances", "solved", "unsolved", "samples", "positives", "negatives")}}
+    man = {
+        "format": FORMAT,
+        "config": config,
+        "code_version": code_version(),
+        "counts": {k: st[k] for k in ("instances", "solved", "unsolved", "samples", "positives", "negatives")},
+    }
     write_bytes_atomic(os.path.join(directory, MANIFEST), json.dumps(man, indent=1, sort_keys=True).encode())
     return man
 
@@ -258,13 +298,23 @@ def stats(directory: str) -> dict:
             m = json.load(fh).get("agents")
         if m is not None:
             agent_hist[int(m)] = agent_hist.get(int(m), 0) + 1
-    size = sum(os.path.getsize(os.path.join(directory, f)) for f in os.listdir(directory)
-               if os.path.isfile(os.path.join(directory, f)))
-    return {"instances": len(shards) + len(skips), "solved": len(shards), "unsolved": len(skips),
-            "samples": samples, "positives": positives, "negatives": samples - positives,
-            "depth_histogram": {str(k): depth_hist[k] for k in sorted(depth_hist)},
-            "agent_histogram": {str(k): agent_hist[k] for k in sorted(agent_hist)},
-            "bytes_on_disk": size, "bytes_per_sample": size / samples if samples else None}
+    size = sum(
+        os.path.getsize(os.path.join(directory, f))
+        for f in os.listdir(directory)
+        if os.path.isfile(os.path.join(directory, f))
+    )
+    return {
+        "instances": len(shards) + len(skips),
+        "solved": len(shards),
+        "unsolved": len(skips),
+        "samples": samples,
+        "positives": positives,
+        "negatives": samples - positives,
+        "depth_histogram": {str(k): depth_hist[k] for k in sorted(depth_hist)},
+        "agent_histogram": {str(k): agent_hist[k] for k in sorted(agent_hist)},
+        "bytes_on_disk": size,
+        "bytes_per_sample": size / samples if samples else None,
+    }
 
 
 def split_indices(indices, rng_seed: int = 0, fractions=(0.7, 0.15, 0.15)) -> dict[str, list[int]]:
@@ -273,8 +323,11 @@ def split_indices(indices, rng_seed: int = 0, fractions=(0.7, 0.15, 0.15)) -> di
     perm = np.random.default_rng(rng_seed).permutation(len(idx))
     n_tr = int(round(fractions[0] * len(idx)))
     n_va = int(round(fractions[1] * len(idx)))
-    return {"train": sorted(idx[perm[:n_tr]].tolist()), "validation": sorted(idx[perm[n_tr:n_tr + n_va]].tolist()),
-            "test": sorted(idx[perm[n_tr + n_va:]].tolist())}
+    return {
+        "train": sorted(idx[perm[:n_tr]].tolist()),
+        "validation": sorted(idx[perm[n_tr : n_tr + n_va]].tolist()),
+        "test": sorted(idx[perm[n_tr + n_va :]].tolist()),
+    }
 
 
 def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
@@ -288,9 +341,15 @@ def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
     return [read_shard(files[i]) for i in parts[split] if i in files]
 
 
-def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: int = 4,
-            max_samples: int = 32, min_buckets=(256, 1024, 4, 4, 16), tables: bool = False,
-            features: bool = False):
+def batches(
+    shards: list[Shard],
+    rng: np.random.Generator,
+    instances_per_batch: int = 4,
+    max_samples: int = 32,
+    min_buckets=(256, 1024, 4, 4, 16),
+    tables: bool = False,
+    features: bool = False,
+):
     """Yield padded numpy batches, each holding whole instances (so that every positive has its
     negatives beside it), in a seeded random order. Shapes are rounded up to buckets: vertices,
     edges and samples to powers of two, agents to a multiple of 4 and time steps to a multiple of
@@ -305,7 +364,7 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
     `[K, S, F]` (``jgt.linear``)."""
     order = rng.permutation(len(shards))
     for b0 in range(0, len(order), instances_per_batch):
-        group = [shards[k] for k in order[b0:b0 + instances_per_batch]]
+        group = [shards[k] for k in order[b0 : b0 + instances_per_batch]]
         picks = []
         for s in group:
             idx = np.arange(len(s.positive))
@@ -318,17 +377,27 @@ def batches(shards: list[Shard], rng: np.random.Generator, instances_per_batch: 
         sm = _bucket(max(len(p) for p in picks), min_buckets[2])
         m = round_up(max(s.num_agents for s in group), min_buckets[3])
         t = round_up(max(s.paths.shape[2] for s in group), min_buckets[4])
-        out = {"positions": np.zeros((k, n, 2), np.float32), "vertex_mask": np.zeros((k, n), bool),
-               "senders": np.zeros((k, e), np.int32), "receivers": np.zeros((k, e), np.int32),
-               "edge_mask": np.zeros((k, e), bool), "paths": np.zeros((k, sm, m, t), np.int32),
-               "agent_mask": np.zeros((k, m), bool), "radii": np.zeros((k, m), np.float32), "time_mask": np.zeros((k, sm, t), bool),
-               "positive": np.zeros((k, sm), bool), "sample_mask": np.zeros((k, sm), bool),
-               "depth": np.zeros((k, sm), np.int32)}
+        out = {
+            "positions": np.zeros((k, n, 2), np.float32),
+            "vertex_mask": np.zeros((k, n), bool),
+            "senders": np.zeros((k, e), np.int32),
+            "receivers": np.zeros((k, e), np.int32),
+            "edge_mask": np.zeros((k, e), bool),
+            "paths": np.zeros((k, sm, m, t), np.int32),
+            "agent_mask": np.zeros((k, m), bool),
+            "radii": np.zeros((k, m), np.float32),
+            "time_mask": np.zeros((k, sm, t), bool),
+            "positive": np.zeros((k, sm), bool),
+            "sample_mask": np.zeros((k, sm), bool),
+            "depth": np.zeros((k, sm), np.int32),
+        }
         if features:
             from jgt.linear import FEATURES
+
             out["features"] = np.zeros((k, sm, len(FEATURES)), np.float32)
         if tables:
             from search.conflicts import NO_CONFLICT
+
             out["earliest"] = np.full((k, sm, m, m), NO_CONFLICT, np.int32)
             out["endpoint"] = np.zeros((k, sm, m, m), bool)
         for g, (s, idx) in enumerate(zip(group, picks)):

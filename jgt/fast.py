@@ -31,7 +31,7 @@ import jax.numpy as jnp
 from jgt.linear import FEATURES
 from jgt.model import MLP, Graph, GraphTokenizer, ModelConfig, PathMessagePassing, Solutions, temporal_encoding
 
-NO_CONFLICT = 2 ** 30
+NO_CONFLICT = 2**30
 
 
 def path_arrival(paths, time_mask):
@@ -162,7 +162,9 @@ class FastRanker(nn.Module):
 
 def init_fast_params(config: ModelConfig, rng: jax.Array):
     import numpy as np
+
     from jgt.model import make_graph, make_solutions
+
     g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), 8, 8)
     s = make_solutions([[[0, 1]]], 2, 4)
     e = jnp.full((1, 2, 2), NO_CONFLICT, jnp.int32)

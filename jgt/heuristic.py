@@ -21,7 +21,8 @@ import numpy as np
 
 from jgt.linear import FEATURES, candidate_features
 from jgt.model import GraphTransformer, make_graph, make_solutions
-from search.conflicts import NO_CONFLICT, bucket as _bucket, round_up
+from search.conflicts import NO_CONFLICT, round_up
+from search.conflicts import bucket as _bucket
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
 
@@ -107,12 +108,14 @@ class LearnedHeuristic:
 def load_heuristic(directory: str, psi: str = "depth-phi"):
     """The focal heuristic of a checkpoint directory or shipped model name, by its architecture."""
     from jgt.train import load_model
+
     model, params, config = load_model(directory)
     arch = config["model"].get("arch", "paper")
     if arch == "fast":
         h = FastHeuristic(model, params, psi)
     elif arch == "linear":
         from jgt.linear import LinearHeuristic
+
         h = LinearHeuristic(params, psi)
     else:
         h = LearnedHeuristic(model, params, psi)
@@ -124,6 +127,7 @@ def as_candidates(items, instance_or_detector) -> list:
     """``items`` as ``search.Candidate``: candidates stay; a bare solution (one vertex list per
     agent) becomes a depth-0 candidate with its conflict table computed (NumPy detector)."""
     from search.heuristics import Candidate
+
     out = []
     det = instance_or_detector
     for x in items:
@@ -132,8 +136,9 @@ def as_candidates(items, instance_or_detector) -> list:
             continue
         tab = det.table(x)
         cost = sum(len(p) - 1 for p in x)
-        out.append(Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest,
-                             tab.endpoint))
+        out.append(
+            Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest, tab.endpoint)
+        )
     return out
 
 
@@ -155,6 +160,7 @@ class FastHeuristic:
         if psi not in ("depth-phi", "phi"):
             raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
         from jgt.fast import FastRanker
+
         self.model, self.params, self.psi = model, params, psi
         self.name = "gt" if psi == "depth-phi" else "gt-phi"
 
@@ -177,6 +183,7 @@ class FastHeuristic:
 
     def reset(self, instance, rng=None) -> None:
         from search.conflicts import ConflictDetector
+
         self._detector = ConflictDetector.for_instance(instance, backend="numpy")
         rm = instance.roadmap
         g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
@@ -196,9 +203,15 @@ class FastHeuristic:
                 self._encode(self.params, self.tokens, np.zeros((k, t), np.int32), np.zeros(k, np.int32))
         mb = round_up(m, 4)
         for b in (2, 4):
-            self._interact(self.params, np.zeros((b, mb, self.model.config.d_model), np.float32),
-                           np.ones((b, mb), bool), np.full((b, mb, mb), NO_CONFLICT, np.int32),
-                           np.zeros((b, mb, mb), bool), np.ones(b, np.float32), np.zeros((b, len(FEATURES)), np.float32))
+            self._interact(
+                self.params,
+                np.zeros((b, mb, self.model.config.d_model), np.float32),
+                np.ones((b, mb), bool),
+                np.full((b, mb, mb), NO_CONFLICT, np.int32),
+                np.zeros((b, mb, mb), bool),
+                np.ones(b, np.float32),
+                np.zeros((b, len(FEATURES)), np.float32),
+            )
 
     ENCODE_CHUNK = 4  # new paths per encode call beyond the root's: batches of 2 or 4 only
 
@@ -206,7 +219,7 @@ class FastHeuristic:
         items = list(paths.items())
         if self.ENCODE_CHUNK < len(items) < self._root_batch:  # chained bypasses: rare
             for k in range(0, len(items), self.ENCODE_CHUNK):
-                self._embed_new(dict(items[k:k + self.ENCODE_CHUNK]))
+                self._embed_new(dict(items[k : k + self.ENCODE_CHUNK]))
             return
         k = _bucket(len(items), 2)
         t = round_up(max(len(p) for _, p in items), 16)
@@ -214,7 +227,7 @@ class FastHeuristic:
         arrival = np.zeros(k, np.int32)
         for r, (_, p) in enumerate(items):
             arr[r, : len(p)] = p
-            arr[r, len(p):] = p[-1]
+            arr[r, len(p) :] = p[-1]
             arrival[r] = _arrival(p)
         emb = np.asarray(self._encode(self.params, self.tokens, arr, arrival))
         for r, (key, p) in enumerate(items):

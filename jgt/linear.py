@@ -18,12 +18,22 @@ import numpy as np
 
 from search.conflicts import NO_CONFLICT
 
-FEATURES = ("depth", "cost", "cost_minus_lb", "conflicting_pairs", "conflicting_agents", "replanned_conflicts",
-            "earliest_conflict", "endpoint_pairs", "makespan")
+FEATURES = (
+    "depth",
+    "cost",
+    "cost_minus_lb",
+    "conflicting_pairs",
+    "conflicting_agents",
+    "replanned_conflicts",
+    "earliest_conflict",
+    "endpoint_pairs",
+    "makespan",
+)
 
 
-def node_features(depth: int, cost: float, lower_bound: float, lengths, agent: int, earliest: np.ndarray,
-                  endpoint: np.ndarray) -> np.ndarray:
+def node_features(
+    depth: int, cost: float, lower_bound: float, lengths, agent: int, earliest: np.ndarray, endpoint: np.ndarray
+) -> np.ndarray:
     """`[F]` float32. ``lengths``: each path's number of vertices; ``agent``: replanned (-1: root);
     ``earliest``/``endpoint``: `[M, M]` the node's conflict table."""
     m = len(lengths)
@@ -37,13 +47,24 @@ def node_features(depth: int, cost: float, lower_bound: float, lengths, agent: i
     mine = int(conflicting[agent].sum()) if agent >= 0 else 0
     first = float(e[hit].min()) / horizon if pairs else 1.0
     ends = int((hit & endpoint[iu]).sum())
-    return np.array([depth, cost / m, (cost - lower_bound) / m, pairs / m, agents / m, mine, first, ends / m,
-                     (horizon - 1) / horizon], np.float32)
+    return np.array(
+        [
+            depth,
+            cost / m,
+            (cost - lower_bound) / m,
+            pairs / m,
+            agents / m,
+            mine,
+            first,
+            ends / m,
+            (horizon - 1) / horizon,
+        ],
+        np.float32,
+    )
 
 
 def candidate_features(c) -> np.ndarray:
-    return node_features(c.depth, c.cost, c.lower_bound, [len(p) for p in c.paths], c.agent, c.earliest,
-                         c.endpoint)
+    return node_features(c.depth, c.cost, c.lower_bound, [len(p) for p in c.paths], c.agent, c.earliest, c.endpoint)
 
 
 class LinearRanker(nn.Module):
@@ -77,11 +98,13 @@ class LinearHeuristic:
 
     def reset(self, instance, rng=None):
         from search.conflicts import ConflictDetector
+
         self._detector = ConflictDetector.for_instance(instance, backend="numpy")
 
     def phi(self, candidates) -> np.ndarray:
         """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
         from jgt.heuristic import as_candidates
+
         if any(not hasattr(c, "depth") for c in candidates):
             candidates = as_candidates(candidates, self._detector)
         return np.array([candidate_features(c) @ self.w + self.b for c in candidates])

@@ -57,7 +57,7 @@ class ModelConfig:
         return dataclasses.asdict(self)
 
     @staticmethod
-    def from_json(d: dict) -> "ModelConfig":
+    def from_json(d: dict) -> ModelConfig:
         return ModelConfig(**d)
 
 
@@ -94,8 +94,9 @@ class Solutions:
     radii: chex.Array | None = None
 
 
-def make_graph(positions: np.ndarray, edges: np.ndarray, num_vertices: int | None = None,
-               num_edges: int | None = None) -> Graph:
+def make_graph(
+    positions: np.ndarray, edges: np.ndarray, num_vertices: int | None = None, num_edges: int | None = None
+) -> Graph:
     """Pad a roadmap (positions `[n, 2]`, directed edges `[e, 2]`) to ``num_vertices``/``num_edges``."""
     n, e = len(positions), len(edges)
     nv, ne = num_vertices or n, num_edges or max(e, 1)
@@ -110,12 +111,17 @@ def make_graph(positions: np.ndarray, edges: np.ndarray, num_vertices: int | Non
     vm[:n] = True
     em = np.zeros(ne, bool)
     em[:e] = True
-    return Graph(positions=jnp.asarray(pos), senders=jnp.asarray(s), receivers=jnp.asarray(r),
-                 edge_features=jnp.asarray(feat), vertex_mask=jnp.asarray(vm), edge_mask=jnp.asarray(em))
+    return Graph(
+        positions=jnp.asarray(pos),
+        senders=jnp.asarray(s),
+        receivers=jnp.asarray(r),
+        edge_features=jnp.asarray(feat),
+        vertex_mask=jnp.asarray(vm),
+        edge_mask=jnp.asarray(em),
+    )
 
 
-def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None = None,
-                   radii=None) -> Solutions:
+def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None = None, radii=None) -> Solutions:
     """Pad solutions (each a list of per-agent vertex lists) to `[batch, num_agents, num_steps]`;
     ``radii`` (one per agent, the same for every solution) is optional."""
     b = batch or len(solutions)
@@ -130,11 +136,12 @@ def make_solutions(solutions, num_agents: int, num_steps: int, batch: int | None
         for i, p in enumerate(sol):
             p = np.asarray(p)
             paths[k, i, : len(p)] = p
-            paths[k, i, len(p):] = p[-1]
+            paths[k, i, len(p) :] = p[-1]
         am[k, : len(sol)] = True
         tm[k, :length] = True
-    return Solutions(paths=jnp.asarray(paths), agent_mask=jnp.asarray(am), time_mask=jnp.asarray(tm),
-                     radii=jnp.asarray(rad))
+    return Solutions(
+        paths=jnp.asarray(paths), agent_mask=jnp.asarray(am), time_mask=jnp.asarray(tm), radii=jnp.asarray(rad)
+    )
 
 
 def temporal_encoding(t: jnp.ndarray, d: int) -> jnp.ndarray:
@@ -309,7 +316,8 @@ class GraphTransformer(nn.Module):
                 raise ValueError("conflict_features needs the vertex positions")
             positions = jnp.zeros((tokens.shape[0], 2), jnp.float32)
         return jax.vmap(self.aggregator, in_axes=(None, None, 0, 0, 0, 0))(
-            tokens, positions, s.paths, s.agent_mask, s.time_mask, radii)
+            tokens, positions, s.paths, s.agent_mask, s.time_mask, radii
+        )
 
 
 ARCHS = ("paper", "fast", "linear")
@@ -319,9 +327,11 @@ def build_model(config: ModelConfig):
     """The Flax module for ``config.arch``."""
     if config.arch == "fast":
         from jgt.fast import FastRanker
+
         return FastRanker(config)
     if config.arch == "linear":
         from jgt.linear import LinearRanker
+
         return LinearRanker()
     if config.arch != "paper":
         raise ValueError(f"unknown arch {config.arch!r}; choose from {list(ARCHS)}")
@@ -331,9 +341,11 @@ def build_model(config: ModelConfig):
 def init_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):
     if config.arch == "fast":
         from jgt.fast import init_fast_params
+
         return init_fast_params(config, rng)
     if config.arch == "linear":
         from jgt.linear import init_linear_params
+
         return init_linear_params(rng)
     model = GraphTransformer(config)
     g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), num_vertices, num_edges)

@@ -14,8 +14,9 @@ from jgt.dataset import Shard
 from search.instance import random_instance
 
 
-def synthetic_shards(count: int, seed: int, agents: int = 3, steps: int = 6, per_instance: int = 4,
-                     vertices: int = 80) -> list[Shard]:
+def synthetic_shards(
+    count: int, seed: int, agents: int = 3, steps: int = 6, per_instance: int = 4, vertices: int = 80
+) -> list[Shard]:
     rng = np.random.default_rng(seed)
     out = []
     for k in range(count):
@@ -40,10 +41,22 @@ def synthetic_shards(count: int, seed: int, agents: int = 3, steps: int = 6, per
             bad[j] = bad[i]
             sols.append(bad)
             labels.append(False)
-        out.append(Shard(index=k, positions=rm.positions, indptr=rm.indptr.astype(np.int32),
-                         indices=rm.indices.astype(np.int32), starts=inst.starts, goals=inst.goals,
-                         radii=inst.radii, paths=np.stack(sols), positive=np.array(labels),
-                         depth=np.zeros(len(sols), np.int32), cost=np.zeros(len(sols), np.int32),
-                         node_id=np.arange(len(sols), dtype=np.int32), parent_id=np.full(len(sols), -1, np.int32),
-                         meta={"synthetic": True}))
+        out.append(
+            Shard(
+                index=k,
+                positions=rm.positions,
+                indptr=rm.indptr.astype(np.int32),
+                indices=rm.indices.astype(np.int32),
+                starts=inst.starts,
+                goals=inst.goals,
+                radii=inst.radii,
+                paths=np.stack(sols),
+                positive=np.array(labels),
+                depth=np.zeros(len(sols), np.int32),
+                cost=np.zeros(len(sols), np.int32),
+                node_id=np.arange(len(sols), dtype=np.int32),
+                parent_id=np.full(len(sols), -1, np.int32),
+                meta={"synthetic": True},
+            )
+        )
     return out

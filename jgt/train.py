@@ -39,7 +39,7 @@ class TrainConfig:
     warmup_steps: int = 0
 
     @classmethod
-    def from_json(cls, d: dict) -> "TrainConfig":
+    def from_json(cls, d: dict) -> TrainConfig:
         """From a checkpoint's ``train`` entry (fields added later take their defaults)."""
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: v for k, v in (d or {}).items() if k in names})
@@ -55,8 +55,9 @@ def make_optimizer(cfg: TrainConfig):
     if cfg.lr_schedule == "constant":
         return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
     if cfg.lr_schedule == "cosine":
-        lr = optax.warmup_cosine_decay_schedule(0.0, cfg.learning_rate, max(cfg.warmup_steps, 1),
-                                                max(cfg.steps, cfg.warmup_steps + 1))
+        lr = optax.warmup_cosine_decay_schedule(
+            0.0, cfg.learning_rate, max(cfg.warmup_steps, 1), max(cfg.steps, cfg.warmup_steps + 1)
+        )
         return optax.adamw(lr, weight_decay=cfg.weight_decay)
     raise InputError("lr_schedule", f"unknown schedule {cfg.lr_schedule!r}; choose from {', '.join(LR_SCHEDULES)}")
 
@@ -65,8 +66,14 @@ def _graph(b, k=None):
     pos, s, r = b["positions"], b["senders"], b["receivers"]
     take = jax.vmap(lambda p, i: p[i])
     feat = take(pos, r) - take(pos, s)
-    return Graph(positions=pos, senders=s, receivers=r, edge_features=feat, vertex_mask=b["vertex_mask"],
-                 edge_mask=b["edge_mask"])
+    return Graph(
+        positions=pos,
+        senders=s,
+        receivers=r,
+        edge_features=feat,
+        vertex_mask=b["vertex_mask"],
+        edge_mask=b["edge_mask"],
+    )
 
 
 def arch_of(model) -> str:
@@ -93,7 +100,8 @@ def batch_phi(model, params, b) -> jnp.ndarray:
         return model.apply(params, b["features"])
     if model.config.arch == "fast":
         return jax.vmap(lambda gg, ss, e, p, f: model.apply(params, gg, ss, e, p, f))(
-            g, s, b["earliest"], b["endpoint"], b["features"])
+            g, s, b["earliest"], b["endpoint"], b["features"]
+        )
     return jax.vmap(lambda gg, ss: model.apply(params, gg, ss))(g, s)
 
 
@@ -118,6 +126,7 @@ def make_train_step(model, opt, gamma: float, equal_depth: bool = False):
         (loss, (acc, n)), grads = jax.value_and_grad(loss_fn, has_aux=True)(params, model, b, gamma, equal_depth)
         updates, opt_state = opt.update(grads, opt_state, params)
         return optax.apply_updates(params, updates), opt_state, {"loss": loss, "accuracy": acc, "pairs": n}
+
     return step
 
 
@@ -126,6 +135,7 @@ def make_eval_step(model, gamma: float, equal_depth: bool = False):
     def ev(params, b):
         loss, (acc, n) = loss_fn(params, model, b, gamma, equal_depth)
         return {"loss": loss, "accuracy": acc, "pairs": n}
+
     return ev
 
 
@@ -151,6 +161,7 @@ def replicate(tree, mesh: Mesh | None):
 def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None, arch: str = "paper") -> dict:
     """Pair-weighted validation loss and ranking accuracy over whole instances."""
     from jgt.dataset import batches
+
     tot_l = tot_a = tot_n = 0.0
     rng = np.random.default_rng(0)
     for b in batches(shards, rng, cfg.instances_per_batch, 10**6, **loader_options(arch)):
@@ -165,6 +176,7 @@ def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None, arch: str = "paper
 # ---- checkpoints --------------------------------------------------------------------------
 def _manager(directory: str, create: bool, keep: int = 3):
     import orbax.checkpoint as ocp
+
     directory = os.path.abspath(directory)
     opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
     return ocp.CheckpointManager(directory, options=opts, item_names=("state", "config"))
@@ -174,11 +186,15 @@ def save_checkpoint(directory: str, step: int, params, opt_state, config: dict, 
     """Save {params, opt_state, step} and the JSON configuration under ``directory`` (``best/``
     holds the best validation score)."""
     import orbax.checkpoint as ocp
+
     target = os.path.join(directory, "best") if best else directory
     with _manager(target, True, keep=1 if best else 3) as mngr:
         state = {"params": params, "opt_state": opt_state, "step": step}
-        mngr.save(step, args=ocp.args.Composite(state=ocp.args.StandardSave(state),
-                                                config=ocp.args.JsonSave(config)), force=True)
+        mngr.save(
+            step,
+            args=ocp.args.Composite(state=ocp.args.StandardSave(state), config=ocp.args.JsonSave(config)),
+            force=True,
+        )
         mngr.wait_until_finished()
 
 
@@ -193,6 +209,7 @@ def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: i
     """Returns (params, opt_state or None, step, config). Clear errors for missing or corrupt
     checkpoints."""
     import orbax.checkpoint as ocp
+
     if not os.path.isdir(directory):
         raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
     with _manager(directory, False) as mngr:
@@ -218,12 +235,14 @@ def load_model(directory: str):
     """(model, params, config) for inference from ``directory`` (its ``best/`` if present) or
     from a shipped model's name (``jgt.pretrained``)."""
     from jgt.pretrained import resolve
+
     directory = resolve(directory)
     best = os.path.join(directory, "best")
     src = best if os.path.isdir(best) else directory
     if not os.path.isdir(src):
         raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
     import orbax.checkpoint as ocp
+
     with _manager(src, False) as mngr:
         step = mngr.latest_step()
         if step is None:
@@ -244,17 +263,30 @@ def load_model(directory: str):
     return build_model(mcfg), params, config
 
 
-def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: TrainConfig,
-          data_config: dict | None = None, resume: bool = False, progress: bool = True, log=print) -> dict:
+def train(
+    train_shards,
+    val_shards,
+    out_dir: str,
+    model_cfg: ModelConfig,
+    cfg: TrainConfig,
+    data_config: dict | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    log=print,
+) -> dict:
     """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss."""
     from tqdm import tqdm
+
     from jgt.dataset import batches
 
     if not train_shards:
         raise InputError("data", "no training instances")
     if not any(has_pairs(s, cfg.equal_depth_pairs) for s in train_shards):
-        raise InputError("data", "no valid training pairs (no instance has a positive and a negative"
-                         + (" at the same depth)" if cfg.equal_depth_pairs else ")"))
+        raise InputError(
+            "data",
+            "no valid training pairs (no instance has a positive and a negative"
+            + (" at the same depth)" if cfg.equal_depth_pairs else ")"),
+        )
     model = build_model(model_cfg)
     opt = make_optimizer(cfg)
     mesh = device_mesh()
@@ -297,8 +329,11 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
             val = evaluate(ev, params, val_shards, cfg, mesh, model_cfg.arch) if val_shards else None
             w = jax.device_get(window)
             n = sum(float(x["pairs"]) for x in w) or 1.0
-            rec = {"step": step, "train_loss": sum(float(x["loss"]) * float(x["pairs"]) for x in w) / n,
-                   "train_accuracy": sum(float(x["accuracy"]) * float(x["pairs"]) for x in w) / n}
+            rec = {
+                "step": step,
+                "train_loss": sum(float(x["loss"]) * float(x["pairs"]) for x in w) / n,
+                "train_accuracy": sum(float(x["accuracy"]) * float(x["pairs"]) for x in w) / n,
+            }
             window = []
             if val:
                 rec.update(val_loss=val["loss"], val_accuracy=val["accuracy"])
@@ -312,10 +347,17 @@ def train(train_shards, val_shards, out_dir: str, model_cfg: ModelConfig, cfg: T
                     stopped = cfg.patience > 0 and stale >= cfg.patience
             history.append(rec)
         if step % cfg.checkpoint_every == 0 or step == cfg.steps or stopped:
-            save_checkpoint(out_dir, step, params, opt_state,
-                            {**full_cfg, "best": best, "history": history, "stopped_early": stopped})
+            save_checkpoint(
+                out_dir,
+                step,
+                params,
+                opt_state,
+                {**full_cfg, "best": best, "history": history, "stopped_early": stopped},
+            )
     bar.close()
     if stopped:
-        log(f"early stop at step {step}: no better validation loss in {cfg.patience} evaluations "
-            f"(best {best['loss']:.4f} at step {best.get('step')})")
+        log(
+            f"early stop at step {step}: no better validation loss in {cfg.patience} evaluations "
+            f"(best {best['loss']:.4f} at step {best.get('step')})"
+        )
     return {"history": history, "best": best, "params": params, "stopped_early": stopped}

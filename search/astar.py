@@ -44,9 +44,17 @@ def descend(adj: list[list[int]], h: list[int], v: int) -> list[int]:
     return out
 
 
-def space_time_astar(adj: list[list[int]], h: list[int], start: int, goal: int, table: ConstraintTable,
-                     stats: SearchStats | None = None, max_expansions: int | None = None, cat=None,
-                     dist_to=None) -> list[int] | None:
+def space_time_astar(
+    adj: list[list[int]],
+    h: list[int],
+    start: int,
+    goal: int,
+    table: ConstraintTable,
+    stats: SearchStats | None = None,
+    max_expansions: int | None = None,
+    cat=None,
+    dist_to=None,
+) -> list[int] | None:
     """Cost-optimal path ``[v_0 = start, ..., v_T = goal]`` obeying ``table``, or None.
 
     ``cat``: an object with ``move_conflicts(u, vs, t) -> list[int]`` and ``rest_conflicts(v, t)``

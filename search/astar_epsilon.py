@@ -20,8 +20,17 @@ from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
 
 
-def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float, reservations: ReservationTable,
-                stats: SearchStats | None = None, max_expansions: int | None = None):
+def focal_astar(
+    adj,
+    h,
+    start: int,
+    goal: int,
+    table: ConstraintTable,
+    w: float,
+    reservations: ReservationTable,
+    stats: SearchStats | None = None,
+    max_expansions: int | None = None,
+):
     """Returns ``(path, f_min, conflicts)`` or None."""
     if stats is not None:
         stats.calls += 1
@@ -77,8 +86,9 @@ def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float,
             if max_expansions is not None and expansions > max_expansions:
                 return None
             nt = t + 1
-            succ = [v for v in adj[u] + [u]
-                    if h[v] < UNREACHABLE and (v, nt) not in vertex and (u, v, nt) not in motion]
+            succ = [
+                v for v in adj[u] + [u] if h[v] < UNREACHABLE and (v, nt) not in vertex and (u, v, nt) not in motion
+            ]
             if not succ:
                 continue
             counts = reservations.move_conflicts(u, succ, nt)
@@ -104,5 +114,3 @@ def focal_astar(adj, h, start: int, goal: int, table: ConstraintTable, w: float,
     finally:
         if stats is not None:
             stats.expansions += expansions
-
-

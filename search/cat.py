@@ -15,7 +15,7 @@ another agent still moves).
 from __future__ import annotations
 
 import bisect
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -85,8 +85,9 @@ class CATFactory:
     def __call__(self, paths: Sequence, agent: int):
         if self.model == "graph":
             return GraphCAT(paths, agent)
-        return ReservationTable(self.positions, self.radii, self.model, paths, agent, self.reach, self.lists,
-                                self.pair_cache, self.moves_of)
+        return ReservationTable(
+            self.positions, self.radii, self.model, paths, agent, self.reach, self.lists, self.pair_cache, self.moves_of
+        )
 
 
 __all__ = ["CATFactory", "GraphCAT"]

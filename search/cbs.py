@@ -26,7 +26,7 @@ import collections
 import heapq
 import math
 import time
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -34,11 +34,11 @@ from search.astar import SearchStats, space_time_astar
 from search.cat import CATFactory
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable, ImpliedConstraints, VertexConstraint
+from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.mdd import is_cardinal, mdd_levels, singletons
+from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
-from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
-from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 
 INF = math.inf
 # The improvements over plain CBS (see ConflictBasedSearch); all off is the paper's CBS.
@@ -53,8 +53,24 @@ class CTNode:
     node only what changed: its new constraints (one, or a positive one and those it implies),
     one agent's path, its conflict row and lower bound."""
 
-    __slots__ = ("id", "parent", "depth", "agent", "constraints", "path", "row", "agent_lb", "cost", "lb",
-                 "num_conflicts", "conflict", "closed", "root_paths", "root_table", "root_lbs")
+    __slots__ = (
+        "id",
+        "parent",
+        "depth",
+        "agent",
+        "constraints",
+        "path",
+        "row",
+        "agent_lb",
+        "cost",
+        "lb",
+        "num_conflicts",
+        "conflict",
+        "closed",
+        "root_paths",
+        "root_table",
+        "root_lbs",
+    )
 
     def __init__(self, id, parent, agent, constraints, path, row, agent_lb, cost, lb, num_conflicts, conflict):
         self.id = id
@@ -109,10 +125,19 @@ class SearchTree:
         path (unchanged paths are shared with the parent)."""
         out = []
         for n in self.nodes:
-            out.append({"id": n.id, "parent": None if n.parent is None else n.parent.id, "depth": n.depth,
-                        "cost": n.cost, "lower_bound": n.lb, "num_conflicts": n.num_conflicts,
-                        "agent": n.agent, "constraints": [_constraint_record(c) for c in n.constraints or ()],
-                        "path": None if n.path is None else [int(v) for v in n.path]})
+            out.append(
+                {
+                    "id": n.id,
+                    "parent": None if n.parent is None else n.parent.id,
+                    "depth": n.depth,
+                    "cost": n.cost,
+                    "lower_bound": n.lb,
+                    "num_conflicts": n.num_conflicts,
+                    "agent": n.agent,
+                    "constraints": [_constraint_record(c) for c in n.constraints or ()],
+                    "path": None if n.path is None else [int(v) for v in n.path],
+                }
+            )
         return out
 
 
@@ -180,10 +205,22 @@ class ConflictBasedSearch:
     name = "cbs"
     BEST_FIRST_EVERY = 8  # at w = inf (see _focal)
 
-    def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None,
-                 time_limit: float = 60.0, node_limit: int | None = None, record_tree: bool = False,
-                 seed: int = 0, detector_backend: str = "numpy", low_level: str = "sipp",
-                 cat: bool = True, prioritize: bool = True, bypass: bool = True, disjoint: bool = True):
+    def __init__(
+        self,
+        instance,
+        w: float | None = None,
+        psi: FocalHeuristic | None = None,
+        time_limit: float = 60.0,
+        node_limit: int | None = None,
+        record_tree: bool = False,
+        seed: int = 0,
+        detector_backend: str = "numpy",
+        low_level: str = "sipp",
+        cat: bool = True,
+        prioritize: bool = True,
+        bypass: bool = True,
+        disjoint: bool = True,
+    ):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         self.instance = instance
@@ -225,8 +262,7 @@ class ConflictBasedSearch:
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
         if self.cat or table.landmarks:
             cat = self._cat_factory(paths, agent) if self.cat and self.m > 1 else None
-            path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, cat=cat,
-                                    dist_to=self.dist_to)
+            path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
         else:
             path = self._single(self.adj, self.h(agent), s, g, table, self.ll_stats)
         return None if path is None else (path, float(arrival(path)))
@@ -281,9 +317,17 @@ class ConflictBasedSearch:
         levels = cache.get(key)
         if levels is None:
             table = ConstraintTable(cons.get(agent, []), int(self.instance.goals[agent]))
-            levels = singletons(mdd_levels(self.adj, self.h(agent), int(self.instance.starts[agent]),
-                                           int(self.instance.goals[agent]), table, arrival(paths[agent]),
-                                           self.dist_to))
+            levels = singletons(
+                mdd_levels(
+                    self.adj,
+                    self.h(agent),
+                    int(self.instance.starts[agent]),
+                    int(self.instance.goals[agent]),
+                    table,
+                    arrival(paths[agent]),
+                    self.dist_to,
+                )
+            )
             cache[key] = levels
             if len(cache) > self.MDD_CACHE:
                 cache.popitem(last=False)
@@ -331,8 +375,9 @@ class ConflictBasedSearch:
             children, child_paths, child_tables = [], [], []
             for new_cons, a in self.split(conflict):
                 self._check_deadline()
-                ct = ConstraintTable(cons.get(a, []) + [c for c in new_cons if c.agent == a],
-                                     int(self.instance.goals[a]))
+                ct = ConstraintTable(
+                    cons.get(a, []) + [c for c in new_cons if c.agent == a], int(self.instance.goals[a])
+                )
                 r = self._timed_low_level(a, ct, paths)
                 if r is None:
                     continue
@@ -346,19 +391,20 @@ class ConflictBasedSearch:
                 self.stats.time_conflicts_s += time.perf_counter() - t
                 cost = node.cost - arrival(paths[a]) + arrival(path)
                 lb = node.lb - lbs[a] + alb
-                children.append(self._new_node(node, a, new_cons, path, row, alb, cost, lb, child_table,
-                                               new_paths))
+                children.append(self._new_node(node, a, new_cons, path, row, alb, cost, lb, child_table, new_paths))
                 child_paths.append(new_paths)
                 child_tables.append(child_table)
             self.stats.nodes_expanded += 1
             if self.bypass and rank < 2:
-                better = [k for k, c in enumerate(children)
-                          if c.cost == node.cost and c.num_conflicts < node.num_conflicts]
+                better = [
+                    k for k, c in enumerate(children) if c.cost == node.cost and c.num_conflicts < node.num_conflicts
+                ]
                 if better:
                     k = min(better, key=lambda k: children[k].num_conflicts)
                     c = children[k]
-                    by = self._new_node(node, c.agent, (), c.path, c.row, c.agent_lb, c.cost, c.lb,
-                                        child_tables[k], child_paths[k])
+                    by = self._new_node(
+                        node, c.agent, (), c.path, c.row, c.agent_lb, c.cost, c.lb, child_tables[k], child_paths[k]
+                    )
                     node.closed = True
                     node = self._commit(by)
                     self.stats.bypasses += 1
@@ -373,9 +419,23 @@ class ConflictBasedSearch:
 
     def score(self, nodes, paths_list, tables) -> list[tuple]:
         t = time.perf_counter()
-        keys = self.psi.score([Candidate(n.id, n.depth, n.cost, n.num_conflicts, p, n.lb, n.agent,
-                                         -1 if n.parent is None else n.parent.id, tb.earliest, tb.endpoint)
-                               for n, p, tb in zip(nodes, paths_list, tables)])
+        keys = self.psi.score(
+            [
+                Candidate(
+                    n.id,
+                    n.depth,
+                    n.cost,
+                    n.num_conflicts,
+                    p,
+                    n.lb,
+                    n.agent,
+                    -1 if n.parent is None else n.parent.id,
+                    tb.earliest,
+                    tb.endpoint,
+                )
+                for n, p, tb in zip(nodes, paths_list, tables)
+            ]
+        )
         self.stats.time_heuristic_s += time.perf_counter() - t
         return keys
 
@@ -402,7 +462,7 @@ class ConflictBasedSearch:
                 if root is not None:
                     if self.psi is not None:
                         self.psi.reset(self.instance, np.random.default_rng(self.seed))
-                    status, node = (self._best_first(root) if self.w is None else self._focal(root))
+                    status, node = self._best_first(root) if self.w is None else self._focal(root)
         except _Deadline:
             status = TIMEOUT
         s = self.stats
@@ -414,8 +474,9 @@ class ConflictBasedSearch:
             paths = [list(map(int, p)) for p in collect(node, self.m)[0]]
             if tree is not None:
                 tree.solution_id = node.id
-            return PlanResult(SOLVED, self.name, paths, s, self.w, node.cost,
-                              max(arrival(p) for p in paths), self._final_lb, tree)
+            return PlanResult(
+                SOLVED, self.name, paths, s, self.w, node.cost, max(arrival(p) for p in paths), self._final_lb, tree
+            )
         return PlanResult(status, self.name, None, s, self.w, tree=tree)
 
     def _limits(self):

@@ -26,10 +26,10 @@ call costs a fixed dispatch overhead (``benchmarks/conflicts.py`` measures the c
 from __future__ import annotations
 
 import collections
-import math
 import dataclasses
 import functools
-from typing import Sequence
+import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -87,8 +87,10 @@ def segment_dist2(xp, a0, a1, b0, b1):
     d1, d2 = _cross(xp, b1 - b0, a0 - b0), _cross(xp, b1 - b0, a1 - b0)
     d3, d4 = _cross(xp, a1, b0), _cross(xp, a1, b1)
     crossing = (((d1 > 0) & (d2 < 0)) | ((d1 < 0) & (d2 > 0))) & (((d3 > 0) & (d4 < 0)) | ((d3 < 0) & (d4 > 0)))
-    m = xp.minimum(xp.minimum(point_segment_dist2(xp, a0, b0, b1), point_segment_dist2(xp, a1, b0, b1)),
-                   xp.minimum(point_segment_dist2(xp, b0, a0, a1), point_segment_dist2(xp, b1, a0, a1)))
+    m = xp.minimum(
+        xp.minimum(point_segment_dist2(xp, a0, b0, b1), point_segment_dist2(xp, a1, b0, b1)),
+        xp.minimum(point_segment_dist2(xp, b0, a0, a1), point_segment_dist2(xp, b1, a0, a1)),
+    )
     return xp.where(crossing, 0.0, m)
 
 
@@ -124,8 +126,19 @@ def step_conflicts(xp, model: str, pa, pb, va, vb, rsum):
     """Per-step conflicts of pairs. ``pa``, ``pb``: `[..., S, 2]` positions over time; ``va``,
     ``vb``: `[..., S]` vertex ids; ``rsum``: `[...]` radius sums. Returns ``conflict`` and
     ``endpoint``, both `[..., S - 1]` bool, entry ``t - 1`` for step t."""
-    return motion_conflicts(xp, model, pa[..., :-1, :], pa[..., 1:, :], pb[..., :-1, :], pb[..., 1:, :],
-                            va[..., :-1], va[..., 1:], vb[..., :-1], vb[..., 1:], rsum[..., None])
+    return motion_conflicts(
+        xp,
+        model,
+        pa[..., :-1, :],
+        pa[..., 1:, :],
+        pb[..., :-1, :],
+        pb[..., 1:, :],
+        va[..., :-1],
+        va[..., 1:],
+        vb[..., :-1],
+        vb[..., 1:],
+        rsum[..., None],
+    )
 
 
 # ---------------------------------------------------------------------------------------
@@ -175,7 +188,7 @@ class ConflictTable:
             return None
         return int(iu[k]), int(ju[k]), int(e[k]), bool(self.endpoint[iu[k], ju[k]])
 
-    def with_rows(self, rows) -> "ConflictTable":
+    def with_rows(self, rows) -> ConflictTable:
         """The table after replacing agent rows ``(k, earliest_row, endpoint_row)`` in order (a
         later row overrides an earlier one on the pair they share)."""
         e = self.earliest.copy()
@@ -187,7 +200,7 @@ class ConflictTable:
             p[k, k] = False
         return ConflictTable(e, p)
 
-    def with_row(self, k: int, earliest_row: np.ndarray, endpoint_row: np.ndarray) -> "ConflictTable":
+    def with_row(self, k: int, earliest_row: np.ndarray, endpoint_row: np.ndarray) -> ConflictTable:
         e = self.earliest.copy()
         p = self.endpoint.copy()
         e[k, :] = e[:, k] = earliest_row
@@ -205,7 +218,7 @@ def pad_paths(paths: Sequence[Sequence[int]], num_steps: int, num_agents: int | 
     for i, p in enumerate(paths):
         p = np.asarray(p)
         out[i, : len(p)] = p
-        out[i, len(p):] = p[-1]
+        out[i, len(p) :] = p[-1]
     return out
 
 
@@ -237,11 +250,12 @@ class ConflictDetector:
         a NumPy-only search never pays for it)."""
         if self._dev is None:
             from search.conflicts_jax import DeviceKernels
+
             self._dev = DeviceKernels(self.positions_np, self.radii_np, self.agent_bucket, self.model)
         return self._dev
 
     @classmethod
-    def for_instance(cls, instance, backend: str = "auto") -> "ConflictDetector":
+    def for_instance(cls, instance, backend: str = "auto") -> ConflictDetector:
         return cls(instance.roadmap.positions, instance.radii, instance.conflict_model, backend)
 
     # ---- helpers ----
@@ -265,8 +279,17 @@ class ConflictDetector:
     def _conflict(self, paths, i, j, t, endpoint) -> Conflict:
         def at(p, s):
             return int(p[min(s, len(p) - 1)])
-        return Conflict(i, j, t, at(paths[i], t - 1), at(paths[j], t - 1), at(paths[i], t), at(paths[j], t),
-                        "vertex" if endpoint else "motion")
+
+        return Conflict(
+            i,
+            j,
+            t,
+            at(paths[i], t - 1),
+            at(paths[j], t - 1),
+            at(paths[i], t),
+            at(paths[j], t),
+            "vertex" if endpoint else "motion",
+        )
 
     # ---- queries ----
     def first_conflict(self, paths) -> Conflict | None:
@@ -347,7 +370,7 @@ class ConflictDetector:
         rsum = self.radii_np + self.radii_np[k]
         d = mid - mid[k]
         lim = half + half[k] + (rsum + EPS)[:, None]
-        cand = (d ** 2).sum(-1) < lim * lim
+        cand = (d**2).sum(-1) < lim * lim
         cand[k] = False
         earliest = np.full(m, NO_CONFLICT, dtype=np.int32)
         endpoint = np.zeros(m, dtype=bool)
@@ -366,8 +389,19 @@ class ConflictDetector:
                     ex, ey = pk1[c][0] - pj1[c][0], pk1[c][1] - pj1[c][1]
                     endpoint[j] = ex * ex + ey * ey < thr[c]
             return earliest, endpoint
-        conflict, ep = motion_conflicts(np, self.model, p0[k, ts], p1[k, ts], p0[js, ts], p1[js, ts],
-                                        v[k, ts], v[k, ts + 1], v[js, ts], v[js, ts + 1], rsum[js])
+        conflict, ep = motion_conflicts(
+            np,
+            self.model,
+            p0[k, ts],
+            p1[k, ts],
+            p0[js, ts],
+            p1[js, ts],
+            v[k, ts],
+            v[k, ts + 1],
+            v[js, ts],
+            v[js, ts + 1],
+            rsum[js],
+        )
         hit = np.nonzero(conflict)[0]
         if len(hit):
             first_j, first = np.unique(js[hit], return_index=True)
@@ -450,9 +484,18 @@ class ReservationTable:
     # exact test on the survivors, in NumPy when there are many, in scalar code when few.
     NARROW_SCALAR_MAX = 96
 
-    def __init__(self, positions: np.ndarray, radii: np.ndarray, model: str, paths: Sequence, agent: int,
-                 max_edge_length: float | np.ndarray, lists: tuple[list, list] | None = None,
-                 pair_cache: dict | None = None, moves_of: list[list[int]] | None = None):
+    def __init__(
+        self,
+        positions: np.ndarray,
+        radii: np.ndarray,
+        model: str,
+        paths: Sequence,
+        agent: int,
+        max_edge_length: float | np.ndarray,
+        lists: tuple[list, list] | None = None,
+        pair_cache: dict | None = None,
+        moves_of: list[list[int]] | None = None,
+    ):
         """``lists``: ``(positions.tolist(), reach.tolist())`` computed once by a caller that builds
         many tables on one roadmap (the conversion costs more than a small search).
         ``moves_of``: per vertex, every move out of it (its neighbours and itself); with it,
@@ -463,8 +506,7 @@ class ReservationTable:
         self.moves_of = moves_of
         self.positions = positions
         self.edge_reach = np.broadcast_to(np.asarray(max_edge_length, dtype=np.float64), (len(positions),))
-        self.pos_list, self.reach_list = lists if lists is not None else (positions.tolist(),
-                                                                          self.edge_reach.tolist())
+        self.pos_list, self.reach_list = lists if lists is not None else (positions.tolist(), self.edge_reach.tolist())
         self.model = model
         others = [k for k in range(len(paths)) if k != agent and paths[k] is not None]
         self.others = np.array(others, dtype=np.int64)
@@ -472,8 +514,7 @@ class ReservationTable:
         s = self.horizon + 1
         self.V = pad_paths([paths[k] for k in others], s - 1) if others else np.zeros((0, s), np.int32)
         self.P = positions[self.V]  # [K, S, 2]
-        self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others \
-            else np.zeros(0)
+        self.rsum = np.asarray(radii, dtype=np.float64)[self.others] + float(radii[agent]) if others else np.zeros(0)
         # per step t (index t, motion t - 1 -> t): segment midpoints and half lengths
         prev = np.concatenate([self.P[:, :1], self.P[:, :-1]], axis=1)
         mid = 0.5 * (prev + self.P)
@@ -494,14 +535,28 @@ class ReservationTable:
             return [0] * n
         t0, t1 = self._at(t - 1), self._at(t)
         if self.model == "graph":
-            conflict, _ = motion_conflicts(np, "graph", None, None, None, None, u, np.asarray(vs)[:, None],
-                                           self.V[None, :, t0], self.V[None, :, t1], None)
+            conflict, _ = motion_conflicts(
+                np,
+                "graph",
+                None,
+                None,
+                None,
+                None,
+                u,
+                np.asarray(vs)[:, None],
+                self.V[None, :, t0],
+                self.V[None, :, t1],
+                None,
+            )
             return conflict.sum(axis=1).tolist()
         px, py = self.pos_list[u]
         reach = self.reach_list[u]
         # |u - midpoint| - (half length) bounds the distance from u to each other agent's segment
-        near = [k for k, (mx, my, h) in enumerate(self.broad[t1])
-                if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h)]
+        near = [
+            k
+            for k, (mx, my, h) in enumerate(self.broad[t1])
+            if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h)
+        ]
         if not near:
             return [0] * n
         if self.moves_of is not None:
@@ -528,9 +583,19 @@ class ReservationTable:
         vs = np.asarray(vs)
         a0 = self.positions[u][None, None, :]
         a1 = self.positions[vs][:, None, :]
-        conflict, _ = motion_conflicts(np, self.model, a0, a1, self.P[near, t0][None], self.P[near, t1][None],
-                                       u, vs[:, None], self.V[near, t0][None], self.V[near, t1][None],
-                                       self.rsum[near][None])
+        conflict, _ = motion_conflicts(
+            np,
+            self.model,
+            a0,
+            a1,
+            self.P[near, t0][None],
+            self.P[near, t1][None],
+            u,
+            vs[:, None],
+            self.V[near, t0][None],
+            self.V[near, t1][None],
+            self.rsum[near][None],
+        )
         return conflict.sum(axis=1).tolist()
 
     def _cached_counts(self, u, vs, t0, t1, near) -> list[int]:
@@ -551,8 +616,19 @@ class ReservationTable:
                     hits = frozenset(v for v in mv if _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs))
                 else:  # many moves (dense roadmaps): one vectorised test
                     mv = np.asarray(mv)
-                    hit, _ = motion_conflicts(np, self.model, self.positions[u], self.positions[mv],
-                                              self.P[k, t0], self.P[k, t1], u, mv, v0[k], v1[k], rs)
+                    hit, _ = motion_conflicts(
+                        np,
+                        self.model,
+                        self.positions[u],
+                        self.positions[mv],
+                        self.P[k, t0],
+                        self.P[k, t1],
+                        u,
+                        mv,
+                        v0[k],
+                        v1[k],
+                        rs,
+                    )
                     hits = frozenset(mv[hit].tolist())
                 cache[key] = hits
             if hits:
@@ -574,6 +650,7 @@ class ReservationTable:
         steps = np.arange(t + 1, self.horizon + 1)
         p = self.positions[v]
         b0, b1 = self.P[:, steps - 1], self.P[:, steps]  # [K, S', 2]
-        conflict, _ = motion_conflicts(np, self.model, p, p, b0, b1, v, v, self.V[:, steps - 1], self.V[:, steps],
-                                       self.rsum[:, None])
+        conflict, _ = motion_conflicts(
+            np, self.model, p, p, b0, b1, v, v, self.V[:, steps - 1], self.V[:, steps], self.rsum[:, None]
+        )
         return int(conflict.sum()) + int(self.move_conflicts(v, [v], self.horizon + 1)[0])

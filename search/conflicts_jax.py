@@ -21,6 +21,7 @@ from search.conflicts import NO_CONFLICT, TRACE_COUNTS, step_conflicts
 def _pair_fn(model):
     def f(pa, pb, va, vb, rsum):
         return step_conflicts(jnp, model, pa, pb, va, vb, rsum)
+
     return f
 
 
@@ -29,8 +30,9 @@ def _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, mod
     `[M]`; ``n_steps`` scalar: steps 1..n_steps are real; ``pair_i``, ``pair_j`` `[P]` the
     upper-triangle pairs in lexicographic order. Returns ``conflict``, ``endpoint`` `[P, S - 1]`."""
     pos = positions[paths]  # [M, S, 2]
-    conflict, endpoint = jax.vmap(_pair_fn(model))(pos[pair_i], pos[pair_j], paths[pair_i], paths[pair_j],
-                                                   radii[pair_i] + radii[pair_j])
+    conflict, endpoint = jax.vmap(_pair_fn(model))(
+        pos[pair_i], pos[pair_j], paths[pair_i], paths[pair_j], radii[pair_i] + radii[pair_j]
+    )
     steps = jnp.arange(1, paths.shape[1])
     valid = (agent_mask[pair_i] & agent_mask[pair_j])[:, None] & (steps <= n_steps)[None, :]
     return conflict & valid, endpoint & valid
@@ -53,8 +55,7 @@ def _earliest(conflict, endpoint):
 @functools.partial(jax.jit, static_argnames=("model",))
 def _first_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
     TRACE_COUNTS["first", model, paths.shape] += 1
-    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
-                                 pair_i, pair_j, model)
+    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model)
     npairs, t = conflict.shape
     # Earliest step first, then the lexicographically smallest pair (i, j).
     key = jnp.where(conflict.T, jnp.arange(t)[:, None] * npairs + jnp.arange(npairs)[None, :], NO_CONFLICT)
@@ -67,8 +68,7 @@ def _first_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, 
 @functools.partial(jax.jit, static_argnames=("model",))
 def _table_kernel(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model):
     TRACE_COUNTS["table", model, paths.shape] += 1
-    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps,
-                                 pair_i, pair_j, model)
+    conflict, endpoint = _all_pairs(positions, paths, radii, agent_mask, n_steps, pair_i, pair_j, model)
     return _earliest(conflict, endpoint)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Iterable
+from collections.abc import Iterable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,8 +63,17 @@ class ConstraintTable:
     """One agent's constraints: hashed sets for the hot loop, landmarks (time -> required vertex),
     and the times the goal test needs. ``feasible`` is False when two landmarks contradict."""
 
-    __slots__ = ("vertex", "motion", "landmarks", "feasible", "latest", "goal_vertex_latest",
-                 "goal_wait_latest", "last_off_goal_landmark", "_by_time")
+    __slots__ = (
+        "vertex",
+        "motion",
+        "landmarks",
+        "feasible",
+        "latest",
+        "goal_vertex_latest",
+        "goal_wait_latest",
+        "last_off_goal_landmark",
+        "_by_time",
+    )
 
     def __init__(self, constraints: Iterable[Constraint], goal: int):
         self.vertex: set[tuple[int, int]] = set()

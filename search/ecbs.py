@@ -31,8 +31,16 @@ class ECBS(ConflictBasedSearch):
 
     def low_level(self, agent, table, paths):
         res = self._reservations(paths, agent)
-        r = focal_astar(self.adj, self.h(agent), int(self.instance.starts[agent]), int(self.instance.goals[agent]),
-                        table, self.w, res, self.ll_stats)
+        r = focal_astar(
+            self.adj,
+            self.h(agent),
+            int(self.instance.starts[agent]),
+            int(self.instance.goals[agent]),
+            table,
+            self.w,
+            res,
+            self.ll_stats,
+        )
         return None if r is None else (r[0], float(r[1]))
 
     def focal_key(self, nodes, paths_list, tables):

@@ -47,8 +47,9 @@ class Environment:
     meta: dict
 
 
-def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE, wall_fraction: float = MAZE_WALL_FRACTION,
-              room_bias: float = 0.0) -> np.ndarray:
+def maze_grid(
+    rng: np.random.Generator, size: int = MAZE_SIZE, wall_fraction: float = MAZE_WALL_FRACTION, room_bias: float = 0.0
+) -> np.ndarray:
     """`[size, size]` bool, True = wall. Perfect maze by randomised depth-first search on the
     odd cells, then interior walls removed until ``wall_fraction`` is reached: uniformly at
     random (``room_bias = 0``), or each with weight ``1 + room_bias * b`` where b is the number
@@ -62,8 +63,11 @@ def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE, wall_fraction: fl
     stack = [start]
     while stack:
         r, c = stack[-1]
-        nbrs = [(r + dr, c + dc) for dr, dc in ((2, 0), (-2, 0), (0, 2), (0, -2))
-                if 0 < r + dr < size - 1 and 0 < c + dc < size - 1 and wall[r + dr, c + dc]]
+        nbrs = [
+            (r + dr, c + dc)
+            for dr, dc in ((2, 0), (-2, 0), (0, 2), (0, -2))
+            if 0 < r + dr < size - 1 and 0 < c + dc < size - 1 and wall[r + dr, c + dc]
+        ]
         if not nbrs:
             stack.pop()
             continue
@@ -82,11 +86,20 @@ def maze_grid(rng: np.random.Generator, size: int = MAZE_SIZE, wall_fraction: fl
         return wall
     while wall.sum() > target:
         # only walls next to a free cell, so that every free cell stays reachable
-        cand = [(r, c) for r in range(1, size - 1) for c in range(1, size - 1)
-                if wall[r, c] and not (wall[r - 1, c] and wall[r + 1, c] and wall[r, c - 1] and wall[r, c + 1])]
+        cand = [
+            (r, c)
+            for r in range(1, size - 1)
+            for c in range(1, size - 1)
+            if wall[r, c] and not (wall[r - 1, c] and wall[r + 1, c] and wall[r, c - 1] and wall[r, c + 1])
+        ]
         # a 2 x 2 block with this wall as its only wall becomes free when it opens
-        gain = np.array([sum(int(wall[r + dr:r + dr + 2, c + dc:c + dc + 2].sum() == 1)
-                             for dr in (-1, 0) for dc in (-1, 0)) for r, c in cand], dtype=float)
+        gain = np.array(
+            [
+                sum(int(wall[r + dr : r + dr + 2, c + dc : c + dc + 2].sum() == 1) for dr in (-1, 0) for dc in (-1, 0))
+                for r, c in cand
+            ],
+            dtype=float,
+        )
         weights = 1.0 + room_bias * gain
         wall[cand[rng.choice(len(cand), p=weights / weights.sum())]] = False
     return wall
@@ -120,8 +133,13 @@ def make_maze(seed: int, variant: str = "paper") -> Environment:
     geom = grid_obstacles(wall, cell, (-1.0, -1.0))
     ws = Workspace.from_geometry((-1.0, -1.0, 1.0, 1.0), geom)
     name = "maze" if variant == "paper" else "maze-fixed"
-    meta = {"env": name, "seed": int(seed), "grid": ["".join("#" if w else "." for w in row) for row in wall],
-            "wall_fraction": float(wall.mean()), "free_2x2_blocks": free_blocks(wall)}
+    meta = {
+        "env": name,
+        "seed": int(seed),
+        "grid": ["".join("#" if w else "." for w in row) for row in wall],
+        "wall_fraction": float(wall.mean()),
+        "free_2x2_blocks": free_blocks(wall),
+    }
     return Environment(name, ws, MAZE_RADIUS, meta)
 
 

@@ -53,7 +53,7 @@ def read_movingai_map(path: str) -> np.ndarray:
         h, w = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise InputError(path, "header needs integer 'height' and 'width'") from None
-    rows = [ln.rstrip("\r\n") for ln in lines[k + 1:k + 1 + h]]
+    rows = [ln.rstrip("\r\n") for ln in lines[k + 1 : k + 1 + h]]
     if len(rows) != h or any(len(r) < w for r in rows):
         raise InputError(path, f"truncated map: expected {h} rows of width {w}")
     return np.array([[c not in PASSABLE for c in r[:w]] for r in rows], dtype=bool)
@@ -76,9 +76,14 @@ def read_movingai_scen(path: str) -> list[tuple[int, int, int, int]]:
     return out
 
 
-def grid_instance(blocked: np.ndarray, agents: list[tuple[int, int, int, int]],
-                  radius: float = GRID_RADIUS, conflict_model: str = "graph", meta: dict | None = None,
-                  source: str = "agents") -> Instance:
+def grid_instance(
+    blocked: np.ndarray,
+    agents: list[tuple[int, int, int, int]],
+    radius: float = GRID_RADIUS,
+    conflict_model: str = "graph",
+    meta: dict | None = None,
+    source: str = "agents",
+) -> Instance:
     h, w = blocked.shape
     vid = -np.ones((h, w), dtype=np.int64)
     free_r, free_c = np.nonzero(~blocked)
@@ -103,8 +108,15 @@ def grid_instance(blocked: np.ndarray, agents: list[tuple[int, int, int, int]],
 
     starts = [cell(a[0], a[1], f"{source}[{i}].start") for i, a in enumerate(agents)]
     goals = [cell(a[2], a[3], f"{source}[{i}].goal") for i, a in enumerate(agents)]
-    inst = Instance(rm, ws, np.array(starts, dtype=np.int32), np.array(goals, dtype=np.int32),
-                    np.full(len(agents), radius), conflict_model, {"y_down": True, **(meta or {})})
+    inst = Instance(
+        rm,
+        ws,
+        np.array(starts, dtype=np.int32),
+        np.array(goals, dtype=np.int32),
+        np.full(len(agents), radius),
+        conflict_model,
+        {"y_down": True, **(meta or {})},
+    )
     return inst.check()
 
 
@@ -143,9 +155,12 @@ def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: str | None = 
         if not isinstance(verts, dict):
             raise InputError("roadmap.vertices", "expected a mapping name: [x, y]")
         for name, xy in verts.items():
-            if (not isinstance(xy, (list, tuple)) or len(xy) != 2
-                    or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in xy)
-                    or not np.all(np.isfinite(xy))):
+            if (
+                not isinstance(xy, (list, tuple))
+                or len(xy) != 2
+                or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in xy)
+                or not np.all(np.isfinite(xy))
+            ):
                 raise InputError(f"roadmap.vertices.{name}", "expected two finite numbers [x, y]")
             index[str(name)] = len(names)
             names.append(str(name))
@@ -190,11 +205,21 @@ def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: str | None = 
         model = conflict_model or "graph"
     lo, hi = pos.min(0) - 2 * radius, pos.max(0) + 2 * radius
     ws = Workspace((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
-    meta = {"source": "libMultiRobotPlanning", "vertex_names": names, "agent_names": agent_names,
-            "undirected": undirected}
-    inst = Instance(Roadmap.from_edges(pos, np.array(edges, dtype=np.int64).reshape(-1, 2), n), ws,
-                    np.array(starts, dtype=np.int32), np.array(goals, dtype=np.int32),
-                    np.full(len(starts), radius), model, meta)
+    meta = {
+        "source": "libMultiRobotPlanning",
+        "vertex_names": names,
+        "agent_names": agent_names,
+        "undirected": undirected,
+    }
+    inst = Instance(
+        Roadmap.from_edges(pos, np.array(edges, dtype=np.int64).reshape(-1, 2), n),
+        ws,
+        np.array(starts, dtype=np.int32),
+        np.array(goals, dtype=np.int32),
+        np.full(len(starts), radius),
+        model,
+        meta,
+    )
     return inst.check()
 
 
@@ -210,5 +235,12 @@ def load_any(path: str, scen: str | None = None, num_agents: int | None = None) 
     return Instance.from_json(read_json(path))
 
 
-__all__ = ["load_any", "load_movingai", "load_lmrp_yaml", "load_instance", "read_movingai_map",
-           "read_movingai_scen", "grid_instance"]
+__all__ = [
+    "load_any",
+    "load_movingai",
+    "load_lmrp_yaml",
+    "load_instance",
+    "read_movingai_map",
+    "read_movingai_scen",
+    "grid_instance",
+]

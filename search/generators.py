@@ -51,15 +51,19 @@ def random_grid(width: int, height: int, obstacle_fraction: float, num_agents: i
 
 def _connected(free: np.ndarray) -> bool:
     from scipy.ndimage import label
+
     _, n = label(free)
     return n == 1
 
 
-def write_random_grid(directory: str, width: int, height: int, obstacle_fraction: float, num_agents: int,
-                      seed: int) -> tuple[str, str]:
+def write_random_grid(
+    directory: str, width: int, height: int, obstacle_fraction: float, num_agents: int, seed: int
+) -> tuple[str, str]:
     """Write ``random-W-H-SEED.map`` and ``.scen`` into ``directory``; returns both paths."""
     import os
+
     from search.instance import write_text_atomic
+
     m, s = random_grid(width, height, obstacle_fraction, num_agents, seed)
     base = os.path.join(directory, f"random-{width}-{height}-{seed}")
     write_text_atomic(base + ".map", m)
@@ -67,13 +71,21 @@ def write_random_grid(directory: str, width: int, height: int, obstacle_fraction
     return base + ".map", base + ".scen"
 
 
-def dense_roadmap(seed: int, num_agents: int = 3, num_vertices: int = 9, min_separation: float = 0.12,
-                  k: int = 3, radius: float = 0.09, model: str = "swept") -> Instance:
+def dense_roadmap(
+    seed: int,
+    num_agents: int = 3,
+    num_vertices: int = 9,
+    min_separation: float = 0.12,
+    k: int = 3,
+    radius: float = 0.09,
+    model: str = "swept",
+) -> Instance:
     """Random roadmap in the unit square: vertices at least ``min_separation`` apart (rejection
     sampling), each joined both ways to its ``k`` nearest neighbours, redrawn until connected;
     agents of ``radius`` (> min_separation / 2, so neighbouring disks overlap) with starts and
     goals drawn as for the paper's instances."""
     from scipy.spatial import cKDTree
+
     rng = np.random.default_rng(seed)
     for _ in range(1000):
         pts: list[np.ndarray] = []
@@ -92,8 +104,15 @@ def dense_roadmap(seed: int, num_agents: int = 3, num_vertices: int = 9, min_sep
             s, g = random_agents(rm, radius, num_agents, rng)
         except InputError:
             continue
-        inst = Instance(rm, Workspace((-0.5, -0.5, 1.5, 1.5)), s, g, np.full(num_agents, radius), model,
-                        {"generator": "dense_roadmap", "seed": seed})
+        inst = Instance(
+            rm,
+            Workspace((-0.5, -0.5, 1.5, 1.5)),
+            s,
+            g,
+            np.full(num_agents, radius),
+            model,
+            {"generator": "dense_roadmap", "seed": seed},
+        )
         return inst.check()
     raise InputError("dense_roadmap", "no instance found in 1000 draws")
 

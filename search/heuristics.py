@@ -8,7 +8,8 @@ per node; FOCAL expands the smallest key first (ties: lower cost, then earlier g
 from __future__ import annotations
 
 import dataclasses
-from typing import Protocol, Sequence
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 
@@ -48,8 +49,7 @@ class FocalHeuristic(Protocol):
         """Called once per search, on the clock, before the root is scored (a model tokenises
         the roadmap here)."""
 
-    def score(self, candidates: Sequence[Candidate]) -> list[tuple]:
-        ...
+    def score(self, candidates: Sequence[Candidate]) -> list[tuple]: ...
 
 
 class _HandMade:
@@ -95,6 +95,7 @@ HEURISTICS = {h.name: h for h in (ConflictCount, DepthConflicts, DepthRandom)}
 
 def make_heuristic(name: str) -> FocalHeuristic:
     from search.errors import InputError
+
     if name not in HEURISTICS:
         raise InputError("heuristic", f"unknown {name!r}; choose from {sorted(HEURISTICS)}")
     return HEURISTICS[name]()

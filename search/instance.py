@@ -43,17 +43,17 @@ class Instance:
     def radius(self) -> float:
         return float(self.radii.max())
 
-    def with_conflict_model(self, model: str) -> "Instance":
+    def with_conflict_model(self, model: str) -> Instance:
         if model not in CONFLICT_MODELS:
             raise InputError("conflict_model", f"unknown {model!r}; choose from {list(CONFLICT_MODELS)}")
         return dataclasses.replace(self, conflict_model=model)
 
-    def with_agents(self, m: int) -> "Instance":
+    def with_agents(self, m: int) -> Instance:
         """The first ``m`` agents."""
         return dataclasses.replace(self, starts=self.starts[:m], goals=self.goals[:m], radii=self.radii[:m])
 
     # ---- checks -------------------------------------------------------------------------
-    def check(self) -> "Instance":
+    def check(self) -> Instance:
         """Raise InputError naming the field when the instance cannot be planned on."""
         m, n = self.num_agents, self.roadmap.num_vertices
         if m == 0:
@@ -84,8 +84,9 @@ class Instance:
 
     def unreachable_agents(self) -> list[int]:
         """Agents whose goal cannot be reached from their start (planners report infeasible)."""
-        return [i for i in range(self.num_agents)
-                if not self.roadmap.reachable(int(self.starts[i]), int(self.goals[i]))]
+        return [
+            i for i in range(self.num_agents) if not self.roadmap.reachable(int(self.starts[i]), int(self.goals[i]))
+        ]
 
     # ---- JSON ---------------------------------------------------------------------------
     def to_json(self) -> dict:
@@ -104,7 +105,7 @@ class Instance:
         }
 
     @staticmethod
-    def from_json(d: dict, check: bool = True) -> "Instance":
+    def from_json(d: dict, check: bool = True) -> Instance:
         if not isinstance(d, dict):
             raise InputError("", "an instance must be a JSON object")
         fmt = d.get("format")
@@ -129,8 +130,15 @@ class Instance:
         model = get(d, "conflict_model", str, default="swept")
         ws = Workspace.from_json(get(d, "workspace", dict))
         meta = get(d, "meta", dict, default={})
-        inst = Instance(Roadmap.from_edges(pos, np.array(e, dtype=np.int64).reshape(-1, 2), n), ws,
-                        starts, goals, radii, model, meta)
+        inst = Instance(
+            Roadmap.from_edges(pos, np.array(e, dtype=np.int64).reshape(-1, 2), n),
+            ws,
+            starts,
+            goals,
+            radii,
+            model,
+            meta,
+        )
         return inst.check() if check else inst
 
     def save(self, path: str) -> None:
@@ -195,8 +203,9 @@ def load_instance(path: str) -> Instance:
     return Instance.from_json(read_json(path))
 
 
-def random_agents(roadmap: Roadmap, radius: float, m: int, rng: np.random.Generator,
-                  max_tries: int = 10_000) -> tuple[np.ndarray, np.ndarray]:
+def random_agents(
+    roadmap: Roadmap, radius: float, m: int, rng: np.random.Generator, max_tries: int = 10_000
+) -> tuple[np.ndarray, np.ndarray]:
     """Draw ``m`` (start, goal) pairs: distinct vertices, goal reachable from start, and from the
     second agent on both more than ``2 * radius`` from every earlier start and goal."""
     pos = roadmap.positions
@@ -225,18 +234,35 @@ def random_agents(roadmap: Roadmap, radius: float, m: int, rng: np.random.Genera
     return np.array(starts, dtype=np.int32), np.array(goals, dtype=np.int32)
 
 
-def random_instance(env: str, num_agents: int, seed: int, num_vertices: int = 1000,
-                    conflict_model: str = "swept", sampler: str = "halton") -> Instance:
+def random_instance(
+    env: str,
+    num_agents: int,
+    seed: int,
+    num_vertices: int = 1000,
+    conflict_model: str = "swept",
+    sampler: str = "halton",
+) -> Instance:
     """The seeded instance (workspace, roadmap, agents) of environment ``env``."""
     if env not in ROADMAP_DEFAULTS:
         raise InputError("env", f"unknown environment {env!r}; choose from {sorted(ROADMAP_DEFAULTS)}")
     ss = np.random.SeedSequence(seed)
     env_seed, road_seed, agent_seed = (int(s.generate_state(1)[0]) for s in ss.spawn(3))
     e = make_environment(env, env_seed)
-    rm = build_roadmap(e.workspace, e.radius, num_vertices, rng=np.random.default_rng(road_seed),
-                       sampler=sampler, **ROADMAP_DEFAULTS[env])
+    rm = build_roadmap(
+        e.workspace,
+        e.radius,
+        num_vertices,
+        rng=np.random.default_rng(road_seed),
+        sampler=sampler,
+        **ROADMAP_DEFAULTS[env],
+    )
     starts, goals = random_agents(rm, e.radius, num_agents, np.random.default_rng(agent_seed))
-    meta = {"env": env, "seed": int(seed), "num_vertices": num_vertices, "sampler": sampler,
-            **{k: v for k, v in e.meta.items() if k not in ("env", "seed")}}
+    meta = {
+        "env": env,
+        "seed": int(seed),
+        "num_vertices": num_vertices,
+        "sampler": sampler,
+        **{k: v for k, v in e.meta.items() if k not in ("env", "seed")},
+    }
     inst = Instance(rm, e.workspace, starts, goals, np.full(num_agents, e.radius), conflict_model, meta)
     return inst.with_conflict_model(conflict_model)

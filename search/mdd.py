@@ -17,8 +17,12 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
     and arrive at ``goal`` (for good) at time ``cost``. Empty lists mean no such path."""
     marks = table.landmarks
     vertex, motion = table.vertex, table.motion
-    if not table.feasible or (start, 0) in vertex or (0 in marks and marks[0] != start) \
-            or not table.may_finish_at(cost):
+    if (
+        not table.feasible
+        or (start, 0) in vertex
+        or (0 in marks and marks[0] != start)
+        or not table.may_finish_at(cost)
+    ):
         return []
     ldist = {t: dist_to(v) for t, v in marks.items()} if marks else {}
     mtimes = sorted(marks)
@@ -38,8 +42,13 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
         nxt = set()
         for u in fwd[-1]:
             for v in adj[u] + [u]:
-                if v not in nxt and h[v] < UNREACHABLE and (v, t) not in vertex and (u, v, t) not in motion \
-                        and ok(v, t):
+                if (
+                    v not in nxt
+                    and h[v] < UNREACHABLE
+                    and (v, t) not in vertex
+                    and (u, v, t) not in motion
+                    and ok(v, t)
+                ):
                     nxt.add(v)
         if not nxt:
             return []
@@ -50,8 +59,7 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
     levels[cost] = {goal}
     for t in range(cost, 0, -1):
         below = levels[t]
-        levels[t - 1] = {u for u in fwd[t - 1]
-                         if any((v in below) and (u, v, t) not in motion for v in adj[u] + [u])}
+        levels[t - 1] = {u for u in fwd[t - 1] if any((v in below) and (u, v, t) not in motion for v in adj[u] + [u])}
     return levels
 
 

@@ -32,8 +32,15 @@ def _waypoints(instance, agent: int, pred: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def orca(instance, time_limit: float = 60.0, substeps: int = 10, horizon: int | None = None,
-         goal_tolerance: float | None = None, safety: float = 1.1, **_) -> PlanResult:
+def orca(
+    instance,
+    time_limit: float = 60.0,
+    substeps: int = 10,
+    horizon: int | None = None,
+    goal_tolerance: float | None = None,
+    safety: float = 1.1,
+    **_,
+) -> PlanResult:
     """``safety``: the simulator's agents are this much larger than the real ones, which keeps
     ORCA's small overlaps in crowds from becoming collisions of the real disks."""
     import pyrvo

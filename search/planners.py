@@ -12,13 +12,22 @@ PLANNERS = ("cbs", "focal", "ecbs", "eecbs", "pp", "orca")
 DEFAULT_W = {"focal": math.inf, "ecbs": 1.1, "eecbs": 1.1}
 
 
-def plan(instance, planner: str = "cbs", w: float | None = None, heuristic: str | FocalHeuristic = "depth-conflicts",
-         time_limit: float = 60.0, node_limit: int | None = None, seed: int = 0,
-         record_tree: bool = False, **options) -> PlanResult:
+def plan(
+    instance,
+    planner: str = "cbs",
+    w: float | None = None,
+    heuristic: str | FocalHeuristic = "depth-conflicts",
+    time_limit: float = 60.0,
+    node_limit: int | None = None,
+    seed: int = 0,
+    record_tree: bool = False,
+    **options,
+) -> PlanResult:
     """Solve ``instance`` with ``planner``. ``options``: the CBS improvements to switch
     (``cat``, ``prioritize``, ``bypass``, ``disjoint``; see ``search.cbs.ConflictBasedSearch``),
     for cbs and focal."""
     from search.cbs import IMPROVEMENTS
+
     unknown = set(options) - set(IMPROVEMENTS)
     if unknown:
         raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(IMPROVEMENTS)}")
@@ -33,19 +42,25 @@ def plan(instance, planner: str = "cbs", w: float | None = None, heuristic: str 
     kw = dict(time_limit=time_limit, node_limit=node_limit, seed=seed, record_tree=record_tree)
     if planner == "cbs":
         from search.cbs import cbs
+
         return cbs(instance, **kw, **options)
     if planner == "focal":
         from search.cbs import focal_cbs
+
         psi = make_heuristic(heuristic) if isinstance(heuristic, str) else heuristic
         return focal_cbs(instance, w=DEFAULT_W["focal"] if w is None else w, psi=psi, **kw, **options)
     if planner == "ecbs":
         from search.ecbs import ecbs
+
         return ecbs(instance, w=DEFAULT_W["ecbs"] if w is None else w, **kw)
     if planner == "eecbs":
         from search.ecbs import eecbs
+
         return eecbs(instance, w=DEFAULT_W["eecbs"] if w is None else w, **kw)
     if planner == "pp":
         from search.pp import prioritized_planning
+
         return prioritized_planning(instance, time_limit=time_limit)
     from search.orca import orca
+
     return orca(instance, time_limit=time_limit)

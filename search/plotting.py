@@ -10,7 +10,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.colors import to_rgb  # noqa: E402
-from matplotlib.patches import Circle, Polygon as MplPolygon, Rectangle  # noqa: E402
+from matplotlib.patches import Circle, Rectangle  # noqa: E402
+from matplotlib.patches import Polygon as MplPolygon
 
 
 def _base(instance, ax, show_roadmap: bool = True):
@@ -91,8 +92,10 @@ def animate_solution(instance, paths, path: str, substeps: int = 4, fps: int = 1
     pos = instance.roadmap.positions
     horizon = max(len(p) for p in paths) - 1
     cols = agent_colors(len(paths))
-    circles = [ax.add_patch(Circle((0, 0), float(instance.radii[i]), fc=cols[i], ec="k", lw=0.5, zorder=3))
-               for i in range(len(paths))]
+    circles = [
+        ax.add_patch(Circle((0, 0), float(instance.radii[i]), fc=cols[i], ec="k", lw=0.5, zorder=3))
+        for i in range(len(paths))
+    ]
     for i, p in enumerate(paths):
         g = pos[p[-1]]
         r = float(instance.radii[i])

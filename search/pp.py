@@ -85,8 +85,9 @@ def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) ->
             for a in order:
                 res = ReservationTable(rm.positions, radii, instance.conflict_model, paths, a, max_edge, lists)
                 h = rm.hop_distances_to(int(instance.goals[a])).tolist()
-                p = reserved_astar(rm.adjacency, h, int(instance.starts[a]), int(instance.goals[a]), res, ll,
-                                   t0 + time_limit)
+                p = reserved_astar(
+                    rm.adjacency, h, int(instance.starts[a]), int(instance.goals[a]), res, ll, t0 + time_limit
+                )
                 if p is None:
                     status = FAILED
                     break

@@ -49,10 +49,15 @@ class PlanResult:
 
     def to_json(self, instance=None) -> dict:
         w = self.w
-        out = {"status": self.status, "planner": self.planner,
-               "w": None if w is None else ("inf" if w == float("inf") else w),
-               "flowtime": self.flowtime, "makespan": self.makespan,
-               "paths": self.paths, "stats": self.stats.to_json()}
+        out = {
+            "status": self.status,
+            "planner": self.planner,
+            "w": None if w is None else ("inf" if w == float("inf") else w),
+            "flowtime": self.flowtime,
+            "makespan": self.makespan,
+            "paths": self.paths,
+            "stats": self.stats.to_json(),
+        }
         if self.lower_bound is not None:
             out["lower_bound"] = self.lower_bound
         if instance is not None:

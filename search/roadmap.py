@@ -30,7 +30,7 @@ class Roadmap:
     indices: np.ndarray
 
     @staticmethod
-    def from_edges(positions, edges, n: int | None = None) -> "Roadmap":
+    def from_edges(positions, edges, n: int | None = None) -> Roadmap:
         """``edges``: `[E, 2]` directed (u, v); duplicates and self-loops are dropped."""
         positions = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         n = len(positions) if n is None else n
@@ -52,7 +52,7 @@ class Roadmap:
         return len(self.indices)
 
     def neighbors(self, v: int) -> np.ndarray:
-        return self.indices[self.indptr[v]:self.indptr[v + 1]]
+        return self.indices[self.indptr[v] : self.indptr[v + 1]]
 
     @functools.cached_property
     def edges(self) -> np.ndarray:
@@ -76,7 +76,7 @@ class Roadmap:
         """Neighbour lists as Python ints: the low-level searches' hot loop reads these."""
         ind = self.indices.tolist()
         ptr = self.indptr.tolist()
-        return [ind[ptr[v]:ptr[v + 1]] for v in range(self.num_vertices)]
+        return [ind[ptr[v] : ptr[v + 1]] for v in range(self.num_vertices)]
 
     @functools.cached_property
     def edge_set(self) -> frozenset:
@@ -116,6 +116,7 @@ def halton_points(n: int, bounds, rng: np.random.Generator) -> np.ndarray:
     """`[n, 2]` scrambled Halton points in ``bounds``."""
     xmin, ymin, xmax, ymax = bounds
     from scipy.stats import qmc  # imported here: scipy.stats costs about 0.4 s to import
+
     h = qmc.Halton(d=2, scramble=True, seed=rng)
     return qmc.scale(h.random(n), [xmin, ymin], [xmax, ymax])
 
@@ -128,11 +129,13 @@ def uniform_points(n: int, bounds, rng: np.random.Generator) -> np.ndarray:
 SAMPLERS = {"halton": halton_points, "uniform": uniform_points}
 
 
-def sample_free(ws: Workspace, radius: float, n: int, rng: np.random.Generator,
-                sampler: str = "halton", max_rounds: int = 50) -> np.ndarray:
+def sample_free(
+    ws: Workspace, radius: float, n: int, rng: np.random.Generator, sampler: str = "halton", max_rounds: int = 50
+) -> np.ndarray:
     """`[n, 2]` points whose disks are free, drawn from one low-discrepancy stream with rejection."""
     if sampler == "halton":
         from scipy.stats import qmc
+
         stream = qmc.Halton(d=2, scramble=True, seed=rng)
         draw = lambda k: qmc.scale(stream.random(k), ws.bounds[:2], ws.bounds[2:])
     elif sampler == "uniform":
@@ -151,9 +154,16 @@ def sample_free(ws: Workspace, radius: float, n: int, rng: np.random.Generator,
     raise InputError("workspace", f"free space too small: found {len(out)} of {n} free vertices")
 
 
-def build_roadmap(ws: Workspace, radius: float, n: int = 1000, *, k: int | None = None,
-                  connect_radius: float | None = None, rng: np.random.Generator,
-                  sampler: str = "halton") -> Roadmap:
+def build_roadmap(
+    ws: Workspace,
+    radius: float,
+    n: int = 1000,
+    *,
+    k: int | None = None,
+    connect_radius: float | None = None,
+    rng: np.random.Generator,
+    sampler: str = "halton",
+) -> Roadmap:
     """Sample ``n`` free vertices and connect them by a symmetric k-NN graph (``k``) or a radius
     graph (``connect_radius``); keep only edges whose swept disk is free."""
     if (k is None) == (connect_radius is None):

@@ -56,8 +56,15 @@ def safe_intervals(table: ConstraintTable) -> dict[int, list[tuple[int, int]]]:
     return out
 
 
-def sipp(adj, h, start: int, goal: int, table: ConstraintTable, stats: SearchStats | None = None,
-         max_expansions: int | None = None) -> list[int] | None:
+def sipp(
+    adj,
+    h,
+    start: int,
+    goal: int,
+    table: ConstraintTable,
+    stats: SearchStats | None = None,
+    max_expansions: int | None = None,
+) -> list[int] | None:
     """Cost-optimal path obeying ``table`` (identical cost to ``space_time_astar``), or None."""
     if stats is not None:
         stats.calls += 1

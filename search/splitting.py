@@ -75,8 +75,19 @@ class DisjointSplitter:
                 m = len(self.mu)
                 a0 = np.broadcast_to(self.pos[u], (m, 2))
                 a1 = np.broadcast_to(self.pos[v], (m, 2))
-                hit, _ = motion_conflicts(np, self.model, a0, a1, self.pos[self.mu], self.pos[self.mv],
-                                          u, v, self.mu, self.mv, np.full(m, rsum))
+                hit, _ = motion_conflicts(
+                    np,
+                    self.model,
+                    a0,
+                    a1,
+                    self.pos[self.mu],
+                    self.pos[self.mv],
+                    u,
+                    v,
+                    self.mu,
+                    self.mv,
+                    np.full(m, rsum),
+                )
                 idx = np.nonzero(hit)[0]
                 out = list(zip(self.mu[idx].tolist(), self.mv[idx].tolist()))
             self._conflicting_moves[key] = out

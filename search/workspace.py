@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 import shapely
@@ -28,11 +28,10 @@ class Obstacle:
     holes: tuple[tuple[tuple[float, float], ...], ...] = ()
 
     def to_json(self) -> dict:
-        return {"exterior": [list(p) for p in self.exterior],
-                "holes": [[list(p) for p in h] for h in self.holes]}
+        return {"exterior": [list(p) for p in self.exterior], "holes": [[list(p) for p in h] for h in self.holes]}
 
     @staticmethod
-    def from_polygon(poly: shapely.Polygon) -> "Obstacle":
+    def from_polygon(poly: shapely.Polygon) -> Obstacle:
         ext = tuple((float(x), float(y)) for x, y in poly.exterior.coords)
         holes = tuple(tuple((float(x), float(y)) for x, y in ring.coords) for ring in poly.interiors)
         return Obstacle(ext, holes)
@@ -96,7 +95,7 @@ class Workspace:
         return {"bounds": list(self.bounds), "obstacles": [o.to_json() for o in self.obstacles]}
 
     @staticmethod
-    def from_json(d: dict) -> "Workspace":
+    def from_json(d: dict) -> Workspace:
         from search.jsonutil import get, ring
 
         bounds = get(d, "bounds", list, "workspace")
@@ -117,7 +116,7 @@ class Workspace:
         return Workspace(bounds, tuple(obs))
 
     @staticmethod
-    def from_geometry(bounds: Sequence[float], geom: shapely.Geometry) -> "Workspace":
+    def from_geometry(bounds: Sequence[float], geom: shapely.Geometry) -> Workspace:
         """Workspace whose obstacles are the polygons of ``geom`` (a polygon or multipolygon)."""
         polys = [g for g in shapely.get_parts(geom) if isinstance(g, shapely.Polygon) and not g.is_empty]
         return Workspace(tuple(float(v) for v in bounds), tuple(Obstacle.from_polygon(p) for p in polys))

@@ -27,12 +27,19 @@ def line_instance(xs, starts, goals, radius=0.1, model="swept", edges=None):
         edges = [(k, k + 1) for k in range(n - 1)]
     e = [(u, v) for u, v in edges] + [(v, u) for u, v in edges]
     lo, hi = pos.min(0) - 1, pos.max(0) + 1
-    return Instance(Roadmap.from_edges(pos, e, n), Workspace((lo[0], lo[1], hi[0], hi[1])),
-                    np.array(starts), np.array(goals), np.full(len(starts), radius), model)
+    return Instance(
+        Roadmap.from_edges(pos, e, n),
+        Workspace((lo[0], lo[1], hi[0], hi[1])),
+        np.array(starts),
+        np.array(goals),
+        np.full(len(starts), radius),
+        model,
+    )
 
 
 def grid_instance_open(w, h, starts, goals, radius=0.35, model="graph"):
     from search.formats import grid_instance
+
     blocked = np.zeros((h, w), dtype=bool)
     agents = [(s % w, s // w, g % w, g // w) for s, g in zip(starts, goals)]
     return grid_instance(blocked, agents, radius=radius, conflict_model=model)
@@ -41,5 +48,6 @@ def grid_instance_open(w, h, starts, goals, radius=0.35, model="graph"):
 def sleep_and_return(seconds: float) -> float:
     """A task for ``experiments.runner.map_tasks`` tests (module level: it pickles)."""
     import time
+
     time.sleep(seconds)
     return seconds

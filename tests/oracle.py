@@ -28,8 +28,9 @@ def pair_move_table(instance, i, j):
             if instance.conflict_model == "graph":
                 bad = a[1] == b[1] or (a[0] == b[1] and b[0] == a[1] and a[0] != a[1])
             else:
-                sub = dataclasses.replace(instance, starts=np.array([a[0], b[0]]), goals=np.array([a[1], b[1]]),
-                                          radii=instance.radii[[i, j]])
+                sub = dataclasses.replace(
+                    instance, starts=np.array([a[0], b[0]]), goals=np.array([a[1], b[1]]), radii=instance.radii[[i, j]]
+                )
                 rep = validate(sub, [[a[0], a[1]], [b[0], b[1]]])
                 bad = any(t == 1 for t, _, _ in rep.inter_agent)
             out[(a, b)] = bad
@@ -63,8 +64,9 @@ def optimal_flowtime(instance, max_states: int = 2_000_000) -> int | None:
                 choices = [[cfg[k]] if done[k] else adj[cfg[k]] + [cfg[k]] for k in range(m)]
                 cost = d + sum(1 for k in range(m) if not done[k])
                 for nxt in itertools.product(*choices):
-                    if any(tables[(i, j)][((cfg[i], nxt[i]), (cfg[j], nxt[j]))]
-                           for i in range(m) for j in range(i + 1, m)):
+                    if any(
+                        tables[(i, j)][((cfg[i], nxt[i]), (cfg[j], nxt[j]))] for i in range(m) for j in range(i + 1, m)
+                    ):
                         continue
                     key = (tuple(nxt), done)
                     if dist.get(key, 1 << 60) > cost:

@@ -14,14 +14,37 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def solve(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "experiments.solve", *args], cwd=cwd, capture_output=True,
-                          text=True, env={**os.environ, "PYTHONPATH": ROOT})
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.solve", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": ROOT},
+    )
 
 
 def test_solve_writes_a_validated_result(tmp_path):
     out, png = tmp_path / "r.json", tmp_path / "r.png"
-    r = solve("--env", "maze", "--agents", "4", "--seed", "3", "--vertices", "300", "--planner", "focal",
-              "--w", "1.5", "--out", str(out), "--png", str(png), "--gif", str(tmp_path / "r.gif"))
+    r = solve(
+        "--env",
+        "maze",
+        "--agents",
+        "4",
+        "--seed",
+        "3",
+        "--vertices",
+        "300",
+        "--planner",
+        "focal",
+        "--w",
+        "1.5",
+        "--out",
+        str(out),
+        "--png",
+        str(png),
+        "--gif",
+        str(tmp_path / "r.gif"),
+    )
     assert r.returncode == 0, r.stderr
     assert len(r.stdout.strip().splitlines()) == 1 and "solved" in r.stdout
     res = json.loads(out.read_text())
@@ -39,8 +62,9 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     inst.save(str(tmp_path / "i.json"))
     r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs")
     assert r.returncode == 0, r.stderr
-    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1",
-              "--conflicts", "kinematic")
+    r = solve(
+        "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
+    )
     assert r.returncode in (0, 3)
     # unreachable goal: exit 3, infeasible
     d = inst.to_json()
@@ -50,14 +74,17 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     assert r.returncode == 3 and "infeasible" in r.stdout
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["--env", "maze", "--agents", "2", "--w", "0.5", "--planner", "focal"], "--w"),
-    (["--env", "maze", "--agents", "2", "--w", "abc", "--planner", "focal"], "--w"),
-    (["--instance", "missing.json"], "no such file"),
-    (["--env", "maze"], "--agents"),
-    (["--env", "maze", "--agents", "2", "--planner", "magic"], "planner"),
-    (["--env", "maze", "--agents", "2", "--time-limit", "-1"], "time-limit"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--env", "maze", "--agents", "2", "--w", "0.5", "--planner", "focal"], "--w"),
+        (["--env", "maze", "--agents", "2", "--w", "abc", "--planner", "focal"], "--w"),
+        (["--instance", "missing.json"], "no such file"),
+        (["--env", "maze"], "--agents"),
+        (["--env", "maze", "--agents", "2", "--planner", "magic"], "planner"),
+        (["--env", "maze", "--agents", "2", "--time-limit", "-1"], "time-limit"),
+    ],
+)
 def test_solve_bad_input_exits_2(args, needle, tmp_path):
     r = solve(*args, cwd=tmp_path)
     assert r.returncode == 2
@@ -67,10 +94,19 @@ def test_solve_bad_input_exits_2(args, needle, tmp_path):
 
 def test_solve_movingai_and_yaml(tmp_path):
     from test_io import MAP, SCEN, YAML
+
     (tmp_path / "t.map").write_text(MAP)
     (tmp_path / "t.scen").write_text(SCEN)
-    r = solve("--instance", str(tmp_path / "t.map"), "--scen", str(tmp_path / "t.scen"), "--agents", "3",
-              "--out", str(tmp_path / "r.json"))
+    r = solve(
+        "--instance",
+        str(tmp_path / "t.map"),
+        "--scen",
+        str(tmp_path / "t.scen"),
+        "--agents",
+        "3",
+        "--out",
+        str(tmp_path / "r.json"),
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads((tmp_path / "r.json").read_text())["flowtime"] >= 7 + 7 + 5
     (tmp_path / "r.yaml").write_text(YAML)

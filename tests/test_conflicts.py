@@ -4,13 +4,12 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import grid_instance_open, line_instance, random_walks
 
 from search import conflicts as C
 from search.conflicts import ConflictDetector
 from search.instance import random_instance
 from search.validate import validate
-
-from helpers import grid_instance_open, line_instance, random_walks
 
 
 def brute_conflicts(instance, paths):
@@ -60,7 +59,9 @@ def test_swept_but_not_kinematic():
     for backend in ("jax", "numpy"):
         sw = ConflictDetector.for_instance(inst, backend).first_conflict(paths)
         assert sw is not None and sw.kind == "motion" and sw.t == 1
-        assert ConflictDetector.for_instance(inst.with_conflict_model("kinematic"), backend).first_conflict(paths) is None
+        assert (
+            ConflictDetector.for_instance(inst.with_conflict_model("kinematic"), backend).first_conflict(paths) is None
+        )
     assert not validate(inst, paths).ok
     assert validate(inst.with_conflict_model("kinematic"), paths).ok
 
@@ -77,7 +78,7 @@ def test_endpoint_versus_motion_kind():
 @pytest.mark.parametrize("radius", [0.2, 0.3, 0.35])
 def test_kinematic_equals_graph_on_grids(radius):
     rng = np.random.default_rng(int(radius * 100))
-    for trial in range(20):
+    for _trial in range(20):
         cells = rng.choice(25, size=8, replace=False)
         inst = grid_instance_open(5, 5, cells[:4].tolist(), cells[4:].tolist(), radius=radius)
         paths = random_walks(inst, rng, 8, p_move=0.7)
@@ -159,11 +160,13 @@ def test_padding_agents_and_steps_do_not_change_results():
 def test_reservation_table_counts_match_exhaustive_check(env, model):
     """Broad phase + pruned narrow phase against the plain vectorised test over every agent."""
     from search.conflicts import ReservationTable, motion_conflicts, vertex_reach
+
     rng = np.random.default_rng(2)
     inst = random_instance(env, 8, 3, num_vertices=300).with_conflict_model(model)
     rm = inst.roadmap
     paths = random_walks(inst, rng, 15)
     from search.cat import CATFactory
+
     tables = [ReservationTable(rm.positions, inst.radii, model, paths, 0, vertex_reach(rm)), CATFactory(inst)(paths, 0)]
     others = [k for k in range(1, 8)]
     horizon = max(len(paths[k]) for k in others) - 1
@@ -181,8 +184,9 @@ def test_reservation_table_counts_match_exhaustive_check(env, model):
             want = 0
             for k in others:
                 a, b = int(at(paths[k], t - 1)), int(at(paths[k], t))
-                conf, _ = motion_conflicts(np, model, pos[u], pos[v], pos[a], pos[b], u, v, a, b,
-                                           inst.radii[0] + inst.radii[k])
+                conf, _ = motion_conflicts(
+                    np, model, pos[u], pos[v], pos[a], pos[b], u, v, a, b, inst.radii[0] + inst.radii[k]
+                )
                 want += int(conf)
             assert got[0][c] == want and got[1][c] == want
             hits += want

@@ -14,8 +14,22 @@ from experiments import generate_data
 from jgt.dataset import batches, label_tree, read_manifest, read_shard, read_split, split_indices, stats
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-ARGS = ["--env", "maze", "--agents", "2", "5", "--seed", "3", "--time-limit", "60", "--node-limit", "300",
-        "--vertices", "200", "--quiet"]
+ARGS = [
+    "--env",
+    "maze",
+    "--agents",
+    "2",
+    "5",
+    "--seed",
+    "3",
+    "--time-limit",
+    "60",
+    "--node-limit",
+    "300",
+    "--vertices",
+    "200",
+    "--quiet",
+]
 
 
 def test_labels_on_a_hand_built_tree():
@@ -102,11 +116,31 @@ def test_same_seed_same_dataset_and_resume_equals_uninterrupted(tmp_path):
 
 def test_killed_run_resumes_to_the_same_dataset(tmp_path):
     ref, run = tmp_path / "ref", tmp_path / "run"
-    args = ["--env", "maze", "--agents", "4", "7", "--seed", "1", "--time-limit", "60", "--node-limit", "400",
-            "--vertices", "400", "--instances", "8", "--quiet"]
+    args = [
+        "--env",
+        "maze",
+        "--agents",
+        "4",
+        "7",
+        "--seed",
+        "1",
+        "--time-limit",
+        "60",
+        "--node-limit",
+        "400",
+        "--vertices",
+        "400",
+        "--instances",
+        "8",
+        "--quiet",
+    ]
     assert generate_data.main(args + ["--out", str(ref)]) == 0
-    p = subprocess.Popen([sys.executable, "-m", "experiments.generate_data", *args, "--out", str(run)], cwd=ROOT,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "experiments.generate_data", *args, "--out", str(run)],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 60
     while time.time() < deadline and len(list(run.glob("inst-*"))) < 2 and p.poll() is None:
         time.sleep(0.02)
@@ -122,8 +156,9 @@ def test_dask_local_cluster_equals_local_run(tmp_path):
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert generate_data.main(ARGS + ["--instances", "4", "--out", str(local), "--workers", "1"]) == 0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-        assert generate_data.main(ARGS + ["--instances", "4", "--out", str(dask), "--scheduler",
-                                          c.scheduler_address]) == 0
+        assert (
+            generate_data.main(ARGS + ["--instances", "4", "--out", str(dask), "--scheduler", c.scheduler_address]) == 0
+        )
     assert_same_dataset(local, dask)
 
 
@@ -134,9 +169,15 @@ def test_process_pool_equals_local_run(tmp_path):
     assert_same_dataset(a, b)
 
 
-@pytest.mark.parametrize("extra", [
-    ["--instances", "0"], ["--agents", "5", "2"], ["--time-limit", "-1"], ["--workers", "0"],
-])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--instances", "0"],
+        ["--agents", "5", "2"],
+        ["--time-limit", "-1"],
+        ["--workers", "0"],
+    ],
+)
 def test_bad_arguments_exit_2(tmp_path, extra, capsys):
     args = ARGS + ["--instances", "2", "--out", str(tmp_path / "x")] + extra
     with pytest.raises(SystemExit) as e:
@@ -177,13 +218,14 @@ def test_loader_batches_by_instance(tmp_path):
             for j in np.nonzero(b["sample_mask"][g])[0]:
                 tt = b["time_mask"][g, j].sum()
                 assert b["time_mask"][g, j, :tt].all()
-                assert (b["paths"][g, j, :, tt:] == b["paths"][g, j, :, tt - 1:tt]).all()
+                assert (b["paths"][g, j, :, tt:] == b["paths"][g, j, :, tt - 1 : tt]).all()
                 real = b["agent_mask"][g]
                 assert tt == 1 or (b["paths"][g, j, real, tt - 2] != b["paths"][g, j, real, tt - 1]).any()
 
 
 def test_unpad_inverts_pad():
     from jgt.dataset import arrival_steps, pad_solution, unpad_solution
+
     sol = [[4, 5, 6], [7], [1, 2, 1, 1, 3]]
     padded = pad_solution(sol, 8)
     assert arrival_steps(padded).tolist() == [2, 0, 4]

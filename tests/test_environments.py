@@ -102,6 +102,7 @@ def test_roadmap_vertices_and_edges_are_free(env):
     else:
         # k-NN with k = 6: every kept neighbour is among the 6 nearest of one of the two ends
         from scipy.spatial import cKDTree
+
         _, nn = cKDTree(rm.positions).query(rm.positions, 7)
         for u, v in e[:500]:
             assert v in nn[u] or u in nn[v]
@@ -141,6 +142,7 @@ def test_instance_rule_separation_and_reachability():
 
 def test_components_and_unreachable():
     from helpers import line_instance
+
     inst = line_instance([0.0, 1.0, 5.0, 6.0], [0], [3], edges=[(0, 1), (2, 3)])
     rm = inst.roadmap
     assert len(set(rm.components.tolist())) == 2

@@ -15,16 +15,46 @@ CFG = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
 def checkpoint(tmp_path_factory):
     from jgt.synthetic import synthetic_shards
     from jgt.train import TrainConfig, train
+
     ck = tmp_path_factory.mktemp("ck") / "model"
-    train(synthetic_shards(4, 0), synthetic_shards(2, 1), str(ck), CFG,
-          TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
+    train(
+        synthetic_shards(4, 0),
+        synthetic_shards(2, 1),
+        str(ck),
+        CFG,
+        TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
+        progress=False,
+    )
     return str(ck)
 
 
 def _args(out, ck, *extra):
-    return ["--env", "maze", "--agents", "2", "3", "--instances", "2", "--vertices", "200", "--time-limit", "10",
-            "--planners", "cbs", "ecbs@1.1", "depth-random@inf", "gt@1.05", "--checkpoint", ck,
-            "--warm-steps", "32", "--out", str(out), "--quiet", *extra]
+    return [
+        "--env",
+        "maze",
+        "--agents",
+        "2",
+        "3",
+        "--instances",
+        "2",
+        "--vertices",
+        "200",
+        "--time-limit",
+        "10",
+        "--planners",
+        "cbs",
+        "ecbs@1.1",
+        "depth-random@inf",
+        "gt@1.05",
+        "--checkpoint",
+        ck,
+        "--warm-steps",
+        "32",
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
 
 
 def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
@@ -55,24 +85,30 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
     kept = (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns
     assert sweep.main(_args(out, checkpoint, "--resume")) == 0
     again = json.loads(victim.read_text())
-    assert (again["status"], again["flowtime"], again["instance_seed"]) == \
-        (before["status"], before["flowtime"], before["instance_seed"])
+    assert (again["status"], again["flowtime"], again["instance_seed"]) == (
+        before["status"],
+        before["flowtime"],
+        before["instance_seed"],
+    )
     assert (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns == kept
     assert figures.main([str(out)]) == 0
     for name in ("overall.png", "runtime.png", "profile.png"):
         assert (out / name).stat().st_size > 1000
 
 
-@pytest.mark.parametrize("change, needle", [
-    (["--planners", "nosuch"], "unknown planner"),
-    (["--planners", "cbs@1.1"], "takes no bound"),
-    (["--planners", "gt:other@inf"], "no --checkpoint named"),
-    (["--planners", "ecbs@0.5"], "bound"),
-])
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        (["--planners", "nosuch"], "unknown planner"),
+        (["--planners", "cbs@1.1"], "takes no bound"),
+        (["--planners", "gt:other@inf"], "no --checkpoint named"),
+        (["--planners", "ecbs@0.5"], "bound"),
+    ],
+)
 def test_sweep_bad_specs_exit_2(tmp_path, checkpoint, change, needle, capsys):
     args = _args(tmp_path / "o", checkpoint)
     i = args.index("--planners")
-    args = args[:i] + change + args[i + 5:]
+    args = args[:i] + change + args[i + 5 :]
     assert sweep.main(args) == 2
     assert needle in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
@@ -99,8 +135,9 @@ def test_sigterm_stops_a_parallel_run_and_its_workers():
     import signal
     import threading
 
-    from experiments.runner import Interrupted, map_tasks
     from helpers import sleep_and_return
+
+    from experiments.runner import Interrupted, map_tasks
 
     got = []
     with pytest.raises(Interrupted):

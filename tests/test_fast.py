@@ -107,8 +107,10 @@ def test_fast_model_invariances_and_padding(fast):
     pos = np.zeros_like(rm.positions)
     pos[new] = rm.positions
     from search.roadmap import Roadmap
+
     rm2 = Roadmap.from_edges(pos, new[rm.edges], rm.num_vertices)
     import dataclasses
+
     inst2 = dataclasses.replace(inst, roadmap=rm2, starts=new[inst.starts], goals=new[inst.goals])
     d = full_phi(fast.model, fast.params, inst2, [[new[np.asarray(p)] for p in paths]])[0]
     assert abs(a - d) < 1e-4
@@ -129,8 +131,14 @@ def test_no_compilation_inside_searches_after_warm_up(fast):
 
 def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_path):
     cfg = ModelConfig(arch="linear")
-    res = train(synthetic_shards(12, 0), synthetic_shards(4, 1), str(tmp_path / "lin"), cfg,
-                TrainConfig(steps=300, eval_every=100, checkpoint_every=300, learning_rate=0.05), progress=False)
+    res = train(
+        synthetic_shards(12, 0),
+        synthetic_shards(4, 1),
+        str(tmp_path / "lin"),
+        cfg,
+        TrainConfig(steps=300, eval_every=100, checkpoint_every=300, learning_rate=0.05),
+        progress=False,
+    )
     assert res["best"]["accuracy"] > 0.9
     h = H.load_heuristic(str(tmp_path / "lin"))
     assert isinstance(h, LinearHeuristic)
@@ -138,7 +146,8 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
     inst = random_instance("maze", 5, 11, num_vertices=200)
     r = ConflictBasedSearch(inst, record_tree=True, time_limit=30).solve()
     assert r.status == "solved"
-    from jgt.dataset import samples_from_tree, write_shard, read_shard
+    from jgt.dataset import read_shard, samples_from_tree, write_shard
+
     path = write_shard(str(tmp_path), 0, inst, samples_from_tree(r.tree), {"conflict_model": "swept"})
     shard = read_shard(path)
     det = ConflictDetector.for_instance(inst, backend="numpy")
@@ -147,6 +156,16 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
         rec = recs[int(nid)]
         sol = unpad_solution(shard.paths[k])
         tab = det.table(sol)
-        c = Candidate(int(nid), rec["depth"], rec["cost"], rec["num_conflicts"], sol, rec["lower_bound"],
-                      rec["agent"] if rec["constraints"] else -1, -1, tab.earliest, tab.endpoint)
+        c = Candidate(
+            int(nid),
+            rec["depth"],
+            rec["cost"],
+            rec["num_conflicts"],
+            sol,
+            rec["lower_bound"],
+            rec["agent"] if rec["constraints"] else -1,
+            -1,
+            tab.earliest,
+            tab.endpoint,
+        )
         np.testing.assert_allclose(candidate_features(c), shard.node_features()[k], rtol=1e-6)

@@ -4,7 +4,8 @@ import math
 
 import numpy as np
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from search import conflicts as C
 
@@ -26,7 +27,7 @@ def sampled_segment_distance(a0, a1, b0, b1, n=101):
 def sampled_kinematic_distance(a0, a1, b0, b1, n=2001):
     s = np.linspace(0, 1, n)[:, None]
     d = (np.asarray(a0) + s * (np.subtract(a1, a0))) - (np.asarray(b0) + s * (np.subtract(b1, b0)))
-    return np.sqrt((d ** 2).sum(-1)).min()
+    return np.sqrt((d**2).sum(-1)).min()
 
 
 def seg_np(a0, a1, b0, b1):
@@ -83,6 +84,7 @@ def test_jax_and_numpy_primitives_agree():
     rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, size=(4, 10_000, 2))
     import jax.numpy as jnp
+
     for f in (C.segment_dist2, C.kinematic_dist2):
         ref = f(np, *x)
         got = np.asarray(f(jnp, *[jnp.asarray(v, jnp.float32) for v in x]))

@@ -63,18 +63,52 @@ def test_agent_order_invariance_of_score(learned):
 def test_score_and_solve_cli_with_a_checkpoint(tmp_path):
     from jgt.synthetic import synthetic_shards
     from jgt.train import TrainConfig, train
+
     ck = tmp_path / "ck"
-    train(synthetic_shards(4, 0), synthetic_shards(2, 1), str(ck), CFG,
-          TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
+    train(
+        synthetic_shards(4, 0),
+        synthetic_shards(2, 1),
+        str(ck),
+        CFG,
+        TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
+        progress=False,
+    )
     env = {**os.environ, "PYTHONPATH": ROOT}
     res = tmp_path / "r.json"
-    r = subprocess.run([sys.executable, "-m", "experiments.solve", "--env", "maze", "--agents", "3", "--vertices",
-                        "200", "--planner", "gt", "--checkpoint", str(ck), "--w", "1.1", "--out", str(res)],
-                       cwd=ROOT, capture_output=True, text=True, env=env)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.solve",
+            "--env",
+            "maze",
+            "--agents",
+            "3",
+            "--vertices",
+            "200",
+            "--planner",
+            "gt",
+            "--checkpoint",
+            str(ck),
+            "--w",
+            "1.1",
+            "--out",
+            str(res),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 0, r.stderr
     assert json.loads(res.read_text())["planner"] == "gt"
-    r = subprocess.run([sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(res)],
-                       cwd=ROOT, capture_output=True, text=True, env=env)
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(res)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 0, r.stderr
     phi = json.loads(r.stdout)["phi"]
     d = json.loads(res.read_text())
@@ -82,10 +116,31 @@ def test_score_and_solve_cli_with_a_checkpoint(tmp_path):
     d["instance"]["starts"] = d["instance"]["starts"][::-1]
     d["instance"]["goals"] = d["instance"]["goals"][::-1]
     (tmp_path / "rev.json").write_text(json.dumps(d))
-    r2 = subprocess.run([sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result",
-                         str(tmp_path / "rev.json")], cwd=ROOT, capture_output=True, text=True, env=env)
+    r2 = subprocess.run(
+        [sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(tmp_path / "rev.json")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert abs(json.loads(r2.stdout)["phi"] - phi) < 1e-5
-    r = subprocess.run([sys.executable, "-m", "experiments.solve", "--env", "maze", "--agents", "2", "--planner",
-                        "gt", "--checkpoint", str(tmp_path / "none")], cwd=ROOT, capture_output=True, text=True,
-                       env=env)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.solve",
+            "--env",
+            "maze",
+            "--agents",
+            "2",
+            "--planner",
+            "gt",
+            "--checkpoint",
+            str(tmp_path / "none"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 2 and "checkpoint" in r.stderr and "Traceback" not in r.stderr

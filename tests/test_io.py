@@ -117,18 +117,21 @@ def _bad(tmp_path, mutate):
     return str(p)
 
 
-@pytest.mark.parametrize("mutate,field", [
-    (lambda d: d.update(starts=[]), "zero agents"),
-    (lambda d: d["starts"].__setitem__(0, 10**6), "starts[0]"),
-    (lambda d: d["edges"].append([0, 999]), "edges[" ),
-    (lambda d: d["vertices"].__setitem__(0, [1e400, 0]), "vertices[0]"),
-    (lambda d: d.update(goals=[d["goals"][0]] * 3), "goals[1]"),
-    (lambda d: d.update(starts=[d["starts"][0], d["starts"][0], d["starts"][2]]), "starts[1]"),
-    (lambda d: d.update(format="other"), "format"),
-    (lambda d: d.update(conflict_model="fuzzy"), "conflict_model"),
-    (lambda d: d.pop("radius"), "radius"),
-    (lambda d: d["vertices"].__setitem__(d["starts"][0], [-0.99, -0.99]), "starts[0]"),
-])
+@pytest.mark.parametrize(
+    "mutate,field",
+    [
+        (lambda d: d.update(starts=[]), "zero agents"),
+        (lambda d: d["starts"].__setitem__(0, 10**6), "starts[0]"),
+        (lambda d: d["edges"].append([0, 999]), "edges["),
+        (lambda d: d["vertices"].__setitem__(0, [1e400, 0]), "vertices[0]"),
+        (lambda d: d.update(goals=[d["goals"][0]] * 3), "goals[1]"),
+        (lambda d: d.update(starts=[d["starts"][0], d["starts"][0], d["starts"][2]]), "starts[1]"),
+        (lambda d: d.update(format="other"), "format"),
+        (lambda d: d.update(conflict_model="fuzzy"), "conflict_model"),
+        (lambda d: d.pop("radius"), "radius"),
+        (lambda d: d["vertices"].__setitem__(d["starts"][0], [-0.99, -0.99]), "starts[0]"),
+    ],
+)
 def test_bad_instance_files_name_the_field(tmp_path, mutate, field):
     path = _bad(tmp_path, mutate)
     with pytest.raises(InputError) as exc:
@@ -148,34 +151,57 @@ def test_truncated_and_missing_files(tmp_path):
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "experiments.instances", *args], cwd=ROOT,
-                          capture_output=True, text=True)
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.instances", *args], cwd=ROOT, capture_output=True, text=True
+    )
 
 
 def test_cli_writes_instance_and_picture(tmp_path):
     out, png = tmp_path / "i.json", tmp_path / "i.png"
-    r = run_cli("--env", "box", "--agents", "3", "--seed", "2", "--vertices", "300", "--out", str(out), "--png", str(png))
+    r = run_cli(
+        "--env", "box", "--agents", "3", "--seed", "2", "--vertices", "300", "--out", str(out), "--png", str(png)
+    )
     assert r.returncode == 0, r.stderr
     inst = load_instance(str(out))
     assert inst.num_agents == 3 and inst.meta["env"] == "box"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     same = random_instance("box", 3, 2, num_vertices=300)
     assert json.dumps(same.to_json()) == out.read_text()
-    r = run_cli("--env", "maze", "--agents", "2", "--seed", "5", "--vertices", "150", "--count", "3",
-                "--out-dir", str(tmp_path / "set"))
+    r = run_cli(
+        "--env",
+        "maze",
+        "--agents",
+        "2",
+        "--seed",
+        "5",
+        "--vertices",
+        "150",
+        "--count",
+        "3",
+        "--out-dir",
+        str(tmp_path / "set"),
+    )
     assert r.returncode == 0, r.stderr
     assert len(list((tmp_path / "set").iterdir())) == 3
 
 
-@pytest.mark.parametrize("args", [
-    ["--env", "maze", "--agents", "0", "--out", "x.json"],
-    ["--env", "lava", "--agents", "2", "--out", "x.json"],
-    ["--env", "maze", "--agents", "2"],
-    ["--env", "box", "--agents", "400", "--vertices", "100", "--out", "x.json"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--env", "maze", "--agents", "0", "--out", "x.json"],
+        ["--env", "lava", "--agents", "2", "--out", "x.json"],
+        ["--env", "maze", "--agents", "2"],
+        ["--env", "box", "--agents", "400", "--vertices", "100", "--out", "x.json"],
+    ],
+)
 def test_cli_bad_arguments_exit_2_with_one_line(args, tmp_path):
-    r = subprocess.run([sys.executable, "-m", "experiments.instances", *args], cwd=tmp_path,
-                       capture_output=True, text=True, env={**__import__("os").environ, "PYTHONPATH": ROOT})
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.instances", *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "PYTHONPATH": ROOT},
+    )
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x.json").exists()

@@ -4,12 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import random_walks
 
 from jgt.loss import contrastive_loss
-from jgt.model import GraphTransformer, ModelConfig, make_graph, make_solutions, temporal_encoding, init_params
+from jgt.model import GraphTransformer, ModelConfig, init_params, make_graph, make_solutions, temporal_encoding
 from search.instance import random_instance
-
-from helpers import random_walks
 
 CFG = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2)
 
@@ -114,8 +113,11 @@ def reference_phi(params, cfg, pos, edges, paths):
     for k in range(cfg.mp_layers):
         new = x.copy()
         for i in range(len(pos)):
-            msgs = [_mlp(tk[f"f_{k + 1}"], np.concatenate([x[j] - x[i], x[j], x[i], y[e]]))
-                    for e, (s, j) in enumerate(edges) if s == i]
+            msgs = [
+                _mlp(tk[f"f_{k + 1}"], np.concatenate([x[j] - x[i], x[j], x[i], y[e]]))
+                for e, (s, j) in enumerate(edges)
+                if s == i
+            ]
             if msgs:
                 new[i] = x[i] + np.max(msgs, axis=0)
         x = new
@@ -187,15 +189,24 @@ def test_last_layer_global_token_only_is_exact(setup):
 
 def test_token_conflicts_match_the_validator():
     import dataclasses
+
     from jgt.model import token_conflicts
     from search.validate import validate
+
     inst = random_instance("box", 6, 2, num_vertices=300)
     paths = random_walks(inst, np.random.default_rng(5), 12)
     inst = dataclasses.replace(inst, goals=np.array([p[-1] for p in paths]))
     t = max(len(p) for p in paths)
     s = make_solutions([paths], 8, t, radii=inst.radii)
-    got = np.asarray(token_conflicts(jnp.asarray(inst.roadmap.positions, jnp.float32), s.paths[0],
-                                     s.agent_mask[0], s.radii[0], inst.conflict_model))
+    got = np.asarray(
+        token_conflicts(
+            jnp.asarray(inst.roadmap.positions, jnp.float32),
+            s.paths[0],
+            s.agent_mask[0],
+            s.radii[0],
+            inst.conflict_model,
+        )
+    )
     want = np.zeros((8, t), int)
     report = validate(inst, paths, max_errors=10**6)
     for step, i, j in report.inter_agent:
@@ -223,9 +234,9 @@ def test_conflict_features_invariant_and_sensitive(setup):
 
 def test_arrival_flags_and_features():
     from jgt.model import arrived
+
     paths = jnp.array([[3, 4, 5, 5, 5], [7, 7, 8, 7, 7], [2, 2, 2, 2, 2]])
-    np.testing.assert_array_equal(np.asarray(arrived(paths)),
-                                  [[0, 0, 1, 1, 1], [0, 0, 0, 1, 1], [1, 1, 1, 1, 1]])
+    np.testing.assert_array_equal(np.asarray(arrived(paths)), [[0, 0, 1, 1, 1], [0, 0, 0, 1, 1], [1, 1, 1, 1, 1]])
     inst = random_instance("maze", 2, 0, num_vertices=60)
     g = make_graph(inst.roadmap.positions, inst.roadmap.edges)
     u, v = (int(x) for x in inst.roadmap.edges[0])
@@ -233,7 +244,13 @@ def test_arrival_flags_and_features():
     # and agent identifier only the arrival features can tell them apart
     sols = make_solutions([[[v, u, v]], [[u, v, v]]], 1, 3)
     for on in (False, True):
-        cfg = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1, temporal_encoding=False,
-                          agent_identifier=False, arrival_features=on)
+        cfg = ModelConfig(
+            d_model=16,
+            mp_layers=1,
+            encoder_layers=1,
+            temporal_encoding=False,
+            agent_identifier=False,
+            arrival_features=on,
+        )
         a, b = np.asarray(GraphTransformer(cfg).apply(init_params(cfg, jax.random.PRNGKey(3)), g, sols))
         assert (abs(a - b) > 1e-6) == on

@@ -1,13 +1,14 @@
 """Planners: optimality against an independent oracle, bounded suboptimality, validity, limits."""
 
-import os
 import math
+import os
 
 import numpy as np
 import pytest
+from helpers import line_instance
+from oracle import optimal_flowtime
 
 from search.astar import space_time_astar
-from search.sipp import safe_intervals, sipp
 from search.cbs import IMPROVEMENTS, PAPER_CBS, ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs, eecbs
@@ -16,16 +17,15 @@ from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
 from search.pp import prioritized_planning
 from search.roadmap import Roadmap
+from search.sipp import safe_intervals, sipp
 from search.validate import validate
 from search.workspace import Workspace
-
-from helpers import line_instance
-from oracle import optimal_flowtime
 
 
 def tiny_instance(seed, m, n=9, model="swept"):
     rng = np.random.default_rng(seed)
     from scipy.spatial import cKDTree
+
     while True:
         pos = rng.uniform(0, 1, (n, 2))
         _, nn = cKDTree(pos).query(pos, 3)
@@ -107,8 +107,9 @@ def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
 
 def test_focal_w_inf_completes_a_two_agent_swap():
     # a line A-B-C with a side vertex D at B; agents A -> C and C -> A
-    inst = line_instance([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0]], [0, 2], [2, 0], radius=0.2,
-                         edges=[(0, 1), (1, 2), (1, 3)])
+    inst = line_instance(
+        [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0]], [0, 2], [2, 0], radius=0.2, edges=[(0, 1), (1, 2), (1, 3)]
+    )
     opt = optimal_flowtime(inst)
     for options in ({}, PAPER_CBS):
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
@@ -135,6 +136,7 @@ def brute_force_levels(adj, start, table, horizon):
         if t in table.landmarks:
             vs = vs & {table.landmarks[t]}
         return {v for v in vs if (v, t) not in table.vertex}
+
     frontier = keep({start}, 0)
     out = [frontier]
     for t in range(horizon):
@@ -165,8 +167,9 @@ def random_table(rng, rm, free, g, positive=True):
         else:  # a landmark: near the free path, so that it is often reachable
             w = free[min(t, len(free) - 1)]
             nb = rm.neighbors(w)
-            cons.append(VertexConstraint(0, int(nb[rng.integers(len(nb))]) if rng.random() < 0.5 else w, t,
-                                         positive=True))
+            cons.append(
+                VertexConstraint(0, int(nb[rng.integers(len(nb))]) if rng.random() < 0.5 else w, t, positive=True)
+            )
     return ConstraintTable(cons, g)
 
 
@@ -174,14 +177,16 @@ def random_table(rng, rm, free, g, positive=True):
 def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
     """Against a brute-force dynamic programme over (vertex, time): the same optimal cost under
     random constraints and landmarks, and the fewest conflicts with the other agents' paths."""
-    from search.cat import CATFactory
     from helpers import random_walks
+
+    from search.cat import CATFactory
+
     inst = random_instance(env, 6, 4, num_vertices=120).with_conflict_model(model)
     rm = inst.roadmap
     rng = np.random.default_rng(1)
     factory = CATFactory(inst)
     checked = 0
-    for trial in range(200):
+    for _trial in range(200):
         s, g = int(inst.starts[0]), int(rng.integers(rm.num_vertices))
         if not rm.reachable(s, g) or s == g:
             continue
@@ -215,8 +220,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
                         if k < nxt.get(v, 1 << 30):
                             nxt[v] = k
             best = nxt
-        got = sum(cat.move_conflicts(path[t - 1], [path[t]], t)[0] for t in range(1, T + 1)) \
-            + cat.rest_conflicts(g, T)
+        got = sum(cat.move_conflicts(path[t - 1], [path[t]], t)[0] for t in range(1, T + 1)) + cat.rest_conflicts(g, T)
         assert got == best[g] + cat.rest_conflicts(g, T)
         checked += 1
         if checked == 25:
@@ -226,11 +230,12 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
 
 def test_mdd_levels_are_the_vertices_of_optimal_paths():
     from search.mdd import is_cardinal, mdd_levels, singletons
+
     inst = random_instance("maze", 1, 5, num_vertices=120)
     rm = inst.roadmap
     rng = np.random.default_rng(3)
     checked = 0
-    for trial in range(60):
+    for _trial in range(60):
         s, g = (int(x) for x in rng.choice(rm.num_vertices, 2, replace=False))
         if not rm.reachable(s, g):
             continue
@@ -248,15 +253,17 @@ def test_mdd_levels_are_the_vertices_of_optimal_paths():
         back = [set() for _ in range(T + 1)]
         back[T] = {g} & fwd[T]
         for t in range(T, 0, -1):
-            back[t - 1] = {u for u in fwd[t - 1] if any(v in back[t] and (u, v, t) not in table.motion
-                                                         for v in rm.adjacency[u] + [u])}
+            back[t - 1] = {
+                u
+                for u in fwd[t - 1]
+                if any(v in back[t] and (u, v, t) not in table.motion for v in rm.adjacency[u] + [u])
+            }
         assert levels == back
         assert all(path[t] in levels[t] for t in range(T + 1))
         # a constraint on a width-one level is cardinal: the optimal cost rises
         for t in range(1, T + 1):
             con = VertexConstraint(0, path[t], t)
-            worse = space_time_astar(rm.adjacency, h, s, g, ConstraintTable(list(_all(table)) + [con], g),
-                                     dist_to=dist)
+            worse = space_time_astar(rm.adjacency, h, s, g, ConstraintTable(list(_all(table)) + [con], g), dist_to=dist)
             raised = worse is None or len(worse) - 1 > T
             assert is_cardinal(singletons(levels), con) == raised
         checked += 1
@@ -276,8 +283,10 @@ def _all(table):
 def test_disjoint_splitting_implies_only_true_conflicts(model):
     """Every constraint the positive child puts on j conflicts with i's required part for any
     completion of i's path (checked by the independent validator on the exact moves)."""
-    from search.splitting import DisjointSplitter
     from oracle import pair_move_table
+
+    from search.splitting import DisjointSplitter
+
     checked = 0
     for seed in range(6):
         inst = dense_roadmap(seed, model=model)
@@ -287,6 +296,7 @@ def test_disjoint_splitting_implies_only_true_conflicts(model):
         sp = DisjointSplitter(inst)
         rng = np.random.default_rng(seed)
         from helpers import random_walks
+
         for _ in range(20):
             paths = random_walks(inst, rng, 6)[:2] + [np.array([inst.starts[2]])]
             c = det.first_conflict(paths)
@@ -315,8 +325,7 @@ def test_disjoint_splitting_implies_only_true_conflicts(model):
                     if t == pos.t:
                         assert all(moves[key(req, b)] for b in all_moves if b[1] == w)
                     else:
-                        assert all(moves[key(a, b)] for a in all_moves if a[1] == pos.u
-                                   for b in all_moves if b[1] == w)
+                        assert all(moves[key(a, b)] for a in all_moves if a[1] == pos.u for b in all_moves if b[1] == w)
                 for a_, b_, t in implied.motion:
                     if t == pos.t:
                         assert moves[key(req, (a_, b_))]
@@ -334,7 +343,7 @@ def test_low_levels_are_optimal_under_random_constraints(env):
     inst = random_instance(env, 1, 3, num_vertices=120)
     rm = inst.roadmap
     rng = np.random.default_rng(0)
-    for trial in range(80):
+    for _trial in range(80):
         s, g = (int(x) for x in rng.choice(rm.num_vertices, 2, replace=False))
         if not rm.reachable(s, g):
             continue
@@ -369,8 +378,13 @@ def test_low_levels_are_optimal_under_random_constraints(env):
 
 
 def test_safe_intervals():
-    cons = [VertexConstraint(0, 5, 3), VertexConstraint(0, 5, 4), MotionConstraint(0, 5, 5, 8),
-            VertexConstraint(0, 6, 0), MotionConstraint(0, 1, 2, 3)]
+    cons = [
+        VertexConstraint(0, 5, 3),
+        VertexConstraint(0, 5, 4),
+        MotionConstraint(0, 5, 5, 8),
+        VertexConstraint(0, 6, 0),
+        MotionConstraint(0, 1, 2, 3),
+    ]
     iv = safe_intervals(ConstraintTable(cons, 9))
     assert iv[5] == [(0, 2), (5, 7), (8, 1 << 60)]
     assert iv[6] == [(1, 1 << 60)] and 1 not in iv and 2 not in iv
@@ -425,8 +439,11 @@ def test_focal_w_inf_and_box_solutions_are_valid():
     solved = 0
     for env, m, seed in (("maze", 8, 1), ("box", 3, 2), ("box", 4, 2), ("maze", 6, 2)):
         inst = random_instance(env, m, seed, num_vertices=400)
-        for r in (focal_cbs(inst, w=math.inf, time_limit=5), ecbs(inst, time_limit=5),
-                  prioritized_planning(inst, time_limit=5)):
+        for r in (
+            focal_cbs(inst, w=math.inf, time_limit=5),
+            ecbs(inst, time_limit=5),
+            prioritized_planning(inst, time_limit=5),
+        ):
             if r.status == "solved":
                 solved += 1
                 rep = validate(inst, r.paths)
@@ -488,14 +505,22 @@ def test_search_tree_recording():
 def test_classical_planning_does_not_import_jax():
     """A classical search uses NumPy only: importing ``search`` and solving must not import JAX
     (about 1.5 s of start-up for every command)."""
-    code = ("import sys\n"
-            "from search import plan\n"
-            "from search.instance import random_instance\n"
-            "r = plan(random_instance('maze', 4, 1, 200), 'cbs', time_limit=30)\n"
-            "assert r.status == 'solved', r.status\n"
-            "print('jax' in sys.modules, 'flax' in sys.modules)\n")
+    code = (
+        "import sys\n"
+        "from search import plan\n"
+        "from search.instance import random_instance\n"
+        "r = plan(random_instance('maze', 4, 1, 200), 'cbs', time_limit=30)\n"
+        "assert r.status == 'solved', r.status\n"
+        "print('jax' in sys.modules, 'flax' in sys.modules)\n"
+    )
     import subprocess
     import sys
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+    )
     assert out.stdout.split() == ["False", "False"]

@@ -1,10 +1,9 @@
 import numpy as np
+from helpers import random_walks
 from PIL import Image
 
 from search.instance import random_instance
 from search.plotting import animate_solution, plot_instance, plot_solution
-
-from helpers import random_walks
 
 
 def test_pictures_and_animation(tmp_path):

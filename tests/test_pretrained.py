@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from jgt import pretrained
-from jgt.heuristic import LearnedHeuristic
 from jgt.dataset import label_tree
+from jgt.heuristic import LearnedHeuristic
 from search.cbs import PAPER_CBS, ConflictBasedSearch
 from search.conflicts import ConflictDetector
 from search.heuristics import Candidate
@@ -13,10 +13,15 @@ from search.instance import random_instance
 
 # model -> (environment and CBS it was trained on, agents of the fresh instances, the sibling
 # pairs they gave when shipped)
-SHIPPED = {"maze": ("maze-fixed", PAPER_CBS, 6, "58 of 81"), "box": ("box", PAPER_CBS, 4, "104 of 109"),
-           "maze-linear": ("maze", {}, 6, "42 of 55")}
-ENVS = [pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
-        for e in SHIPPED]
+SHIPPED = {
+    "maze": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
+    "box": ("box", PAPER_CBS, 4, "104 of 109"),
+    "maze-linear": ("maze", {}, 6, "42 of 55"),
+}
+ENVS = [
+    pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
+    for e in SHIPPED
+]
 
 
 @pytest.fixture(scope="module", params=ENVS)
@@ -56,10 +61,26 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
         for k in pos + neg:  # as the search passes them to psi
             x, paths = recs[k], r.tree.paths(k)
             tab = det.table(paths)
-            cands.append(Candidate(k, x["depth"], x["cost"], x["num_conflicts"], paths, x["lower_bound"],
-                                   x["agent"], -1 if x["parent"] is None else x["parent"], tab.earliest, tab.endpoint))
-        phi = dict(zip(pos + neg, model.phi(cands) if not isinstance(model, LearnedHeuristic)
-                       else model.phi([c.paths for c in cands])))
+            cands.append(
+                Candidate(
+                    k,
+                    x["depth"],
+                    x["cost"],
+                    x["num_conflicts"],
+                    paths,
+                    x["lower_bound"],
+                    x["agent"],
+                    -1 if x["parent"] is None else x["parent"],
+                    tab.earliest,
+                    tab.endpoint,
+                )
+            )
+        phi = dict(
+            zip(
+                pos + neg,
+                model.phi(cands) if not isinstance(model, LearnedHeuristic) else model.phi([c.paths for c in cands]),
+            )
+        )
         for p in pos:
             for n in neg:
                 if depth[p] == depth[n]:

@@ -34,8 +34,7 @@ def test_resume_continues_from_latest(tmp_path):
     tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
     ck = str(tmp_path / "ck")
     train(tr, va, ck, SMALL, TrainConfig(steps=4, eval_every=2, checkpoint_every=2), progress=False)
-    res = train(tr, va, ck, SMALL, TrainConfig(steps=6, eval_every=2, checkpoint_every=2), resume=True,
-                progress=False)
+    res = train(tr, va, ck, SMALL, TrainConfig(steps=6, eval_every=2, checkpoint_every=2), resume=True, progress=False)
     assert [h["step"] for h in res["history"]] == [2, 4, 6]  # the first run's history is kept
 
 
@@ -45,8 +44,9 @@ def test_early_stopping_history_and_schedule(tmp_path):
     run does not train past the stop, and the cosine schedule's optimizer state restores."""
     tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
     ck = str(tmp_path / "ck")
-    cfg = TrainConfig(learning_rate=0.0, steps=50, eval_every=2, checkpoint_every=10, patience=2,
-                      lr_schedule="cosine", warmup_steps=3)
+    cfg = TrainConfig(
+        learning_rate=0.0, steps=50, eval_every=2, checkpoint_every=10, patience=2, lr_schedule="cosine", warmup_steps=3
+    )
     res = train(tr, va, ck, SMALL, cfg, progress=False, log=lambda *a: None)
     assert res["stopped_early"] and [h["step"] for h in res["history"]] == [2, 4, 6]
     assert res["best"]["step"] == 2
@@ -67,6 +67,7 @@ def test_checkpoint_errors_are_clear(tmp_path):
     train(tr, va, str(ck), SMALL, TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
     # mismatched: restoring with another model size fails with a message naming the checkpoint
     from jgt.model import init_params
+
     other = init_params(ModelConfig(d_model=16, mp_layers=2, encoder_layers=2), jax.random.PRNGKey(0))
     with pytest.raises(InputError, match="mismatched"):
         restore_checkpoint(str(ck), other)
@@ -103,14 +104,20 @@ mesh = device_mesh() if {parallel} else None
 step = make_train_step(model, opt, 0.1)
 p, s, m = step(replicate(params, mesh), replicate(state, mesh), data_parallel(b, mesh))
 leaves = [np.asarray(x).ravel().tolist() for x in jax.tree_util.tree_leaves(p)]
-print(json.dumps({{"devices": len(jax.local_devices()), "sharded": mesh is not None, "loss": float(m["loss"]), "leaves": leaves}}))
+out = {{"devices": len(jax.local_devices()), "sharded": mesh is not None, "loss": float(m["loss"])}}
+print(json.dumps({{**out, "leaves": leaves}}))
 """
 
 
 def run_dp(parallel: bool):
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
-    out = subprocess.run([sys.executable, "-c", DP_SCRIPT.format(root=ROOT, parallel=parallel)],
-                         capture_output=True, text=True, env=env, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-c", DP_SCRIPT.format(root=ROOT, parallel=parallel)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -124,6 +131,10 @@ def test_data_parallel_step_equals_single_device():
 
 
 def test_train_cli_bad_input(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "experiments.train", "--data", str(tmp_path / "nope"), "--out",
-                        str(tmp_path / "ck")], cwd=ROOT, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.train", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "ck")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "manifest" in r.stderr and "Traceback" not in r.stderr

@@ -1,10 +1,9 @@
 """The validator rejects each kind of bad solution and recomputes flowtime and makespan."""
 
 import numpy as np
+from helpers import line_instance
 
 from search.validate import arrival_time, validate
-
-from helpers import line_instance
 
 
 def inst4():
@@ -13,8 +12,9 @@ def inst4():
 
 
 def test_valid_solution_flowtime_and_makespan():
-    inst = line_instance([0.0, 1.0, 2.0, 3.0, [1.0, 1.0]], [0, 3], [2, 1], radius=0.1,
-                         edges=[(0, 1), (1, 2), (2, 3), (1, 4)])
+    inst = line_instance(
+        [0.0, 1.0, 2.0, 3.0, [1.0, 1.0]], [0, 3], [2, 1], radius=0.1, edges=[(0, 1), (1, 2), (2, 3), (1, 4)]
+    )
     # agent 1 steps aside into vertex 4 while agent 0 passes, then comes back down
     paths = [[0, 0, 1, 2, 2], [3, 2, 1, 4, 1]]
     rep = validate(inst, paths)
@@ -49,6 +49,7 @@ def test_rejects_each_kind_of_bad_solution():
 
 def test_rejects_obstacle_hits():
     from search.instance import random_instance
+
     inst = random_instance("maze", 1, 0, num_vertices=300)
     rm = inst.roadmap
     ws = inst.workspace
@@ -63,7 +64,9 @@ def test_rejects_obstacle_hits():
         if blocked:
             break
     import dataclasses
+
     from search.roadmap import Roadmap
+
     u, v = blocked
     rm2 = Roadmap.from_edges(pos, np.concatenate([rm.edges, [[u, v]]]))
     bad = dataclasses.replace(inst, roadmap=rm2, starts=np.array([u]), goals=np.array([v]))

@@ -20,8 +20,12 @@ def resolve(name_or_dir: str) -> str:
     if os.path.isdir(name_or_dir) or os.sep in name_or_dir:
         if os.sep not in name_or_dir and os.path.isdir(os.path.join(HERE, name_or_dir)):
             import sys
-            print(f"warning: using the folder ./{name_or_dir}, not the shipped model {name_or_dir!r} "
-                  f"(give {os.path.join(HERE, name_or_dir)} for that)", file=sys.stderr)
+
+            print(
+                f"warning: using the folder ./{name_or_dir}, not the shipped model {name_or_dir!r} "
+                f"(give {os.path.join(HERE, name_or_dir)} for that)",
+                file=sys.stderr,
+            )
         return name_or_dir
     shipped = os.path.join(HERE, name_or_dir)
     return shipped if os.path.isdir(shipped) else name_or_dir
