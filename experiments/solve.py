@@ -170,10 +170,7 @@ def main(argv=None) -> int:
         f"{res.stats.low_level_expansions} low-level expansions{_why(inst, res)}"
     )
     if a.out:
-        out = res.to_json(inst)
-        if getattr(res, "trajectories", None) is not None:
-            out["trajectories"] = res.trajectories
-        write_json_atomic(a.out, out)
+        write_json_atomic(a.out, res.to_json(inst))
     if res.paths is not None and (a.png or a.gif):
         from search.plotting import animate_solution, plot_solution
 

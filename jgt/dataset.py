@@ -35,7 +35,7 @@ FORMAT = "jgt-dataset/1"
 def label_tree(parents: list[int | None], solution_id: int) -> tuple[list[int], list[int]]:
     """Positive and negative node ids of a search tree given as ``parents[node_id]``."""
     pos = []
-    n = solution_id
+    n: int | None = solution_id
     while n is not None:
         pos.append(n)
         n = parents[n]

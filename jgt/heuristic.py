@@ -19,7 +19,7 @@ import collections
 import jax
 import numpy as np
 
-from jgt.linear import FEATURES, candidate_features
+from jgt.linear import FEATURES, LinearHeuristic, candidate_features
 from jgt.model import GraphTransformer, make_graph, make_solutions
 from search.conflicts import NO_CONFLICT, round_up
 from search.conflicts import bucket as _bucket
@@ -84,6 +84,7 @@ class LearnedHeuristic:
         self.warm(instance.num_agents, self.warm_steps if max_steps is None else max_steps)
 
     warm_steps = 96
+    trained_on: str | None = None  # the environment of the training data (``load_heuristic``)
 
     def warm(self, num_agents: int, max_steps: int) -> None:
         """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
@@ -96,7 +97,7 @@ class LearnedHeuristic:
         s = self._padded(solutions)
         cost = self._score.lower(self.params, self.tokens, s, self.positions).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, (list, tuple)) else cost
-        return float(cost.get("flops", float("nan")))
+        return float(cost.get("flops", float("nan"))) if cost else float("nan")
 
     def score(self, candidates):
         phi = self.phi([c.paths for c in candidates])
@@ -111,11 +112,10 @@ def load_heuristic(directory: str, psi: str = "depth-phi"):
 
     model, params, config = load_model(directory)
     arch = config["model"].get("arch", "paper")
+    h: FastHeuristic | LearnedHeuristic | LinearHeuristic
     if arch == "fast":
         h = FastHeuristic(model, params, psi)
     elif arch == "linear":
-        from jgt.linear import LinearHeuristic
-
         h = LinearHeuristic(params, psi)
     else:
         h = LearnedHeuristic(model, params, psi)
@@ -155,6 +155,7 @@ class FastHeuristic:
     """psi from ``jgt.fast.FastRanker``, with path embeddings cached across the search."""
 
     warm_steps = 96
+    trained_on: str | None = None  # the environment of the training data (``load_heuristic``)
 
     def __init__(self, model, params, psi: str = "depth-phi"):
         if psi not in ("depth-phi", "phi"):
@@ -237,7 +238,7 @@ class FastHeuristic:
     def phi(self, candidates) -> np.ndarray:
         """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
         candidates = as_candidates(candidates, self._detector)
-        new = {}
+        new: dict[int, list] = {}
         for c in candidates:
             for p in c.paths:
                 if id(p) not in self._cache:

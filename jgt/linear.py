@@ -83,6 +83,7 @@ class LinearHeuristic:
     """psi from a trained ``LinearRanker``: NumPy only, no call into JAX on the hot path."""
 
     warm_steps = 0
+    trained_on: str | None = None  # the environment of the training data (``jgt.heuristic.load_heuristic``)
 
     def __init__(self, params, psi: str = "depth-phi"):
         w = params["params"]["w"]

@@ -15,6 +15,7 @@ Shapes: N vertices, E directed edges, B solutions, M agents, T time steps (all p
 from __future__ import annotations
 
 import dataclasses
+import typing
 
 import chex
 import flax.linen as nn
@@ -23,6 +24,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from search.conflicts import step_conflicts
+
+# chex dataclasses are JAX pytrees; type checkers see them as the plain dataclasses they extend
+if typing.TYPE_CHECKING:
+    from dataclasses import dataclass as pytree_dataclass
+else:
+    pytree_dataclass = chex.dataclass
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,7 +68,7 @@ class ModelConfig:
         return ModelConfig(**d)
 
 
-@chex.dataclass(frozen=True)
+@pytree_dataclass(frozen=True)
 class Graph:
     """A padded roadmap.
 
@@ -79,7 +86,7 @@ class Graph:
     edge_mask: chex.Array
 
 
-@chex.dataclass(frozen=True)
+@pytree_dataclass(frozen=True)
 class Solutions:
     """A batch of padded solutions on one roadmap.
 

@@ -39,7 +39,7 @@ class TrainConfig:
     warmup_steps: int = 0
 
     @classmethod
-    def from_json(cls, d: dict) -> TrainConfig:
+    def from_json(cls, d: dict | None) -> TrainConfig:
         """From a checkpoint's ``train`` entry (fields added later take their defaults)."""
         names = {f.name for f in dataclasses.fields(cls)}
         return cls(**{k: v for k, v in (d or {}).items() if k in names})
@@ -313,7 +313,7 @@ def train(
     it = iter(())
     bar = tqdm(total=cfg.steps, initial=start, disable=not progress, desc="train", dynamic_ncols=True)
     step = start
-    window = []  # (loss, accuracy, pairs) of the steps since the last evaluation
+    window: list[dict] = []  # (loss, accuracy, pairs) of the steps since the last evaluation
     stale = 0  # evaluations since the best one
     stopped = False
     while step < cfg.steps and not stopped:

@@ -43,7 +43,7 @@ def focal_astar(
     # state id -> [conflicts, parent id, f, closed]
     info = {sid0: [0, -1, h[start], False]}
     open_heap = [(h[start], sid0)]
-    pending = []  # states not yet in FOCAL, by f
+    pending: list[tuple] = []  # states not yet in FOCAL, by f
     focal = [(0, h[start], 0, 0, sid0)]
     counter = 1
     f_min = h[start]

@@ -72,6 +72,12 @@ class CTNode:
         "root_lbs",
     )
 
+    # set on the root only (``ConflictBasedSearch.root``): every agent's path, the full conflict
+    # table, the agents' lower bounds
+    root_paths: list
+    root_table: ConflictTable
+    root_lbs: list
+
     def __init__(self, id, parent, agent, constraints, path, row, agent_lb, cost, lb, num_conflicts, conflict):
         self.id = id
         self.parent = parent
@@ -112,7 +118,11 @@ class SearchTree:
 
     def chain(self, node_id: int | None = None) -> list[int]:
         """Node ids from the root to ``node_id`` (default: the solution)."""
-        n = self.nodes[self.solution_id if node_id is None else node_id]
+        if node_id is None:
+            if self.solution_id is None:
+                raise ValueError("the search found no solution: give a node id")
+            node_id = self.solution_id
+        n = self.nodes[node_id]
         out = []
         while n is not None:
             out.append(n.id)
@@ -261,7 +271,7 @@ class ConflictBasedSearch:
         agents' current paths (for the conflict-avoidance table)."""
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
         if self.cat or table.landmarks:
-            cat = self._cat_factory(paths, agent) if self.cat and self.m > 1 else None
+            cat = self._cat_factory(paths, agent) if self._cat_factory is not None and self.m > 1 else None
             path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
         else:
             path = self._single(self.adj, self.h(agent), s, g, table, self.ll_stats)
@@ -418,6 +428,7 @@ class ConflictBasedSearch:
             raise _Deadline
 
     def score(self, nodes, paths_list, tables) -> list[tuple]:
+        assert self.psi is not None  # focal searches only
         t = time.perf_counter()
         keys = self.psi.score(
             [
@@ -470,14 +481,25 @@ class ConflictBasedSearch:
         s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
         s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
         tree = SearchTree(self.nodes, self.m) if self.record_tree else None
+        psi = getattr(self.psi, "name", type(self.psi).__name__) if self.w is not None else None
         if status == SOLVED:
+            assert node is not None
             paths = [list(map(int, p)) for p in collect(node, self.m)[0]]
             if tree is not None:
                 tree.solution_id = node.id
             return PlanResult(
-                SOLVED, self.name, paths, s, self.w, node.cost, max(arrival(p) for p in paths), self._final_lb, tree
+                SOLVED,
+                self.name,
+                paths,
+                s,
+                self.w,
+                node.cost,
+                max(arrival(p) for p in paths),
+                self._final_lb,
+                tree,
+                heuristic=psi,
             )
-        return PlanResult(status, self.name, None, s, self.w, tree=tree)
+        return PlanResult(status, self.name, None, s, self.w, tree=tree, heuristic=psi)
 
     def _limits(self):
         self._check_deadline()

@@ -215,8 +215,8 @@ def pad_paths(paths: Sequence[Sequence[int]], num_steps: int, num_agents: int | 
     repeat vertex 0 and must be masked)."""
     m = len(paths) if num_agents is None else num_agents
     out = np.zeros((m, num_steps + 1), dtype=np.int32)
-    for i, p in enumerate(paths):
-        p = np.asarray(p)
+    for i, path in enumerate(paths):
+        p = np.asarray(path)
         out[i, : len(p)] = p
         out[i, len(p) :] = p[-1]
     return out
@@ -506,6 +506,8 @@ class ReservationTable:
         self.moves_of = moves_of
         self.positions = positions
         self.edge_reach = np.broadcast_to(np.asarray(max_edge_length, dtype=np.float64), (len(positions),))
+        self.pos_list: list
+        self.reach_list: list
         self.pos_list, self.reach_list = lists if lists is not None else (positions.tolist(), self.edge_reach.tolist())
         self.model = model
         others = [k for k in range(len(paths)) if k != agent and paths[k] is not None]
@@ -579,22 +581,22 @@ class ReservationTable:
                         continue  # the two segments' bounding disks are apart
                     out[c] += _scalar_motion_conflict(self.model, a0, a1, q0, q1, rs)
             return out
-        near = np.asarray(near)
-        vs = np.asarray(vs)
+        kn = np.asarray(near)
+        va = np.asarray(vs)
         a0 = self.positions[u][None, None, :]
-        a1 = self.positions[vs][:, None, :]
+        a1 = self.positions[va][:, None, :]
         conflict, _ = motion_conflicts(
             np,
             self.model,
             a0,
             a1,
-            self.P[near, t0][None],
-            self.P[near, t1][None],
+            self.P[kn, t0][None],
+            self.P[kn, t1][None],
             u,
-            vs[:, None],
-            self.V[near, t0][None],
-            self.V[near, t1][None],
-            self.rsum[near][None],
+            va[:, None],
+            self.V[kn, t0][None],
+            self.V[kn, t1][None],
+            self.rsum[kn][None],
         )
         return conflict.sum(axis=1).tolist()
 
@@ -609,13 +611,14 @@ class ReservationTable:
             key = (u, v0[k], v1[k], rs)
             hits = cache.get(key)
             if hits is None:
+                assert self.moves_of is not None  # the caller checked
                 mv = self.moves_of[u]
                 if len(mv) <= 8:
                     pl = self.pos_list
                     a0, q0, q1 = pl[u], self.p_list[t0][k], self.p_list[t1][k]
                     hits = frozenset(v for v in mv if _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs))
                 else:  # many moves (dense roadmaps): one vectorised test
-                    mv = np.asarray(mv)
+                    mv = np.asarray(mv)  # type: ignore[assignment]
                     hit, _ = motion_conflicts(
                         np,
                         self.model,

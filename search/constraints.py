@@ -84,7 +84,7 @@ class ConstraintTable:
         self.goal_vertex_latest = -1  # latest t with a vertex constraint on the goal
         self.goal_wait_latest = -1  # latest t with a constraint on waiting at the goal
         self.last_off_goal_landmark = -1  # latest t at which a landmark is not the goal
-        self._by_time = None
+        self._by_time: dict[int, tuple[frozenset, frozenset]] | None = None
         for c in constraints:
             if isinstance(c, ImpliedConstraints):
                 self.vertex.update(c.vertex)
@@ -123,7 +123,7 @@ class ConstraintTable:
             for u, v, t in self.motion:
                 ms.setdefault(t, set()).add((u, v))
             self._by_time = {t: (frozenset(vs.get(t, ())), frozenset(ms.get(t, ()))) for t in vs.keys() | ms.keys()}
-        return self._by_time
+        return self._by_time  # type: ignore[return-value]  # set just above
 
     def may_finish_at(self, t: int) -> bool:
         """Arriving at the goal at time t and staying there violates no constraint: no vertex

@@ -29,9 +29,9 @@ def random_grid(width: int, height: int, obstacle_fraction: float, num_agents: i
     if cells - k < 2 * num_agents:
         raise InputError("agents", f"{num_agents} agents do not fit on {cells - k} free cells")
     for _ in range(1000):
-        blocked = np.zeros(cells, dtype=bool)
-        blocked[rng.choice(cells, k, replace=False)] = True
-        blocked = blocked.reshape(height, width)
+        flat = np.zeros(cells, dtype=bool)
+        flat[rng.choice(cells, k, replace=False)] = True
+        blocked = flat.reshape(height, width)
         if _connected(~blocked):
             break
     else:

@@ -55,7 +55,7 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
         fwd.append(nxt)
     if goal not in fwd[cost]:
         return []
-    levels = [set() for _ in range(cost + 1)]
+    levels: list[set[int]] = [set() for _ in range(cost + 1)]
     levels[cost] = {goal}
     for t in range(cost, 0, -1):
         below = levels[t]

@@ -90,7 +90,7 @@ def orca(
     status = FAILED
     collision = None
     for step in range(1, horizon + 1):
-        for _ in range(substeps):
+        for _sub in range(substeps):
             cur = np.array([sim.get_agent_position(a).to_tuple() for a in range(m)])
             for a in range(m):
                 wp = waypoints[a]
@@ -127,9 +127,9 @@ def orca(
             break
     stats.time_s = time.perf_counter() - t0
     stats.time_other_s = stats.time_s
-    res = PlanResult(status, "orca", None, stats)
-    res.trajectories = np.stack(traj).transpose(1, 0, 2).tolist()
-    res.failure = collision
+    res = PlanResult(
+        status, "orca", None, stats, trajectories=np.stack(traj).transpose(1, 0, 2).tolist(), failure=collision
+    )
     if status == SOLVED:
         res.flowtime = int(arrived_at.sum())
         res.makespan = int(arrived_at.max())

@@ -74,7 +74,8 @@ def plot_solution(instance, paths, path: str | None = None, title: str | None = 
         if len(p) > 1:
             shade = np.linspace(0.0, 0.6, len(p) - 1)[:, None]
             cols = base * (1 - shade)  # darker with time
-            ax.add_collection(LineCollection(np.stack([xy[:-1], xy[1:]], 1), colors=cols, linewidths=2, zorder=2))
+            segs = list(np.stack([xy[:-1], xy[1:]], 1))
+            ax.add_collection(LineCollection(segs, colors=cols, linewidths=2, zorder=2))
         r = float(instance.radii[i])
         ax.add_patch(Circle(xy[0], r, fc=base, ec="k", lw=0.5, zorder=3))
         ax.add_patch(Circle(xy[-1], r, fc=base * 0.4, ec="k", lw=0.5, zorder=3))

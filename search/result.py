@@ -42,6 +42,10 @@ class PlanResult:
     makespan: int | None = None
     lower_bound: float | None = None
     tree: object | None = None  # search.cbs.SearchTree when recorded
+    heuristic: str | None = None  # focal planners: the name of psi
+    # ORCA: positions `[M][T + 1][2]` sampled once per time step, and the first collision if any
+    trajectories: list | None = None
+    failure: str | None = None
 
     @property
     def solved(self) -> bool:
@@ -60,6 +64,9 @@ class PlanResult:
         }
         if self.lower_bound is not None:
             out["lower_bound"] = self.lower_bound
+        for k in ("heuristic", "trajectories", "failure"):
+            if getattr(self, k) is not None:
+                out[k] = getattr(self, k)
         if instance is not None:
             out["instance"] = instance.to_json()
         return out

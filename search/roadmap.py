@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Any
 
 import numpy as np
 import scipy.sparse
@@ -185,4 +186,8 @@ def build_roadmap(
 
 
 # The paper's settings per environment.
-ROADMAP_DEFAULTS = {"maze": {"k": 6}, "maze-fixed": {"k": 6}, "box": {"connect_radius": 0.125}}
+ROADMAP_DEFAULTS: dict[str, dict[str, Any]] = {
+    "maze": {"k": 6},
+    "maze-fixed": {"k": 6},
+    "box": {"connect_radius": 0.125},
+}

@@ -110,6 +110,7 @@ class DisjointSplitter:
         rsum = float(self.radii[i] + self.radii[j])
         vertex: list = []
         motion: list = []
+        pos: VertexConstraint | MotionConstraint
         if isinstance(neg_i, VertexConstraint):
             pos = VertexConstraint(i, neg_i.v, neg_i.t, positive=True)
             self._around(neg_i.v, neg_i.t, rsum, (neg_i.t, neg_i.t + 1), vertex, motion)
@@ -124,10 +125,9 @@ class DisjointSplitter:
             vertex.append((neg_j.v, neg_j.t))
         else:
             motion.append((neg_j.u, neg_j.v, neg_j.t))
-        vertex = tuple(dict.fromkeys(vertex))
-        motion = tuple(dict.fromkeys(motion))
-        latest = max([x[-1] for x in vertex] + [x[-1] for x in motion])
-        return [((neg_i,), i), ((pos, ImpliedConstraints(j, vertex, motion, latest)), j)]
+        vs, ms = tuple(dict.fromkeys(vertex)), tuple(dict.fromkeys(motion))
+        latest = max([x[-1] for x in vs] + [x[-1] for x in ms])
+        return [((neg_i,), i), ((pos, ImpliedConstraints(j, vs, ms, latest)), j)]
 
 
 __all__ = ["DisjointSplitter", "standard_constraints"]

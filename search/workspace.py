@@ -119,4 +119,5 @@ class Workspace:
     def from_geometry(bounds: Sequence[float], geom: shapely.Geometry) -> Workspace:
         """Workspace whose obstacles are the polygons of ``geom`` (a polygon or multipolygon)."""
         polys = [g for g in shapely.get_parts(geom) if isinstance(g, shapely.Polygon) and not g.is_empty]
-        return Workspace(tuple(float(v) for v in bounds), tuple(Obstacle.from_polygon(p) for p in polys))
+        x0, y0, x1, y1 = (float(v) for v in bounds)
+        return Workspace((x0, y0, x1, y1), tuple(Obstacle.from_polygon(p) for p in polys))
