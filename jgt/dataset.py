@@ -18,6 +18,7 @@ import io
 import json
 import os
 import subprocess
+import zipfile
 
 import numpy as np
 
@@ -232,7 +233,7 @@ def read_shard(path: str) -> Shard:
     try:
         with np.load(path) as z:
             d = {k: z[k] for k in z.files}
-    except Exception as exc:
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as exc:
         raise InputError(path, f"unreadable shard ({exc})") from None
     meta = json.loads(d.pop("meta").tobytes().decode())
     index = int(os.path.basename(path)[5:11])
@@ -248,7 +249,7 @@ def code_version() -> str:
             ).stdout.strip()
             or "unknown"
         )
-    except Exception:
+    except (OSError, subprocess.SubprocessError):
         return "unknown"
 
 

@@ -174,6 +174,10 @@ def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None, arch: str = "paper
 
 
 # ---- checkpoints --------------------------------------------------------------------------
+# what orbax and tensorstore raise for missing, truncated or mismatched files
+ORBAX_ERRORS = (ValueError, KeyError, TypeError, OSError, RuntimeError, AttributeError, IndexError)
+
+
 def _manager(directory: str, create: bool, keep: int = 3):
     import orbax.checkpoint as ocp
 
@@ -225,7 +229,7 @@ def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: i
             state = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
         except InputError:
             raise
-        except Exception as exc:
+        except ORBAX_ERRORS as exc:
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
     return state["params"], state.get("opt_state"), int(state["step"]), config
@@ -249,7 +253,7 @@ def load_model(directory: str):
             raise InputError("checkpoint", f"{directory}: no checkpoint in it")
         try:
             config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
-        except Exception as exc:
+        except ORBAX_ERRORS as exc:
             raise InputError("checkpoint", f"{directory}: unreadable configuration ({str(exc)[:200]})") from None
     if not isinstance(config, dict) or "model" not in config:
         raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")

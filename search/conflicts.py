@@ -30,12 +30,15 @@ import dataclasses
 import functools
 import math
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
 EPS = 1e-6
 NO_CONFLICT = np.int32(2**30)
-MODELS = ("swept", "kinematic", "graph")
+ConflictModel = Literal["swept", "kinematic", "graph"]
+ConflictKind = Literal["vertex", "motion"]  # an endpoint (both at vertices) or a motion conflict
+MODELS: tuple[ConflictModel, ...] = ("swept", "kinematic", "graph")
 # Below this many pair-steps the NumPy path is faster than a jitted call (see module docstring).
 NUMPY_MAX_PAIR_STEPS = 768
 
@@ -156,7 +159,7 @@ class Conflict:
     from_j: int
     to_i: int
     to_j: int
-    kind: str  # "vertex" | "motion"
+    kind: ConflictKind
 
 
 @functools.lru_cache(maxsize=64)

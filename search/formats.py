@@ -15,6 +15,7 @@ import numpy as np
 import shapely
 import yaml
 
+from search.conflicts import ConflictModel
 from search.environments import grid_obstacles
 from search.errors import InputError
 from search.instance import Instance, load_instance, read_json
@@ -80,7 +81,7 @@ def grid_instance(
     blocked: np.ndarray,
     agents: list[tuple[int, int, int, int]],
     radius: float = GRID_RADIUS,
-    conflict_model: str = "graph",
+    conflict_model: ConflictModel = "graph",
     meta: dict | None = None,
     source: str = "agents",
 ) -> Instance:
@@ -131,7 +132,7 @@ def load_movingai(map_path: str, scen_path: str, num_agents: int, **kw) -> Insta
     return grid_instance(blocked, agents[:num_agents], meta=meta, source=os.path.basename(scen_path), **kw)
 
 
-def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: str | None = None) -> Instance:
+def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: ConflictModel | None = None) -> Instance:
     """libMultiRobotPlanning roadmap YAML. Without vertex positions the vertices are laid on a
     circle and only the ``graph`` conflict model is meaningful."""
     try:

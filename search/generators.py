@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from search.conflicts import ConflictModel
 from search.errors import InputError
 from search.instance import Instance, random_agents
 from search.roadmap import Roadmap
@@ -78,7 +79,7 @@ def dense_roadmap(
     min_separation: float = 0.12,
     k: int = 3,
     radius: float = 0.09,
-    model: str = "swept",
+    model: ConflictModel = "swept",
 ) -> Instance:
     """Random roadmap in the unit square: vertices at least ``min_separation`` apart (rejection
     sampling), each joined both ways to its ``k`` nearest neighbours, redrawn until connected;

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from search.conflicts import MODELS, ConflictModel
 from search.environments import make_environment
 from search.errors import InputError
 from search.jsonutil import get, int_list, point
@@ -17,7 +18,7 @@ from search.roadmap import ROADMAP_DEFAULTS, Roadmap, build_roadmap
 from search.workspace import Workspace
 
 FORMAT = "jgt-instance/1"
-CONFLICT_MODELS = ("swept", "kinematic", "graph")
+CONFLICT_MODELS = MODELS  # the conflict models (``search.conflicts``)
 # Generated starts and goals keep this much more than 2 * radius apart, so that float32
 # conflict checks (see search.conflicts.EPS) never see two resting agents as touching.
 SEPARATION_MARGIN = 1e-5
@@ -32,7 +33,7 @@ class Instance:
     starts: np.ndarray
     goals: np.ndarray
     radii: np.ndarray
-    conflict_model: str = "swept"
+    conflict_model: ConflictModel = "swept"
     meta: dict = dataclasses.field(default_factory=dict)
 
     @property
@@ -239,7 +240,7 @@ def random_instance(
     num_agents: int,
     seed: int,
     num_vertices: int = 1000,
-    conflict_model: str = "swept",
+    conflict_model: ConflictModel = "swept",
     sampler: str = "halton",
 ) -> Instance:
     """The seeded instance (workspace, roadmap, agents) of environment ``env``."""

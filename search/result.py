@@ -3,8 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
-SOLVED, TIMEOUT, NODE_LIMIT, INFEASIBLE, FAILED = "solved", "timeout", "node_limit", "infeasible", "failed"
+Status = Literal["solved", "timeout", "node_limit", "infeasible", "failed"]
+SOLVED: Status = "solved"
+TIMEOUT: Status = "timeout"
+NODE_LIMIT: Status = "node_limit"
+INFEASIBLE: Status = "infeasible"  # proved: no solution exists
+FAILED: Status = "failed"  # an incomplete planner (PP, ORCA) gave up
 
 
 @dataclasses.dataclass
@@ -33,7 +39,7 @@ class PlanResult:
     """``status``: solved | timeout | node_limit | infeasible (proved) | failed (an incomplete
     planner gave up). ``paths``: one vertex list per agent, or None."""
 
-    status: str
+    status: Status
     planner: str
     paths: list[list[int]] | None
     stats: Stats

@@ -79,10 +79,6 @@ class Roadmap:
         ptr = self.indptr.tolist()
         return [ind[ptr[v] : ptr[v + 1]] for v in range(self.num_vertices)]
 
-    @functools.cached_property
-    def edge_set(self) -> frozenset:
-        return frozenset(map(tuple, self.edges.tolist()))
-
     def has_edge(self, u: int, v: int) -> bool:
         nb = self.neighbors(u)
         k = np.searchsorted(nb, v)

@@ -20,10 +20,6 @@ class Report:
     # Every inter-agent violation as (t, i, j), i < j, sorted; t = 0 for overlapping starts.
     inter_agent: list = dataclasses.field(default_factory=list)
 
-    def raise_if_invalid(self):
-        if not self.ok:
-            raise ValueError("invalid solution: " + "; ".join(self.errors[:5]))
-
 
 def arrival_time(path) -> int:
     """T_i: the last time step at which the agent is not yet at rest at its goal."""

@@ -17,8 +17,6 @@ import shapely
 
 from search.errors import InputError
 
-Coords = list  # [[x, y], ...]
-
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Obstacle:
