@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import glob
 import json
+import math
 import os
 import sys
 
@@ -28,6 +29,63 @@ import numpy as np
 from experiments.cli import Parser, main_guard
 from search.errors import InputError
 from search.instance import read_json
+
+# one colour, marker and line style per planner family, the same in every figure
+_FAMILIES = [
+    "cbs",
+    "ecbs",
+    "eecbs",
+    "depth-conflicts",
+    "depth-random",
+    "conflicts",
+    "gt",
+    "gt-phi",
+    "paper",
+    "linear",
+    "pp",
+    "orca",
+]
+_MARKERS = "osD^v<>ph*XP"
+
+
+_COLORS = [
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#17becf",
+    "#bcbd22",
+    "#7f7f7f",
+    "#393b79",
+    "#637939",
+]  # one per family in _FAMILIES
+_EXTRA = ["#e7298a", "#66a61e", "#a6761d", "#1b9e77", "#d95f02", "#7570b3", "#e6ab02", "#666666"]
+
+
+def planner_style(spec: str) -> dict:
+    """Matplotlib style of a sweep spec (``name@w``, ``name`` possibly ``family:model``): the
+    colour by name (fixed for the known ones, else a stable hash into a second palette), the
+    marker by family, a dashed line and a lighter colour for a finite bound w."""
+    import zlib
+
+    from matplotlib.colors import to_rgb
+
+    name, _, w = spec.partition("@")
+    fam = name.split(":")[0]
+    if name in _FAMILIES:
+        color = _COLORS[_FAMILIES.index(name)]
+    else:
+        color = _EXTRA[zlib.crc32(name.encode()) % len(_EXTRA)]
+    m = _FAMILIES.index(fam) if fam in _FAMILIES else zlib.crc32(fam.encode())
+    finite = w.split(":")[0] not in ("", "inf")
+    rgb = to_rgb(color)
+    if finite and fam != "ecbs" and fam != "eecbs":  # the same planner at a finite w: lighter, dashed
+        rgb = tuple(0.55 * c + 0.45 for c in rgb)
+    return {"color": rgb, "marker": _MARKERS[m % len(_MARKERS)], "linestyle": "--" if finite else "-", "markersize": 4}
+
 
 RUN_KEYS = frozenset({"spec", "agents", "k", "status", "flowtime", "time_s", "stats"})
 PARTS = ("time_low_level_s", "time_conflicts_s", "time_heuristic_s", "time_other_s")
@@ -53,6 +111,17 @@ def load_runs(out: str) -> tuple[dict, list[dict]]:
     return cfg, runs
 
 
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95% by default) of a success rate k / n."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(0.0, c - h), min(1.0, c + h)
+
+
 def summarize(out: str, limits=None) -> dict:
     cfg, runs = load_runs(out)
     specs = [s for s in cfg["planners"] if any(r["spec"] == s for r in runs)]
@@ -75,11 +144,15 @@ def summarize(out: str, limits=None) -> dict:
                 continue
             solved = [r for r in rs if r["status"] == "solved"]
             flow = [r["flowtime"] for r in solved if not have_cbs or (m, r["k"]) in cbs_solved]
+            times = [min(r["time_s"], limit) for r in rs]
             rows[str(m)] = {
                 "runs": len(rs),
                 "solved": len(solved),
                 "success_rate": len(solved) / len(rs),
-                "mean_time_s": float(np.mean([min(r["time_s"], limit) for r in rs])),
+                "success_wilson95": list(wilson(len(solved), len(rs))),
+                "mean_time_s": float(np.mean(times)),
+                "median_time_s": float(np.median(times)),
+                "time_quartiles_s": [float(np.percentile(times, 25)), float(np.percentile(times, 75))],
                 "mean_flowtime": float(np.mean(flow)) if flow else None,
                 "flowtime_instances": len(flow),
                 "mean_flowtime_all_solved": float(np.mean(f))
@@ -107,27 +180,42 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     table = summary["table"]
     written = []
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    for s, rows in table.items():
+    all_agents = sorted({int(m) for rows in table.values() for m in rows})
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
+    dodge = 0.15 * (min(np.diff(all_agents)) if len(all_agents) > 1 else 1) / max(len(table), 1)
+    for i, (s, rows) in enumerate(table.items()):
+        st = planner_style(s)
         ms = sorted(int(m) for m in rows)
-        axes[0].plot(ms, [rows[str(m)]["success_rate"] for m in ms], marker="o", label=s)
-        axes[1].plot(ms, [rows[str(m)]["mean_time_s"] for m in ms], marker="o", label=s)
+        rate = np.array([rows[str(m)]["success_rate"] for m in ms])
+        ci = np.array([rows[str(m)].get("success_wilson95", [r, r]) for m, r in zip(ms, rate)])
+        x = np.array(ms) + (i - (len(table) - 1) / 2) * dodge  # side by side: equal rates stay visible
+        axes[0].errorbar(x, rate, yerr=[rate - ci[:, 0], ci[:, 1] - rate], capsize=2, label=s, **st)
+        med = [rows[str(m)].get("median_time_s", rows[str(m)]["mean_time_s"]) for m in ms]
+        axes[1].plot(ms, med, label=s, **st)
         fl = [(m, rows[str(m)]["mean_flowtime"]) for m in ms if rows[str(m)]["mean_flowtime"] is not None]
         if fl:
-            axes[2].plot(*zip(*fl), marker="o", label=s)
-    for ax, title in zip(axes, ("success rate", "computation time (s)", f"flowtime ({summary['flowtime_rule']})")):
+            axes[2].plot(*zip(*fl), label=s, **st)
+    titles = ("success rate (Wilson 95%)", "median computation time (s)", f"flowtime ({summary['flowtime_rule']})")
+    for ax, title in zip(axes, titles):
         ax.set_xlabel("agents")
-        ax.set_title(title)
+        ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
+        if len(all_agents) <= 16:
+            ax.set_xticks(all_agents)
+        else:
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0].set_ylim(-0.02, 1.02)
-    axes[0].legend(fontsize=7)
+    axes[1].set_yscale("log")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8, frameon=False)
     fig.suptitle(f"{summary['config']['env']}, limit {summary['config']['time_limit']:g} s")
     fig.tight_layout()
     path = os.path.join(out, "overall.png")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     written.append(path)
 
@@ -138,15 +226,15 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
         for s, rows in table.items():
             if str(m) in rows:
                 curve = rows[str(m)]["success_by_limit"]
-                ax.plot([float(k) for k in curve], list(curve.values()), marker="o", label=s)
+                ax.plot([float(k) for k in curve], list(curve.values()), label=s, **planner_style(s))
         ax.set_xlabel("runtime limit (s)")
         ax.set_ylabel("success rate")
         ax.set_title(f"{m} agents")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
         fig.tight_layout()
         path = os.path.join(out, "runtime.png")
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=110, bbox_inches="tight")
         plt.close(fig)
         written.append(path)
 
@@ -171,8 +259,8 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
 def markdown(summary: dict) -> str:
     """The summary as a Markdown table: one row per planner spec and agent count."""
     lines = [
-        "| planner | agents | runs | success | mean time s | mean flowtime (n) | flowtime where all but CBS solved (n) "
-        "| mean nodes expanded |",
+        "| planner | agents | runs | success (Wilson 95%) | median time s (quartiles) | mean flowtime (n) "
+        "| flowtime where all but CBS solved (n) | mean nodes expanded |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for s, rows in summary["table"].items():
@@ -183,9 +271,12 @@ def markdown(summary: dict) -> str:
                 if r["mean_flowtime_all_solved"] is None
                 else f"{r['mean_flowtime_all_solved']:.1f} ({r['all_solved_instances']})"
             )
+            lo, hi = r.get("success_wilson95", (r["success_rate"], r["success_rate"]))
+            med = r.get("median_time_s", r["mean_time_s"])
+            q1, q3 = r.get("time_quartiles_s", (med, med))
             lines.append(
-                f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} | {r['mean_time_s']:.2f} | {flow} | {both} | "
-                f"{r['mean_nodes_expanded']:.0f} |"
+                f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | "
+                f"{med:.2f} ({q1:.2f}-{q3:.2f}) | {flow} | {both} | {r['mean_nodes_expanded']:.0f} |"
             )
     return "\n".join(lines)
 

@@ -42,6 +42,26 @@ def agent_colors(m: int) -> list:
     return [cmap(i % cmap.N) for i in range(m)]
 
 
+def _start_goal_legend(ax, goal_filled: bool = True) -> None:
+    """Starts are disks, goals squares (filled in solution pictures, outlined in instance ones)."""
+    from matplotlib.lines import Line2D
+
+    grey = "0.5"
+    handles = [
+        Line2D([], [], marker="o", linestyle="", markerfacecolor=grey, markeredgecolor="k", label="start"),
+        Line2D(
+            [],
+            [],
+            marker="s",
+            linestyle="",
+            markerfacecolor=grey if goal_filled else "none",
+            markeredgecolor="k" if goal_filled else grey,
+            label="goal",
+        ),
+    ]
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
+
+
 def plot_instance(instance, path: str | None = None, ax=None, title: str | None = None):
     own = ax is None
     if own:
@@ -53,11 +73,12 @@ def plot_instance(instance, path: str | None = None, ax=None, title: str | None 
         s, g = pos[instance.starts[i]], pos[instance.goals[i]]
         ax.add_patch(Circle(s, r, fc=c, ec="k", lw=0.5, zorder=3))
         ax.add_patch(Rectangle(g - r, 2 * r, 2 * r, fc="none", ec=c, lw=1.2, zorder=3))
+    _start_goal_legend(ax, goal_filled=False)
     ax.set_title(title or f"{instance.meta.get('env', 'instance')}: {instance.num_agents} agents")
     if own:
         fig.tight_layout()
         if path:
-            fig.savefig(path, dpi=150)
+            fig.savefig(path, dpi=150, bbox_inches="tight")
         plt.close(fig)
 
 
@@ -78,11 +99,12 @@ def plot_solution(instance, paths, path: str | None = None, title: str | None = 
             ax.add_collection(LineCollection(segs, colors=cols, linewidths=2, zorder=2))
         r = float(instance.radii[i])
         ax.add_patch(Circle(xy[0], r, fc=base, ec="k", lw=0.5, zorder=3))
-        ax.add_patch(Circle(xy[-1], r, fc=base * 0.4, ec="k", lw=0.5, zorder=3))
+        ax.add_patch(Rectangle(xy[-1] - r, 2 * r, 2 * r, fc=base * 0.4, ec="k", lw=0.5, zorder=3))
+    _start_goal_legend(ax)
     ax.set_title(title or f"{len(paths)} agents, makespan {horizon}")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=150)
+        fig.savefig(path, dpi=150, bbox_inches="tight")
     plt.close(fig)
 
 

@@ -147,3 +147,14 @@ def test_sigterm_stops_a_parallel_run_and_its_workers():
                 threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGTERM)).start()
     assert got == [0.0, 0.0]
     assert multiprocessing.active_children() == []
+
+
+def test_wilson_interval_known_values():
+    from experiments.figures import wilson
+
+    lo, hi = wilson(5, 10)
+    assert abs(lo - 0.2366) < 1e-4 and abs(hi - 0.7634) < 1e-4
+    lo, hi = wilson(0, 10)
+    assert lo == 0.0 and abs(hi - 0.2775) < 1e-4
+    lo, hi = wilson(30, 30)
+    assert abs(lo - 0.8865) < 1e-4 and hi == 1.0
