@@ -74,11 +74,18 @@ def sibling_sets(instance, node_limit: int):
 
 def share_in_search(h, m: int, seeds, node_limit: int) -> dict:
     """Totals over focal CBS (w = inf) searches guided by ``h``."""
+    from jgt.heuristic import TRACE_COUNTS
+
     tot = {"nodes_expanded": 0, "nodes_generated": 0, "time_s": 0.0, "time_heuristic_s": 0.0, "time_warmup_s": 0.0}
+    tot["compilations_in_search"] = 0  # jitted traces between the end of warm-up and the end of a search
     for seed in seeds:
         inst = random_instance("maze", m, seed)
-        r = ConflictBasedSearch(inst, w=float("inf"), psi=h, time_limit=120, node_limit=node_limit).solve()
-        for k in tot:
+        s = ConflictBasedSearch(inst, w=float("inf"), psi=h, time_limit=120, node_limit=node_limit)
+        s.warm_up()
+        before = sum(TRACE_COUNTS.values())
+        r = s.solve()
+        tot["compilations_in_search"] += sum(TRACE_COUNTS.values()) - before
+        for k in ("nodes_expanded", "nodes_generated", "time_s", "time_heuristic_s", "time_warmup_s"):
             tot[k] += getattr(r.stats, k)
     tot["heuristic_ms_per_expansion"] = 1e3 * tot["time_heuristic_s"] / max(tot["nodes_expanded"], 1)
     tot["heuristic_share_of_search"] = tot["time_heuristic_s"] / max(tot["time_s"], 1e-9)
@@ -117,6 +124,7 @@ def main(argv=None):
                     f"{t['heuristic_ms_per_expansion']:.3f}",
                     f"{t['expansion_ms_without_psi']:.3f}",
                     f"{100 * t['heuristic_share_of_search']:.1f}%",
+                    t["compilations_in_search"],
                 ]
             )
             print(rows[-1], flush=True)
@@ -132,6 +140,7 @@ def main(argv=None):
                     "psi ms/expansion",
                     "rest ms/expansion",
                     "psi share of search",
+                    "compilations in search",
                 ],
             )
         )

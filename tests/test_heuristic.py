@@ -2,8 +2,6 @@
 
 import json
 import os
-import subprocess
-import sys
 
 import jax
 import pytest
@@ -60,7 +58,7 @@ def test_agent_order_invariance_of_score(learned):
     assert abs(a - b) < 1e-5
 
 
-def test_score_and_solve_cli_with_a_checkpoint(tmp_path):
+def test_score_and_solve_cli_with_a_checkpoint(tmp_path, capsys):
     from jgt.synthetic import synthetic_shards
     from jgt.train import TrainConfig, train
 
@@ -73,74 +71,24 @@ def test_score_and_solve_cli_with_a_checkpoint(tmp_path):
         TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
         progress=False,
     )
-    env = {**os.environ, "PYTHONPATH": ROOT}
+    from experiments import score, solve
+
     res = tmp_path / "r.json"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "experiments.solve",
-            "--env",
-            "maze",
-            "--agents",
-            "3",
-            "--vertices",
-            "200",
-            "--planner",
-            "gt",
-            "--checkpoint",
-            str(ck),
-            "--w",
-            "1.1",
-            "--out",
-            str(res),
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    assert r.returncode == 0, r.stderr
+    argv = ["--env", "maze", "--agents", "3", "--vertices", "200", "--planner", "gt", "--checkpoint", str(ck)]
+    assert solve.main(argv + ["--w", "1.1", "--out", str(res)]) == 0
     assert json.loads(res.read_text())["planner"] == "gt"
-    r = subprocess.run(
-        [sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(res)],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    assert r.returncode == 0, r.stderr
-    phi = json.loads(r.stdout)["phi"]
+    capsys.readouterr()
+    assert score.main(["--checkpoint", str(ck), "--result", str(res)]) == 0
+    phi = json.loads(capsys.readouterr().out)["phi"]
     d = json.loads(res.read_text())
     d["paths"] = d["paths"][::-1]
     d["instance"]["starts"] = d["instance"]["starts"][::-1]
     d["instance"]["goals"] = d["instance"]["goals"][::-1]
     (tmp_path / "rev.json").write_text(json.dumps(d))
-    r2 = subprocess.run(
-        [sys.executable, "-m", "experiments.score", "--checkpoint", str(ck), "--result", str(tmp_path / "rev.json")],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        env=env,
+    assert score.main(["--checkpoint", str(ck), "--result", str(tmp_path / "rev.json")]) == 0
+    assert abs(json.loads(capsys.readouterr().out)["phi"] - phi) < 1e-5
+    assert (
+        solve.main(["--env", "maze", "--agents", "2", "--planner", "gt", "--checkpoint", str(tmp_path / "none")]) == 2
     )
-    assert abs(json.loads(r2.stdout)["phi"] - phi) < 1e-5
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "experiments.solve",
-            "--env",
-            "maze",
-            "--agents",
-            "2",
-            "--planner",
-            "gt",
-            "--checkpoint",
-            str(tmp_path / "none"),
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    assert r.returncode == 2 and "checkpoint" in r.stderr and "Traceback" not in r.stderr
+    err = capsys.readouterr().err
+    assert "checkpoint" in err and "Traceback" not in err
