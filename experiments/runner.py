@@ -116,3 +116,8 @@ def _stop(pool: ProcessPoolExecutor) -> None:
             p.terminate()
     for p in procs:
         p.join(timeout=5)
+        if p.is_alive():  # ignored SIGTERM (or already reaped by the pool's thread): make sure
+            try:
+                os.kill(p.pid, signal.SIGKILL)
+            except (ProcessLookupError, TypeError):
+                pass

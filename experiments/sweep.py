@@ -156,6 +156,15 @@ def parse(argv):
     return a
 
 
+def portable(directory: str, out: str) -> str:
+    """How a record names a checkpoint: a shipped model by its name, else its path relative to
+    the sweep's folder (no machine's absolute paths in committed results)."""
+    from jgt import pretrained
+
+    shipped = os.path.dirname(os.path.abspath(directory)) == os.path.abspath(pretrained.HERE)
+    return os.path.basename(directory) if shipped else os.path.relpath(directory, os.path.abspath(out))
+
+
 def checkpoints_from(args: list[str]) -> dict:
     out = {}
     for item in args:
@@ -190,7 +199,7 @@ def main(argv=None) -> int:
         "agents": a.agents,
         "instances": a.instances,
         "planners": a.planners,
-        "checkpoints": ckpts,
+        "checkpoints": {k: portable(v, a.out) for k, v in ckpts.items()},
         "time_limit": a.time_limit,
         "vertices": a.vertices,
         "seed": a.seed,

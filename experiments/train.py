@@ -124,7 +124,13 @@ def main(argv=None) -> int:
     mcfg = dataclass_from_args(ModelConfig, a, conflict_model=models.pop() if models else "swept")
     tcfg = dataclass_from_args(TrainConfig, a)
     res = train(
-        tr, va, a.out, mcfg, tcfg, data_config={"dir": os.path.abspath(a.data), **man["config"]}, resume=a.resume
+        tr,
+        va,
+        a.out,
+        mcfg,
+        tcfg,
+        data_config={"dir": os.path.relpath(a.data, os.path.abspath(a.out)), **man["config"]},
+        resume=a.resume,
     )
     if res["history"]:
         plot_curve(

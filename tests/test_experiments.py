@@ -139,14 +139,32 @@ def test_sigterm_stops_a_parallel_run_and_its_workers():
 
     from experiments.runner import Interrupted, map_tasks
 
+    before = {p.pid for p in multiprocessing.active_children()}  # other tests' processes, if any
     got = []
+    workers = []
     with pytest.raises(Interrupted):
         for r in map_tasks(sleep_and_return, [0.0, 0.0] + [60.0] * 4, workers=2, progress=False):
             got.append(r)
             if len(got) == 2:
+                workers = [p.pid for p in multiprocessing.active_children() if p.pid not in before]
                 threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGTERM)).start()
-    assert got == [0.0, 0.0]
-    assert multiprocessing.active_children() == []
+    assert got == [0.0, 0.0] and len(workers) == 2
+    assert [pid for pid in workers if _running(pid)] == []
+
+
+def _running(pid: int) -> bool:
+    """The process exists and is not a zombie (ask the OS: the pool's thread may have reaped it)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+    except OSError:
+        return True
 
 
 def test_wilson_interval_known_values():
