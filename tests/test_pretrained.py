@@ -14,7 +14,8 @@ from search.instance import random_instance
 # model -> (environment and CBS it was trained on, agents of the fresh instances, the sibling
 # pairs they gave when shipped)
 SHIPPED = {
-    "maze": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
+    "maze": ("maze", {}, 6, "measured below"),
+    "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
     "box": ("box", PAPER_CBS, 4, "104 of 109"),
     "maze-linear": ("maze", {}, 6, "42 of 55"),
 }
