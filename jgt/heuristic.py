@@ -71,7 +71,9 @@ class LearnedHeuristic:
         return make_solutions(solutions, m, t, _bucket(len(solutions), 2), self.radii)
 
     def phi(self, solutions) -> np.ndarray:
-        """`[len(solutions)]` phi of full solutions (each a list of per-agent vertex lists)."""
+        """`[len(solutions)]` phi of full solutions (each a list of per-agent vertex lists) or of
+        ``search.Candidate`` (their paths: this model reads nothing else)."""
+        solutions = [x.paths if hasattr(x, "paths") else x for x in solutions]
         s = self._padded(solutions)
         return np.asarray(self._score(self.params, self.tokens, s, self.positions))[: len(solutions)]
 

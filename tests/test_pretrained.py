@@ -14,10 +14,10 @@ from search.instance import random_instance
 # model -> (environment and CBS it was trained on, agents of the fresh instances, the sibling
 # pairs they gave when shipped)
 SHIPPED = {
-    "maze": ("maze", {}, 6, "measured below"),
+    "maze": ("maze", {}, 6, "46 of 55"),
     "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
     "box": ("box", PAPER_CBS, 4, "104 of 109"),
-    "maze-linear": ("maze", {}, 6, "42 of 55"),
+    "maze-linear": ("maze", {}, 6, "41 of 55"),
 }
 ENVS = [
     pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
@@ -87,5 +87,6 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
                 if depth[p] == depth[n]:
                     total += 1
                     good += phi[p] < phi[n]
+    print(f"{name}: {good} of {total} sibling pairs ordered correctly")
     assert total >= 30
     assert good / total > 0.6, (good, total)
