@@ -110,7 +110,7 @@ class LearnedHeuristic:
 
 def load_heuristic(directory: str, psi: str = "depth-phi"):
     """The focal heuristic of a checkpoint directory or shipped model name, by its architecture."""
-    from jgt.train import load_model
+    from jgt.checkpoints import load_model
 
     model, params, config = load_model(directory)
     arch = config["model"].get("arch", "paper")

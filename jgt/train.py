@@ -8,58 +8,23 @@ replicated, so XLA splits the work and sums the gradients.
 
 from __future__ import annotations
 
-import dataclasses
-import os
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from jgt.checkpoints import (  # noqa: F401  (re-exported: the checkpoint API predates jgt.checkpoints)
+    ORBAX_ERRORS,
+    latest_step,
+    load_model,
+    restore_checkpoint,
+    save_checkpoint,
+)
+from jgt.config import LR_SCHEDULES, TrainConfig, make_optimizer  # noqa: F401
 from jgt.loss import contrastive_loss
 from jgt.model import Graph, ModelConfig, Solutions, build_model, init_params
 from search.errors import InputError
-
-
-@dataclasses.dataclass(frozen=True)
-class TrainConfig:
-    learning_rate: float = 3e-4
-    weight_decay: float = 1e-5
-    gamma: float = 0.1
-    steps: int = 1000
-    instances_per_batch: int = 4
-    max_samples: int = 32
-    eval_every: int = 100
-    checkpoint_every: int = 100
-    seed: int = 0
-    equal_depth_pairs: bool = False  # train on sibling pairs only (see jgt.loss)
-    patience: int = 0  # stop after this many evaluations without a better validation loss (0: never)
-    lr_schedule: str = "constant"  # or "cosine": linear warm-up, then cosine decay to 0 at ``steps``
-    warmup_steps: int = 0
-
-    @classmethod
-    def from_json(cls, d: dict | None) -> TrainConfig:
-        """From a checkpoint's ``train`` entry (fields added later take their defaults)."""
-        names = {f.name for f in dataclasses.fields(cls)}
-        return cls(**{k: v for k, v in (d or {}).items() if k in names})
-
-    def to_json(self):
-        return dataclasses.asdict(self)
-
-
-LR_SCHEDULES = ("constant", "cosine")
-
-
-def make_optimizer(cfg: TrainConfig):
-    if cfg.lr_schedule == "constant":
-        return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
-    if cfg.lr_schedule == "cosine":
-        lr = optax.warmup_cosine_decay_schedule(
-            0.0, cfg.learning_rate, max(cfg.warmup_steps, 1), max(cfg.steps, cfg.warmup_steps + 1)
-        )
-        return optax.adamw(lr, weight_decay=cfg.weight_decay)
-    raise InputError("lr_schedule", f"unknown schedule {cfg.lr_schedule!r}; choose from {', '.join(LR_SCHEDULES)}")
 
 
 def _graph(b, k=None):
@@ -171,100 +136,6 @@ def evaluate(ev, params, shards, cfg: TrainConfig, mesh=None, arch: str = "paper
         tot_a += float(m["accuracy"]) * n
         tot_n += n
     return {"loss": tot_l / max(tot_n, 1), "accuracy": tot_a / max(tot_n, 1), "pairs": tot_n}
-
-
-# ---- checkpoints --------------------------------------------------------------------------
-# what orbax and tensorstore raise for missing, truncated or mismatched files
-ORBAX_ERRORS = (ValueError, KeyError, TypeError, OSError, RuntimeError, AttributeError, IndexError)
-
-
-def _manager(directory: str, create: bool, keep: int = 3):
-    import orbax.checkpoint as ocp
-
-    directory = os.path.abspath(directory)
-    opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
-    return ocp.CheckpointManager(directory, options=opts, item_names=("state", "config"))
-
-
-def save_checkpoint(directory: str, step: int, params, opt_state, config: dict, best: bool = False):
-    """Save {params, opt_state, step} and the JSON configuration under ``directory`` (``best/``
-    holds the best validation score)."""
-    import orbax.checkpoint as ocp
-
-    target = os.path.join(directory, "best") if best else directory
-    with _manager(target, True, keep=1 if best else 3) as mngr:
-        state = {"params": params, "opt_state": opt_state, "step": step}
-        mngr.save(
-            step,
-            args=ocp.args.Composite(state=ocp.args.StandardSave(state), config=ocp.args.JsonSave(config)),
-            force=True,
-        )
-        mngr.wait_until_finished()
-
-
-def latest_step(directory: str) -> int | None:
-    if not os.path.isdir(directory):
-        return None
-    with _manager(directory, False) as mngr:
-        return mngr.latest_step()
-
-
-def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: int | None = None):
-    """Returns (params, opt_state or None, step, config). Clear errors for missing or corrupt
-    checkpoints."""
-    import orbax.checkpoint as ocp
-
-    if not os.path.isdir(directory):
-        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
-    with _manager(directory, False) as mngr:
-        step = mngr.latest_step() if step is None else step
-        if step is None:
-            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
-        try:
-            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
-            if opt_state_like is None:
-                opt_state_like = make_optimizer(TrainConfig()).init(params_like)
-            abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
-            abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, abstract)
-            state = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
-        except InputError:
-            raise
-        except ORBAX_ERRORS as exc:
-            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
-    return state["params"], state.get("opt_state"), int(state["step"]), config
-
-
-def load_model(directory: str):
-    """(model, params, config) for inference from ``directory`` (its ``best/`` if present) or
-    from a shipped model's name (``jgt.pretrained``)."""
-    from jgt.pretrained import resolve
-
-    directory = resolve(directory)
-    best = os.path.join(directory, "best")
-    src = best if os.path.isdir(best) else directory
-    if not os.path.isdir(src):
-        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
-    import orbax.checkpoint as ocp
-
-    with _manager(src, False) as mngr:
-        step = mngr.latest_step()
-        if step is None:
-            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
-        try:
-            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
-        except ORBAX_ERRORS as exc:
-            raise InputError("checkpoint", f"{directory}: unreadable configuration ({str(exc)[:200]})") from None
-    if not isinstance(config, dict) or "model" not in config:
-        raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")
-    try:
-        mcfg = ModelConfig.from_json(config["model"])
-    except TypeError as exc:
-        raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
-    like = init_params(mcfg, jax.random.PRNGKey(0))
-    opt_like = make_optimizer(TrainConfig.from_json(config.get("train"))).init(like)
-    params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
-    return build_model(mcfg), params, config
 
 
 def train(

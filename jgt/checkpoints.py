@@ -1,0 +1,104 @@
+"""Checkpoint I/O (orbax): save, find, restore and load models for inference. Loading a model
+imports neither the training loop nor the data pipeline."""
+
+from __future__ import annotations
+
+import os
+
+import jax
+
+from jgt.config import TrainConfig, make_optimizer
+from jgt.model import ModelConfig, build_model, init_params
+from search.errors import InputError
+
+# what orbax and tensorstore raise for missing, truncated or mismatched files
+ORBAX_ERRORS = (ValueError, KeyError, TypeError, OSError, RuntimeError, AttributeError, IndexError)
+
+
+def _manager(directory: str, create: bool, keep: int = 3):
+    import orbax.checkpoint as ocp
+
+    directory = os.path.abspath(directory)
+    opts = ocp.CheckpointManagerOptions(max_to_keep=keep, create=create, enable_async_checkpointing=False)
+    return ocp.CheckpointManager(directory, options=opts, item_names=("state", "config"))
+
+
+def save_checkpoint(directory: str, step: int, params, opt_state, config: dict, best: bool = False):
+    """Save {params, opt_state, step} and the JSON configuration under ``directory`` (``best/``
+    holds the best validation score)."""
+    import orbax.checkpoint as ocp
+
+    target = os.path.join(directory, "best") if best else directory
+    with _manager(target, True, keep=1 if best else 3) as mngr:
+        state = {"params": params, "opt_state": opt_state, "step": step}
+        mngr.save(
+            step,
+            args=ocp.args.Composite(state=ocp.args.StandardSave(state), config=ocp.args.JsonSave(config)),
+            force=True,
+        )
+        mngr.wait_until_finished()
+
+
+def latest_step(directory: str) -> int | None:
+    if not os.path.isdir(directory):
+        return None
+    with _manager(directory, False) as mngr:
+        return mngr.latest_step()
+
+
+def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: int | None = None):
+    """Returns (params, opt_state or None, step, config). Clear errors for missing or corrupt
+    checkpoints."""
+    import orbax.checkpoint as ocp
+
+    if not os.path.isdir(directory):
+        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
+    with _manager(directory, False) as mngr:
+        step = mngr.latest_step() if step is None else step
+        if step is None:
+            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
+        try:
+            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
+            if opt_state_like is None:
+                opt_state_like = make_optimizer(TrainConfig()).init(params_like)
+            abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
+            abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, abstract)
+            state = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
+        except InputError:
+            raise
+        except ORBAX_ERRORS as exc:
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
+    return state["params"], state.get("opt_state"), int(state["step"]), config
+
+
+def load_model(directory: str):
+    """(model, params, config) for inference from ``directory`` (its ``best/`` if present) or
+    from a shipped model's name (``jgt.pretrained``)."""
+    from jgt.pretrained import resolve
+
+    directory = resolve(directory)
+    best = os.path.join(directory, "best")
+    src = best if os.path.isdir(best) else directory
+    if not os.path.isdir(src):
+        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
+    import orbax.checkpoint as ocp
+
+    with _manager(src, False) as mngr:
+        step = mngr.latest_step()
+        if step is None:
+            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
+        try:
+            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
+        except ORBAX_ERRORS as exc:
+            raise InputError("checkpoint", f"{directory}: unreadable configuration ({str(exc)[:200]})") from None
+    if not isinstance(config, dict) or "model" not in config:
+        raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")
+    try:
+        mcfg = ModelConfig.from_json(config["model"])
+    except TypeError as exc:
+        raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
+    like = init_params(mcfg, jax.random.PRNGKey(0))
+    opt_like = make_optimizer(TrainConfig.from_json(config.get("train"))).init(like)
+    params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
+    return build_model(mcfg), params, config
