@@ -22,8 +22,7 @@ FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
 
 
 def parse(argv):
-    from jgt.model import ModelConfig
-    from jgt.train import TrainConfig
+    from jgt.config import ModelConfig, TrainConfig
 
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True)
@@ -33,7 +32,7 @@ def parse(argv):
     add_dataclass_args(p, TrainConfig, "training (jgt.train.TrainConfig)")
     given = {x.split("=")[0] for x in (argv if argv is not None else sys.argv[1:]) if x.startswith("--")}
     a = p.parse_args(argv)
-    from jgt.model import ARCHS
+    from jgt.config import ARCHS
 
     if a.arch not in ARCHS:
         p.error(f"--arch must be one of {', '.join(ARCHS)}")
@@ -60,7 +59,7 @@ def parse(argv):
         p.error("--learning-rate must be positive")
     if a.patience < 0 or a.warmup_steps < 0:
         p.error("--patience and --warmup-steps must be at least 0")
-    from jgt.train import LR_SCHEDULES
+    from jgt.config import LR_SCHEDULES
 
     if a.lr_schedule not in LR_SCHEDULES:
         p.error(f"--lr-schedule must be one of {', '.join(LR_SCHEDULES)}")

@@ -1,13 +1,50 @@
-"""Training configuration and the optimizer it builds (imported by training and by checkpoint
-loading, which needs the optimizer's state tree)."""
+"""The model and training configurations (plain dataclasses: the commands build their flags
+from them without importing JAX) and the optimizer a training configuration builds."""
 
 from __future__ import annotations
 
 import dataclasses
 
-import optax
-
 from search.errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    d_model: int = 64
+    mp_layers: int = 3
+    encoder_layers: int = 3
+    heads: int = 1
+    ff_width: int | None = None  # default 2 * d_model
+    temporal_encoding: bool = True
+    agent_identifier: bool = True
+    # Not in the paper: add a learned embedding of how many other agents each token (agent i at
+    # step t) is in conflict with, computed in the model from the paths and the agents' radii.
+    conflict_features: bool = False
+    conflict_model: str = "swept"
+    # Not in the paper: a learned embedding of whether agent i has arrived at its goal for good at
+    # time t (so that the model can see path costs, which padding at the goal hides).
+    arrival_features: bool = False
+    # "paper": attention over every agent x step token (the paper's model); "fast": per-path
+    # encoders cached across the tree and a small Transformer over agents (``jgt.fast``);
+    # "linear": a linear function of hand-made node features (``jgt.linear``).
+    arch: str = "paper"
+    # message-passing layers along each agent's path (consecutive steps linked) before the agent
+    # identifier; the authors' model has 3 (``reference-setup.md``), the shipped paper-arch
+    # models were trained with 0; the fast arch's path encoder uses it too.
+    path_layers: int = 0
+    # Not in the paper (fast arch only): the node's hand-made features of ``jgt.linear`` (depth,
+    # cost, cost over the lower bound, conflict counts, ...) added to the global token.
+    node_features: bool = False
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @staticmethod
+    def from_json(d: dict) -> ModelConfig:
+        return ModelConfig(**d)
+
+
+ARCHS = ("paper", "fast", "linear")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,6 +77,8 @@ LR_SCHEDULES = ("constant", "cosine")
 
 
 def make_optimizer(cfg: TrainConfig):
+    import optax
+
     if cfg.lr_schedule == "constant":
         return optax.adamw(cfg.learning_rate, weight_decay=cfg.weight_decay)
     if cfg.lr_schedule == "cosine":
