@@ -100,7 +100,11 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
     base = {"kind": "roadmap", "time_limit": time_limit}
     if "parts" in sections:
         for env, m in SETTINGS:
-            for label, on in CUMULATIVE:
+            runs = [(label, "cbs", None, on) for label, on in CUMULATIVE]
+            runs += [
+                (label, "focal", 1.1, on) for label, on in (("none", {}), ("all", dict.fromkeys(IMPROVEMENTS, True)))
+            ]
+            for label, planner, w, on in runs:
                 for s in range(seeds):
                     out.append(
                         {
@@ -110,23 +114,8 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                             "env": env,
                             "agents": m,
                             "seed": s,
-                            "planner": "cbs",
-                            "w": None,
-                            "options": _options(on),
-                        }
-                    )
-            for label, on in (("none", {}), ("all", {k: True for k in IMPROVEMENTS})):
-                for s in range(seeds):
-                    out.append(
-                        {
-                            **base,
-                            "section": "parts",
-                            "label": label,
-                            "env": env,
-                            "agents": m,
-                            "seed": s,
-                            "planner": "focal",
-                            "w": 1.1,
+                            "planner": planner,
+                            "w": w,
                             "options": _options(on),
                         }
                     )

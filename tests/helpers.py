@@ -51,3 +51,19 @@ def sleep_and_return(seconds: float) -> float:
 
     time.sleep(seconds)
     return seconds
+
+
+def tiny_checkpoint(path, cfg) -> str:
+    """A checkpoint of model ``cfg`` after two steps on a synthetic task (for CLI and sweep tests)."""
+    from jgt.synthetic import synthetic_shards
+    from jgt.train import TrainConfig, train
+
+    train(
+        synthetic_shards(4, 0),
+        synthetic_shards(2, 1),
+        str(path),
+        cfg,
+        TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
+        progress=False,
+    )
+    return str(path)

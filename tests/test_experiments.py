@@ -13,19 +13,9 @@ CFG = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
 
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory):
-    from jgt.synthetic import synthetic_shards
-    from jgt.train import TrainConfig, train
+    from helpers import tiny_checkpoint
 
-    ck = tmp_path_factory.mktemp("ck") / "model"
-    train(
-        synthetic_shards(4, 0),
-        synthetic_shards(2, 1),
-        str(ck),
-        CFG,
-        TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
-        progress=False,
-    )
-    return str(ck)
+    return tiny_checkpoint(tmp_path_factory.mktemp("ck") / "model", CFG)
 
 
 def _args(out, ck, *extra):

@@ -59,18 +59,9 @@ def test_agent_order_invariance_of_score(learned):
 
 
 def test_score_and_solve_cli_with_a_checkpoint(tmp_path, capsys):
-    from jgt.synthetic import synthetic_shards
-    from jgt.train import TrainConfig, train
+    from helpers import tiny_checkpoint
 
-    ck = tmp_path / "ck"
-    train(
-        synthetic_shards(4, 0),
-        synthetic_shards(2, 1),
-        str(ck),
-        CFG,
-        TrainConfig(steps=2, eval_every=2, checkpoint_every=2),
-        progress=False,
-    )
+    ck = tiny_checkpoint(tmp_path / "ck", CFG)
     from experiments import score, solve
 
     res = tmp_path / "r.json"
