@@ -107,13 +107,19 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--paper-cbs", action="store_true", help="plain CBS as in the paper: every improvement off")
     for k in IMPROVEMENTS:
         g.add_argument(f"--no-{k}", action="store_true", help=f"switch off {k}")
+    g.add_argument(
+        "--wdg", action="store_true", help="optimal CBS: the WDG heuristic at the high level (off by default)"
+    )
 
 
 def cbs_options(a) -> dict:
-    """The options given by ``add_cbs_options``, as keyword arguments (only those switched off)."""
+    """The options given by ``add_cbs_options``, as keyword arguments (only those changed)."""
     from search.cbs import IMPROVEMENTS
 
-    return {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
+    out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
+    if a.wdg:
+        out["wdg"] = True
+    return out
 
 
 def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[str, ...] = ()) -> None:

@@ -144,6 +144,17 @@ def summarize(out: str, limits=None) -> dict:
                 continue
             solved = [r for r in rs if r["status"] == "solved"]
             flow = [r["flowtime"] for r in solved if not have_cbs or (m, r["k"]) in cbs_solved]
+            # the ratio to the optimum (CBS) where both solved; above the planner's w is a bug
+            ratios, violations = [], 0
+            for r in solved:
+                opt = by.get(("cbs", m, r["k"]))
+                if s == "cbs" or opt is None or opt["status"] != "solved":
+                    continue
+                ratio = r["flowtime"] / opt["flowtime"]
+                ratios.append(ratio)
+                w = r.get("w")
+                bound = math.inf if w in (None, "inf") else float(w)
+                violations += ratio > bound + 1e-9
             times = [min(r["time_s"], limit) for r in rs]
             rows[str(m)] = {
                 "runs": len(rs),
@@ -161,6 +172,8 @@ def summarize(out: str, limits=None) -> dict:
                 "all_solved_instances": sum((m, r["k"]) in all_solved for r in solved),
                 "mean_nodes_expanded": float(np.mean([r["stats"]["nodes_expanded"] for r in rs])),
                 "invalid": sum(r["status"] == "invalid" for r in rs),
+                "flowtime_ratio_to_cbs": float(np.mean(ratios)) if ratios else None,
+                "bound_violations": violations,
                 "success_by_limit": {
                     f"{L:g}": sum(r["status"] == "solved" and r["time_s"] <= L for r in rs) / len(rs) for L in limits
                 },
@@ -169,6 +182,8 @@ def summarize(out: str, limits=None) -> dict:
         table[s] = rows
     return {
         "config": cfg,
+        "bound_violations": sum(row["bound_violations"] for rows in table.values() for row in rows.values()),
+        "not_run": cfg.get("not_run", {}),
         "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
         "limits": limits,
         "table": table,

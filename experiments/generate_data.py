@@ -102,6 +102,8 @@ def parse(argv):
 
 
 def config_of(a) -> dict:
+    from search.cbs import resolved_options
+
     return {
         "env": a.env,
         "instances": a.instances,
@@ -110,8 +112,19 @@ def config_of(a) -> dict:
         "time_limit": a.time_limit,
         "node_limit": a.node_limit,
         "vertices": a.vertices,
-        "cbs_options": cbs_options(a),
+        "cbs_options": resolved_options(cbs_options(a)),
     }
+
+
+def _comparable(cfg: dict) -> dict:
+    """A configuration for the --resume check: every CBS option spelled out (manifests written
+    before options were recorded in full hold only those switched off)."""
+    from search.cbs import resolved_options
+
+    out = {k: v for k, v in cfg.items() if k != "instances"}
+    if isinstance(out.get("cbs_options"), dict):
+        out["cbs_options"] = resolved_options(out["cbs_options"])
+    return out
 
 
 @main_guard
@@ -130,9 +143,7 @@ def main(argv=None) -> int:
             old = old.get("config", {}) if isinstance(old, dict) else None
             if not isinstance(old, dict):
                 raise InputError("--resume", f"{man_path}: not a dataset manifest")
-            if old and {k: v for k, v in old.items() if k != "instances"} != {
-                k: v for k, v in cfg.items() if k != "instances"
-            }:
+            if old and _comparable(old) != _comparable(cfg):
                 raise InputError("--resume", f"configuration differs from the one in {man_path}")
     os.makedirs(out, exist_ok=True)
     write_manifest(out, cfg)  # the configuration is on disk before any work starts

@@ -14,6 +14,11 @@ sweep continues with ``--resume``. Test instances come from seeds derived from `
 agent count and the index k, apart from the training data's seeds. Every solution is checked
 by the independent validator. ``python -m experiments.figures`` turns OUT into the figures.
 
+A planner that solved 0 of the n instances at two consecutive agent counts (runs on disk when the
+sweep starts) is not run at larger counts; ``sweep.json`` and the summary list those points under
+``not_run``. The summary counts solutions costing more than w times CBS's optimum
+(``bound_violations``); any makes the sweep exit 1.
+
 Learned heuristics are compiled for the run's padded shapes before the clock starts (a model
 serving many searches compiles once); tokenising the roadmap is timed.
 """
@@ -218,13 +223,15 @@ def main(argv=None) -> int:
         }:
             raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")
     os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
+    not_run = hopeless(a.out, planners, a.agents, a.instances)
+    config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
     write_json_atomic(cfg_path, config)
     tasks = []
     for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
         for m in a.agents:
             for p in planners:
                 path = os.path.join(a.out, "runs", spec_dir(p["spec"]), f"{m}-{k}.json")
-                if os.path.exists(path):
+                if os.path.exists(path) or m in not_run[p["spec"]]:
                     continue
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 tasks.append(
@@ -252,7 +259,38 @@ def main(argv=None) -> int:
     if bad:
         print(f"error: {bad} runs returned solutions the validator rejects", file=sys.stderr)
         return 1
+    if summary["bound_violations"]:
+        print(
+            f"error: {summary['bound_violations']} solutions cost more than w times CBS's optimum (summary.json)",
+            file=sys.stderr,
+        )
+        return 1
     return 0
+
+
+def hopeless(out: str, planners: list[dict], agents: list[int], n: int) -> dict[str, list[int]]:
+    """Per spec, the agent counts not to run: those above two consecutive counts (in ``agents``'
+    order, sorted) at which it solved 0 of n runs on disk, and above any count already dropped."""
+    order = sorted(set(agents))
+    skip: dict[str, list[int]] = {}
+    for p in planners:
+        spec = p["spec"]
+        zero = []  # per count: all n runs on disk failed
+        for m in order:
+            recs = []
+            for k in range(n):
+                path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
+                if os.path.exists(path):
+                    try:
+                        recs.append(read_json(path).get("status"))
+                    except (OSError, ValueError, AttributeError):
+                        recs.append(None)
+            zero.append(len(recs) == n and "solved" not in recs)
+        skip[spec] = []
+        for idx, m in enumerate(order):
+            if idx >= 2 and ((zero[idx - 1] and zero[idx - 2]) or order[idx - 1] in skip[spec]):
+                skip[spec].append(m)
+    return skip
 
 
 if __name__ == "__main__":

@@ -54,14 +54,19 @@ def space_time_astar(
     max_expansions: int | None = None,
     cat=None,
     dist_to=None,
+    known_cost: int | None = None,
 ) -> list[int] | None:
     """Cost-optimal path ``[v_0 = start, ..., v_T = goal]`` obeying ``table``, or None.
 
     ``cat``: an object with ``move_conflicts(u, vs, t) -> list[int]`` and ``rest_conflicts(v, t)``
     (``search.cat``); among optimal paths, one with the fewest conflicts is returned.
-    ``dist_to(v)``: hop distances to vertex ``v`` (needed when ``table`` has landmarks)."""
+    ``dist_to(v)``: hop distances to vertex ``v`` (needed when ``table`` has landmarks).
+    ``known_cost``: the optimal cost, when already known (from SIPP): then only states that can
+    still finish by it are kept and the order is (conflicts, later first), so a path without
+    conflicts is found by one dive instead of expanding every state of lower f first; None is
+    returned when ``max_expansions`` runs out (the caller keeps its path of that cost)."""
     if cat is not None or table.landmarks:
-        return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to)
+        return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost)
     if stats is not None:
         stats.calls += 1
     if h[start] >= UNREACHABLE or (start, 0) in table.vertex:
@@ -114,7 +119,7 @@ class _NoConflicts:
         return 0
 
 
-def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to):
+def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost=None):
     if stats is not None:
         stats.calls += 1
     if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
@@ -151,9 +156,14 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     f0 = f_of(start, 0)
     if f0 < 0:
         return None
+    # with the optimal cost known: drop states of larger f, order by conflicts (f's slot is 0)
+    cap = known_cost if known_cost is not None else 1 << 60
+    if f0 > cap:
+        return None
+    keyed = known_cost is None
     n = len(adj)
     info = {start: [0, -1, False]}  # state id t * n + v -> [conflicts, parent id, closed]
-    heap = [(f0, 0, 0, 0, start)]  # (f, conflicts, -t, counter, state id); state id -1 - s: finished at s
+    heap = [(f0 if keyed else 0, 0, 0, 0, start)]  # (f, conflicts, -t, counter, state id); id -1 - s: finished at s
     counter = 1
     expansions = 0
     try:
@@ -168,7 +178,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             expansions += 1
             t, u = divmod(sid, n)
             if u == goal and table.may_finish_at(t):
-                heapq.heappush(heap, (t, c + cat.rest_conflicts(u, t), -t, counter, -1 - sid))
+                heapq.heappush(heap, (t if keyed else 0, c + cat.rest_conflicts(u, t), -t, counter, -1 - sid))
                 counter += 1
             if max_expansions is not None and expansions > max_expansions:
                 return None
@@ -189,7 +199,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             base = nt * n
             negt = -nt
             for v, fv, k in zip(succ, fs, counts):
-                if fv < 0:
+                if fv < 0 or fv > cap:
                     continue
                 nid = base + v
                 nc = c + k
@@ -200,7 +210,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
                     old[0], old[1] = nc, sid
                 else:
                     continue
-                heapq.heappush(heap, (fv, nc, negt, counter, nid))
+                heapq.heappush(heap, (fv if keyed else 0, nc, negt, counter, nid))
                 counter += 1
         return None
     finally:

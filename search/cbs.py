@@ -5,8 +5,11 @@ the replanned agent's new path and that agent's row of the pairwise conflict tab
 solution, its constraint set for one agent and its conflict table are rebuilt by one walk to the
 root when it is expanded, so memory per node is proportional to the replanned path.
 
-Low level: SIPP by default, or space-time A* (``low_level="astar"``); both return cost-optimal
-paths under the node's constraints (tested against each other and a brute-force search).
+Low level: SIPP by default (landmarks by segments), then, with ``cat``, the fewest-conflicts
+search among paths of SIPP's cost (space-time, bounded by ``CAT_BUDGET``); or space-time A*
+throughout (``low_level="astar"``: exact lexicographic (cost, conflicts), the reference). Both
+return cost-optimal paths under the node's constraints (tested against each other and a
+brute-force search).
 
 - CBS: best-first on cost (flowtime = sum of arrival times); ties by fewer conflicting pairs,
   then generation order. Optimal.
@@ -23,6 +26,7 @@ is recomputed (O(M T)).
 from __future__ import annotations
 
 import collections
+import dataclasses
 import heapq
 import math
 import time
@@ -39,13 +43,27 @@ from search.mdd import is_cardinal, mdd_levels, singletons
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
+from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
-# The improvements over plain CBS (see ConflictBasedSearch); all off is the paper's CBS.
+# The improvements over plain CBS (see ConflictBasedSearch), on by default; all off is the
+# paper's CBS. ``wdg`` (a high-level heuristic) is off by default: measured, it costs more time
+# than it saves on our roadmaps (README).
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
+OPTIONS = (*IMPROVEMENTS, "wdg")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
+
+
+def resolved_options(options: dict) -> dict:
+    """Every option's setting once ``options`` (those given) are applied to the defaults."""
+    unknown = set(options) - set(OPTIONS)
+    if unknown:
+        raise ValueError(f"unknown CBS options {sorted(unknown)}; choose from {list(OPTIONS)}")
+    return {k: bool(options.get(k, k in IMPROVEMENTS)) for k in OPTIONS}
+
+
 # Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
-LOW_LEVELS = {"astar": space_time_astar, "sipp": sipp}
+LOW_LEVELS = ("astar", "sipp")
 
 
 class CTNode:
@@ -67,6 +85,7 @@ class CTNode:
         "num_conflicts",
         "conflict",
         "closed",
+        "h",
         "root_paths",
         "root_table",
         "root_lbs",
@@ -92,6 +111,7 @@ class CTNode:
         self.num_conflicts = num_conflicts
         self.conflict = conflict
         self.closed = False
+        self.h = None  # the high-level heuristic (WDG), computed when first popped
 
 
 def _constraint_record(c) -> dict:
@@ -174,6 +194,8 @@ def collect(node: CTNode, m: int):
             if owners[c.agent] is None:
                 owners[c.agent] = n
         n = n.parent
+    for c in n.constraints:  # the root's: constraints given to the whole search
+        cons.setdefault(c.agent, []).append(c)
     for k in range(m):
         if paths[k] is None:
             paths[k] = n.root_paths[k]
@@ -204,7 +226,15 @@ class ConflictBasedSearch:
       from ``search.mdd``), else the earliest;
     - ``bypass``: when a child keeps the cost and has fewer conflicting pairs, adopt its path
       instead of branching (ICBS);
-    - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``).
+    - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``);
+
+    ``wdg`` (off by default): the weighted-dependency-graph heuristic at the high level (CBSH2;
+    ``search.wdg``): OPEN is ordered by cost + h, h computed when a node is first taken from OPEN.
+    Optimal CBS only (``w=None``); focal searches keep OPEN by cost.
+
+    ``initial_constraints`` (agent -> constraints) bind every node of the search, and
+    ``initial_paths`` (optimal under them) replace the root's low-level calls: the two-agent
+    searches of ``wdg`` use both.
 
     Conflicts: the root's table and each child's row come from ``search.conflicts`` with the
     NumPy backend by default (a row is screened by bounding circles first; at the sizes of a
@@ -214,6 +244,9 @@ class ConflictBasedSearch:
 
     name = "cbs"
     BEST_FIRST_EVERY = 8  # at w = inf (see _focal)
+    # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
+    # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
+    CAT_BUDGET = 2000
 
     def __init__(
         self,
@@ -230,9 +263,15 @@ class ConflictBasedSearch:
         prioritize: bool = True,
         bypass: bool = True,
         disjoint: bool = True,
+        wdg: bool = False,
+        initial_constraints: dict[int, list] | None = None,
+        initial_paths: list | None = None,
+        _parts: tuple | None = None,
     ):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
+        if wdg and w is not None:
+            raise ValueError("wdg is a heuristic for optimal CBS (w=None); focal searches keep OPEN by cost")
         self.instance = instance
         self.w = w
         self.psi = psi if psi is not None else (DepthConflicts() if w is not None else None)
@@ -242,16 +281,23 @@ class ConflictBasedSearch:
         self.seed = seed
         if low_level not in LOW_LEVELS:
             raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
-        self._single = LOW_LEVELS[low_level]
         self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
-        self._cat_factory = CATFactory(instance) if cat else None
-        self._splitter = DisjointSplitter(instance) if disjoint else None
+        self.detector_backend, self.low_level_name = detector_backend, low_level
+        self._h: dict[int, list[int]] = {}  # hop distances to a vertex
+        if _parts is not None:  # shared with an earlier search on the same instance
+            self._cat_factory, self._splitter, self.detector, self._h = _parts
+        else:
+            self._cat_factory = CATFactory(instance) if cat else None
+            self._splitter = DisjointSplitter(instance) if disjoint else None
+            self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
-        self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
+        self._initial = initial_constraints or {}
+        self._initial_paths = initial_paths
+        self._wdg = WeightedDependencyGraph(self._pair_search) if wdg else None
+        self._pairs: dict[tuple[int, int], tuple] = {}  # (i, j) -> (two-agent instance, its parts)
         self.ll_stats = SearchStats()
         self.stats = Stats()
-        self._h: dict[int, list[int]] = {}
         self._mdds: collections.OrderedDict = collections.OrderedDict()  # (owner node id, agent) -> MDD
         self._next_id = 0
         self.nodes: list[CTNode] = []
@@ -270,11 +316,29 @@ class ConflictBasedSearch:
         """(path, lower bound) for ``agent`` under ``table``, or None. ``paths``: the other
         agents' current paths (for the conflict-avoidance table)."""
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
-        if self.cat or table.landmarks:
-            cat = self._cat_factory(paths, agent) if self._cat_factory is not None and self.m > 1 else None
-            path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
+        cat = self._cat_factory(paths, agent) if self._cat_factory is not None and self.m > 1 else None
+        h = self.h(agent)
+        if self.low_level_name == "astar":
+            path = space_time_astar(self.adj, h, s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
         else:
-            path = self._single(self.adj, self.h(agent), s, g, table, self.ll_stats)
+            path = sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+            if path is not None and cat is not None:
+                fewer = space_time_astar(
+                    self.adj,
+                    h,
+                    s,
+                    g,
+                    table,
+                    self.ll_stats,
+                    self.CAT_BUDGET,
+                    cat,
+                    self.dist_to,
+                    known_cost=arrival(path),
+                )
+                if fewer is not None:
+                    path = fewer
+                else:
+                    self.stats.cat_cutoffs += 1
         return None if path is None else (path, float(arrival(path)))
 
     def _timed_low_level(self, agent, table, paths):
@@ -305,7 +369,12 @@ class ConflictBasedSearch:
         paths: list = [None] * self.m
         lbs = []
         for a in range(self.m):
-            r = self._timed_low_level(a, ConstraintTable((), int(self.instance.goals[a])), paths)
+            if self._initial_paths is not None:
+                r = (self._initial_paths[a], float(arrival(self._initial_paths[a])))
+            else:
+                r = self._timed_low_level(
+                    a, ConstraintTable(self._initial.get(a, ()), int(self.instance.goals[a])), paths
+                )
             if r is None:
                 return None
             paths[a] = r[0]
@@ -314,9 +383,63 @@ class ConflictBasedSearch:
         table = self.detector.table(paths)
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
-        node = self._commit(self._new_node(None, -1, (), None, None, None, cost, float(sum(lbs)), table, paths))
+        given = tuple(c for a in sorted(self._initial) for c in self._initial[a])
+        node = self._commit(self._new_node(None, -1, given, None, None, None, cost, float(sum(lbs)), table, paths))
         node.root_paths, node.root_table, node.root_lbs = paths, table, lbs
         return node
+
+    # ---- the high-level heuristic (wdg) ---------------------------------------------------
+    def _node_h(self, node: CTNode) -> float:
+        assert self._wdg is not None
+        t = time.perf_counter()
+        try:
+            paths, rows, cons, _, root, owners = collect(node, self.m)
+            table = root.root_table.with_rows(rows)
+            return self._wdg(table.earliest, paths, cons, owners)
+        finally:
+            self.stats.time_heuristic_s += time.perf_counter() - t
+
+    def _pair_search(self, i: int, j: int, cons: dict, paths, node_limit: int) -> tuple[bool, float, int]:
+        """Two-agent CBS for agents i and j under their constraints here: (solved, its optimum or
+        a proven lower bound (inf when no solution exists), nodes expanded)."""
+        ctx = self._pairs.get((i, j))
+        sub = ctx[0] if ctx is not None else self.instance.with_agent_subset([i, j])
+        given = {
+            k: [dataclasses.replace(c, agent=k) for c in cons.get(a, [])] for k, a in enumerate((i, j)) if a in cons
+        }
+        s = ConflictBasedSearch(
+            sub,
+            time_limit=max(self._deadline - time.perf_counter(), 1e-6),
+            node_limit=node_limit,
+            detector_backend=self.detector_backend,
+            low_level=self.low_level_name,
+            cat=self.cat,
+            prioritize=self.prioritize,
+            bypass=self.bypass,
+            disjoint=self.disjoint,
+            wdg=False,
+            initial_constraints=given,
+            initial_paths=[paths[i], paths[j]],
+            _parts=None if ctx is None else ctx[1],
+        )
+        if ctx is None:
+            self._pairs[(i, j)] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
+            s._h = self._h
+        r = s.solve()
+        st, sub_st = self.stats, s.stats
+        st.pair_searches += 1
+        st.time_low_level_s += sub_st.time_low_level_s
+        st.time_conflicts_s += sub_st.time_conflicts_s
+        self.ll_stats.calls += s.ll_stats.calls
+        self.ll_stats.expansions += s.ll_stats.expansions
+        if r.status == TIMEOUT:
+            raise _Deadline
+        if r.status == SOLVED:
+            assert r.flowtime is not None
+            return True, float(r.flowtime), sub_st.nodes_expanded
+        if r.status == INFEASIBLE:
+            return True, INF, sub_st.nodes_expanded
+        return False, s._final_lb, sub_st.nodes_expanded
 
     # ---- choosing and splitting a conflict ------------------------------------------------
     MDD_CACHE = 4096  # MDDs kept (least recently used dropped): memory stays bounded
@@ -466,7 +589,7 @@ class ConflictBasedSearch:
         self._deadline = t0 + self.time_limit
         status, node = INFEASIBLE, None
         try:
-            if self.instance.unreachable_agents():
+            if self._initial_paths is None and self.instance.unreachable_agents():
                 status = INFEASIBLE
             else:
                 root = self.root()
@@ -508,17 +631,28 @@ class ConflictBasedSearch:
         return False
 
     def _best_first(self, root):
+        """Best-first on f = cost (+ h with ``wdg``, computed when a node is first popped; a
+        child's f starts at max(its cost, its parent's f), both lower bounds)."""
+        self._final_lb = float(root.cost)
         heap = [(root.cost, root.num_conflicts, root.id, root)]
         while heap:
-            cost, _, _, node = heapq.heappop(heap)
-            self._final_lb = float(cost)
+            f, _, _, node = heapq.heappop(heap)
+            if self._wdg is not None and node.h is None and node.conflict is not None:
+                self._check_deadline()
+                node.h = self._node_h(node)
+                if node.h == INF:  # a pair of agents has no solution under these constraints
+                    continue
+                if node.cost + node.h > f:
+                    heapq.heappush(heap, (node.cost + node.h, node.num_conflicts, node.id, node))
+                    continue
+            self._final_lb = float(f)
             if node.conflict is None:
                 return SOLVED, node
             if self._limits():
                 return NODE_LIMIT, None
             children, _, _ = self.expand(node)
             for c in children:
-                heapq.heappush(heap, (c.cost, c.num_conflicts, c.id, c))
+                heapq.heappush(heap, (max(c.cost, f), c.num_conflicts, c.id, c))
         return INFEASIBLE, None
 
     def focal_key(self, nodes, paths_list, tables):
@@ -587,4 +721,15 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
     return s.solve()
 
 
-__all__ = ["CTNode", "ConflictBasedSearch", "IMPROVEMENTS", "PAPER_CBS", "SearchTree", "cbs", "collect", "focal_cbs"]
+__all__ = [
+    "CTNode",
+    "ConflictBasedSearch",
+    "IMPROVEMENTS",
+    "OPTIONS",
+    "PAPER_CBS",
+    "resolved_options",
+    "SearchTree",
+    "cbs",
+    "collect",
+    "focal_cbs",
+]

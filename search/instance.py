@@ -53,6 +53,11 @@ class Instance:
         """The first ``m`` agents."""
         return dataclasses.replace(self, starts=self.starts[:m], goals=self.goals[:m], radii=self.radii[:m])
 
+    def with_agent_subset(self, agents) -> Instance:
+        """The given agents, in the given order (agent k of the result is ``agents[k]``)."""
+        idx = np.asarray(agents, dtype=np.int64)
+        return dataclasses.replace(self, starts=self.starts[idx], goals=self.goals[idx], radii=self.radii[idx])
+
     # ---- checks -------------------------------------------------------------------------
     def check(self) -> Instance:
         """Raise InputError naming the field when the instance cannot be planned on."""

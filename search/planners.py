@@ -24,15 +24,17 @@ def plan(
     **options,
 ) -> PlanResult:
     """Solve ``instance`` with ``planner``. ``options``: the CBS improvements to switch
-    (``cat``, ``prioritize``, ``bypass``, ``disjoint``; see ``search.cbs.ConflictBasedSearch``),
-    for cbs and focal."""
-    from search.cbs import IMPROVEMENTS
+    (``cat``, ``prioritize``, ``bypass``, ``disjoint``, and ``wdg`` for cbs only; see
+    ``search.cbs.ConflictBasedSearch``), for cbs and focal."""
+    from search.cbs import OPTIONS
 
-    unknown = set(options) - set(IMPROVEMENTS)
+    unknown = set(options) - set(OPTIONS)
     if unknown:
-        raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(IMPROVEMENTS)}")
+        raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(OPTIONS)}")
     if options and planner not in ("cbs", "focal"):
-        raise InputError("options", f"{planner} takes none of {list(IMPROVEMENTS)}")
+        raise InputError("options", f"{planner} takes none of {list(OPTIONS)}")
+    if options.get("wdg") and planner != "cbs":
+        raise InputError("options", "wdg is a heuristic for optimal CBS only")
     if planner not in PLANNERS:
         raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
     if w is not None and not (w >= 1):

@@ -21,6 +21,8 @@ class Stats:
     eecbs_focal: int = 0  # EECBS: expansions chosen from FOCAL, OPEN (f-hat) and CLEANUP (lower bound)
     eecbs_open: int = 0
     eecbs_cleanup: int = 0
+    pair_searches: int = 0  # CBS with wdg: two-agent searches run for the heuristic
+    cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see CAT_BUDGET)
     low_level_calls: int = 0
     low_level_expansions: int = 0
     time_low_level_s: float = 0.0

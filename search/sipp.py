@@ -64,74 +64,139 @@ def sipp(
     table: ConstraintTable,
     stats: SearchStats | None = None,
     max_expansions: int | None = None,
+    dist_to=None,
 ) -> list[int] | None:
-    """Cost-optimal path obeying ``table`` (identical cost to ``space_time_astar``), or None."""
+    """Cost-optimal path obeying ``table`` (identical cost to ``space_time_astar``), or None.
+
+    Landmarks (positive constraints: the agent at vertex v at time t) cut the search into
+    segments: from the start (or the previous landmark) to the next landmark at exactly its
+    time, then from the last landmark to the goal. The segments share nothing but their ends, so
+    the concatenation is cost-optimal and feasible exactly when every segment is. ``dist_to(v)``
+    (hop distances to v) is needed when there are landmarks."""
     if stats is not None:
         stats.calls += 1
-    if h[start] >= UNREACHABLE:
+    if not table.feasible or h[start] >= UNREACHABLE:
         return None
     iv = safe_intervals(table)
-    motion = table.motion
-    latest = table.latest
-    whole = [(0, INF)]
-    s_iv = iv.get(start, whole)
-    if s_iv[0][0] > 0:
-        return None  # the start is forbidden at time 0
-    # state key (v, interval index); info: key -> (arrival t, parent key)
-    info = {(start, 0): (0, None)}
-    closed = set()
-    heap = [(h[start], 0, 0, start, 0)]
-    counter = 1
-    expansions = 0
+    counter = [0]  # expansions, over all segments
+    marks = sorted(table.landmarks.items())
+    # landmarks on the goal after the last one elsewhere: an agent resting there meets them
+    k = len(marks)
+    while k and marks[k - 1][1] == goal:
+        k -= 1
+    lead, trail = marks[:k], marks[k:]
+    path, t0 = [start], 0
+
+    def to(tl, vl):  # extend ``path`` to be at vl at exactly tl
+        nonlocal t0
+        if tl == t0:
+            ok = vl == path[-1]
+        else:
+            if dist_to is None:
+                raise ValueError("sipp needs dist_to when the table has landmarks")
+            seg = _segment(adj, dist_to(vl), path[-1], t0, iv, table, (vl, tl), counter, max_expansions)
+            ok = seg is not None
+            if ok:
+                path.extend(seg[1:])
+        t0 = tl
+        return ok
+
     try:
-        while heap:
-            _, negt, _, u, k = heapq.heappop(heap)
-            key = (u, k)
-            t = -negt
-            if key in closed or info[key][0] != t:
-                continue
-            closed.add(key)
-            expansions += 1
-            if t >= latest:
-                return _trace(info, key) + descend(adj, h, u)
-            end = iv.get(u, whole)[k][1]
-            if u == goal and end == INF and table.may_finish_at(t):
-                return _trace(info, key)
-            if max_expansions is not None and expansions > max_expansions:
+        for tl, vl in lead:
+            if not to(tl, vl):
                 return None
-            last_leave = end + 1 if end < INF else INF  # latest arrival time elsewhere
-            for v in adj[u]:
-                hv = h[v]
-                if hv >= UNREACHABLE:
-                    continue
-                ivs = iv.get(v)
-                if ivs is None:  # unconstrained vertex: one interval
-                    a = t + 1
-                    while (u, v, a) in motion:
-                        a += 1
-                    if a > last_leave:
-                        continue
-                    _push(info, closed, heap, (v, 0), a, key, hv, counter)
-                    counter += 1
-                    continue
-                j = max(0, bisect.bisect_right(ivs, (t + 1, INF)) - 1)
-                for idx in range(j, len(ivs)):
-                    c, d = ivs[idx]
-                    if c > last_leave:
-                        break
-                    if d < t + 1:
-                        continue
-                    a = max(t + 1, c)
-                    hi = min(last_leave, d)
-                    while a <= hi and (u, v, a) in motion:
-                        a += 1
-                    if a <= hi:
-                        _push(info, closed, heap, (v, idx), a, key, hv, counter)
-                        counter += 1
-        return None
+        for tl, _ in trail:
+            # arriving by tl and resting meets this landmark and the later ones, and beats any
+            # path that is still travelling at tl; failing that, the path passes the goal at tl
+            seg = _segment(adj, h, path[-1], t0, iv, table, None, counter, max_expansions, goal, cap=tl)
+            if seg is not None:
+                return path + seg[1:]
+            if not to(tl, goal):
+                return None
+        seg = _segment(adj, h, path[-1], t0, iv, table, None, counter, max_expansions, goal)
+        if seg is None:
+            return None
+        return path + seg[1:]
     finally:
         if stats is not None:
-            stats.expansions += expansions
+            stats.expansions += counter[0]
+
+
+def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal=-1, cap=None):
+    """SIPP from ``start`` at time ``t0``: to ``target = (v, t)`` (there at exactly t), or, when
+    ``target`` is None, to ``goal`` where the agent may stay for good (arriving by ``cap`` when
+    given). ``h``: hop distances to the segment's end vertex. Vertices from t0 on, or None."""
+    if cap is not None:
+        target_cap = cap
+    elif target is not None:
+        target_cap = target[1]
+    else:
+        target_cap = INF
+    motion = table.motion
+    whole = [(0, INF)]
+    s_ivs = iv.get(start, whole)
+    k0 = next((k for k, (c, d) in enumerate(s_ivs) if c <= t0 <= d), None)
+    if k0 is None or h[start] >= UNREACHABLE:
+        return None
+    if target is not None:
+        tv, tt = target
+    if t0 + h[start] > target_cap:
+        return None
+    # the last segment may read the rest off the distance table once past every constraint
+    latest = table.latest if target is None else INF
+    info = {(start, k0): (t0, None)}  # state key (v, interval index) -> (arrival t, parent key)
+    closed = set()
+    heap = [(t0 + h[start], -t0, 0, start, k0)]
+    pushed = 1
+    while heap:
+        _, negt, _, u, k = heapq.heappop(heap)
+        key = (u, k)
+        t = -negt
+        if key in closed or info[key][0] != t:
+            continue
+        closed.add(key)
+        counter[0] += 1
+        end = iv.get(u, whole)[k][1]
+        if target is not None:
+            if u == tv and end >= tt:
+                return _trace(info, key) + [u] * (tt - t)
+        else:
+            if t >= latest:
+                return _trace(info, key) + descend(adj, h, u)
+            if u == goal and end == INF and table.may_finish_at(t):
+                return _trace(info, key)
+        if max_expansions is not None and counter[0] > max_expansions:
+            return None
+        last_leave = end + 1 if end < INF else INF  # latest arrival time elsewhere
+        for v in adj[u]:
+            hv = h[v]
+            if hv >= UNREACHABLE:
+                continue
+            ivs = iv.get(v)
+            if ivs is None:  # unconstrained vertex: one interval
+                a = t + 1
+                while (u, v, a) in motion:
+                    a += 1
+                if a > last_leave or a + hv > target_cap:
+                    continue
+                _push(info, closed, heap, (v, 0), a, key, hv, pushed)
+                pushed += 1
+                continue
+            j = max(0, bisect.bisect_right(ivs, (t + 1, INF)) - 1)
+            for idx in range(j, len(ivs)):
+                c, d = ivs[idx]
+                if c > last_leave:
+                    break
+                if d < t + 1:
+                    continue
+                a = max(t + 1, c)
+                hi = min(last_leave, d)
+                while a <= hi and (u, v, a) in motion:
+                    a += 1
+                if a <= hi and a + hv <= target_cap:
+                    _push(info, closed, heap, (v, idx), a, key, hv, pushed)
+                    pushed += 1
+    return None
 
 
 def _push(info, closed, heap, nkey, a, parent, hv, counter):
@@ -145,7 +210,8 @@ def _push(info, closed, heap, nkey, a, parent, hv, counter):
 
 
 def _trace(info, key) -> list[int]:
-    """Vertices per time step, with the waits between arrivals filled in."""
+    """Vertices per time step from the first state's arrival, with the waits between arrivals
+    filled in."""
     stops = []
     while key is not None:
         t, parent = info[key]

@@ -3,6 +3,7 @@
 import json
 import os
 
+import numpy as np
 import pytest
 
 from experiments import figures, sweep
@@ -68,6 +69,14 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
             assert row["success_rate"] == sum(r["status"] == "solved" for r in rs) / len(rs)
             curve = list(row["success_by_limit"].values())
             assert curve == sorted(curve) and curve[-1] == row["success_rate"]
+            co = [
+                r["flowtime"] / runs[("cbs", int(m), r["k"])]["flowtime"]
+                for r in rs
+                if r["status"] == "solved" and runs[("cbs", int(m), r["k"])]["status"] == "solved"
+            ]
+            if spec != "cbs" and co:
+                assert row["flowtime_ratio_to_cbs"] == pytest.approx(np.mean(co)) and row["bound_violations"] == 0
+    assert s["bound_violations"] == 0 and s["not_run"] == {}
     # an interrupted sweep: one run lost; --resume redoes only that one
     victim = out / "runs" / "ecbs_at_1.1" / "3-1.json"
     before = json.loads(victim.read_text())
@@ -166,3 +175,23 @@ def test_wilson_interval_known_values():
     assert lo == 0.0 and abs(hi - 0.2775) < 1e-4
     lo, hi = wilson(30, 30)
     assert abs(lo - 0.8865) < 1e-4 and hi == 1.0
+
+
+def test_sweep_drops_a_planner_after_two_counts_with_no_success(tmp_path):
+    """0 of n at two consecutive counts: larger counts are not run (nor anything above a dropped
+    count); one success, or a count not yet complete, keeps it running."""
+    n = 2
+    outcomes = {"a": {2: "timeout", 4: "timeout", 6: None}, "b": {2: "timeout", 4: "solved", 6: "timeout"}}
+    for spec, by_m in outcomes.items():
+        d = tmp_path / "runs" / sweep.spec_dir(spec)
+        d.mkdir(parents=True)
+        for m, status in by_m.items():
+            for k in range(n):
+                if status is not None:
+                    (d / f"{m}-{k}.json").write_text(json.dumps({"status": status}))
+    planners = [{"spec": "a"}, {"spec": "b"}]
+    got = sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8, 10], n)
+    assert got == {"a": [6, 8, 10], "b": []}
+    # one of the two runs at 4 missing: the count is not complete, nothing is dropped
+    (tmp_path / "runs" / "a" / "4-1.json").unlink()
+    assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8, 10], n)["a"] == []

@@ -57,8 +57,9 @@ def independent_lower_bound(inst):
     return sum(int(inst.roadmap.hop_distances_to(int(g))[s]) for s, g in zip(inst.starts, inst.goals))
 
 
-# each improvement alone, all of them, none (the paper's CBS)
-OPTION_SETS = [{}, PAPER_CBS] + [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
+# each improvement alone, all of them, none (the paper's CBS), and the WDG heuristic with either
+OPTION_SETS = [{}, PAPER_CBS, {"wdg": True}, {**PAPER_CBS, "wdg": True}]
+OPTION_SETS += [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
 
 
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
@@ -199,9 +200,14 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
         ref = brute_force_single(rm.adjacency, s, g, table, horizon)
         dist = lambda v: rm.hop_distances_to(v).tolist()
         path = space_time_astar(rm.adjacency, h, s, g, table, cat=cat, dist_to=dist)
+        quick = sipp(rm.adjacency, h, s, g, table, dist_to=dist)  # landmarks by segments
         if ref is None:
-            assert path is None
+            assert path is None and quick is None
             continue
+        assert len(quick) - 1 == ref and all(quick[t] == v for t, v in table.landmarks.items() if t <= ref)
+        # CBS's default: SIPP's cost, then the fewest conflicts among paths of that cost
+        fewer = space_time_astar(rm.adjacency, h, s, g, table, cat=cat, dist_to=dist, known_cost=ref)
+        assert fewer is not None and len(fewer) - 1 == ref
         T = len(path) - 1
         assert T == ref and path[0] == s and path[-1] == g and table.may_finish_at(T)
         for t in range(1, T + 1):
@@ -220,8 +226,14 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
                         if k < nxt.get(v, 1 << 30):
                             nxt[v] = k
             best = nxt
-        got = sum(cat.move_conflicts(path[t - 1], [path[t]], t)[0] for t in range(1, T + 1)) + cat.rest_conflicts(g, T)
-        assert got == best[g] + cat.rest_conflicts(g, T)
+        for p in (path, fewer):
+            got = sum(cat.move_conflicts(p[t - 1], [p[t]], t)[0] for t in range(1, T + 1)) + cat.rest_conflicts(g, T)
+            assert got == best[g] + cat.rest_conflicts(g, T)
+        for p in (quick, fewer):  # both obey the table
+            assert p[0] == s and p[-1] == g
+            for t in range(1, T + 1):
+                assert p[t] == p[t - 1] or rm.has_edge(p[t - 1], p[t])
+                assert (p[t], t) not in table.vertex and (p[t - 1], p[t], t) not in table.motion
         checked += 1
         if checked == 25:
             break
@@ -524,3 +536,46 @@ def test_classical_planning_does_not_import_jax():
         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
     )
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_weighted_vertex_cover_is_exact_on_small_graphs():
+    """Against enumeration of every x in {0..max w}^n; above the exact size, a lower bound."""
+    import itertools
+
+    from search import wdg
+
+    rng = np.random.default_rng(0)
+    for _ in range(150):
+        n = int(rng.integers(2, 6))
+        weights = {(i, j): int(rng.integers(0, 4)) for i in range(n) for j in range(i + 1, n) if rng.random() < 0.6}
+        top = max(weights.values(), default=0)
+        brute = min(
+            (
+                sum(x)
+                for x in itertools.product(range(top + 1), repeat=n)
+                if all(x[i] + x[j] >= w for (i, j), w in weights.items())
+            ),
+            default=0,
+        )
+        assert wdg.weighted_vertex_cover(weights) == brute, weights
+    # a 12-cycle of weight 2 (exact optimum 12): the bound for large components never exceeds it
+    ring = {(k, (k + 1) % 12) if k < 11 else (0, 11): 2 for k in range(12)}
+    assert wdg.weighted_vertex_cover(ring) <= 12
+
+
+def test_wdg_is_a_lower_bound_and_keeps_cbs_optimal():
+    """Every node's cost + h is at most the optimum (h admissible), on Maze and Box instances
+    CBS solves, and WDG's CBS returns the same flowtime."""
+    checked = 0
+    for env, m, seed in [("maze", 6, 1), ("maze", 8, 2), ("box", 3, 13), ("box", 3, 18)]:
+        inst = random_instance(env, m, seed, num_vertices=250)
+        ref = cbs(inst, time_limit=30)
+        assert ref.status == "solved"
+        s = ConflictBasedSearch(inst, wdg=True, record_tree=True, time_limit=30)
+        r = s.solve()
+        assert r.status == "solved" and r.flowtime == ref.flowtime
+        for node in s.nodes:
+            if node.h is not None:
+                assert node.cost + node.h <= ref.flowtime
+                checked += node.h > 0
+    assert checked >= 3
