@@ -1,6 +1,6 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
-    python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12]
+    python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12 lowlevel]
         [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
@@ -15,6 +15,9 @@ Sections (seeded instances; every returned solution is validated; each run on on
   seeded generator (``search.generators``), graph conflicts, 60 s: CBS at 10/20/30 agents,
   EECBS (w = 1.1) at 30/50 agents.
 - ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share).
+- ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
+  lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
+  bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic.
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -65,7 +68,13 @@ def run_task(task: dict) -> dict:
             inst = load_movingai(mp, sc, task["agents"])
     else:
         inst = random_instance(task["env"], task["agents"], task["seed"])
-    r = plan(inst, task["planner"], w=task["w"], time_limit=task["time_limit"], seed=task["seed"], **task["options"])
+    if task.get("low_level"):
+        r = ConflictBasedSearch(
+            inst, time_limit=task["time_limit"], seed=task["seed"], low_level=task["low_level"], **task["options"]
+        ).solve()
+    else:
+        kw = dict(w=task["w"], time_limit=task["time_limit"], seed=task["seed"])
+        r = plan(inst, task["planner"], **kw, **task["options"])
     if r.paths is not None:
         rep = validate(inst, r.paths)
         assert rep.ok and rep.flowtime == r.flowtime, (task, rep.errors[:1])
@@ -170,9 +179,30 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                     "options": {},
                 }
             )
+    if "lowlevel" in sections:
+        for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
+            for label, low, opts in LOW_LEVEL_VARIANTS:
+                for s in range(max(seeds, 10)):
+                    out.append(
+                        {
+                            **base,
+                            "section": "lowlevel",
+                            "label": label,
+                            "env": env,
+                            "agents": m,
+                            "seed": s,
+                            "planner": "cbs",
+                            "w": None,
+                            "low_level": low,
+                            "options": opts,
+                        }
+                    )
     for k, t in enumerate(out):
         t["index"] = k
     return out
+
+
+LOW_LEVEL_VARIANTS = [("astar", "astar", {}), ("sipp", "sipp", {}), ("sipp+wdg", "sipp", {"wdg": True})]
 
 
 def summarise(runs: list[dict]) -> dict:
@@ -257,7 +287,7 @@ def main(argv=None):
         "--sections",
         nargs="+",
         default=["parts", "planners", "movingai", "maze12"],
-        choices=["parts", "planners", "movingai", "maze12", "memory"],
+        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "memory"],
     )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
@@ -287,7 +317,7 @@ def main(argv=None):
         "conflict share",
         "flowtime",
     ]
-    for section in ("parts", "maze12", "planners", "movingai"):
+    for section in ("parts", "maze12", "lowlevel", "planners", "movingai"):
         rows = []
         for (env, m, planner, w, label), s in grouped(results, section):
             out["summary"].setdefault(section, []).append(
@@ -298,7 +328,7 @@ def main(argv=None):
                 [
                     f"{env} {m}",
                     name,
-                    label if section == "parts" else "all" if planner in ("cbs", "focal") else "-",
+                    label if section in ("parts", "lowlevel") else "all" if planner in ("cbs", "focal") else "-",
                     fmt(s["success"]),
                     fmt(s["nodes_mean"], ".0f"),
                     fmt(s["nodes_median"], ".0f"),
