@@ -183,6 +183,11 @@ def summarize(out: str, limits=None) -> dict:
     return {
         "config": cfg,
         "bound_violations": sum(row["bound_violations"] for rows in table.values() for row in rows.values()),
+        # CPU spent: the searches' clocks and their warm-ups (one run per core)
+        "cpu_hours": {
+            "search": sum(r["time_s"] for r in runs) / 3600,
+            "warm_up": sum(r["stats"].get("time_warmup_s", 0.0) for r in runs) / 3600,
+        },
         "not_run": cfg.get("not_run", {}),
         "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
         "limits": limits,

@@ -77,6 +77,7 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
             if spec != "cbs" and co:
                 assert row["flowtime_ratio_to_cbs"] == pytest.approx(np.mean(co)) and row["bound_violations"] == 0
     assert s["bound_violations"] == 0 and s["not_run"] == {}
+    assert s["cpu_hours"]["search"] == pytest.approx(sum(r["time_s"] for r in runs.values()) / 3600)
     # an interrupted sweep: one run lost; --resume redoes only that one
     victim = out / "runs" / "ecbs_at_1.1" / "3-1.json"
     before = json.loads(victim.read_text())
