@@ -280,8 +280,8 @@ def markdown(summary: dict) -> str:
     """The summary as a Markdown table: one row per planner spec and agent count."""
     lines = [
         "| planner | agents | runs | success (Wilson 95%) | median time s (quartiles) | mean flowtime (n) "
-        "| flowtime where all but CBS solved (n) | mean nodes expanded |",
-        "|---|---|---|---|---|---|---|---|",
+        "| flowtime where all but CBS solved (n) | flowtime / CBS's | mean nodes expanded |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for s, rows in summary["table"].items():
         for m, r in sorted(rows.items(), key=lambda kv: int(kv[0])):
@@ -294,16 +294,26 @@ def markdown(summary: dict) -> str:
             lo, hi = r.get("success_wilson95", (r["success_rate"], r["success_rate"]))
             med = r.get("median_time_s", r["mean_time_s"])
             q1, q3 = r.get("time_quartiles_s", (med, med))
+            ratio = r.get("flowtime_ratio_to_cbs")
+            ratio_txt = "-" if ratio is None else f"{ratio:.3f}"
             lines.append(
                 f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | "
-                f"{med:.2f} ({q1:.2f}-{q3:.2f}) | {flow} | {both} | {r['mean_nodes_expanded']:.0f} |"
+                f"{med:.2f} ({q1:.2f}-{q3:.2f}) | {flow} | {both} | {ratio_txt} | {r['mean_nodes_expanded']:.0f} |"
             )
+    for spec, ms in summary.get("not_run", {}).items():
+        lines.append(f"\n{spec}: not run at {', '.join(map(str, ms))} agents (0 solved at two smaller counts)")
+    if "cpu_hours" in summary:
+        c = summary["cpu_hours"]
+        lines.append(
+            f"\nbound violations: {summary['bound_violations']}; CPU hours: search {c['search']:.2f}, "
+            f"warm-up {c['warm_up']:.2f}"
+        )
     return "\n".join(lines)
 
 
 @main_guard
 def main(argv=None) -> int:
-    from search.instance import write_json_atomic
+    from search.instance import write_json_atomic, write_text_atomic
 
     p = Parser(prog="python -m experiments.figures", description=__doc__.splitlines()[0])
     p.add_argument("out")
@@ -314,7 +324,9 @@ def main(argv=None) -> int:
     if not summary["table"]:
         raise InputError("OUT", f"{a.out}: the sweep has no finished runs yet")
     write_json_atomic(os.path.join(a.out, "summary.json"), summary)
-    print(markdown(summary))
+    text = markdown(summary)
+    write_text_atomic(os.path.join(a.out, "table.md"), text + "\n")
+    print(text)
     for path in plot(summary, a.out, a.runtime_agents):
         print(path)
     return 0
