@@ -4,10 +4,11 @@
 
 Writes ``OUT/summary.json`` and three PNGs into OUT:
 - ``overall.png``: success rate, mean computation time (unsolved runs count with the time they
-  used, as in the paper) and mean flowtime against the number of agents (the paper's Fig. 4;
-  ablations (a) and (b) are the same figure over their planner specs). Flowtime is averaged over
-  the instances that CBS also solved when CBS is in the sweep (the paper's rule), else over each
-  planner's own solved instances.
+  used, as in the paper) and flowtime against the number of agents (the paper's Fig. 4;
+  ablations (a) and (b) are the same figure over their planner specs). With CBS in the sweep the
+  flowtime panel shows each planner's mean ratio to CBS's optimum on the instances both solved
+  (means over different subsets of instances are not comparable); else the mean flowtime over
+  each planner's own solved instances.
   The summary also gives flowtime over the instances that every planner except CBS solved.
 - ``runtime.png``: success rate against the runtime limit for one agent count (ablation (c)). A
   search stopped at limit L behaves exactly as the first L seconds of a longer one, so the curve
@@ -204,6 +205,7 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
 
     table = summary["table"]
     written = []
+    ratio_panel = "cbs" in table
     all_agents = sorted({int(m) for rows in table.values() for m in rows})
     fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     dodge = 0.15 * (min(np.diff(all_agents)) if len(all_agents) > 1 else 1) / max(len(table), 1)
@@ -216,10 +218,18 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
         axes[0].errorbar(x, rate, yerr=[rate - ci[:, 0], ci[:, 1] - rate], capsize=2, label=s, **st)
         med = [rows[str(m)].get("median_time_s", rows[str(m)]["mean_time_s"]) for m in ms]
         axes[1].plot(ms, med, label=s, **st)
-        fl = [(m, rows[str(m)]["mean_flowtime"]) for m in ms if rows[str(m)]["mean_flowtime"] is not None]
+        if ratio_panel:  # each planner's flowtime over CBS's optimum on the instances both solved
+            fl = [
+                (m, 1.0 if s == "cbs" else rows[str(m)].get("flowtime_ratio_to_cbs"))
+                for m in ms
+                if (rows[str(m)]["solved"] if s == "cbs" else rows[str(m)].get("flowtime_ratio_to_cbs") is not None)
+            ]
+        else:
+            fl = [(m, rows[str(m)]["mean_flowtime"]) for m in ms if rows[str(m)]["mean_flowtime"] is not None]
         if fl:
             axes[2].plot(*zip(*fl), label=s, **st)
-    titles = ("success rate (Wilson 95%)", "median computation time (s)", f"flowtime ({summary['flowtime_rule']})")
+    third = "flowtime / CBS's optimum (both solved)" if ratio_panel else f"flowtime ({summary['flowtime_rule']})"
+    titles = ("success rate (Wilson 95%)", "median computation time (s)", third)
     for ax, title in zip(axes, titles):
         ax.set_xlabel("agents")
         ax.set_title(title, fontsize=10)
