@@ -17,7 +17,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
 - ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share).
 - ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
-  bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic.
+  bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
+  with target reasoning.
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -202,7 +203,12 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
     return out
 
 
-LOW_LEVEL_VARIANTS = [("astar", "astar", {}), ("sipp", "sipp", {}), ("sipp+wdg", "sipp", {"wdg": True})]
+LOW_LEVEL_VARIANTS = [
+    ("astar", "astar", {}),
+    ("sipp", "sipp", {}),
+    ("sipp+wdg", "sipp", {"wdg": True}),
+    ("sipp+target", "sipp", {"target": True}),
+]
 
 
 def summarise(runs: list[dict]) -> dict:

@@ -107,9 +107,8 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--paper-cbs", action="store_true", help="plain CBS as in the paper: every improvement off")
     for k in IMPROVEMENTS:
         g.add_argument(f"--no-{k}", action="store_true", help=f"switch off {k}")
-    g.add_argument(
-        "--wdg", action="store_true", help="optimal CBS: the WDG heuristic at the high level (off by default)"
-    )
+    g.add_argument("--target", action="store_true", help="target reasoning (off by default)")
+    g.add_argument("--wdg", action="store_true", help="optimal CBS: the WDG high-level heuristic (off by default)")
 
 
 def cbs_options(a) -> dict:
@@ -117,8 +116,9 @@ def cbs_options(a) -> dict:
     from search.cbs import IMPROVEMENTS
 
     out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
-    if a.wdg:
-        out["wdg"] = True
+    for k in ("target", "wdg"):
+        if getattr(a, k):
+            out[k] = True
     return out
 
 

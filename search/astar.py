@@ -34,14 +34,31 @@ class SearchStats:
         self.expansions = 0
 
 
-def descend(adj: list[list[int]], h: list[int], v: int) -> list[int]:
-    """Shortest path from ``v`` to the goal of ``h`` (lowest vertex id among equal choices)."""
+def descend(adj: list[list[int]], h: list[int], v: int, clear_move=None) -> list[int]:
+    """Shortest path from ``v`` to the goal of ``h`` (lowest vertex id among equal choices);
+    ``clear_move``: moves (u, w) to avoid (``h`` then is the distance without them)."""
     out = []
     while h[v] > 0:
         d = h[v] - 1
-        v = min(w for w in adj[v] if h[w] == d)
+        if clear_move:
+            v = min(w for w in adj[v] if h[w] == d and (v, w) not in clear_move)
+        else:
+            v = min(w for w in adj[v] if h[w] == d)
         out.append(v)
     return out
+
+
+def cost_to_go(table: ConstraintTable, adj, h: list[int], goal: int):
+    """``(S, d)``: from time S on the clear constraints all hold and ``d`` (distances without
+    their vertices and moves) is the exact cost-to-go; ``(None, h)`` without clear constraints."""
+    if not table.has_clear:
+        return None, h
+    return table.static_from, table.reduced_distances(adj, goal)
+
+
+def tail(adj, table: ConstraintTable, h: list[int], d: list[int], u: int) -> list[int]:
+    """The rest of a path from ``u`` once past every constraint."""
+    return descend(adj, d, u, table.clear_move) if table.has_clear else descend(adj, h, u)
 
 
 def space_time_astar(
@@ -69,10 +86,12 @@ def space_time_astar(
         return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost)
     if stats is not None:
         stats.calls += 1
-    if h[start] >= UNREACHABLE or (start, 0) in table.vertex:
+    if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
         return None
     vertex, motion = table.vertex, table.motion
     latest = table.latest
+    static, dist = cost_to_go(table, adj, h, goal)
+    clear = static is not None
     n = len(adj)
     parent = {start: -1}  # state id t * n + v -> parent state id
     heap = [(h[start], 0, 0, start, 0)]
@@ -83,7 +102,7 @@ def space_time_astar(
             _, _, _, u, t = heapq.heappop(heap)
             expansions += 1
             if t >= latest:
-                return trace(t * n + u, n, parent.__getitem__) + descend(adj, h, u)
+                return trace(t * n + u, n, parent.__getitem__) + tail(adj, table, h, dist, u)
             if u == goal and table.may_finish_at(t):
                 return trace(t * n + u, n, parent.__getitem__)
             if max_expansions is not None and expansions > max_expansions:
@@ -91,11 +110,14 @@ def space_time_astar(
             nt = t + 1
             sid = t * n + u
             base = nt * n
+            hh = dist if clear and nt >= static else h  # exact past the clear constraints' start
             for v in adj[u] + [u]:
                 nid = base + v
                 if nid in parent or (v, nt) in vertex or (u, v, nt) in motion:
                     continue
-                hv = h[v]
+                if clear and table.blocked(u, v, nt):
+                    continue
+                hv = hh[v]
                 if hv >= UNREACHABLE:
                     continue
                 parent[nid] = sid
@@ -139,11 +161,17 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             best = max(best, tl + h[v])
         suffix[k] = best
     last_mark = times[-1] if times else -1
+    static, dist = cost_to_go(table, adj, h, goal)
+    clear = static is not None
 
     def f_of(v, t):
-        """Lower bound on the arrival time through (v, t), or -1 when a landmark is out of reach."""
+        """Lower bound on the arrival time through (v, t), or -1 when a landmark is out of reach
+        (or the goal, once the clear constraints hold)."""
+        hv = dist[v] if clear and t >= static else h[v]
+        if hv >= UNREACHABLE:
+            return -1
         if t > last_mark:
-            return t + h[v]
+            return t + hv
         k = bisect.bisect_left(times, t)
         tl, lv = marks[k]
         if tl == t:
@@ -151,7 +179,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
                 return -1
         elif ldist[k][v] > tl - t:
             return -1
-        return max(t + h[v], suffix[k])
+        return max(t + hv, suffix[k])
 
     f0 = f_of(start, 0)
     if f0 < 0:
@@ -189,7 +217,9 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             else:
                 bv, bm = blocked
                 succ = [v for v in adj[u] + [u] if v not in bv and (u, v) not in bm]
-            if nt <= last_mark:
+            if clear:
+                succ = [v for v in succ if not table.blocked(u, v, nt)]
+            if nt <= last_mark or clear:
                 fs = [f_of(v, nt) for v in succ]
             else:
                 fs = [nt + h[v] for v in succ]

@@ -37,7 +37,7 @@ import numpy as np
 from search.astar import SearchStats, space_time_astar
 from search.cat import CATFactory
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
-from search.constraints import ConstraintTable, ImpliedConstraints, VertexConstraint
+from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.mdd import is_cardinal, mdd_levels, singletons
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
@@ -47,10 +47,10 @@ from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
 # The improvements over plain CBS (see ConflictBasedSearch), on by default; all off is the
-# paper's CBS. ``wdg`` (a high-level heuristic) is off by default: measured, it costs more time
-# than it saves on our roadmaps (README).
+# paper's CBS. ``target`` (target reasoning) and ``wdg`` (a high-level heuristic) are off by
+# default: measured, neither solves more of our instances in the same time (README).
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
-OPTIONS = (*IMPROVEMENTS, "wdg")
+OPTIONS = (*IMPROVEMENTS, "target", "wdg")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
 
 
@@ -118,6 +118,11 @@ def _constraint_record(c) -> dict:
     out = {"agent": c.agent, "t": c.t, "positive": c.positive}
     if isinstance(c, ImpliedConstraints):
         out["vertex"], out["motion"] = [list(x) for x in c.vertex], [list(x) for x in c.motion]
+    elif isinstance(c, ClearFrom):
+        out["clear_vertices"], out["clear_moves"] = list(c.vertices), [list(x) for x in c.moves]
+        out["vertex_from"], out["move_from"] = c.vertex_from, c.move_from
+    elif isinstance(c, LengthConstraint):
+        out["arrive_after"] = c.t
     elif isinstance(c, VertexConstraint):
         out["v"] = c.v
     else:
@@ -228,6 +233,12 @@ class ConflictBasedSearch:
       instead of branching (ICBS);
     - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``);
 
+    ``target`` (off by default): target reasoning (CBSH2-RTC): a conflict with an agent a
+    resting at its goal from t is split into "a arrives after t" and "the other agent avoids
+    everything that conflicts with a at its goal, for good from t"
+    (``search.splitting.DisjointSplitter.target_children``); the low levels and MDDs honour
+    both kinds of constraint (``search.constraints.LengthConstraint``, ``ClearFrom``).
+
     ``wdg`` (off by default): the weighted-dependency-graph heuristic at the high level (CBSH2;
     ``search.wdg``): OPEN is ordered by cost + h, h computed when a node is first taken from OPEN.
     Optimal CBS only (``w=None``); focal searches keep OPEN by cost.
@@ -263,6 +274,7 @@ class ConflictBasedSearch:
         prioritize: bool = True,
         bypass: bool = True,
         disjoint: bool = True,
+        target: bool = False,
         wdg: bool = False,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
@@ -282,13 +294,14 @@ class ConflictBasedSearch:
         if low_level not in LOW_LEVELS:
             raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
         self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
+        self.target = target
         self.detector_backend, self.low_level_name = detector_backend, low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
             self._cat_factory = CATFactory(instance) if cat else None
-            self._splitter = DisjointSplitter(instance) if disjoint else None
+            self._splitter = DisjointSplitter(instance) if disjoint or target else None
             self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
@@ -490,9 +503,14 @@ class ConflictBasedSearch:
                     break
         return best, best_rank
 
-    def split(self, c: Conflict) -> list[tuple[tuple, int]]:
+    def split(self, c: Conflict, paths) -> list[tuple[tuple, int]]:
         """``(new constraints, replanned agent)`` per child."""
-        if self._splitter is not None:
+        if self.target and self._splitter is not None:
+            goals = self.instance.goals
+            kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
+            if kids is not None:
+                return kids
+        if self.disjoint and self._splitter is not None:
             return self._splitter.children(c)
         return [((con,), con.agent) for con in standard_constraints(c)]
 
@@ -506,7 +524,7 @@ class ConflictBasedSearch:
             self.stats.time_conflicts_s += time.perf_counter() - t
             conflict, rank = self.choose_conflict(node, table, paths, cons, owners)
             children, child_paths, child_tables = [], [], []
-            for new_cons, a in self.split(conflict):
+            for new_cons, a in self.split(conflict, paths):
                 self._check_deadline()
                 ct = ConstraintTable(
                     cons.get(a, []) + [c for c in new_cons if c.agent == a], int(self.instance.goals[a])

@@ -56,7 +56,34 @@ class ImpliedConstraints:
         return vt, wt
 
 
-Constraint = VertexConstraint | MotionConstraint | ImpliedConstraints
+@dataclasses.dataclass(frozen=True)
+class LengthConstraint:
+    """Target reasoning: the agent arrives at its goal (for good) after time ``t``."""
+
+    agent: int
+    t: int
+    positive: bool = False
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ClearFrom:
+    """Target reasoning: the agent may not be at any of ``vertices`` at a time >= ``vertex_from``
+    nor make any of ``moves`` (u, v) during a step >= ``move_from``: what conflicts with another
+    agent resting at its goal from then on. ``t``: the earlier of the two times."""
+
+    agent: int
+    vertices: tuple[int, ...]
+    moves: tuple[tuple[int, int], ...]
+    vertex_from: int
+    move_from: int
+    positive: bool = False
+
+    @property
+    def t(self) -> int:
+        return min(self.vertex_from, self.move_from)
+
+
+Constraint = VertexConstraint | MotionConstraint | ImpliedConstraints | LengthConstraint | ClearFrom
 
 
 class ConstraintTable:
@@ -72,7 +99,12 @@ class ConstraintTable:
         "goal_vertex_latest",
         "goal_wait_latest",
         "last_off_goal_landmark",
+        "finish_after",
+        "clear_vertex",
+        "clear_move",
+        "static_from",
         "_by_time",
+        "_reduced",
     )
 
     def __init__(self, constraints: Iterable[Constraint], goal: int):
@@ -85,7 +117,22 @@ class ConstraintTable:
         self.goal_wait_latest = -1  # latest t with a constraint on waiting at the goal
         self.last_off_goal_landmark = -1  # latest t at which a landmark is not the goal
         self._by_time: dict[int, tuple[frozenset, frozenset]] | None = None
+        self.finish_after = -1  # the arrival must come after this time (length constraints)
+        self.clear_vertex: dict[int, int] = {}  # v -> the time from which v is forbidden for good
+        self.clear_move: dict[tuple[int, int], int] = {}  # (u, v) -> the step from which it is forbidden
+        self.static_from = 0  # from this time on nothing changes but the goal test
+        self._reduced: list[int] | None = None
         for c in constraints:
+            if isinstance(c, LengthConstraint):
+                self.finish_after = max(self.finish_after, c.t)
+                continue
+            if isinstance(c, ClearFrom):
+                for v in c.vertices:
+                    self.clear_vertex[v] = min(self.clear_vertex.get(v, c.vertex_from), c.vertex_from)
+                for m in c.moves:
+                    self.clear_move[m] = min(self.clear_move.get(m, c.move_from), c.move_from)
+                self.static_from = max(self.static_from, c.vertex_from, c.move_from)
+                continue
             if isinstance(c, ImpliedConstraints):
                 self.vertex.update(c.vertex)
                 self.motion.update(c.motion)
@@ -109,8 +156,48 @@ class ConstraintTable:
                     self.goal_wait_latest = max(self.goal_wait_latest, c.t)
             self.latest = max(self.latest, c.t)
         for t, v in self.landmarks.items():  # a landmark that is also forbidden
-            if (v, t) in self.vertex:
+            if (v, t) in self.vertex or self.clear_vertex.get(v, t + 1) <= t:
                 self.feasible = False
+        if goal in self.clear_vertex:  # the agent could never rest at its goal
+            self.feasible = False
+        # past ``latest`` a path is read off a distance table: the goal test and the clear
+        # constraints must be settled by then
+        self.latest = max(self.latest, self.finish_after + 1, self.static_from)
+
+    def blocked(self, u: int, v: int, t: int) -> bool:
+        """The time-unbounded part (clear constraints): is being at v at t, arriving by u -> v
+        during step t, forbidden?"""
+        cv = self.clear_vertex.get(v)
+        if cv is not None and t >= cv:
+            return True
+        cm = self.clear_move.get((u, v))
+        return cm is not None and t >= cm
+
+    @property
+    def has_clear(self) -> bool:
+        return bool(self.clear_vertex or self.clear_move)
+
+    def reduced_distances(self, adj, goal: int) -> list[int]:
+        """Hop distances to the goal with the clear constraints' vertices and moves removed (the
+        exact cost-to-go once they all hold); ``UNREACHABLE`` where cut off."""
+        if self._reduced is None:
+            from search.roadmap import UNREACHABLE
+
+            n = len(adj)
+            d = [UNREACHABLE] * n
+            d[goal] = 0
+            frontier = [goal]
+            cv, cm = self.clear_vertex, self.clear_move
+            while frontier:
+                nxt = []
+                for v in frontier:
+                    for u in adj[v]:  # edges are symmetric: u -> v is a move into v
+                        if d[u] == UNREACHABLE and u not in cv and (u, v) not in cm:
+                            d[u] = d[v] + 1
+                            nxt.append(u)
+                frontier = nxt
+            self._reduced = d
+        return self._reduced
 
     def by_time(self) -> dict[int, tuple[frozenset, frozenset]]:
         """t -> (vertices forbidden at t, moves (u, v) forbidden during step t); only the times
@@ -129,7 +216,12 @@ class ConstraintTable:
         """Arriving at the goal at time t and staying there violates no constraint: no vertex
         constraint on the goal at any time >= t, no wait constraint on it after t, and no landmark
         elsewhere at or after t."""
-        return t > self.goal_vertex_latest and t >= self.goal_wait_latest and t > self.last_off_goal_landmark
+        return (
+            t > self.goal_vertex_latest
+            and t >= self.goal_wait_latest
+            and t > self.last_off_goal_landmark
+            and t > self.finish_after
+        )
 
     def __len__(self):
-        return len(self.vertex) + len(self.motion) + len(self.landmarks)
+        return len(self.vertex) + len(self.motion) + len(self.landmarks) + len(self.clear_vertex) + len(self.clear_move)

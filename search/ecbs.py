@@ -22,9 +22,9 @@ class ECBS(ConflictBasedSearch):
     name = "ecbs"
 
     def __init__(self, instance, w: float = 1.1, **kw):
-        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass and
-        # positive constraints assume an optimal low level
-        for k in ("cat", "prioritize", "bypass", "disjoint"):
+        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass,
+        # positive constraints and target reasoning's constraints assume the optimal low level
+        for k in ("cat", "prioritize", "bypass", "disjoint", "target"):
             kw.setdefault(k, False)
         super().__init__(instance, w=w, psi=None, **kw)
         self._reservations = CATFactory(instance)

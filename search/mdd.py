@@ -25,6 +25,7 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
     ):
         return []
     ldist = {t: dist_to(v) for t, v in marks.items()} if marks else {}
+    clear = table.has_clear
     mtimes = sorted(marks)
 
     def ok(v, t):
@@ -47,6 +48,7 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
                     and h[v] < UNREACHABLE
                     and (v, t) not in vertex
                     and (u, v, t) not in motion
+                    and not (clear and table.blocked(u, v, t))
                     and ok(v, t)
                 ):
                     nxt.add(v)
@@ -55,11 +57,21 @@ def mdd_levels(adj, h, start: int, goal: int, table: ConstraintTable, cost: int,
         fwd.append(nxt)
     if goal not in fwd[cost]:
         return []
+
+    def allowed(u, v, t):
+        return (u, v, t) not in motion and not (clear and table.blocked(u, v, t))
+
     levels: list[set[int]] = [set() for _ in range(cost + 1)]
     levels[cost] = {goal}
     for t in range(cost, 0, -1):
         below = levels[t]
-        levels[t - 1] = {u for u in fwd[t - 1] if any((v in below) and (u, v, t) not in motion for v in adj[u] + [u])}
+        levels[t - 1] = {
+            u
+            for u in fwd[t - 1]
+            if any(
+                v in below and (u, v, t) not in motion and not (clear and table.blocked(u, v, t)) for v in adj[u] + [u]
+            )
+        }
     return levels
 
 

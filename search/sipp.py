@@ -18,7 +18,7 @@ from __future__ import annotations
 import bisect
 import heapq
 
-from search.astar import SearchStats, descend
+from search.astar import SearchStats, cost_to_go, tail
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
 
@@ -53,6 +53,8 @@ def safe_intervals(table: ConstraintTable) -> dict[int, list[tuple[int, int]]]:
                 start = max(start, t)
         intervals.append((start, INF))
         out[v] = intervals
+    for v, tf in table.clear_vertex.items():  # forbidden for good from tf on
+        out[v] = [(c, min(d, tf - 1)) for c, d in out.get(v, [(0, INF)]) if c < tf]
     return out
 
 
@@ -134,6 +136,9 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
         target_cap = INF
     motion = table.motion
     whole = [(0, INF)]
+    # the final segment: exact cost-to-go once the clear constraints hold (``cost_to_go``)
+    static, dist = cost_to_go(table, adj, h, goal) if target is None else (None, h)
+    clear_move = table.clear_move
     s_ivs = iv.get(start, whole)
     k0 = next((k for k, (c, d) in enumerate(s_ivs) if c <= t0 <= d), None)
     if k0 is None or h[start] >= UNREACHABLE:
@@ -150,6 +155,9 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
     pushed = 1
     while heap:
         _, negt, _, u, k = heapq.heappop(heap)
+        if u < 0:  # a finished path: waits at the goal until the length constraint allows
+            done = (-1 - u, k)
+            return _trace(info, done) + [done[0]] * (-negt - info[done][0])
         key = (u, k)
         t = -negt
         if key in closed or info[key][0] != t:
@@ -162,9 +170,14 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
                 return _trace(info, key) + [u] * (tt - t)
         else:
             if t >= latest:
-                return _trace(info, key) + descend(adj, h, u)
-            if u == goal and end == INF and table.may_finish_at(t):
-                return _trace(info, key)
+                return _trace(info, key) + tail(adj, table, h, dist, u)
+            if u == goal and end == INF:
+                if table.may_finish_at(t):
+                    return _trace(info, key)
+                wait = max(t, table.finish_after + 1)  # the last interval: nothing else forbids resting
+                if wait > t and table.may_finish_at(wait) and wait <= target_cap:
+                    heapq.heappush(heap, (wait, -wait, pushed, -1 - u, k))
+                    pushed += 1
         if max_expansions is not None and counter[0] > max_expansions:
             return None
         last_leave = end + 1 if end < INF else INF  # latest arrival time elsewhere
@@ -172,12 +185,17 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
             hv = h[v]
             if hv >= UNREACHABLE:
                 continue
+            cm = clear_move.get((u, v)) if clear_move else None
             ivs = iv.get(v)
             if ivs is None:  # unconstrained vertex: one interval
                 a = t + 1
                 while (u, v, a) in motion:
                     a += 1
-                if a > last_leave or a + hv > target_cap:
+                if cm is not None and a >= cm:
+                    continue
+                if static is not None and a >= static:
+                    hv = dist[v]
+                if a > last_leave or hv >= UNREACHABLE or a + hv > target_cap:
                     continue
                 _push(info, closed, heap, (v, 0), a, key, hv, pushed)
                 pushed += 1
@@ -193,8 +211,11 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
                 hi = min(last_leave, d)
                 while a <= hi and (u, v, a) in motion:
                     a += 1
-                if a <= hi and a + hv <= target_cap:
-                    _push(info, closed, heap, (v, idx), a, key, hv, pushed)
+                if cm is not None and a >= cm:
+                    break  # later intervals arrive later still
+                ha = dist[v] if static is not None and a >= static else hv
+                if a <= hi and ha < UNREACHABLE and a + ha <= target_cap:
+                    _push(info, closed, heap, (v, idx), a, key, ha, pushed)
                     pushed += 1
     return None
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from search.conflicts import EPS, Conflict, motion_conflicts, point_segment_dist2
-from search.constraints import ImpliedConstraints, MotionConstraint, VertexConstraint
+from search.constraints import ClearFrom, ImpliedConstraints, LengthConstraint, MotionConstraint, VertexConstraint
 
 
 def standard_constraints(c: Conflict) -> tuple:
@@ -128,6 +128,36 @@ class DisjointSplitter:
         vs, ms = tuple(dict.fromkeys(vertex)), tuple(dict.fromkeys(motion))
         latest = max([x[-1] for x in vs] + [x[-1] for x in ms])
         return [((neg_i,), i), ((pos, ImpliedConstraints(j, vs, ms, latest)), j)]
+
+    def target_children(self, c: Conflict, arrive_i: int, arrive_j: int, goal_i, goal_j) -> list | None:
+        """Target reasoning, when one agent (a) of ``c`` rests at its goal through the conflict:
+        ``[("a arrives after t"), ("b avoids what conflicts with a at its goal, from t on")]``
+        with t the time a is at its goal in the conflict (for a motion conflict, the step's start).
+        Every solution lies in one child: either a arrives after t, or a is at its goal from t
+        on, and then b's forbidden places conflict with it. None for other conflicts."""
+        back = 1 if c.kind == "motion" else 0
+        for a, b, arrive, goal in ((c.i, c.j, arrive_i, goal_i), (c.j, c.i, arrive_j, goal_j)):
+            t = c.t - back
+            if t < arrive:
+                continue
+            g = int(goal)
+            rsum = float(self.radii[a] + self.radii[b])
+            vs = list(self._vertices_near(g, rsum))
+            ms = [m for m in self._moves_conflicting(g, g, rsum) if m[0] != m[1]]
+            # b's own part of the conflict, listed so that b is sure to change
+            if b == c.i:
+                own_from, own_to = c.from_i, c.to_i
+            else:
+                own_from, own_to = c.from_j, c.to_j
+            if c.kind == "vertex":
+                vs.append(int(own_to))
+            elif own_from != own_to:
+                ms.append((int(own_from), int(own_to)))
+            else:
+                vs.append(int(own_to))  # a wait beside the goal: its vertex overlaps
+            clear = ClearFrom(b, tuple(dict.fromkeys(vs)), tuple(dict.fromkeys(ms)), t, t + 1)
+            return [((LengthConstraint(a, t),), a), ((clear,), b)]
+        return None
 
 
 __all__ = ["DisjointSplitter", "standard_constraints"]

@@ -10,7 +10,7 @@ from oracle import optimal_flowtime
 
 from search.astar import space_time_astar
 from search.cbs import IMPROVEMENTS, PAPER_CBS, ConflictBasedSearch, cbs, focal_cbs
-from search.constraints import ConstraintTable, MotionConstraint, VertexConstraint
+from search.constraints import ClearFrom, ConstraintTable, LengthConstraint, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs, eecbs
 from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
@@ -57,8 +57,9 @@ def independent_lower_bound(inst):
     return sum(int(inst.roadmap.hop_distances_to(int(g))[s]) for s, g in zip(inst.starts, inst.goals))
 
 
-# each improvement alone, all of them, none (the paper's CBS), and the WDG heuristic with either
-OPTION_SETS = [{}, PAPER_CBS, {"wdg": True}, {**PAPER_CBS, "wdg": True}]
+# each improvement alone, all of them, none (the paper's CBS), and WDG and target reasoning with either
+OPTION_SETS = [{}, PAPER_CBS, {"wdg": True}, {**PAPER_CBS, "wdg": True}, {"target": True}]
+OPTION_SETS += [{**PAPER_CBS, "target": True}]
 OPTION_SETS += [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
 
 
@@ -136,7 +137,7 @@ def brute_force_levels(adj, start, table, horizon):
     def keep(vs, t):
         if t in table.landmarks:
             vs = vs & {table.landmarks[t]}
-        return {v for v in vs if (v, t) not in table.vertex}
+        return {v for v in vs if (v, t) not in table.vertex and table.clear_vertex.get(v, t + 1) > t}
 
     frontier = keep({start}, 0)
     out = [frontier]
@@ -144,15 +145,29 @@ def brute_force_levels(adj, start, table, horizon):
         nxt = set()
         for u in frontier:
             for v in adj[u] + [u]:
-                if (u, v, t + 1) not in table.motion:
+                if (u, v, t + 1) not in table.motion and table.clear_move.get((u, v), t + 2) > t + 1:
                     nxt.add(v)
         frontier = keep(nxt, t + 1)
         out.append(frontier)
     return out
 
 
-def random_table(rng, rm, free, g, positive=True):
+def target_constraints(rng, rm, free, g):
+    """Target reasoning's constraints on agent 0, at random: arrive after t; stay clear of a few
+    vertices near the free path (not the goal) and of moves out of them, for good from t."""
     cons = []
+    if rng.random() < 0.5:
+        cons.append(LengthConstraint(0, int(rng.integers(0, len(free) + 6))))
+    if rng.random() < 0.7:
+        near = {int(x) for x in rng.choice(free, size=min(3, len(free)), replace=False)} - {g, free[0]}
+        moves = tuple((u, int(w)) for u in near for w in rm.neighbors(u) if rng.random() < 0.5)
+        t = int(rng.integers(0, len(free) + 4))
+        cons.append(ClearFrom(0, tuple(sorted(near)), moves, t, t + int(rng.integers(0, 3))))
+    return cons
+
+
+def random_table(rng, rm, free, g, positive=True, target=False):
+    cons = target_constraints(rng, rm, free, g) if target else []
     for _ in range(int(rng.integers(1, 25))):
         t = int(rng.integers(1, len(free) + 4))
         v = free[min(t, len(free) - 1)] if rng.random() < 0.6 else int(rng.integers(rm.num_vertices))
@@ -195,7 +210,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
         cat = factory([None] + others[1:], 0)
         h = rm.hop_distances_to(g).tolist()
         free = space_time_astar(rm.adjacency, h, s, g, ConstraintTable((), g))
-        table = random_table(rng, rm, free, g)
+        table = random_table(rng, rm, free, g, target=_trial % 2 == 1)
         horizon = table.latest + rm.num_vertices
         ref = brute_force_single(rm.adjacency, s, g, table, horizon)
         dist = lambda v: rm.hop_distances_to(v).tolist()
@@ -213,6 +228,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
         for t in range(1, T + 1):
             assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
             assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
+            assert not table.blocked(path[t - 1], path[t], t)
         assert all(path[t] == v for t, v in table.landmarks.items() if t <= T)
         # fewest conflicts among all allowed paths that arrive at T, by dynamic programming
         levels = brute_force_levels(rm.adjacency, s, table, T)
@@ -221,7 +237,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
             nxt = {}
             for u, c in best.items():
                 for v in rm.adjacency[u] + [u]:
-                    if v in levels[t] and (u, v, t) not in table.motion:
+                    if v in levels[t] and (u, v, t) not in table.motion and not table.blocked(u, v, t):
                         k = c + cat.move_conflicts(u, [v], t)[0]
                         if k < nxt.get(v, 1 << 30):
                             nxt[v] = k
@@ -234,6 +250,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
             for t in range(1, T + 1):
                 assert p[t] == p[t - 1] or rm.has_edge(p[t - 1], p[t])
                 assert (p[t], t) not in table.vertex and (p[t - 1], p[t], t) not in table.motion
+                assert not table.blocked(p[t - 1], p[t], t)
         checked += 1
         if checked == 25:
             break
@@ -374,6 +391,8 @@ def test_low_levels_are_optimal_under_random_constraints(env):
                 u = free[min(t - 1, len(free) - 1)]
                 nb = rm.neighbors(u)
                 cons.append(MotionConstraint(0, u, int(nb[0]) if rng.random() < 0.5 else u, t))
+        if _trial % 2:
+            cons += target_constraints(rng, rm, free, g)
         table = ConstraintTable(cons, g)
         ref = brute_force_single(rm.adjacency, s, g, table, table.latest + rm.num_vertices)
         for search in (space_time_astar, sipp):
@@ -386,6 +405,7 @@ def test_low_levels_are_optimal_under_random_constraints(env):
             for t in range(1, len(path)):
                 assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
                 assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
+                assert not table.blocked(path[t - 1], path[t], t)
             assert table.may_finish_at(len(path) - 1)
 
 
