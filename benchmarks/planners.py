@@ -7,7 +7,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
 
 - ``parts``: CBS on Maze 8/12/16 and Box 4/6 with the improvements switched on in turn
   (none = the paper's CBS, + CAT, + prioritisation, + bypass, + disjoint splitting = all), then
-  focal CBS (w = 1.1) without and with them: success, CT nodes expanded, time, and the share of
+  focal CBS (w = 1.1) without and with them, and ECBS (w = 1.1) without and with disjoint
+  splitting: success, CT nodes expanded, time, and the share of
   time spent computing conflict rows and tables.
 - ``planners``: every planner on the same settings (CBS, focal w = inf and 1.1, ECBS, EECBS, PP,
   ORCA): success, flowtime, time, nodes and low-level expansions per second.
@@ -114,6 +115,8 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
             runs += [
                 (label, "focal", 1.1, on) for label, on in (("none", {}), ("all", dict.fromkeys(IMPROVEMENTS, True)))
             ]
+            # ECBS takes disjoint splitting only (its focal low level stands in for the CAT)
+            runs += [(label, "ecbs", 1.1, {"disjoint": dj}) for label, dj in (("none", False), ("+disjoint", True))]
             for label, planner, w, on in runs:
                 for s in range(seeds):
                     out.append(
@@ -126,7 +129,7 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                             "seed": s,
                             "planner": planner,
                             "w": w,
-                            "options": _options(on),
+                            "options": on if planner == "ecbs" else _options(on),
                         }
                     )
     if "planners" in sections:

@@ -128,7 +128,14 @@ def run(inst, a):
         res.planner = "gt"
         return res
     opts = cbs_options(a)
-    if opts and a.planner not in ("cbs", "focal"):
+    if a.planner in ("ecbs", "eecbs"):
+        # their focal low level stands in for the CAT; of the CBS improvements they take only
+        # disjoint splitting (--paper-cbs switches it off too)
+        if a.paper_cbs:
+            opts = {"disjoint": False}
+        elif set(opts) - {"disjoint"}:
+            raise InputError("--no-*/--target/--wdg", f"{a.planner} takes only --no-disjoint or --paper-cbs")
+    elif opts and a.planner not in ("cbs", "focal"):
         raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
     return plan(
         inst,

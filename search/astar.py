@@ -148,38 +148,10 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
         return None
     cat = cat if cat is not None else _NoConflicts
     by_time = table.by_time()
-    marks = sorted(table.landmarks.items())
-    times = [t for t, _ in marks]
-    ldist = [dist_to(v) for _, v in marks]
-    # suffix[k]: lower bound on the arrival time from landmarks k, k + 1, ...; a landmark on the
-    # goal bounds nothing (the agent may have arrived earlier and rest there through it)
-    suffix = [0] * len(marks)
-    best = 0
-    for k in range(len(marks) - 1, -1, -1):
-        tl, v = marks[k]
-        if v != goal:
-            best = max(best, tl + h[v])
-        suffix[k] = best
-    last_mark = times[-1] if times else -1
+    last_mark = max(table.landmarks, default=-1)
     static, dist = cost_to_go(table, adj, h, goal)
     clear = static is not None
-
-    def f_of(v, t):
-        """Lower bound on the arrival time through (v, t), or -1 when a landmark is out of reach
-        (or the goal, once the clear constraints hold)."""
-        hv = dist[v] if clear and t >= static else h[v]
-        if hv >= UNREACHABLE:
-            return -1
-        if t > last_mark:
-            return t + hv
-        k = bisect.bisect_left(times, t)
-        tl, lv = marks[k]
-        if tl == t:
-            if v != lv:
-                return -1
-        elif ldist[k][v] > tl - t:
-            return -1
-        return max(t + hv, suffix[k])
+    f_of = arrival_bound(table, h, goal, dist_to, static, dist)
 
     f0 = f_of(start, 0)
     if f0 < 0:
@@ -246,6 +218,46 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     finally:
         if stats is not None:
             stats.expansions += expansions
+
+
+def arrival_bound(table: ConstraintTable, h: list[int], goal: int, dist_to, static=None, dist=None):
+    """``f(v, t)``: a lower bound on the arrival time of a path through (v, t) that meets every
+    landmark of ``table`` (and, from time ``static`` on, uses the exact distances ``dist``), or
+    -1 when a landmark is out of reach from there (or the goal, once the clear constraints hold).
+    ``dist_to(v)``: hop distances to vertex v."""
+    marks = sorted(table.landmarks.items())
+    times = [t for t, _ in marks]
+    ldist = [dist_to(v) for _, v in marks]
+    # suffix[k]: lower bound on the arrival time from landmarks k, k + 1, ...; a landmark on the
+    # goal bounds nothing (the agent may have arrived earlier and rest there through it)
+    suffix = [0] * len(marks)
+    best = 0
+    for k in range(len(marks) - 1, -1, -1):
+        tl, v = marks[k]
+        if v != goal:
+            best = max(best, tl + h[v])
+        suffix[k] = best
+    last_mark = times[-1] if times else -1
+    clear = static is not None
+    if dist is None:
+        dist = h
+
+    def f_of(v, t):
+        hv = dist[v] if clear and t >= static else h[v]
+        if hv >= UNREACHABLE:
+            return -1
+        if t > last_mark:
+            return t + hv
+        k = bisect.bisect_left(times, t)
+        tl, lv = marks[k]
+        if tl == t:
+            if v != lv:
+                return -1
+        elif ldist[k][v] > tl - t:
+            return -1
+        return max(t + hv, suffix[k])
+
+    return f_of
 
 
 def trace(sid: int, n: int, parent_of) -> list[int]:

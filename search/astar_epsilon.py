@@ -4,7 +4,8 @@ OPEN holds states by f = t + h; FOCAL holds the states with f <= w * f_min, orde
 of conflicts accumulated along the path with the other agents' current paths (tested with
 ``ReservationTable``, vectorised over all other agents), then by f, then by larger t, then first
 in, first out. The returned path costs at most w times f_min, and f_min (returned too) is a lower
-bound on the agent's optimal cost under its constraints.
+bound on the agent's optimal cost under its constraints. Landmarks (positive constraints) prune
+the states that cannot reach the next one in time and raise f as in ``search.astar``.
 
 Once t reaches both the latest constraint and the end of every other path, nothing changes any
 more; the rest of the path is read off the exact distance table.
@@ -14,7 +15,7 @@ from __future__ import annotations
 
 import heapq
 
-from search.astar import SearchStats, descend, trace
+from search.astar import SearchStats, arrival_bound, descend, trace
 from search.conflicts import ReservationTable
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
@@ -30,23 +31,30 @@ def focal_astar(
     reservations: ReservationTable,
     stats: SearchStats | None = None,
     max_expansions: int | None = None,
+    dist_to=None,
 ):
-    """Returns ``(path, f_min, conflicts)`` or None."""
+    """Returns ``(path, f_min, conflicts)`` or None. ``dist_to(v)``: hop distances to vertex v
+    (needed when ``table`` has landmarks, the positive constraints of disjoint splitting)."""
     if stats is not None:
         stats.calls += 1
-    if h[start] >= UNREACHABLE or (start, 0) in table.vertex:
+    if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
+        return None
+    last_mark = max(table.landmarks, default=-1)
+    f_of = arrival_bound(table, h, goal, dist_to) if last_mark >= 0 else None
+    f0 = f_of(start, 0) if f_of is not None else h[start]
+    if f0 < 0:
         return None
     vertex, motion = table.vertex, table.motion
     settle = max(table.latest, reservations.horizon)
     n = len(adj)
     sid0 = start
     # state id -> [conflicts, parent id, f, closed]
-    info = {sid0: [0, -1, h[start], False]}
-    open_heap = [(h[start], sid0)]
+    info = {sid0: [0, -1, f0, False]}
+    open_heap = [(f0, sid0)]
     pending: list[tuple] = []  # states not yet in FOCAL, by f
-    focal = [(0, h[start], 0, 0, sid0)]
+    focal = [(0, f0, 0, 0, sid0)]
     counter = 1
-    f_min = h[start]
+    f_min = f0
     expansions = 0
     try:
         while focal or pending:
@@ -93,11 +101,17 @@ def focal_astar(
                 continue
             counts = reservations.move_conflicts(u, succ, nt)
             bound = w * f_min
+            marked = nt <= last_mark
             for v, k in zip(succ, counts):
+                if marked:
+                    nf = f_of(v, nt)  # type: ignore[misc]  # set whenever there are landmarks
+                    if nf < 0:
+                        continue
+                else:
+                    nf = nt + h[v]
                 nid = nt * n + v
                 nc = c + k
                 old = info.get(nid)
-                nf = nt + h[v]
                 if old is None:
                     info[nid] = [nc, sid, nf, False]
                     heapq.heappush(open_heap, (nf, nid))

@@ -22,9 +22,10 @@ class ECBS(ConflictBasedSearch):
     name = "ecbs"
 
     def __init__(self, instance, w: float = 1.1, **kw):
-        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass,
-        # positive constraints and target reasoning's constraints assume the optimal low level
-        for k in ("cat", "prioritize", "bypass", "disjoint", "target"):
+        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass and
+        # target reasoning's constraints assume the optimal low level; disjoint splitting's
+        # landmarks are honoured by the focal low level (on by default, as in CBS)
+        for k in ("cat", "prioritize", "bypass", "target"):
             kw.setdefault(k, False)
         super().__init__(instance, w=w, psi=None, **kw)
         self._reservations = CATFactory(instance)
@@ -40,6 +41,7 @@ class ECBS(ConflictBasedSearch):
             self.w,
             res,
             self.ll_stats,
+            dist_to=self.dist_to,
         )
         return None if r is None else (r[0], float(r[1]))
 

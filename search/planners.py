@@ -25,13 +25,16 @@ def plan(
 ) -> PlanResult:
     """Solve ``instance`` with ``planner``. ``options``: the CBS improvements to switch
     (``cat``, ``prioritize``, ``bypass``, ``disjoint``, ``target``, and ``wdg`` for cbs only; see
-    ``search.cbs.ConflictBasedSearch``), for cbs and focal."""
+    ``search.cbs.ConflictBasedSearch``), for cbs and focal; ecbs and eecbs take ``disjoint``."""
     from search.cbs import OPTIONS
 
     unknown = set(options) - set(OPTIONS)
     if unknown:
         raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(OPTIONS)}")
-    if options and planner not in ("cbs", "focal"):
+    if planner in ("ecbs", "eecbs"):
+        if set(options) - {"disjoint"}:
+            raise InputError("options", f"{planner} takes only 'disjoint' of {list(OPTIONS)}")
+    elif options and planner not in ("cbs", "focal"):
         raise InputError("options", f"{planner} takes none of {list(OPTIONS)}")
     if options.get("wdg") and planner != "cbs":
         raise InputError("options", "wdg is a heuristic for optimal CBS only")
@@ -54,11 +57,11 @@ def plan(
     if planner == "ecbs":
         from search.ecbs import ecbs
 
-        return ecbs(instance, w=DEFAULT_W["ecbs"] if w is None else w, **kw)
+        return ecbs(instance, w=DEFAULT_W["ecbs"] if w is None else w, **kw, **options)
     if planner == "eecbs":
         from search.ecbs import eecbs
 
-        return eecbs(instance, w=DEFAULT_W["eecbs"] if w is None else w, **kw)
+        return eecbs(instance, w=DEFAULT_W["eecbs"] if w is None else w, **kw, **options)
     if planner == "pp":
         from search.pp import prioritized_planning
 

@@ -62,6 +62,10 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     inst.save(str(tmp_path / "i.json"))
     r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs")
     assert r.returncode == 0, r.stderr
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--no-disjoint")
+    assert r.returncode == 0, r.stderr
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--no-cat")
+    assert r.returncode == 2 and "takes only --no-disjoint" in r.stderr
     r = solve(
         "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
     )

@@ -80,8 +80,13 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
         solved += 1
         # w = 1 is optimal too, for focal CBS, ECBS and EECBS
         assert focal_cbs(inst, w=1.0, time_limit=20).flowtime == opt
-        assert ecbs(inst, w=1.0, time_limit=20).flowtime == opt
-        assert eecbs(inst, w=1.0, time_limit=20).flowtime == opt
+        for dj in (True, False):  # with disjoint splitting (the default) and without
+            assert ecbs(inst, w=1.0, time_limit=20, disjoint=dj).flowtime == opt
+            assert eecbs(inst, w=1.0, time_limit=20, disjoint=dj).flowtime == opt
+            for f in (ecbs, eecbs):
+                r = f(inst, w=1.3, time_limit=20, disjoint=dj)
+                assert r.status == "solved" and validate(inst, r.paths).ok
+                assert r.lower_bound <= opt and r.flowtime <= 1.3 * opt + 1e-9
         # w = inf is complete for every psi (bounded by nothing, but it must finish)
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
             r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=2000, time_limit=60)
@@ -255,6 +260,50 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
         if checked == 25:
             break
     assert checked >= 20
+
+
+@pytest.mark.parametrize("w", [1.0, 1.5])
+def test_focal_low_level_honours_landmarks_within_its_bound(w):
+    """ECBS's A*-epsilon under random constraints and landmarks, against the brute-force
+    programme: f_min is a lower bound on the optimum, the path obeys the table, meets every
+    landmark and costs at most w * f_min (the optimum itself at w = 1)."""
+    from helpers import random_walks
+
+    from search.astar_epsilon import focal_astar
+    from search.cat import CATFactory
+
+    inst = random_instance("box", 6, 4, num_vertices=120).with_conflict_model("kinematic")
+    rm = inst.roadmap
+    rng = np.random.default_rng(2)
+    dist = lambda v: rm.hop_distances_to(v).tolist()
+    factory = CATFactory(inst)
+    marked = 0
+    for _trial in range(150):
+        s, g = int(inst.starts[0]), int(rng.integers(rm.num_vertices))
+        if not rm.reachable(s, g) or s == g:
+            continue
+        others = random_walks(inst, rng, 12)
+        res = factory([None] + others[1:], 0)
+        h = rm.hop_distances_to(g).tolist()
+        free = space_time_astar(rm.adjacency, h, s, g, ConstraintTable((), g))
+        table = random_table(rng, rm, free, g)
+        ref = brute_force_single(rm.adjacency, s, g, table, table.latest + rm.num_vertices)
+        r = focal_astar(rm.adjacency, h, s, g, table, w, res, dist_to=dist)
+        if ref is None:
+            assert r is None
+            continue
+        path, f_min, _ = r
+        T = len(path) - 1
+        assert f_min <= ref <= T <= w * f_min + 1e-9
+        if w == 1.0:
+            assert T == ref
+        assert path[0] == s and path[-1] == g and table.may_finish_at(T)
+        for t in range(1, T + 1):
+            assert path[t] == path[t - 1] or rm.has_edge(path[t - 1], path[t])
+            assert (path[t], t) not in table.vertex and (path[t - 1], path[t], t) not in table.motion
+        assert all(path[t] == v for t, v in table.landmarks.items() if t <= T)
+        marked += bool(table.landmarks)
+    assert marked >= 10
 
 
 def test_mdd_levels_are_the_vertices_of_optimal_paths():
