@@ -10,9 +10,11 @@ psi = (-depth, phi)), gt-phi (psi = phi, ablation (a)), or a hand-made focal heu
 several are given, ablation (b)); W is the suboptimality bound (a number or inf).
 
 Each run is one JSON file ``OUT/runs/SPEC/AGENTS-K.json`` written atomically, so an interrupted
-sweep continues with ``--resume``. Test instances come from seeds derived from ``--seed``, the
-agent count and the index k, apart from the training data's seeds. Every solution is checked
-by the independent validator. ``python -m experiments.figures`` turns OUT into the figures.
+sweep continues with ``--resume``; it keeps the solution and what rebuilds its instance, so that
+``python -m experiments.recheck OUT`` re-validates it from the files alone. Test instances come
+from seeds derived from ``--seed``, the agent count and the index k, apart from the training
+data's seeds. Every solution is checked by the independent validator. ``python -m
+experiments.figures`` turns OUT into the figures.
 
 A planner that solved 0 of the n instances at two consecutive agent counts (runs on disk when the
 sweep starts) is not run at larger counts; ``sweep.json`` and the summary list those points under
@@ -120,8 +122,17 @@ def run_one(task: dict) -> dict:
         "makespan": res.makespan,
         "w": None if res.w is None else ("inf" if res.w == math.inf else res.w),
         "stats": res.stats.to_json(),
+        # what rebuilds the instance (``search.instance.random_instance``) and the solution:
+        # ``python -m experiments.recheck`` re-validates every solved run from the files alone
+        "instance": {
+            "env": task["env"],
+            "agents": task["agents"],
+            "seed": task["instance_seed"],
+            "vertices": task["vertices"],
+        },
     }
     if res.paths is not None:
+        rec["paths"] = [[int(v) for v in p] for p in res.paths]
         rep = validate(inst, res.paths)
         if not rep.ok or rep.flowtime != res.flowtime:
             rec["status"] = "invalid"

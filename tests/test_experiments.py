@@ -48,9 +48,19 @@ def _args(out, ck, *extra):
     ]
 
 
-def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
-    out = tmp_path / "sweep"
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, checkpoint):
+    """One small sweep shared by the tests (each copies it before changing anything)."""
+    out = tmp_path_factory.mktemp("swept") / "sweep"
     assert sweep.main(_args(out, checkpoint)) == 0
+    return out
+
+
+def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint, swept):
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(swept, out)
     runs = {(r["spec"], r["agents"], r["k"]): r for r in figures.load_runs(str(out))[1]}
     assert len(runs) == 4 * 2 * 2
     for (spec, m, k), r in runs.items():
@@ -94,6 +104,46 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint):
     assert figures.main([str(out)]) == 0
     for name in ("overall.png", "runtime.png", "profile.png"):
         assert (out / name).stat().st_size > 1000
+
+
+def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
+    import shutil
+
+    from experiments import recheck
+
+    out = tmp_path / "sweep"
+    shutil.copytree(swept, out)
+    runs = figures.load_runs(str(out))[1]
+    solved = [r for r in runs if r["status"] == "solved"]
+    assert solved and all(len(r["paths"]) == r["agents"] for r in solved)
+    res = recheck.recheck(str(out))
+    assert res == {"checked": len(solved), "without_paths": 0, "failures": []}
+    assert recheck.main([str(out)]) == 0
+    # a solved run: teleport an agent (skip a step of its path); another claims a lower flowtime
+    paths = {}
+    for spec in ("depth-random_at_inf", "ecbs_at_1.1"):
+        f = next(f for f in sorted((out / "runs" / spec).glob("*.json")) if json.loads(f.read_text())["paths"])
+        paths[spec] = f
+    r = json.loads(paths["depth-random_at_inf"].read_text())
+    longest = max(range(len(r["paths"])), key=lambda i: len(r["paths"][i]))
+    assert len(r["paths"][longest]) >= 3
+    del r["paths"][longest][1]
+    paths["depth-random_at_inf"].write_text(json.dumps(r))
+    r = json.loads(paths["ecbs_at_1.1"].read_text())
+    r["flowtime"] -= 1
+    paths["ecbs_at_1.1"].write_text(json.dumps(r))
+    # and one run from before runs kept paths
+    old = out / "runs" / "cbs" / "2-0.json"
+    r = json.loads(old.read_text())
+    r.pop("paths", None)
+    r.pop("instance")
+    old.write_text(json.dumps(r))
+    capsys.readouterr()
+    assert recheck.main([str(out)]) == 1
+    text = capsys.readouterr().out
+    assert "2 failed" in text and "1 written without paths" in text
+    assert "depth-random@inf" in text and "recorded flowtime" in text
+    assert recheck.main([str(tmp_path / "nothing")]) == 2
 
 
 @pytest.mark.parametrize(
