@@ -120,7 +120,8 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     d = 1 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(0.0, c - h), min(1.0, c + h)
+    # at 0 or n of n the interval ends at the rate itself (exactly, not up to rounding)
+    return (0.0 if k == 0 else max(0.0, c - h)), (1.0 if k == n else min(1.0, c + h))
 
 
 def summarize(out: str, limits=None) -> dict:
@@ -190,6 +191,8 @@ def summarize(out: str, limits=None) -> dict:
             "warm_up": sum(r["stats"].get("time_warmup_s", 0.0) for r in runs) / 3600,
         },
         "not_run": cfg.get("not_run", {}),
+        "settled": cfg.get("settled", {}),
+        "first_pass": cfg.get("first_pass"),
         "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
         "limits": limits,
         "table": table,
@@ -215,7 +218,9 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
         rate = np.array([rows[str(m)]["success_rate"] for m in ms])
         ci = np.array([rows[str(m)].get("success_wilson95", [r, r]) for m, r in zip(ms, rate)])
         x = np.array(ms) + (i - (len(table) - 1) / 2) * dodge  # side by side: equal rates stay visible
-        axes[0].errorbar(x, rate, yerr=[rate - ci[:, 0], ci[:, 1] - rate], capsize=2, label=s, **st)
+        # (clipped: at 0 or n of n the interval's end equals the rate up to rounding)
+        yerr = np.maximum([rate - ci[:, 0], ci[:, 1] - rate], 0.0)
+        axes[0].errorbar(x, rate, yerr=yerr, capsize=2, label=s, **st)
         med = [rows[str(m)].get("median_time_s", rows[str(m)]["mean_time_s"]) for m in ms]
         axes[1].plot(ms, med, label=s, **st)
         if ratio_panel:  # each planner's flowtime over CBS's optimum on the instances both solved
@@ -312,6 +317,11 @@ def markdown(summary: dict) -> str:
             )
     for spec, ms in summary.get("not_run", {}).items():
         lines.append(f"\n{spec}: not run at {', '.join(map(str, ms))} agents (0 solved at two smaller counts)")
+    for spec, ms in summary.get("settled", {}).items():
+        lines.append(
+            f"\n{spec}: {summary.get('first_pass')} runs only at {', '.join(map(str, ms))} agents "
+            "(all solved or all unsolved in the first pass)"
+        )
     if "cpu_hours" in summary:
         c = summary["cpu_hours"]
         lines.append(

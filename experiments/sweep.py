@@ -16,8 +16,10 @@ from seeds derived from ``--seed``, the agent count and the index k, apart from 
 data's seeds. Every solution is checked by the independent validator. ``python -m
 experiments.figures`` turns OUT into the figures.
 
-A planner that solved 0 of the n instances at two consecutive agent counts (runs on disk when the
-sweep starts) is not run at larger counts; ``sweep.json`` and the summary list those points under
+With ``--first-pass N0`` (the sequential design), instances past the first N0 are run for a
+planner at an agent count only where its first N0 runs are mixed (``sweep.json`` lists the others
+under ``settled``). A planner that solved 0 of the n instances at two consecutive agent counts (runs
+on disk when the sweep starts) is not run at larger counts; ``sweep.json`` and the summary list those points under
 ``not_run``. The summary counts solutions costing more than w times CBS's optimum
 (``bound_violations``); any makes the sweep exit 1.
 
@@ -159,6 +161,13 @@ def parse(argv):
     p.add_argument("--seed", type=seed_int, default=0)
     p.add_argument("--out", required=True)
     p.add_argument("--resume", action="store_true")
+    p.add_argument(
+        "--first-pass",
+        type=int,
+        metavar="N0",
+        help="sequential design: past the first N0 instances, run a planner at an agent count only where "
+        "its first N0 runs (on disk) neither all succeeded nor all failed",
+    )
     p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=int, default=1)
@@ -236,6 +245,10 @@ def main(argv=None) -> int:
     os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
     not_run = hopeless(a.out, planners, a.agents, a.instances)
     config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
+    done = settled(a.out, planners, a.agents, a.first_pass) if a.first_pass else {}
+    if a.first_pass:
+        config["first_pass"] = a.first_pass
+        config["settled"] = {s: ms for s, ms in done.items() if ms}
     write_json_atomic(cfg_path, config)
     tasks = []
     for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
@@ -243,6 +256,8 @@ def main(argv=None) -> int:
             for p in planners:
                 path = os.path.join(a.out, "runs", spec_dir(p["spec"]), f"{m}-{k}.json")
                 if os.path.exists(path) or m in not_run[p["spec"]]:
+                    continue
+                if a.first_pass and k >= a.first_pass and m in done[p["spec"]]:
                     continue
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 tasks.append(
@@ -277,6 +292,28 @@ def main(argv=None) -> int:
         )
         return 1
     return 0
+
+
+def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[str, list[int]]:
+    """Per spec, the agent counts whose first ``n0`` runs are all on disk and all solved or all
+    unsolved: the sequential design runs no more instances there."""
+    out_: dict[str, list[int]] = {}
+    for p in planners:
+        spec = p["spec"]
+        out_[spec] = []
+        for m in sorted(set(agents)):
+            statuses = []
+            for k in range(n0):
+                path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
+                if not os.path.exists(path):
+                    break
+                try:
+                    statuses.append(read_json(path).get("status") == "solved")
+                except (OSError, ValueError, AttributeError):
+                    break
+            if len(statuses) == n0 and len(set(statuses)) == 1:
+                out_[spec].append(m)
+    return out_
 
 
 def hopeless(out: str, planners: list[dict], agents: list[int], n: int) -> dict[str, list[int]]:

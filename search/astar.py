@@ -27,11 +27,12 @@ from search.roadmap import UNREACHABLE
 
 
 class SearchStats:
-    __slots__ = ("calls", "expansions")
+    __slots__ = ("calls", "expansions", "cutoffs")
 
     def __init__(self):
         self.calls = 0
         self.expansions = 0
+        self.cutoffs = 0  # searches stopped by ``max_expansions``
 
 
 def descend(adj: list[list[int]], h: list[int], v: int, clear_move=None) -> list[int]:
@@ -72,6 +73,7 @@ def space_time_astar(
     cat=None,
     dist_to=None,
     known_cost: int | None = None,
+    below: int | None = None,
 ) -> list[int] | None:
     """Cost-optimal path ``[v_0 = start, ..., v_T = goal]`` obeying ``table``, or None.
 
@@ -81,9 +83,12 @@ def space_time_astar(
     ``known_cost``: the optimal cost, when already known (from SIPP): then only states that can
     still finish by it are kept and the order is (conflicts, later first), so a path without
     conflicts is found by one dive instead of expanding every state of lower f first; None is
-    returned when ``max_expansions`` runs out (the caller keeps its path of that cost)."""
+    returned when ``max_expansions`` runs out (the caller keeps its path of that cost).
+    ``below``: with ``cat``, only paths with fewer conflicts than this count (the caller holds
+    one with that many); None when there is none (also when ``max_expansions`` runs out: then
+    ``stats.cutoffs`` is counted)."""
     if cat is not None or table.landmarks:
-        return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost)
+        return _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost, below)
     if stats is not None:
         stats.calls += 1
     if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
@@ -106,6 +111,8 @@ def space_time_astar(
             if u == goal and table.may_finish_at(t):
                 return trace(t * n + u, n, parent.__getitem__)
             if max_expansions is not None and expansions > max_expansions:
+                if stats is not None:
+                    stats.cutoffs += 1
                 return None
             nt = t + 1
             sid = t * n + u
@@ -141,7 +148,7 @@ class _NoConflicts:
         return 0
 
 
-def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost=None):
+def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost=None, below=None):
     if stats is not None:
         stats.calls += 1
     if not table.feasible or h[start] >= UNREACHABLE or (start, 0) in table.vertex:
@@ -161,6 +168,9 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     if f0 > cap:
         return None
     keyed = known_cost is None
+    c_cap = (1 << 60) if below is None else below  # conflicts must stay below this
+    if c_cap <= 0:
+        return None
     n = len(adj)
     info = {start: [0, -1, False]}  # state id t * n + v -> [conflicts, parent id, closed]
     heap = [(f0 if keyed else 0, 0, 0, 0, start)]  # (f, conflicts, -t, counter, state id); id -1 - s: finished at s
@@ -178,9 +188,13 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             expansions += 1
             t, u = divmod(sid, n)
             if u == goal and table.may_finish_at(t):
-                heapq.heappush(heap, (t if keyed else 0, c + cat.rest_conflicts(u, t), -t, counter, -1 - sid))
-                counter += 1
+                cf = c + cat.rest_conflicts(u, t)
+                if cf < c_cap:
+                    heapq.heappush(heap, (t if keyed else 0, cf, -t, counter, -1 - sid))
+                    counter += 1
             if max_expansions is not None and expansions > max_expansions:
+                if stats is not None:
+                    stats.cutoffs += 1
                 return None
             nt = t + 1
             blocked = by_time.get(nt)
@@ -203,8 +217,10 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             for v, fv, k in zip(succ, fs, counts):
                 if fv < 0 or fv > cap:
                     continue
-                nid = base + v
                 nc = c + k
+                if nc >= c_cap:
+                    continue
+                nid = base + v
                 old = info.get(nid)
                 if old is None:
                     info[nid] = [nc, sid, False]

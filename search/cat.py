@@ -22,6 +22,16 @@ import numpy as np
 from search.conflicts import ReservationTable, vertex_reach
 
 
+def path_conflicts(cat, path) -> int:
+    """The (agent, step) conflicts of ``path`` with the table's paths, counted as the low level
+    counts them: each move (or wait) of steps 1..T, then resting at the end from T on."""
+    T = len(path) - 1
+    total = cat.rest_conflicts(int(path[T]), T)
+    for t in range(1, T + 1):
+        total += cat.move_conflicts(int(path[t - 1]), [int(path[t])], t)[0]
+    return total
+
+
 class GraphCAT:
     """Vertex occupancy and swaps of the other agents' paths (``graph`` conflicts)."""
 

@@ -5,8 +5,9 @@ the replanned agent's new path and that agent's row of the pairwise conflict tab
 solution, its constraint set for one agent and its conflict table are rebuilt by one walk to the
 root when it is expanded, so memory per node is proportional to the replanned path.
 
-Low level: SIPP by default (landmarks by segments), then, with ``cat``, the fewest-conflicts
-search among paths of SIPP's cost (space-time, bounded by ``CAT_BUDGET``); or space-time A*
+Low level: SIPP by default (landmarks by segments), then, with ``cat`` and when SIPP's path has
+conflicts, the search for fewer among paths of SIPP's cost (space-time, states with as many
+conflicts as SIPP's path pruned, bounded by ``CAT_BUDGET``); or space-time A*
 throughout (``low_level="astar"``: exact lexicographic (cost, conflicts), the reference). Both
 return cost-optimal paths under the node's constraints (tested against each other and a
 brute-force search).
@@ -35,7 +36,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from search.astar import SearchStats, space_time_astar
-from search.cat import CATFactory
+from search.cat import CATFactory, path_conflicts
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
@@ -336,22 +337,25 @@ class ConflictBasedSearch:
         else:
             path = sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
             if path is not None and cat is not None:
-                fewer = space_time_astar(
-                    self.adj,
-                    h,
-                    s,
-                    g,
-                    table,
-                    self.ll_stats,
-                    self.CAT_BUDGET,
-                    cat,
-                    self.dist_to,
-                    known_cost=arrival(path),
-                )
-                if fewer is not None:
-                    path = fewer
-                else:
-                    self.stats.cat_cutoffs += 1
+                have = path_conflicts(cat, path)
+                if have > 0:  # look for fewer among the paths of SIPP's cost
+                    cut = self.ll_stats.cutoffs
+                    fewer = space_time_astar(
+                        self.adj,
+                        h,
+                        s,
+                        g,
+                        table,
+                        self.ll_stats,
+                        self.CAT_BUDGET,
+                        cat,
+                        self.dist_to,
+                        known_cost=arrival(path),
+                        below=have,
+                    )
+                    if fewer is not None:
+                        path = fewer
+                    self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
         return None if path is None else (path, float(arrival(path)))
 
     def _timed_low_level(self, agent, table, paths):

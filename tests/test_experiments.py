@@ -106,6 +106,32 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint, swept):
         assert (out / name).stat().st_size > 1000
 
 
+def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixed(tmp_path, checkpoint, swept):
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(swept, out)
+    status = {(r["spec"], r["agents"], r["k"]): r["status"] for r in figures.load_runs(str(out))[1]}
+    # make one point mixed: the first pass of CBS at 3 agents becomes solved + timed out
+    f = out / "runs" / "cbs" / "3-1.json"
+    r = json.loads(f.read_text())
+    r["status"] = "solved" if r["status"] != "solved" else "timeout"
+    f.write_text(json.dumps(r))
+    status[("cbs", 3, 1)] = r["status"]
+    args = _args(out, checkpoint, "--resume", "--first-pass", "2")
+    args[args.index("--instances") + 1] = "3"
+    assert sweep.main(args) == 0
+    cfg = json.loads((out / "sweep.json").read_text())
+    for spec in ("cbs", "ecbs@1.1", "depth-random@inf", "gt@1.05"):
+        for m in (2, 3):
+            mixed = len({status[(spec, m, 0)] == "solved", status[(spec, m, 1)] == "solved"}) == 2
+            ran = (out / "runs" / sweep.spec_dir(spec) / f"{m}-2.json").exists()
+            assert ran == mixed, (spec, m)
+            assert (m in cfg["settled"].get(spec, [])) == (not mixed)
+    assert figures.main([str(out)]) == 0
+    assert "2 runs only at" in (out / "table.md").read_text()
+
+
 def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
     import shutil
 
@@ -226,6 +252,8 @@ def test_wilson_interval_known_values():
     assert lo == 0.0 and abs(hi - 0.2775) < 1e-4
     lo, hi = wilson(30, 30)
     assert abs(lo - 0.8865) < 1e-4 and hi == 1.0
+    # the ends are exact at every n (an error bar of -1e-16 makes matplotlib refuse the figure)
+    assert all(wilson(n, n)[1] == 1.0 and wilson(0, n)[0] == 0.0 for n in range(1, 200))
 
 
 def test_sweep_drops_a_planner_after_two_counts_with_no_success(tmp_path):

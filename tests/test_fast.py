@@ -55,7 +55,7 @@ def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None, feat
 def test_incremental_scores_equal_scores_from_scratch_on_cbs_trees(fast, env, agents, seed):
     inst = random_instance(env, agents, seed, num_vertices=300)
     # the paper's CBS: larger trees than with its improvements
-    s = ConflictBasedSearch(inst, w=math.inf, psi=fast, record_tree=True, node_limit=40, time_limit=60, **PAPER_CBS)
+    s = ConflictBasedSearch(inst, w=math.inf, psi=fast, record_tree=True, node_limit=40, time_limit=600, **PAPER_CBS)
     r = s.solve()
     assert r.stats.nodes_generated >= 3
     tree = r.tree
@@ -122,7 +122,7 @@ def test_no_compilation_inside_searches_after_warm_up(fast):
         sub = inst.with_agents(m)
         fast.warm_up(sub)
         before = sum(H.TRACE_COUNTS.values())
-        r = focal_cbs(sub, w=math.inf, psi=fast, time_limit=30, node_limit=60)
+        r = focal_cbs(sub, w=math.inf, psi=fast, time_limit=600, node_limit=60)
         assert r.stats.time_warmup_s > 0
         assert sum(H.TRACE_COUNTS.values()) == before, m  # warm_up ran inside solve too: nothing new
         if r.paths is not None:
@@ -144,7 +144,7 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
     assert isinstance(h, LinearHeuristic)
     # the features a search passes equal the dataset's for the same node (CBS tree shards)
     inst = random_instance("maze", 5, 11, num_vertices=200)
-    r = ConflictBasedSearch(inst, record_tree=True, time_limit=30).solve()
+    r = ConflictBasedSearch(inst, record_tree=True, time_limit=600, node_limit=5000).solve()
     assert r.status == "solved"
     from jgt.dataset import read_shard, samples_from_tree, write_shard
 

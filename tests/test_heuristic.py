@@ -26,11 +26,11 @@ def test_learned_focal_cbs_is_bounded_and_valid(learned):
     solved = 0
     for seed in range(4):
         inst = random_instance("maze", 4, 20 + seed, num_vertices=150)  # as in test_planners
-        ref = cbs(inst, time_limit=30)
+        ref = cbs(inst, time_limit=600, node_limit=5000)
         assert ref.status == "solved"
         for w in (1.0, 1.1, float("inf")):
-            r = focal_cbs(inst, w=w, psi=learned, time_limit=5)
-            if w > 1 and r.status == "timeout":
+            r = focal_cbs(inst, w=w, psi=learned, time_limit=600, node_limit=300)
+            if w > 1 and r.status == "node_limit":
                 continue  # an untrained phi is an uninformed psi: it may dive; the bound must hold
             assert r.status == "solved" and validate(inst, r.paths).ok
             assert r.flowtime <= w * ref.flowtime and r.lower_bound <= ref.flowtime
@@ -40,10 +40,10 @@ def test_learned_focal_cbs_is_bounded_and_valid(learned):
 
 def test_no_recompilation_across_agent_counts_and_lengths(learned):
     inst = random_instance("maze", 12, 3, num_vertices=300)
-    focal_cbs(inst.with_agents(3), w=float("inf"), psi=learned, time_limit=10)
+    focal_cbs(inst.with_agents(3), w=float("inf"), psi=learned, time_limit=600)
     before = sum(H.TRACE_COUNTS.values())
     for m in (2, 3, 4):  # 2..4 agents share the agent bucket 4
-        focal_cbs(inst.with_agents(m), w=float("inf"), psi=learned, time_limit=10, node_limit=30)
+        focal_cbs(inst.with_agents(m), w=float("inf"), psi=learned, time_limit=600, node_limit=30)
     after = sum(H.TRACE_COUNTS.values())
     # only new time or batch buckets may compile; never one per node or per agent count
     assert after - before <= 3

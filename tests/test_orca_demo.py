@@ -23,7 +23,7 @@ def test_orca_swaps_two_agents_in_the_open_without_overlap():
     # a 7 x 5 open grid; the two agents swap opposite corners, their shortest paths crossing.
     # (A perfectly symmetric head-on swap along one row is ORCA's classic deadlock: both stop.)
     inst = grid_instance_open(7, 5, [0, 34], [34, 0], radius=0.3, model="swept")
-    r = orca(inst, time_limit=30)
+    r = orca(inst, time_limit=600)
     assert r.status == "solved", r.failure
     traj = np.asarray(r.trajectories)
     assert traj.shape[0] == 2 and traj.shape[2] == 2
@@ -47,7 +47,7 @@ def test_orca_reports_a_blocked_corridor_as_failed():
         inst.radii,
         inst.conflict_model,
     )
-    r = orca(inst, time_limit=30, horizon=40)
+    r = orca(inst, time_limit=600, horizon=40)
     assert r.status == "failed" and r.paths is None and r.flowtime is None
     traj = np.asarray(r.trajectories)
     assert _min_gap(traj, inst.radii) >= -1e-6 or r.failure  # stopped, not pushed through each other

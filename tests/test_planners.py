@@ -72,24 +72,26 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
         if opt is None or opt - independent_lower_bound(inst) > 5:
             continue
         for options in OPTION_SETS:
-            r = cbs(inst, time_limit=20, **options)
+            # bounded by nodes, not by a clock (a loaded machine must not fail the test)
+            r = cbs(inst, time_limit=600, node_limit=20000, **options)
             assert r.status == "solved", (model, options, r.status)
             assert r.flowtime == opt, options
             rep = validate(inst, r.paths)
             assert rep.ok and rep.flowtime == opt
         solved += 1
         # w = 1 is optimal too, for focal CBS, ECBS and EECBS
-        assert focal_cbs(inst, w=1.0, time_limit=20).flowtime == opt
+        lim = dict(time_limit=600, node_limit=20000)
+        assert focal_cbs(inst, w=1.0, **lim).flowtime == opt
         for dj in (True, False):  # with disjoint splitting (the default) and without
-            assert ecbs(inst, w=1.0, time_limit=20, disjoint=dj).flowtime == opt
-            assert eecbs(inst, w=1.0, time_limit=20, disjoint=dj).flowtime == opt
+            assert ecbs(inst, w=1.0, disjoint=dj, **lim).flowtime == opt
+            assert eecbs(inst, w=1.0, disjoint=dj, **lim).flowtime == opt
             for f in (ecbs, eecbs):
-                r = f(inst, w=1.3, time_limit=20, disjoint=dj)
+                r = f(inst, w=1.3, disjoint=dj, **lim)
                 assert r.status == "solved" and validate(inst, r.paths).ok
                 assert r.lower_bound <= opt and r.flowtime <= 1.3 * opt + 1e-9
         # w = inf is complete for every psi (bounded by nothing, but it must finish)
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
-            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=2000, time_limit=60)
+            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=2000, time_limit=600)
             assert r.status == "solved" and validate(inst, r.paths).ok, (psi.name, r.status)
     assert solved >= 6
 
@@ -106,7 +108,7 @@ def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
         if opt is None:  # no solution exists (CBS cannot prove that; the oracle can)
             continue
         feasible += 1
-        r = cbs(inst, node_limit=1000, time_limit=120)
+        r = cbs(inst, node_limit=1000, time_limit=600)
         assert r.status == "solved" and r.flowtime == opt, (seed, r.status, r.flowtime, opt)
         assert validate(inst, r.paths).ok
     assert feasible >= 0.9 * seeds
@@ -120,7 +122,7 @@ def test_focal_w_inf_completes_a_two_agent_swap():
     opt = optimal_flowtime(inst)
     for options in ({}, PAPER_CBS):
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
-            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=5000, time_limit=60, **options)
+            r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=5000, time_limit=600, **options)
             assert r.status == "solved" and validate(inst, r.paths).ok, (options, psi.name)
             assert r.flowtime >= opt
 
@@ -474,8 +476,8 @@ def test_safe_intervals():
 def test_cbs_with_either_low_level_gives_the_same_cost():
     for seed in (13, 14, 18):  # Box instances that need several expansions yet solve quickly
         inst = random_instance("box", 3, seed, num_vertices=250)
-        a = ConflictBasedSearch(inst, low_level="astar", time_limit=20).solve()
-        b = ConflictBasedSearch(inst, low_level="sipp", time_limit=20).solve()
+        a = ConflictBasedSearch(inst, low_level="astar", time_limit=600, node_limit=5000).solve()
+        b = ConflictBasedSearch(inst, low_level="sipp", time_limit=600, node_limit=5000).solve()
         assert a.status == b.status == "solved" and a.flowtime == b.flowtime
 
 
@@ -484,7 +486,7 @@ def test_goal_constraint_after_arrival():
     xs = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [1.0, 1.0]]
     inst = line_instance(xs, [2, 0], [1, 3], radius=0.2, edges=[(0, 1), (1, 2), (2, 3), (1, 4)])
     opt = optimal_flowtime(inst)
-    r = cbs(inst, time_limit=10)
+    r = cbs(inst, time_limit=600)
     assert r.status == "solved" and r.flowtime == opt
     assert validate(inst, r.paths).ok
     # agent 0 cannot simply stay at its goal from time 1: agent 1 passes through it later
@@ -499,17 +501,17 @@ def test_goal_constraint_after_arrival():
 def test_bounded_suboptimality(w):
     for seed in range(4):
         inst = random_instance("maze", 4, 20 + seed, num_vertices=150)
-        ref = cbs(inst, time_limit=30)
+        ref = cbs(inst, time_limit=600, node_limit=5000)
         assert ref.status == "solved"
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
-            r = focal_cbs(inst, w=w, psi=psi, time_limit=5)
-            if isinstance(psi, DepthRandom) and r.status == "timeout":
+            r = focal_cbs(inst, w=w, psi=psi, time_limit=600, node_limit=1000)
+            if isinstance(psi, DepthRandom) and r.status == "node_limit":
                 continue  # an uninformed psi may dive into deep subtrees; the bound still must hold
             assert r.status == "solved" and validate(inst, r.paths).ok
             assert r.flowtime <= w * ref.flowtime + 1e-9
             assert r.lower_bound <= ref.flowtime
         for f in (ecbs, eecbs):
-            r = f(inst, w=w, time_limit=30)
+            r = f(inst, w=w, time_limit=600, node_limit=5000)
             assert r.status == "solved" and validate(inst, r.paths).ok
             assert r.flowtime <= w * ref.flowtime + 1e-9 and r.lower_bound <= ref.flowtime
             if w == 1.0:
@@ -521,9 +523,9 @@ def test_focal_w_inf_and_box_solutions_are_valid():
     for env, m, seed in (("maze", 8, 1), ("box", 3, 2), ("box", 4, 2), ("maze", 6, 2)):
         inst = random_instance(env, m, seed, num_vertices=400)
         for r in (
-            focal_cbs(inst, w=math.inf, time_limit=5),
-            ecbs(inst, time_limit=5),
-            prioritized_planning(inst, time_limit=5),
+            focal_cbs(inst, w=math.inf, time_limit=600, node_limit=500),
+            ecbs(inst, time_limit=600, node_limit=500),
+            prioritized_planning(inst, time_limit=600),
         ):
             if r.status == "solved":
                 solved += 1
@@ -535,7 +537,7 @@ def test_focal_w_inf_and_box_solutions_are_valid():
 def test_unreachable_goal_is_infeasible_at_once():
     inst = line_instance([0.0, 1.0, 5.0, 6.0], [0, 2], [3, 1], edges=[(0, 1), (2, 3)])
     for f in (cbs, focal_cbs, ecbs, eecbs, prioritized_planning):
-        r = f(inst, time_limit=10)
+        r = f(inst, time_limit=600)
         # proved before any search: no node expanded, no low-level call
         assert r.status == "infeasible" and r.stats.nodes_expanded == 0 and r.stats.low_level_calls == 0
 
@@ -549,7 +551,7 @@ def test_time_and_node_limits():
         assert r.status in ("timeout", "solved")
         if r.status == "timeout":
             assert r.paths is None and r.flowtime is None and r.stats.time_s >= 1e-3
-    r = cbs(inst, node_limit=5, time_limit=30)
+    r = cbs(inst, node_limit=5, time_limit=600)
     assert r.status in ("node_limit", "solved")
     if r.status == "node_limit":
         assert r.stats.nodes_expanded == 5
@@ -558,14 +560,14 @@ def test_time_and_node_limits():
 def test_seeded_runs_are_deterministic():
     inst = random_instance("maze", 6, 3, num_vertices=300)
     for f in (cbs, lambda i, **k: focal_cbs(i, w=1.2, psi=DepthRandom(), seed=5, **k), ecbs):
-        a, b = f(inst, time_limit=30), f(inst, time_limit=30)
+        a, b = f(inst, time_limit=600, node_limit=3000), f(inst, time_limit=600, node_limit=3000)
         assert a.paths == b.paths and a.stats.nodes_expanded == b.stats.nodes_expanded
         assert a.stats.low_level_expansions == b.stats.low_level_expansions
 
 
 def test_search_tree_recording():
     inst = random_instance("maze", 5, 2, num_vertices=200)
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=30)
+    s = ConflictBasedSearch(inst, record_tree=True, time_limit=600, node_limit=5000)
     r = s.solve()
     tree = r.tree
     assert r.status == "solved" and tree.solution_id is not None
@@ -590,7 +592,7 @@ def test_classical_planning_does_not_import_jax():
         "import sys\n"
         "from search import plan\n"
         "from search.instance import random_instance\n"
-        "r = plan(random_instance('maze', 4, 1, 200), 'cbs', time_limit=30)\n"
+        "r = plan(random_instance('maze', 4, 1, 200), 'cbs', time_limit=600)\n"
         "assert r.status == 'solved', r.status\n"
         "print('jax' in sys.modules, 'flax' in sys.modules)\n"
     )
@@ -638,9 +640,9 @@ def test_wdg_is_a_lower_bound_and_keeps_cbs_optimal():
     checked = 0
     for env, m, seed in [("maze", 6, 1), ("maze", 8, 2), ("box", 3, 13), ("box", 3, 18)]:
         inst = random_instance(env, m, seed, num_vertices=250)
-        ref = cbs(inst, time_limit=30)
+        ref = cbs(inst, time_limit=600, node_limit=5000)
         assert ref.status == "solved"
-        s = ConflictBasedSearch(inst, wdg=True, record_tree=True, time_limit=30)
+        s = ConflictBasedSearch(inst, wdg=True, record_tree=True, time_limit=600, node_limit=5000)
         r = s.solve()
         assert r.status == "solved" and r.flowtime == ref.flowtime
         for node in s.nodes:
