@@ -406,13 +406,16 @@ class ConflictBasedSearch:
         return node
 
     # ---- the high-level heuristic (wdg) ---------------------------------------------------
-    def _node_h(self, node: CTNode) -> float:
+    def _node_h(self, node: CTNode) -> tuple[float, tuple]:
+        """WDG's h for ``node`` and what it gathered (``collect`` and the conflict table), which
+        ``expand`` reuses when the node is expanded at once."""
         assert self._wdg is not None
         t = time.perf_counter()
         try:
-            paths, rows, cons, _, root, owners = collect(node, self.m)
+            gathered = collect(node, self.m)
+            paths, rows, cons, _, root, owners = gathered
             table = root.root_table.with_rows(rows)
-            return self._wdg(table.earliest, paths, cons, owners)
+            return self._wdg(table.earliest, paths, cons, owners), (gathered, table)
         finally:
             self.stats.time_heuristic_s += time.perf_counter() - t
 
@@ -518,14 +521,19 @@ class ConflictBasedSearch:
             return self._splitter.children(c)
         return [((con,), con.agent) for con in standard_constraints(c)]
 
-    def expand(self, node: CTNode) -> tuple[list[CTNode], list, list[ConflictTable]]:
+    def expand(self, node: CTNode, gathered=None) -> tuple[list[CTNode], list, list[ConflictTable]]:
         """The children of ``node``, their full solutions and conflict tables (with bypass, the
-        children of the node that adopted the better paths)."""
+        children of the node that adopted the better paths). ``gathered``: ``node``'s collected
+        solution and table, when already at hand (``_node_h``)."""
         while True:
-            paths, rows, cons, lbs, root, owners = collect(node, self.m)
-            t = time.perf_counter()
-            table = root.root_table.with_rows(rows)
-            self.stats.time_conflicts_s += time.perf_counter() - t
+            if gathered is not None:
+                (paths, rows, cons, lbs, root, owners), table = gathered
+                gathered = None
+            else:
+                paths, rows, cons, lbs, root, owners = collect(node, self.m)
+                t = time.perf_counter()
+                table = root.root_table.with_rows(rows)
+                self.stats.time_conflicts_s += time.perf_counter() - t
             conflict, rank = self.choose_conflict(node, table, paths, cons, owners)
             children, child_paths, child_tables = [], [], []
             for new_cons, a in self.split(conflict, paths):
@@ -659,9 +667,10 @@ class ConflictBasedSearch:
         heap = [(root.cost, root.num_conflicts, root.id, root)]
         while heap:
             f, _, _, node = heapq.heappop(heap)
+            gathered = None
             if self._wdg is not None and node.h is None and node.conflict is not None:
                 self._check_deadline()
-                node.h = self._node_h(node)
+                node.h, gathered = self._node_h(node)
                 if node.h == INF:  # a pair of agents has no solution under these constraints
                     continue
                 if node.cost + node.h > f:
@@ -672,7 +681,7 @@ class ConflictBasedSearch:
                 return SOLVED, node
             if self._limits():
                 return NODE_LIMIT, None
-            children, _, _ = self.expand(node)
+            children, _, _ = self.expand(node, gathered)
             for c in children:
                 heapq.heappush(heap, (max(c.cost, f), c.num_conflicts, c.id, c))
         return INFEASIBLE, None
