@@ -1,8 +1,9 @@
 """Summaries and figures of a sweep written by ``experiments.sweep``.
 
-    python -m experiments.figures OUT [--runtime-agents M] [--limits 25 50 ...]
+    python -m experiments.figures OUT [--runtime-agents M] [--limits 25 50 ...] [--first N]
 
-Writes ``OUT/summary.json`` and three PNGs into OUT:
+Writes ``OUT/summary.json``, ``OUT/table.md`` and three PNGs into OUT (with ``--first N``, those
+of the first N instances of each point, into ``OUT/first-N/``):
 - ``overall.png``: success rate, mean computation time (unsolved runs count with the time they
   used, as in the paper) and flowtime against the number of agents (the paper's Fig. 4;
   ablations (a) and (b) are the same figure over their planner specs). With CBS in the sweep the
@@ -124,8 +125,11 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return (0.0 if k == 0 else max(0.0, c - h)), (1.0 if k == n else min(1.0, c + h))
 
 
-def summarize(out: str, limits=None) -> dict:
+def summarize(out: str, limits=None, first: int | None = None) -> dict:
+    """``first``: only the runs on the first ``first`` instances of each point (k < first)."""
     cfg, runs = load_runs(out)
+    if first is not None:
+        runs = [r for r in runs if r["k"] < first]
     specs = [s for s in cfg["planners"] if any(r["spec"] == s for r in runs)]
     agents = sorted({r["agents"] for r in runs})
     by = {(r["spec"], r["agents"], r["k"]): r for r in runs}
@@ -339,15 +343,27 @@ def main(argv=None) -> int:
     p.add_argument("out")
     p.add_argument("--runtime-agents", type=int)
     p.add_argument("--limits", type=float, nargs="+")
+    p.add_argument(
+        "--first",
+        type=int,
+        metavar="N",
+        help="only the first N instances of each point (a sequential design's first pass); writes into OUT/first-N/",
+    )
     a = p.parse_args(argv)
-    summary = summarize(a.out, a.limits)
+    if a.first is not None and a.first < 1:
+        p.error("--first must be positive")
+    summary = summarize(a.out, a.limits, a.first)
     if not summary["table"]:
         raise InputError("OUT", f"{a.out}: the sweep has no finished runs yet")
-    write_json_atomic(os.path.join(a.out, "summary.json"), summary)
+    dest = a.out if a.first is None else os.path.join(a.out, f"first-{a.first}")
+    os.makedirs(dest, exist_ok=True)
+    if a.first is not None:
+        summary["first"] = a.first
+    write_json_atomic(os.path.join(dest, "summary.json"), summary)
     text = markdown(summary)
-    write_text_atomic(os.path.join(a.out, "table.md"), text + "\n")
+    write_text_atomic(os.path.join(dest, "table.md"), text + "\n")
     print(text)
-    for path in plot(summary, a.out, a.runtime_agents):
+    for path in plot(summary, dest, a.runtime_agents):
         print(path)
     return 0
 

@@ -130,6 +130,12 @@ def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixe
             assert (m in cfg["settled"].get(spec, [])) == (not mixed)
     assert figures.main([str(out)]) == 0
     assert "2 runs only at" in (out / "table.md").read_text()
+    # the first pass alone: two runs at every point, in OUT/first-2/
+    assert figures.main([str(out), "--first", "2"]) == 0
+    first = json.loads((out / "first-2" / "summary.json").read_text())
+    assert {row["runs"] for rows in first["table"].values() for row in rows.values()} == {2}
+    assert json.loads((out / "summary.json").read_text())["table"]["cbs"]["3"]["runs"] == 3
+    assert (out / "first-2" / "overall.png").stat().st_size > 1000
 
 
 def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
