@@ -1,7 +1,7 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
-    python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12 lowlevel]
-        [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
+    python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
+        lowlevel ecbs memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -20,6 +20,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
   bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
   with target reasoning.
+- ``ecbs``: ECBS and EECBS (w = 1.1) on Maze 16/22 and Box 4/6/8, seeds 0-4, with the standard
+  split and with disjoint splitting (the default).
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -201,10 +203,30 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                             "options": opts,
                         }
                     )
+    if "ecbs" in sections:
+        for env, m in ECBS_SETTINGS:
+            for planner in ("ecbs", "eecbs"):
+                for label, dj in (("standard", False), ("disjoint", True)):
+                    for s in range(max(seeds, 5)):
+                        out.append(
+                            {
+                                **base,
+                                "section": "ecbs",
+                                "label": label,
+                                "env": env,
+                                "agents": m,
+                                "seed": s,
+                                "planner": planner,
+                                "w": 1.1,
+                                "options": {"disjoint": dj},
+                            }
+                        )
     for k, t in enumerate(out):
         t["index"] = k
     return out
 
+
+ECBS_SETTINGS = [("maze", 16), ("maze", 22), ("box", 4), ("box", 6), ("box", 8)]
 
 LOW_LEVEL_VARIANTS = [
     ("astar", "astar", {}),
@@ -296,7 +318,7 @@ def main(argv=None):
         "--sections",
         nargs="+",
         default=["parts", "planners", "movingai", "maze12"],
-        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "memory"],
+        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "memory"],
     )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
@@ -326,7 +348,7 @@ def main(argv=None):
         "conflict share",
         "flowtime",
     ]
-    for section in ("parts", "maze12", "lowlevel", "planners", "movingai"):
+    for section in ("parts", "maze12", "lowlevel", "ecbs", "planners", "movingai"):
         rows = []
         for (env, m, planner, w, label), s in grouped(results, section):
             out["summary"].setdefault(section, []).append(
@@ -337,7 +359,11 @@ def main(argv=None):
                 [
                     f"{env} {m}",
                     name,
-                    label if section in ("parts", "lowlevel") else "all" if planner in ("cbs", "focal") else "-",
+                    label
+                    if section in ("parts", "lowlevel", "ecbs")
+                    else "all"
+                    if planner in ("cbs", "focal")
+                    else "-",
                     fmt(s["success"]),
                     fmt(s["nodes_mean"], ".0f"),
                     fmt(s["nodes_median"], ".0f"),
