@@ -202,7 +202,7 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
     random constraints and landmarks, and the fewest conflicts with the other agents' paths."""
     from helpers import random_walks
 
-    from search.cat import CATFactory
+    from search.cat import CATFactory, path_conflicts
 
     inst = random_instance(env, 6, 4, num_vertices=120).with_conflict_model(model)
     rm = inst.roadmap
@@ -252,6 +252,13 @@ def test_lexicographic_astar_is_optimal_then_fewest_conflicts(env, model):
         for p in (path, fewer):
             got = sum(cat.move_conflicts(p[t - 1], [p[t]], t)[0] for t in range(1, T + 1)) + cat.rest_conflicts(g, T)
             assert got == best[g] + cat.rest_conflicts(g, T)
+            assert path_conflicts(cat, p) == got
+        # asked for fewer conflicts than the fewest: nothing; for fewer than one more: the fewest
+        least = best[g] + cat.rest_conflicts(g, T)
+        kw = dict(cat=cat, dist_to=dist, known_cost=ref)
+        assert space_time_astar(rm.adjacency, h, s, g, table, below=least, **kw) is None
+        again = space_time_astar(rm.adjacency, h, s, g, table, below=least + 1, **kw)
+        assert again is not None and len(again) - 1 == ref and path_conflicts(cat, again) == least
         for p in (quick, fewer):  # both obey the table
             assert p[0] == s and p[-1] == g
             for t in range(1, T + 1):
