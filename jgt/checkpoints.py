@@ -15,6 +15,20 @@ from search.errors import InputError
 ORBAX_ERRORS = (ValueError, KeyError, TypeError, OSError, RuntimeError, AttributeError, IndexError)
 
 
+def _unreadable(exc: BaseException) -> bool:
+    """Is ``exc`` one of those, or a group of them? (Restoring many arrays concurrently, orbax
+    may raise an ExceptionGroup instead of the first error, depending on timing.)"""
+    if isinstance(exc, BaseExceptionGroup):
+        return all(_unreadable(e) for e in exc.exceptions)
+    return isinstance(exc, ORBAX_ERRORS)
+
+
+def _first_message(exc: BaseException) -> str:
+    while isinstance(exc, BaseExceptionGroup) and exc.exceptions:
+        exc = exc.exceptions[0]
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
 def _manager(directory: str, create: bool, keep: int = 3):
     import orbax.checkpoint as ocp
 
@@ -53,22 +67,25 @@ def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: i
 
     if not os.path.isdir(directory):
         raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
-    with _manager(directory, False) as mngr:
-        step = mngr.latest_step() if step is None else step
-        if step is None:
-            raise InputError("checkpoint", f"{directory}: no checkpoint in it")
-        try:
+    # the whole block: the manager may re-raise a background thread's error when it closes
+    try:
+        with _manager(directory, False) as mngr:
+            step = mngr.latest_step() if step is None else step
+            if step is None:
+                raise InputError("checkpoint", f"{directory}: no checkpoint in it")
             config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
             if opt_state_like is None:
                 opt_state_like = make_optimizer(TrainConfig()).init(params_like)
             abstract = {"params": params_like, "opt_state": opt_state_like, "step": 0}
             abstract = jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, abstract)
             state = mngr.restore(step, args=ocp.args.Composite(state=ocp.args.StandardRestore(abstract)))["state"]
-        except InputError:
+    except InputError:
+        raise
+    except Exception as exc:
+        if not _unreadable(exc):
             raise
-        except ORBAX_ERRORS as exc:
-            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
+        msg = _first_message(exc)
+        raise InputError("checkpoint", f"{directory}: unreadable or mismatched checkpoint ({msg[:200]})") from None
     return state["params"], state.get("opt_state"), int(state["step"]), config
 
 
@@ -90,8 +107,12 @@ def load_model(directory: str):
             raise InputError("checkpoint", f"{directory}: no checkpoint in it")
         try:
             config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
-        except ORBAX_ERRORS as exc:
-            raise InputError("checkpoint", f"{directory}: unreadable configuration ({str(exc)[:200]})") from None
+        except Exception as exc:
+            if not _unreadable(exc):
+                raise
+            raise InputError(
+                "checkpoint", f"{directory}: unreadable configuration ({_first_message(exc)[:200]})"
+            ) from None
     if not isinstance(config, dict) or "model" not in config:
         raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")
     try:

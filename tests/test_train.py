@@ -138,3 +138,15 @@ def test_train_cli_bad_input(tmp_path):
         text=True,
     )
     assert r.returncode == 2 and "manifest" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_checkpoint_error_groups_are_translated():
+    """Orbax may raise a group of errors (arrays restored concurrently) instead of the first one,
+    depending on timing: a group of readable-file errors is a bad checkpoint too."""
+    from jgt.checkpoints import _first_message, _unreadable
+
+    group = ExceptionGroup("restore", [ValueError("Requested shape: (16,) is not compatible"), KeyError("k")])
+    assert _unreadable(group) and _first_message(group) == "Requested shape: (16,) is not compatible"
+    assert _unreadable(ExceptionGroup("outer", [group, OSError("truncated")]))
+    assert not _unreadable(ExceptionGroup("bug", [ValueError("x"), ZeroDivisionError()]))
+    assert not _unreadable(ZeroDivisionError())
