@@ -26,7 +26,7 @@ from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
-from search.planners import PLANNERS, plan
+from search.planners import PLANNERS, TAKES_ONLY, plan
 from search.validate import validate
 
 EXIT_UNSOLVED = 3
@@ -128,15 +128,15 @@ def run(inst, a):
         res.planner = "gt"
         return res
     opts = cbs_options(a)
-    if a.planner in ("ecbs", "eecbs"):
-        # their focal low level stands in for the CAT; of the CBS improvements they take only
-        # disjoint splitting (--paper-cbs switches it off too)
-        if a.paper_cbs:
-            opts = {"disjoint": False}
-        elif set(opts) - {"disjoint"}:
-            raise InputError("--no-*/--target/--wdg", f"{a.planner} takes only --no-disjoint or --paper-cbs")
-    elif opts and a.planner not in ("cbs", "focal"):
-        raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
+    taken = TAKES_ONLY.get(a.planner)
+    if taken is not None and opts:
+        if a.paper_cbs and taken:  # --paper-cbs: what the planner takes, switched off
+            opts = {k: False for k in taken}
+        elif set(opts) - set(taken):
+            if not taken:
+                raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
+            flags = " ".join(f"--no-{k}" for k in taken)
+            raise InputError("--no-*/--target/--wdg", f"{a.planner} takes only {flags} or --paper-cbs")
     return plan(
         inst,
         a.planner,

@@ -10,6 +10,8 @@ from search.result import PlanResult
 
 PLANNERS = ("cbs", "focal", "ecbs", "eecbs", "pp", "orca")
 DEFAULT_W = {"focal": math.inf, "ecbs": 1.1, "eecbs": 1.1}
+# the CBS options each planner takes beyond CBS and focal CBS (which take them all)
+TAKES_ONLY = {"ecbs": ("disjoint",), "eecbs": ("disjoint",), "pp": (), "orca": ()}
 
 
 def plan(
@@ -31,11 +33,11 @@ def plan(
     unknown = set(options) - set(OPTIONS)
     if unknown:
         raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(OPTIONS)}")
-    if planner in ("ecbs", "eecbs"):
-        if set(options) - {"disjoint"}:
-            raise InputError("options", f"{planner} takes only 'disjoint' of {list(OPTIONS)}")
-    elif options and planner not in ("cbs", "focal"):
-        raise InputError("options", f"{planner} takes none of {list(OPTIONS)}")
+    if planner in TAKES_ONLY and set(options) - set(TAKES_ONLY[planner]):
+        taken = TAKES_ONLY[planner]
+        raise InputError(
+            "options", f"{planner} takes {'only ' + repr(list(taken)) if taken else 'none'} of {list(OPTIONS)}"
+        )
     if options.get("wdg") and planner != "cbs":
         raise InputError("options", "wdg is a heuristic for optimal CBS only")
     if planner not in PLANNERS:
