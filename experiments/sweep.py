@@ -294,25 +294,32 @@ def main(argv=None) -> int:
     return 0
 
 
+UNREADABLE = "unreadable"
+
+
+def _statuses(out: str, spec: str, m: int, n: int) -> list:
+    """The status of each of the first ``n`` runs of ``spec`` at ``m`` agents: None where the run
+    is missing, ``UNREADABLE`` where its file cannot be read."""
+    got = []
+    for k in range(n):
+        path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
+        try:
+            got.append(read_json(path).get("status") if os.path.exists(path) else None)
+        except (OSError, ValueError, AttributeError):
+            got.append(UNREADABLE)
+    return got
+
+
 def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[str, list[int]]:
     """Per spec, the agent counts whose first ``n0`` runs are all on disk and all solved or all
     unsolved: the sequential design runs no more instances there."""
     out_: dict[str, list[int]] = {}
     for p in planners:
-        spec = p["spec"]
-        out_[spec] = []
+        out_[p["spec"]] = []
         for m in sorted(set(agents)):
-            statuses = []
-            for k in range(n0):
-                path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
-                if not os.path.exists(path):
-                    break
-                try:
-                    statuses.append(read_json(path).get("status") == "solved")
-                except (OSError, ValueError, AttributeError):
-                    break
-            if len(statuses) == n0 and len(set(statuses)) == 1:
-                out_[spec].append(m)
+            st = _statuses(out, p["spec"], m, n0)
+            if None not in st and UNREADABLE not in st and len({x == "solved" for x in st}) == 1:
+                out_[p["spec"]].append(m)
     return out_
 
 
@@ -325,15 +332,8 @@ def hopeless(out: str, planners: list[dict], agents: list[int], n: int) -> dict[
         spec = p["spec"]
         zero = []  # per count: all n runs on disk failed
         for m in order:
-            recs = []
-            for k in range(n):
-                path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
-                if os.path.exists(path):
-                    try:
-                        recs.append(read_json(path).get("status"))
-                    except (OSError, ValueError, AttributeError):
-                        recs.append(None)
-            zero.append(len(recs) == n and "solved" not in recs)
+            recs = _statuses(out, spec, m, n)
+            zero.append(None not in recs and "solved" not in recs)
         skip[spec] = []
         for idx, m in enumerate(order):
             if idx >= 2 and ((zero[idx - 1] and zero[idx - 2]) or order[idx - 1] in skip[spec]):
