@@ -1,7 +1,7 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
     python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
-        lowlevel ecbs memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
+        lowlevel ecbs splits memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -22,6 +22,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
   with target reasoning.
 - ``ecbs``: ECBS and EECBS (w = 1.1) on Maze 16/22 and Box 4/6/8, seeds 0-4, with the standard
   split and with disjoint splitting (the default).
+- ``splits``: CBS on Maze 12/16 and Box 5/6, seeds 0-7, with disjoint splitting (the default),
+  with biclique splitting, each with and without target reasoning.
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -108,6 +110,20 @@ def _warm():
         _WARM = True
 
 
+def _cbs_task(section: str, label: str, env: str, m: int, seed: int, options: dict) -> dict:
+    """One optimal-CBS run of a section."""
+    return {
+        "section": section,
+        "label": label,
+        "env": env,
+        "agents": m,
+        "seed": seed,
+        "planner": "cbs",
+        "w": None,
+        "options": options,
+    }
+
+
 def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
     out = []
     base = {"kind": "roadmap", "time_limit": time_limit}
@@ -189,20 +205,7 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
                 for s in range(max(seeds, 10)):
-                    out.append(
-                        {
-                            **base,
-                            "section": "lowlevel",
-                            "label": label,
-                            "env": env,
-                            "agents": m,
-                            "seed": s,
-                            "planner": "cbs",
-                            "w": None,
-                            "low_level": low,
-                            "options": opts,
-                        }
-                    )
+                    out.append({**base, **_cbs_task("lowlevel", label, env, m, s, opts), "low_level": low})
     if "ecbs" in sections:
         for env, m in ECBS_SETTINGS:
             for planner in ("ecbs", "eecbs"):
@@ -221,9 +224,23 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                                 "options": {"disjoint": dj},
                             }
                         )
+    if "splits" in sections:
+        for env, m in SPLIT_SETTINGS:
+            for label, opts in SPLIT_VARIANTS:
+                for s in range(max(seeds, 8)):
+                    out.append({**base, **_cbs_task("splits", label, env, m, s, opts)})
     for k, t in enumerate(out):
         t["index"] = k
     return out
+
+
+SPLIT_SETTINGS = [("maze", 12), ("maze", 16), ("box", 5), ("box", 6)]
+SPLIT_VARIANTS = [
+    ("disjoint", {}),
+    ("disjoint+target", {"target": True}),
+    ("biclique", {"biclique": True}),
+    ("biclique+target", {"biclique": True, "target": True}),
+]
 
 
 ECBS_SETTINGS = [("maze", 16), ("maze", 22), ("box", 4), ("box", 6), ("box", 8)]
@@ -318,7 +335,7 @@ def main(argv=None):
         "--sections",
         nargs="+",
         default=["parts", "planners", "movingai", "maze12"],
-        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "memory"],
+        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "splits", "memory"],
     )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
@@ -348,7 +365,7 @@ def main(argv=None):
         "conflict share",
         "flowtime",
     ]
-    for section in ("parts", "maze12", "lowlevel", "ecbs", "planners", "movingai"):
+    for section in ("parts", "maze12", "lowlevel", "ecbs", "splits", "planners", "movingai"):
         rows = []
         for (env, m, planner, w, label), s in grouped(results, section):
             out["summary"].setdefault(section, []).append(
@@ -360,7 +377,7 @@ def main(argv=None):
                     f"{env} {m}",
                     name,
                     label
-                    if section in ("parts", "lowlevel", "ecbs")
+                    if section in ("parts", "lowlevel", "ecbs", "splits")
                     else "all"
                     if planner in ("cbs", "focal")
                     else "-",

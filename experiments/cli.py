@@ -108,6 +108,9 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
     for k in IMPROVEMENTS:
         g.add_argument(f"--no-{k}", action="store_true", help=f"switch off {k}")
     g.add_argument("--target", action="store_true", help="target reasoning (off by default)")
+    g.add_argument(
+        "--biclique", action="store_true", help="biclique splitting instead of disjoint splitting (off by default)"
+    )
     g.add_argument("--wdg", action="store_true", help="optimal CBS: the WDG high-level heuristic (off by default)")
 
 
@@ -116,7 +119,7 @@ def cbs_options(a) -> dict:
     from search.cbs import IMPROVEMENTS
 
     out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
-    for k in ("target", "wdg"):
+    for k in ("target", "biclique", "wdg"):
         if getattr(a, k):
             out[k] = True
     return out

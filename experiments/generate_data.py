@@ -7,7 +7,11 @@ Instance i uses the seed derived from (seed, i) and an agent count drawn uniform
 [MIN, MAX]. CBS (every improvement on unless ``--paper-cbs`` or ``--no-*``: the trees, hence the data,
 differ) runs with the time limit (and node limit, which unlike the time limit does not
 depend on the machine's speed: use it when the dataset must be reproducible bit for bit). An
-instance CBS does not solve gives no samples and a ``.skip.json`` marker.
+instance CBS does not solve gives no samples and a ``.skip.json`` marker (with the limits it
+ran under). ``--resume`` with a larger ``--time-limit`` (or ``--node-limit``) runs the instances
+stopped by the smaller one again: the search is deterministic, so an instance solved within
+the smaller limit has the same tree within the larger one, and the dataset is the one the
+larger limit gives; the manifest records it. A smaller limit is refused.
 """
 
 from __future__ import annotations
@@ -20,7 +24,16 @@ import numpy as np
 
 from experiments.cli import Parser, add_cbs_options, cbs_options, check_output_dir, main_guard, seed_int, time_limit
 from experiments.runner import map_tasks
-from jgt.dataset import done_indices, samples_from_tree, write_manifest, write_shard, write_skip
+from jgt.dataset import (
+    done_indices,
+    limit_value,
+    retry_indices,
+    samples_from_tree,
+    shard_name,
+    write_manifest,
+    write_shard,
+    write_skip,
+)
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import read_json
@@ -63,11 +76,15 @@ def generate_one(task: dict) -> dict:
         "nodes_generated": r.stats.nodes_generated,
         "flowtime": r.flowtime,
     }
-    if r.status != "solved":
+    if r.status != "solved":  # the marker records the limits that stopped it (for a retry)
+        meta = {**meta, "time_limit": task["time_limit"], "node_limit": task["node_limit"]}
         write_skip(task["out"], task["index"], meta)
         return {**meta, "samples": 0, "time_s": time.perf_counter() - t0}
     samples = samples_from_tree(r.tree)
     write_shard(task["out"], task["index"], inst, samples, meta)
+    stale = os.path.join(task["out"], shard_name(task["index"]) + ".skip.json")
+    if os.path.exists(stale):  # solved on a retry with a larger limit
+        os.remove(stale)
     return {**meta, "samples": int(len(samples["positive"])), "time_s": time.perf_counter() - t0}
 
 
@@ -121,7 +138,7 @@ def _comparable(cfg: dict) -> dict:
     before options were recorded in full hold only those switched off)."""
     from search.cbs import resolved_options
 
-    out = {k: v for k, v in cfg.items() if k != "instances"}
+    out = {k: v for k, v in cfg.items() if k not in ("instances", "time_limit", "node_limit")}
     if isinstance(out.get("cbs_options"), dict):
         out["cbs_options"] = resolved_options(out["cbs_options"])
     return out
@@ -145,9 +162,18 @@ def main(argv=None) -> int:
                 raise InputError("--resume", f"{man_path}: not a dataset manifest")
             if old and _comparable(old) != _comparable(cfg):
                 raise InputError("--resume", f"configuration differs from the one in {man_path}")
+            for k in ("time_limit", "node_limit"):
+                if old and limit_value(cfg[k]) < limit_value(old.get(k)):
+                    raise InputError(
+                        "--resume", f"--{k.replace('_', '-')} below the {old.get(k)} of {man_path}; only a larger one"
+                    )
+            old_limits = old or {}
+        else:
+            old_limits = {}
     os.makedirs(out, exist_ok=True)
+    retry = retry_indices(out, cfg["time_limit"], cfg["node_limit"], old_limits) if existing else set()
     write_manifest(out, cfg)  # the configuration is on disk before any work starts
-    tasks = make_tasks({**cfg, "out": out}, done_indices(out))
+    tasks = make_tasks({**cfg, "out": out}, done_indices(out) - retry)
     t0 = time.perf_counter()
     solved = samples = 0
     try:

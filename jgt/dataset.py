@@ -16,6 +16,7 @@ import dataclasses
 import glob
 import io
 import json
+import math
 import os
 import subprocess
 import zipfile
@@ -121,6 +122,37 @@ def done_indices(directory: str) -> set[int]:
     out = set()
     for f in glob.glob(os.path.join(directory, SHARD_GLOB)) + glob.glob(os.path.join(directory, SKIP_GLOB)):
         out.add(int(os.path.basename(f)[5:11]))
+    return out
+
+
+def limit_value(x) -> float:
+    """A limit as a number (None: no limit)."""
+    return math.inf if x is None else float(x)
+
+
+def retry_indices(directory: str, time_limit: float | None, node_limit: int | None, default: dict) -> set[int]:
+    """Instances skipped at a limit below the given ones (``default``: the limits of markers
+    that do not record theirs): with larger limits, the same deterministic search may finish.
+    A marker beside a shard (a retry stopped between the two writes) is removed."""
+    out = set()
+    for f in glob.glob(os.path.join(directory, SKIP_GLOB)):
+        index = int(os.path.basename(f)[5:11])
+        if os.path.exists(os.path.join(directory, shard_name(index) + ".npz")):
+            os.remove(f)
+            continue
+        try:
+            with open(f) as fh:
+                meta = json.load(fh)
+        except (OSError, json.JSONDecodeError) as exc:
+            raise InputError(f, f"unreadable skip marker ({exc})") from None
+        if meta.get("status") not in ("timeout", "node_limit"):
+            continue  # infeasible: no limit changes that
+        t = limit_value(meta.get("time_limit", default.get("time_limit")))
+        n = limit_value(meta.get("node_limit", default.get("node_limit")))
+        if (meta["status"] == "timeout" and limit_value(time_limit) > t) or (
+            meta["status"] == "node_limit" and limit_value(node_limit) > n
+        ):
+            out.add(index)
     return out
 
 

@@ -51,7 +51,7 @@ INF = math.inf
 # paper's CBS. ``target`` (target reasoning) and ``wdg`` (a high-level heuristic) are off by
 # default: measured, neither solves more of our instances in the same time (README).
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
-OPTIONS = (*IMPROVEMENTS, "target", "wdg")
+OPTIONS = (*IMPROVEMENTS, "target", "biclique", "wdg")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
 
 
@@ -234,6 +234,11 @@ class ConflictBasedSearch:
       instead of branching (ICBS);
     - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``);
 
+    ``biclique`` (off by default): split on a biclique of the conflict's step instead (i avoids
+    a set of places or moves, j a set each of which conflicts with every one of i's;
+    ``search.splitting.DisjointSplitter.biclique_children``); it takes the place of ``disjoint``
+    and of the standard split for every conflict target reasoning does not take.
+
     ``target`` (off by default): target reasoning (CBSH2-RTC): a conflict with an agent a
     resting at its goal from t is split into "a arrives after t" and "the other agent avoids
     everything that conflicts with a at its goal, for good from t"
@@ -277,6 +282,7 @@ class ConflictBasedSearch:
         disjoint: bool = True,
         target: bool = False,
         wdg: bool = False,
+        biclique: bool = False,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
         _parts: tuple | None = None,
@@ -296,13 +302,14 @@ class ConflictBasedSearch:
             raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
         self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
         self.target = target
+        self.biclique = biclique
         self.detector_backend, self.low_level_name = detector_backend, low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
             self._cat_factory = CATFactory(instance) if cat else None
-            self._splitter = DisjointSplitter(instance) if disjoint or target else None
+            self._splitter = DisjointSplitter(instance) if disjoint or target or biclique else None
             self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
@@ -437,6 +444,8 @@ class ConflictBasedSearch:
             prioritize=self.prioritize,
             bypass=self.bypass,
             disjoint=self.disjoint,
+            target=self.target,
+            biclique=self.biclique,
             wdg=False,
             initial_constraints=given,
             initial_paths=[paths[i], paths[j]],
@@ -517,6 +526,9 @@ class ConflictBasedSearch:
             kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
             if kids is not None:
                 return kids
+        if self.biclique and self._splitter is not None:
+            s_i, s_j = int(self.instance.starts[c.i]), int(self.instance.starts[c.j])
+            return self._splitter.biclique_children(c, self.dist_to(s_i), self.dist_to(s_j))
         if self.disjoint and self._splitter is not None:
             return self._splitter.children(c)
         return [((con,), con.agent) for con in standard_constraints(c)]

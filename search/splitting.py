@@ -7,6 +7,12 @@
   constraint); in the second child, every place and move of agent j that would conflict with the
   required one under the instance's conflict model is forbidden to j. The two children share no
   solution, and every conflict-free solution lies in one of them.
+- ``biclique``: i avoids a set A of places (or moves) and j a set B at the conflict's step, where
+  every member of A conflicts with every member of B (a biclique of the two agents' conflict
+  graph at that step, grown greedily from the conflict itself). Both children are strengthened,
+  where the disjoint split strengthens only the positive one: with overlapping disks, forbidding
+  i one vertex leaves the overlapping neighbours open, and the negative child of either other
+  split then repeats the same conflict one vertex over.
 
 Sound implications used for the required part (i at v at time t, or i moving u -> v in step t):
 a vertex of j whose disk overlaps i's at that time; for ``swept``, also every move of j in the
@@ -128,6 +134,73 @@ class DisjointSplitter:
         vs, ms = tuple(dict.fromkeys(vertex)), tuple(dict.fromkeys(motion))
         latest = max([x[-1] for x in vs] + [x[-1] for x in ms])
         return [((neg_i,), i), ((pos, ImpliedConstraints(j, vs, ms, latest)), j)]
+
+    def _biclique(self, ca: list, cb: list, rsum: float, first: int = 1) -> tuple[list, list]:
+        """All of ``ca`` and the members of ``cb`` that conflict with every one of them
+        (moves; ``ca`` and ``cb`` each conflict with the other side's part of the conflict).
+        ``ca`` is taken in blocks that double in size while ``cb`` shrinks, the members whose
+        midpoints lie farthest from ``cb``'s centre first (they rule out the most)."""
+        ua, va = np.array([m[0] for m in ca]), np.array([m[1] for m in ca])
+        ub, vb = np.array([m[0] for m in cb]), np.array([m[1] for m in cb])
+        mid_a = self.pos[ua] + self.pos[va]
+        centre = (self.pos[ub] + self.pos[vb]).mean(axis=0)
+        order = np.argsort(-((mid_a - centre) ** 2).sum(axis=1), kind="stable")
+        ua, va = ua[order], va[order]
+        k, size = 0, first
+        while k < len(ca) and len(ub) > 1:
+            a_u, a_v = ua[k : k + size, None], va[k : k + size, None]
+            hit, _ = motion_conflicts(
+                np,
+                self.model,
+                self.pos[a_u],
+                self.pos[a_v],
+                self.pos[ub][None],
+                self.pos[vb][None],
+                a_u,
+                a_v,
+                ub[None],
+                vb[None],
+                np.full((len(a_u), len(ub)), rsum),
+            )
+            alive = np.all(hit, axis=0)
+            ub, vb = ub[alive], vb[alive]
+            k, size = k + size, size * 2
+        return list(ca), list(zip(ub.tolist(), vb.tolist()))
+
+    def biclique_children(self, c: Conflict, dist_i, dist_j) -> list[tuple[tuple, int]]:
+        """Two ``(constraints, replanned agent)`` pairs from a biclique of the conflict graph at
+        the conflict's step: a set A of i's places (or moves) and a set B of j's such that every
+        member of A conflicts with every member of B. No solution has i in A and j in B at that
+        step, so "i avoids A" and "j avoids B" leave every solution in one child. Members are
+        limited to what the agent can reach by then (``dist_i``, ``dist_j``: hop distances from
+        its start): an unreachable one can never be taken, so it needs no conflict. A grows to
+        everything of i's that conflicts with j's part of ``c``, then B to what conflicts with
+        all of A (or the other way round, whichever excludes more pairs)."""
+        i, j = c.i, c.j
+        rsum = float(self.radii[i] + self.radii[j])
+        t = c.t
+        if c.kind == "vertex":
+            va = [w for w in self._vertices_near(c.to_j, rsum) if dist_i[w] <= t]
+            vb = [w for w in self._vertices_near(c.to_i, rsum) if dist_j[w] <= t]
+            d2 = ((self.pos[va][:, None] - self.pos[vb][None]) ** 2).sum(axis=-1)
+            hit = d2 < (rsum + EPS) ** 2
+            b1, a2 = np.all(hit, axis=0), np.all(hit, axis=1)
+            if len(va) * int(b1.sum()) >= int(a2.sum()) * len(vb):
+                vb = [x for x, k in zip(vb, b1) if k]
+            else:
+                va = [x for x, k in zip(va, a2) if k]
+            ci = ImpliedConstraints(i, tuple((int(w), t) for w in va), (), t)
+            cj = ImpliedConstraints(j, tuple((int(w), t) for w in vb), (), t)
+        else:
+            ca = [m for m in self._moves_conflicting(c.from_j, c.to_j, rsum) if dist_i[m[0]] <= t - 1]
+            cb = [m for m in self._moves_conflicting(c.from_i, c.to_i, rsum) if dist_j[m[0]] <= t - 1]
+            ma, mb = self._biclique(ca, cb, rsum)
+            tb, ta = self._biclique(cb, ca, rsum)
+            if len(ta) * len(tb) > len(ma) * len(mb):
+                ma, mb = ta, tb
+            ci = ImpliedConstraints(i, (), tuple((int(u), int(v), t) for u, v in ma), t)
+            cj = ImpliedConstraints(j, (), tuple((int(u), int(v), t) for u, v in mb), t)
+        return [((ci,), i), ((cj,), j)]
 
     def target_children(self, c: Conflict, arrive_i: int, arrive_j: int, goal_i, goal_j) -> list | None:
         """Target reasoning, when one agent (a) of ``c`` rests at its goal through the conflict:

@@ -66,6 +66,21 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     assert r.returncode == 0, r.stderr
     r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--no-cat")
     assert r.returncode == 2 and "takes only --no-disjoint" in r.stderr
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--biclique")
+    assert r.returncode == 2 and "takes only --no-disjoint" in r.stderr
+    r = solve(
+        "--instance",
+        str(tmp_path / "i.json"),
+        "--planner",
+        "cbs",
+        "--biclique",
+        "--target",
+        "--out",
+        str(tmp_path / "b.json"),
+    )
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "b.json").read_text())
+    assert res["status"] == "solved" and validate(inst, res["paths"]).ok
     r = solve(
         "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
     )

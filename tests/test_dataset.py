@@ -114,6 +114,31 @@ def test_same_seed_same_dataset_and_resume_equals_uninterrupted(tmp_path):
     assert_same_dataset(full, part)
 
 
+def _with_node_limit(n: int) -> list[str]:
+    k = ARGS.index("--node-limit")
+    return ARGS[: k + 1] + [str(n)] + ARGS[k + 2 :]
+
+
+def test_resume_with_a_larger_limit_retries_only_the_stopped_instances(tmp_path, capsys):
+    """Instances stopped by a small node limit are run again under a larger one; the dataset
+    then equals a run made with the larger limit from the start. A smaller limit is refused."""
+    ref, run = tmp_path / "ref", tmp_path / "run"
+    assert generate_data.main(_with_node_limit(300) + ["--instances", "6", "--out", str(ref)]) == 0
+    assert generate_data.main(_with_node_limit(2) + ["--instances", "6", "--out", str(run)]) == 0
+    stopped = sorted(run.glob("*.skip.json"))
+    assert stopped and all(json.loads(f.read_text())["status"] == "node_limit" for f in stopped)
+    kept = {f.name: f.stat().st_mtime_ns for f in run.glob("*.npz")}
+    assert generate_data.main(_with_node_limit(300) + ["--instances", "6", "--out", str(run), "--resume"]) == 0
+    assert_same_dataset(ref, run)
+    assert sorted(f.name for f in run.glob("*.skip.json")) == sorted(f.name for f in ref.glob("*.skip.json"))
+    assert all((run / name).stat().st_mtime_ns == t for name, t in kept.items())  # not redone
+    assert read_manifest(str(run))["config"]["node_limit"] == 300
+    capsys.readouterr()
+    assert generate_data.main(_with_node_limit(100) + ["--instances", "6", "--out", str(run), "--resume"]) == 2
+    assert "only a larger one" in capsys.readouterr().err
+    assert read_manifest(str(run))["config"]["node_limit"] == 300
+
+
 def test_killed_run_resumes_to_the_same_dataset(tmp_path):
     ref, run = tmp_path / "ref", tmp_path / "run"
     args = [

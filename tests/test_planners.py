@@ -60,6 +60,9 @@ def independent_lower_bound(inst):
 # each improvement alone, all of them, none (the paper's CBS), and WDG and target reasoning with either
 OPTION_SETS = [{}, PAPER_CBS, {"wdg": True}, {**PAPER_CBS, "wdg": True}, {"target": True}]
 OPTION_SETS += [{**PAPER_CBS, "target": True}]
+# biclique splitting in place of disjoint splitting, alone, with target reasoning, and with WDG
+OPTION_SETS += [{"biclique": True}, {**PAPER_CBS, "biclique": True}, {"biclique": True, "target": True}]
+OPTION_SETS += [{"biclique": True, "wdg": True}]
 OPTION_SETS += [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
 
 
@@ -96,11 +99,14 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
     assert solved >= 6
 
 
-@pytest.mark.parametrize("model,seeds", [("swept", 100), ("kinematic", 20)])
-def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
+@pytest.mark.parametrize(
+    "model,seeds,option_sets", [("swept", 100, [{}, {"biclique": True, "target": True}]), ("kinematic", 20, [{}])]
+)
+def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds, option_sets):
     """Overlapping disks on neighbouring vertices: plain CBS needs thousands of nodes on some of
     these (12 of 98 solvable swept instances exceed 1000); with disjoint splitting and the other
-    improvements every solvable one is solved optimally within 1000."""
+    improvements every solvable one is solved optimally within 1000, and with biclique splitting
+    and target reasoning too."""
     feasible = 0
     for seed in range(seeds):
         inst = dense_roadmap(seed, model=model)
@@ -108,9 +114,10 @@ def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds):
         if opt is None:  # no solution exists (CBS cannot prove that; the oracle can)
             continue
         feasible += 1
-        r = cbs(inst, node_limit=1000, time_limit=600)
-        assert r.status == "solved" and r.flowtime == opt, (seed, r.status, r.flowtime, opt)
-        assert validate(inst, r.paths).ok
+        for options in option_sets:
+            r = cbs(inst, node_limit=1000, time_limit=600, **options)
+            assert r.status == "solved" and r.flowtime == opt, (seed, options, r.status, r.flowtime, opt)
+            assert validate(inst, r.paths).ok
     assert feasible >= 0.9 * seeds
 
 
@@ -366,15 +373,14 @@ def _all(table):
         yield VertexConstraint(0, v, t, positive=True)
 
 
-@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
-def test_disjoint_splitting_implies_only_true_conflicts(model):
-    """Every constraint the positive child puts on j conflicts with i's required part for any
-    completion of i's path (checked by the independent validator on the exact moves)."""
+def split_cases(model):
+    """(instance, pair move table, splitter, every move, conflict of agents 0 and 1) on random
+    walks over the dense roadmaps: the conflicts the splitting tests check."""
+    from helpers import random_walks
     from oracle import pair_move_table
 
     from search.splitting import DisjointSplitter
 
-    checked = 0
     for seed in range(6):
         inst = dense_roadmap(seed, model=model)
         rm = inst.roadmap
@@ -382,47 +388,89 @@ def test_disjoint_splitting_implies_only_true_conflicts(model):
         det = ConflictBasedSearch(inst).detector
         sp = DisjointSplitter(inst)
         rng = np.random.default_rng(seed)
-        from helpers import random_walks
-
+        all_moves = [(u, u) for u in range(rm.num_vertices)] + [tuple(e) for e in rm.edges.tolist()]
         for _ in range(20):
             paths = random_walks(inst, rng, 6)[:2] + [np.array([inst.starts[2]])]
             c = det.first_conflict(paths)
-            if c is None or {c.i, c.j} != {0, 1}:
-                continue
-            (neg,), i = sp.children(c)[0]
-            (pos, implied), j = sp.children(c)[1]
-            assert i == c.i and j == c.j and pos.positive and not neg.positive
-            n = rm.num_vertices
-            all_moves = [(u, u) for u in range(n)] + [tuple(e) for e in rm.edges.tolist()]
-            key = (lambda a, b: (a, b)) if i == 0 else (lambda a, b: (b, a))
-            if isinstance(pos, VertexConstraint):  # i ends one move at pos.v at pos.t and starts the next
-                into = [m for m in all_moves if m[1] == pos.v]
-                outof = [m for m in all_moves if m[0] == pos.v]
-                for w, t in implied.vertex:
-                    assert t == pos.t
-                    assert all(moves[key(a, b)] for a in into for b in all_moves if b[1] == w)
-                for a_, b_, t in implied.motion:
-                    side = into if t == pos.t else outof
-                    assert t in (pos.t, pos.t + 1)
-                    assert all(moves[key(a, (a_, b_))] for a in side)
-            else:
-                req = (pos.u, pos.v)
-                for w, t in implied.vertex:
-                    assert t in (pos.t, pos.t - 1)
-                    if t == pos.t:
-                        assert all(moves[key(req, b)] for b in all_moves if b[1] == w)
-                    else:
-                        assert all(moves[key(a, b)] for a in all_moves if a[1] == pos.u for b in all_moves if b[1] == w)
-                for a_, b_, t in implied.motion:
-                    if t == pos.t:
-                        assert moves[key(req, (a_, b_))]
-                    elif t == pos.t + 1:
-                        assert all(moves[key(a, (a_, b_))] for a in all_moves if a[0] == pos.v)
-                    else:
-                        assert t == pos.t - 1
-                        assert all(moves[key(a, (a_, b_))] for a in all_moves if a[1] == pos.u)
-            checked += 1
+            if c is not None and {c.i, c.j} == {0, 1}:
+                yield inst, moves, sp, all_moves, c
+
+
+@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
+def test_disjoint_splitting_implies_only_true_conflicts(model):
+    """Every constraint the positive child puts on j conflicts with i's required part for any
+    completion of i's path (checked by the independent validator on the exact moves)."""
+    checked = 0
+    for _inst, moves, sp, all_moves, c in split_cases(model):
+        (neg,), i = sp.children(c)[0]
+        (pos, implied), j = sp.children(c)[1]
+        assert i == c.i and j == c.j and pos.positive and not neg.positive
+        key = (lambda a, b: (a, b)) if i == 0 else (lambda a, b: (b, a))
+        if isinstance(pos, VertexConstraint):  # i ends one move at pos.v at pos.t and starts the next
+            into = [m for m in all_moves if m[1] == pos.v]
+            outof = [m for m in all_moves if m[0] == pos.v]
+            for w, t in implied.vertex:
+                assert t == pos.t
+                assert all(moves[key(a, b)] for a in into for b in all_moves if b[1] == w)
+            for a_, b_, t in implied.motion:
+                side = into if t == pos.t else outof
+                assert t in (pos.t, pos.t + 1)
+                assert all(moves[key(a, (a_, b_))] for a in side)
+        else:
+            req = (pos.u, pos.v)
+            for w, t in implied.vertex:
+                assert t in (pos.t, pos.t - 1)
+                if t == pos.t:
+                    assert all(moves[key(req, b)] for b in all_moves if b[1] == w)
+                else:
+                    assert all(moves[key(a, b)] for a in all_moves if a[1] == pos.u for b in all_moves if b[1] == w)
+            for a_, b_, t in implied.motion:
+                if t == pos.t:
+                    assert moves[key(req, (a_, b_))]
+                elif t == pos.t + 1:
+                    assert all(moves[key(a, (a_, b_))] for a in all_moves if a[0] == pos.v)
+                else:
+                    assert t == pos.t - 1
+                    assert all(moves[key(a, (a_, b_))] for a in all_moves if a[1] == pos.u)
+        checked += 1
     assert checked >= 10
+
+
+@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
+def test_biclique_split_forbids_only_mutually_conflicting_sets(model):
+    """Every place (or move) the biclique split forbids i at the conflict's step conflicts with
+    every one it forbids j (the independent validator on the exact moves), each side holds the
+    agent's own part of the conflict, and each member is reachable by the agent by then."""
+    checked = grown = 0
+    for inst, moves, sp, all_moves, c in split_cases(model):
+        d0 = inst.roadmap.hop_distances_to(int(inst.starts[c.i]))
+        d1 = inst.roadmap.hop_distances_to(int(inst.starts[c.j]))
+        ((ci,), i), ((cj,), j) = sp.biclique_children(c, d0, d1)
+        assert (i, j) == (c.i, c.j) and not ci.positive and not cj.positive
+        key = (lambda a, b: (a, b)) if i == 0 else (lambda a, b: (b, a))
+        if c.kind == "vertex":
+            assert not ci.motion and not cj.motion
+            va, vb = [v for v, _ in ci.vertex], [v for v, _ in cj.vertex]
+            assert {t for _, t in ci.vertex + cj.vertex} == {c.t}
+            assert c.to_i in va and c.to_j in vb
+            assert all(d0[v] <= c.t for v in va) and all(d1[v] <= c.t for v in vb)
+            # being at a and at b at the same time conflicts, whatever the moves into them
+            for a in va:
+                for b in vb:
+                    assert all(moves[key(x, y)] for x in all_moves if x[1] == a for y in all_moves if y[1] == b)
+        else:
+            assert not ci.vertex and not cj.vertex
+            ma, mb = [(u, v) for u, v, _ in ci.motion], [(u, v) for u, v, _ in cj.motion]
+            assert {t for *_, t in ci.motion + cj.motion} == {c.t}
+            assert (c.from_i, c.to_i) in ma and (c.from_j, c.to_j) in mb
+            assert all(d0[u] <= c.t - 1 for u, _ in ma) and all(d1[u] <= c.t - 1 for u, _ in mb)
+            assert all(moves[key(a, b)] for a in ma for b in mb)
+            va, vb = ma, mb
+        grown += len(va) + len(vb) > 2
+        checked += 1
+    assert checked >= 10
+    if model != "graph":
+        assert grown >= 3  # the sets do grow past the standard split's single members
 
 
 @pytest.mark.parametrize("env", ["maze", "box"])
