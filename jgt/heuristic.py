@@ -21,20 +21,18 @@ import numpy as np
 
 from jgt.linear import FEATURES, LinearHeuristic, candidate_features
 from jgt.model import GraphTransformer, make_graph, make_solutions
+from jgt.psi import LearnedPsi
 from search.conflicts import NO_CONFLICT, round_up
 from search.conflicts import bucket as _bucket
 
 TRACE_COUNTS: collections.Counter = collections.Counter()
 
 
-class LearnedHeuristic:
+class LearnedHeuristic(LearnedPsi):
     def __init__(self, model: GraphTransformer, params, psi: str = "depth-phi"):
-        if psi not in ("depth-phi", "phi"):
-            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
+        super().__init__(psi, "gt")
         self.model = model
         self.params = params
-        self.psi = psi
-        self.name = "gt" if psi == "depth-phi" else "gt-phi"
 
         def tok(p, g):
             TRACE_COUNTS["tokenize", g.positions.shape, g.senders.shape] += 1
@@ -85,9 +83,6 @@ class LearnedHeuristic:
         self.reset(instance)
         self.warm(instance.num_agents, self.warm_steps if max_steps is None else max_steps)
 
-    warm_steps = 96
-    trained_on: str | None = None  # the environment of the training data (``load_heuristic``)
-
     def warm(self, num_agents: int, max_steps: int) -> None:
         """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
         (after ``reset``), so that a timed search does not pay for compilation."""
@@ -100,12 +95,6 @@ class LearnedHeuristic:
         cost = self._score.lower(self.params, self.tokens, s, self.positions).compile().cost_analysis()
         cost = cost[0] if isinstance(cost, (list, tuple)) else cost
         return float(cost.get("flops", float("nan"))) if cost else float("nan")
-
-    def score(self, candidates):
-        phi = self.phi([c.paths for c in candidates])
-        if self.psi == "phi":
-            return [(float(v),) for v in phi]
-        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]
 
 
 def load_heuristic(directory: str, psi: str = "depth-phi"):
@@ -153,19 +142,14 @@ def _arrival(path) -> int:
     return k
 
 
-class FastHeuristic:
+class FastHeuristic(LearnedPsi):
     """psi from ``jgt.fast.FastRanker``, with path embeddings cached across the search."""
 
-    warm_steps = 96
-    trained_on: str | None = None  # the environment of the training data (``load_heuristic``)
-
     def __init__(self, model, params, psi: str = "depth-phi"):
-        if psi not in ("depth-phi", "phi"):
-            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
         from jgt.fast import FastRanker
 
-        self.model, self.params, self.psi = model, params, psi
-        self.name = "gt" if psi == "depth-phi" else "gt-phi"
+        super().__init__(psi, "gt")
+        self.model, self.params = model, params
 
         def tok(p, g):
             TRACE_COUNTS["fast-tokenize", g.positions.shape, g.senders.shape] += 1
@@ -266,9 +250,3 @@ class FastHeuristic:
             if with_features:
                 feats[r] = candidate_features(c)
         return np.asarray(self._interact(self.params, emb, mask, earliest, endpoint, horizon, feats))[:n]
-
-    def score(self, candidates):
-        phi = self.phi(candidates)
-        if self.psi == "phi":
-            return [(float(v),) for v in phi]
-        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]

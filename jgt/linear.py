@@ -16,6 +16,7 @@ import flax.linen as nn
 import jax.numpy as jnp
 import numpy as np
 
+from jgt.psi import LearnedPsi
 from search.conflicts import NO_CONFLICT
 
 FEATURES = (
@@ -79,20 +80,16 @@ def init_linear_params(rng):
     return LinearRanker().init(rng, jnp.zeros((1, len(FEATURES)), jnp.float32))
 
 
-class LinearHeuristic:
+class LinearHeuristic(LearnedPsi):
     """psi from a trained ``LinearRanker``: NumPy only, no call into JAX on the hot path."""
 
     warm_steps = 0
-    trained_on: str | None = None  # the environment of the training data (``jgt.heuristic.load_heuristic``)
 
     def __init__(self, params, psi: str = "depth-phi"):
+        super().__init__(psi, "linear")
         w = params["params"]["w"]
         self.w = np.asarray(w["kernel"])[:, 0]
         self.b = float(np.asarray(w["bias"])[0])
-        self.psi = psi
-        if psi not in ("depth-phi", "phi"):
-            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
-        self.name = "linear" if self.psi == "depth-phi" else "linear-phi"
 
     def warm_up(self, instance, max_steps=None):
         pass
@@ -109,12 +106,6 @@ class LinearHeuristic:
         if any(not hasattr(c, "depth") for c in candidates):
             candidates = as_candidates(candidates, self._detector)
         return np.array([candidate_features(c) @ self.w + self.b for c in candidates])
-
-    def score(self, candidates):
-        phi = self.phi(candidates)
-        if self.psi == "phi":
-            return [(float(v),) for v in phi]
-        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]
 
 
 __all__ = ["FEATURES", "LinearHeuristic", "LinearRanker", "candidate_features", "node_features"]

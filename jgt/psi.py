@@ -1,0 +1,38 @@
+"""What every learned focal heuristic shares (paper architecture, fast, linear).
+
+psi is ``(-depth, phi)`` (``"depth-phi"``, the paper's) or phi alone (``"phi"``, ablation (a));
+``phi(candidates)`` is the model's part, lower is better. ``trained_on`` is the environment of
+the training data (``jgt.heuristic.load_heuristic`` sets it from the checkpoint), which callers
+compare with an instance's before they use the model on it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PSI_KINDS = ("depth-phi", "phi")
+
+
+class LearnedPsi:
+    """A ``search.FocalHeuristic`` whose phi comes from a trained model."""
+
+    warm_steps = 96  # time steps compiled for by ``warm_up`` (models that compile)
+    trained_on: str | None = None
+
+    def __init__(self, psi: str, name: str):
+        if psi not in PSI_KINDS:
+            raise ValueError(f"psi must be 'depth-phi' or 'phi', got {psi!r}")
+        self.psi = psi
+        self.name = name if psi == "depth-phi" else f"{name}-phi"
+
+    def phi(self, candidates) -> np.ndarray:
+        raise NotImplementedError
+
+    def score(self, candidates):
+        phi = self.phi(candidates)
+        if self.psi == "phi":
+            return [(float(v),) for v in phi]
+        return [(-c.depth, float(v)) for c, v in zip(candidates, phi)]
+
+
+__all__ = ["PSI_KINDS", "LearnedPsi"]
