@@ -110,16 +110,16 @@ def _warm():
         _WARM = True
 
 
-def _cbs_task(section: str, label: str, env: str, m: int, seed: int, options: dict) -> dict:
-    """One optimal-CBS run of a section."""
+def _task(section: str, label: str, env: str, m: int, seed: int, options: dict, planner: str = "cbs", w=None) -> dict:
+    """One run of a section (optimal CBS unless ``planner`` says otherwise)."""
     return {
         "section": section,
         "label": label,
         "env": env,
         "agents": m,
         "seed": seed,
-        "planner": "cbs",
-        "w": None,
+        "planner": planner,
+        "w": w,
         "options": options,
     }
 
@@ -136,99 +136,40 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
             # ECBS takes disjoint splitting only (its focal low level stands in for the CAT)
             runs += [(label, "ecbs", 1.1, {"disjoint": dj}) for label, dj in (("none", False), ("+disjoint", True))]
             for label, planner, w, on in runs:
+                opts = on if planner == "ecbs" else _options(on)
                 for s in range(seeds):
-                    out.append(
-                        {
-                            **base,
-                            "section": "parts",
-                            "label": label,
-                            "env": env,
-                            "agents": m,
-                            "seed": s,
-                            "planner": planner,
-                            "w": w,
-                            "options": on if planner == "ecbs" else _options(on),
-                        }
-                    )
+                    out.append({**base, **_task("parts", label, env, m, s, opts, planner, w)})
     if "planners" in sections:
         for env, m in SETTINGS:
             for planner, w in PLANNERS:
                 for s in range(seeds):
-                    out.append(
-                        {
-                            **base,
-                            "section": "planners",
-                            "label": planner,
-                            "env": env,
-                            "agents": m,
-                            "seed": s,
-                            "planner": planner,
-                            "w": w,
-                            "options": {},
-                        }
-                    )
+                    out.append({**base, **_task("planners", planner, env, m, s, {}, planner, w)})
     if "movingai" in sections:
         for planner, w, counts in (("cbs", None, (10, 20, 30)), ("eecbs", 1.1, (30, 50))):
             for m in counts:
                 for s in range(maps):
-                    out.append(
-                        {
-                            "kind": "movingai",
-                            "time_limit": 60.0,
-                            "section": "movingai",
-                            "label": planner,
-                            "env": "random-32-32-20",
-                            "agents": m,
-                            "seed": s,
-                            "planner": planner,
-                            "w": w,
-                            "options": {},
-                        }
-                    )
+                    task = _task("movingai", planner, "random-32-32-20", m, s, {}, planner, w)
+                    out.append({"kind": "movingai", "time_limit": 60.0, **task})
     if "maze12" in sections:
         for s in range(max(seeds, 10)):
-            out.append(
-                {
-                    "kind": "roadmap",
-                    "time_limit": 60.0,
-                    "section": "maze12",
-                    "label": "cbs",
-                    "env": "maze",
-                    "agents": 12,
-                    "seed": s,
-                    "planner": "cbs",
-                    "w": None,
-                    "options": {},
-                }
-            )
+            out.append({"kind": "roadmap", "time_limit": 60.0, **_task("maze12", "cbs", "maze", 12, s, {})})
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
                 for s in range(max(seeds, 10)):
-                    out.append({**base, **_cbs_task("lowlevel", label, env, m, s, opts), "low_level": low})
+                    out.append({**base, **_task("lowlevel", label, env, m, s, opts), "low_level": low})
     if "ecbs" in sections:
         for env, m in ECBS_SETTINGS:
             for planner in ("ecbs", "eecbs"):
                 for label, dj in (("standard", False), ("disjoint", True)):
                     for s in range(max(seeds, 5)):
-                        out.append(
-                            {
-                                **base,
-                                "section": "ecbs",
-                                "label": label,
-                                "env": env,
-                                "agents": m,
-                                "seed": s,
-                                "planner": planner,
-                                "w": 1.1,
-                                "options": {"disjoint": dj},
-                            }
-                        )
+                        task = _task("ecbs", label, env, m, s, {"disjoint": dj}, planner, 1.1)
+                        out.append({**base, **task})
     if "splits" in sections:
         for env, m in SPLIT_SETTINGS:
             for label, opts in SPLIT_VARIANTS:
                 for s in range(max(seeds, 8)):
-                    out.append({**base, **_cbs_task("splits", label, env, m, s, opts)})
+                    out.append({**base, **_task("splits", label, env, m, s, opts)})
     for k, t in enumerate(out):
         t["index"] = k
     return out

@@ -153,6 +153,7 @@ def main(argv=None) -> int:
     existing = os.path.isdir(out) and bool(os.listdir(out))
     if existing and not a.resume:
         raise InputError("--out", f"{out} is not empty; pass --resume to continue it")
+    old_limits: dict = {}  # the limits of the run being resumed
     if existing:
         man_path = os.path.join(out, "manifest.json")
         if os.path.exists(man_path):
@@ -167,9 +168,7 @@ def main(argv=None) -> int:
                     raise InputError(
                         "--resume", f"--{k.replace('_', '-')} below the {old.get(k)} of {man_path}; only a larger one"
                     )
-            old_limits = old or {}
-        else:
-            old_limits = {}
+            old_limits = old
     os.makedirs(out, exist_ok=True)
     retry = retry_indices(out, cfg["time_limit"], cfg["node_limit"], old_limits) if existing else set()
     write_manifest(out, cfg)  # the configuration is on disk before any work starts
