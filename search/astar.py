@@ -158,7 +158,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
     last_mark = max(table.landmarks, default=-1)
     static, dist = cost_to_go(table, adj, h, goal)
     clear = static is not None
-    f_of = arrival_bound(table, h, goal, dist_to, static, dist)
+    f_of, f_row = arrival_bounds(table, h, goal, dist_to, static, dist)
 
     f0 = f_of(start, 0)
     if f0 < 0:
@@ -206,7 +206,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
             if clear:
                 succ = [v for v in succ if not table.blocked(u, v, nt)]
             if nt <= last_mark or clear:
-                fs = [f_of(v, nt) for v in succ]
+                fs = f_row(succ, nt)
             else:
                 fs = [nt + h[v] for v in succ]
             if not succ:
@@ -237,9 +237,15 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
 
 
 def arrival_bound(table: ConstraintTable, h: list[int], goal: int, dist_to, static=None, dist=None):
-    """``f(v, t)``: a lower bound on the arrival time of a path through (v, t) that meets every
-    landmark of ``table`` (and, from time ``static`` on, uses the exact distances ``dist``), or
-    -1 when a landmark is out of reach from there (or the goal, once the clear constraints hold).
+    """See ``arrival_bounds``: its ``f_of``."""
+    return arrival_bounds(table, h, goal, dist_to, static, dist)[0]
+
+
+def arrival_bounds(table: ConstraintTable, h: list[int], goal: int, dist_to, static=None, dist=None):
+    """(``f_of``, ``f_row``). ``f_of(v, t)``: a lower bound on the arrival time of a path through
+    (v, t) that meets every landmark of ``table`` (and, from time ``static`` on, uses the exact
+    distances ``dist``), or -1 when a landmark is out of reach from there (or the goal, once the
+    clear constraints hold); ``f_row(vs, t)``: the same for several vertices at one time.
     ``dist_to(v)``: hop distances to vertex v."""
     marks = sorted(table.landmarks.items())
     times = [t for t, _ in marks]
@@ -273,7 +279,20 @@ def arrival_bound(table: ConstraintTable, h: list[int], goal: int, dist_to, stat
             return -1
         return max(t + hv, suffix[k])
 
-    return f_of
+    def f_row(vs, t):
+        """``[f_of(v, t) for v in vs]``, the landmark looked up once."""
+        hh = dist if clear and t >= static else h
+        if t > last_mark:
+            return [t + hh[v] if hh[v] < UNREACHABLE else -1 for v in vs]
+        k = bisect.bisect_left(times, t)
+        tl, lv = marks[k]
+        lo = suffix[k]
+        if tl == t:
+            return [max(t + hh[v], lo) if v == lv and hh[v] < UNREACHABLE else -1 for v in vs]
+        dk, slack = ldist[k], tl - t
+        return [max(t + hh[v], lo) if dk[v] <= slack and hh[v] < UNREACHABLE else -1 for v in vs]
+
+    return f_of, f_row
 
 
 def trace(sid: int, n: int, parent_of) -> list[int]:

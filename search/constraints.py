@@ -43,6 +43,27 @@ class ImpliedConstraints:
     t: int
     positive: bool = False
 
+    # Derived once per object (a split's implied constraints are shared by every node below it
+    # and, through the splitter's cache, by every node that splits on the same conflict): the
+    # tables built from them then merge whole sets instead of looping over their members.
+    @functools.cached_property
+    def vertex_set(self) -> frozenset[tuple[int, int]]:
+        return frozenset(self.vertex)
+
+    @functools.cached_property
+    def motion_set(self) -> frozenset[tuple[int, int, int]]:
+        return frozenset(self.motion)
+
+    @functools.cached_property
+    def waits(self) -> tuple[tuple[int, int], ...]:
+        """(v, t) of each forbidden wait (the motions with u == v): what safe intervals need."""
+        return tuple((v, t) for u, v, t in self.motion if u == v)
+
+    @functools.cached_property
+    def by_time(self) -> dict[int, tuple[frozenset[int], frozenset[tuple[int, int]]]]:
+        """t -> (vertices forbidden at t, moves (u, v) forbidden during step t)."""
+        return _by_time(self.vertex, self.motion)
+
     @functools.cached_property
     def latest_at(self) -> tuple[dict[int, int], dict[int, int]]:
         """(vertex -> latest t of a vertex constraint on it, vertex -> latest t of a wait on it)."""
@@ -54,6 +75,16 @@ class ImpliedConstraints:
             if u == v:
                 wt[v] = max(wt.get(v, -1), t)
         return vt, wt
+
+
+def _by_time(vertex, motion) -> dict[int, tuple[frozenset, frozenset]]:
+    vs: dict[int, set] = {}
+    ms: dict[int, set] = {}
+    for v, t in vertex:
+        vs.setdefault(t, set()).add(v)
+    for u, v, t in motion:
+        ms.setdefault(t, set()).add((u, v))
+    return {t: (frozenset(vs.get(t, ())), frozenset(ms.get(t, ()))) for t in vs.keys() | ms.keys()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -103,6 +134,10 @@ class ConstraintTable:
         "clear_vertex",
         "clear_move",
         "static_from",
+        "waits",
+        "_implied",
+        "_single_vertex",
+        "_single_motion",
         "_by_time",
         "_reduced",
     )
@@ -122,6 +157,10 @@ class ConstraintTable:
         self.clear_move: dict[tuple[int, int], int] = {}  # (u, v) -> the step from which it is forbidden
         self.static_from = 0  # from this time on nothing changes but the goal test
         self._reduced: list[int] | None = None
+        self.waits: list[tuple[int, int]] = []  # (v, t) of each forbidden wait
+        self._implied: list[ImpliedConstraints] = []
+        self._single_vertex: list[tuple[int, int]] = []
+        self._single_motion: list[tuple[int, int, int]] = []
         for c in constraints:
             if isinstance(c, LengthConstraint):
                 self.finish_after = max(self.finish_after, c.t)
@@ -134,8 +173,10 @@ class ConstraintTable:
                 self.static_from = max(self.static_from, c.vertex_from, c.move_from)
                 continue
             if isinstance(c, ImpliedConstraints):
-                self.vertex.update(c.vertex)
-                self.motion.update(c.motion)
+                self.vertex |= c.vertex_set
+                self.motion |= c.motion_set
+                self.waits += c.waits
+                self._implied.append(c)
                 vt, wt = c.latest_at
                 self.goal_vertex_latest = max(self.goal_vertex_latest, vt.get(goal, -1))
                 self.goal_wait_latest = max(self.goal_wait_latest, wt.get(goal, -1))
@@ -148,12 +189,16 @@ class ConstraintTable:
                         self.last_off_goal_landmark = max(self.last_off_goal_landmark, t)
             elif isinstance(c, VertexConstraint):
                 self.vertex.add((c.v, c.t))
+                self._single_vertex.append((c.v, c.t))
                 if c.v == goal:
                     self.goal_vertex_latest = max(self.goal_vertex_latest, c.t)
             else:
                 self.motion.add((c.u, c.v, c.t))
-                if c.u == goal and c.v == goal:
-                    self.goal_wait_latest = max(self.goal_wait_latest, c.t)
+                self._single_motion.append((c.u, c.v, c.t))
+                if c.u == c.v:
+                    self.waits.append((c.v, c.t))
+                    if c.v == goal:
+                        self.goal_wait_latest = max(self.goal_wait_latest, c.t)
             self.latest = max(self.latest, c.t)
         for t, v in self.landmarks.items():  # a landmark that is also forbidden
             if (v, t) in self.vertex or self.clear_vertex.get(v, t + 1) <= t:
@@ -203,14 +248,22 @@ class ConstraintTable:
         """t -> (vertices forbidden at t, moves (u, v) forbidden during step t); only the times
         that have a constraint (the low level's inner loop skips the tests everywhere else)."""
         if self._by_time is None:
-            vs: dict[int, set] = {}
-            ms: dict[int, set] = {}
-            for v, t in self.vertex:
-                vs.setdefault(t, set()).add(v)
-            for u, v, t in self.motion:
-                ms.setdefault(t, set()).add((u, v))
-            self._by_time = {t: (frozenset(vs.get(t, ())), frozenset(ms.get(t, ()))) for t in vs.keys() | ms.keys()}
-        return self._by_time  # type: ignore[return-value]  # set just above
+            parts = [c.by_time for c in self._implied]
+            if self._single_vertex or self._single_motion:
+                parts.append(_by_time(self._single_vertex, self._single_motion))
+            if len(parts) == 1:
+                self._by_time = parts[0]
+            else:
+                vs: dict[int, set] = {}
+                ms: dict[int, set] = {}
+                for part in parts:
+                    for t, (pv, pm) in part.items():
+                        if pv:
+                            vs.setdefault(t, set()).update(pv)
+                        if pm:
+                            ms.setdefault(t, set()).update(pm)
+                self._by_time = {t: (frozenset(vs.get(t, ())), frozenset(ms.get(t, ()))) for t in vs.keys() | ms.keys()}
+        return self._by_time
 
     def may_finish_at(self, t: int) -> bool:
         """Arriving at the goal at time t and staying there violates no constraint: no vertex

@@ -32,9 +32,8 @@ def safe_intervals(table: ConstraintTable) -> dict[int, list[tuple[int, int]]]:
     splits: dict[int, set[int]] = {}
     for v, t in table.vertex:
         blocked.setdefault(v, set()).add(t)
-    for u, v, t in table.motion:
-        if u == v:
-            splits.setdefault(v, set()).add(t)
+    for v, t in table.waits:
+        splits.setdefault(v, set()).add(t)
     out = {}
     for v in set(blocked) | set(splits):
         b = blocked.get(v, set())

@@ -23,6 +23,8 @@ Each is a conflict for *every* completion of i's path, so forbidding it loses no
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 
 from search.conflicts import EPS, Conflict, motion_conflicts, point_segment_dist2
@@ -38,6 +40,8 @@ def standard_constraints(c: Conflict) -> tuple:
 class DisjointSplitter:
     """Positive constraints and the negative constraints they imply, for one instance."""
 
+    CHILDREN_CACHE = 2048
+
     def __init__(self, instance):
         rm = instance.roadmap
         self.model = instance.conflict_model
@@ -50,6 +54,9 @@ class DisjointSplitter:
         self._near_vertex: dict = {}
         self._near_point_moves: dict = {}
         self._conflicting_moves: dict = {}
+        self._steps: dict = {}  # (moves key, step) -> the moves as (u, v, step) triples
+        # (negative constraint on i, on j) -> ``children``'s answer, least recently used dropped
+        self._children: collections.OrderedDict = collections.OrderedDict()
 
     def _vertices_near(self, v: int, rsum: float) -> list[int]:
         key = (v, rsum)
@@ -99,12 +106,18 @@ class DisjointSplitter:
             self._conflicting_moves[key] = out
         return self._conflicting_moves[key]
 
+    def _at_step(self, key, moves: list[tuple[int, int]], s: int) -> list[tuple[int, int, int]]:
+        out = self._steps.get((key, s))
+        if out is None:
+            out = self._steps[(key, s)] = [(a, b, s) for a, b in moves]
+        return out
+
     def _around(self, v: int, t: int, rsum: float, steps: tuple[int, ...], vertex: list, motion: list) -> None:
         vertex += [(w, t) for w in self._vertices_near(v, rsum)]
         if self.model == "swept":
             for s in steps:
                 if s >= 1:
-                    motion += [(a, b, s) for a, b in self._moves_near(v, rsum)]
+                    motion += self._at_step((v, rsum), self._moves_near(v, rsum), s)
 
     def children(self, c: Conflict, agent: int | None = None) -> list[tuple[tuple, int]]:
         """Two ``(constraints, replanned agent)`` pairs: i forbidden its part of ``c``, and i
@@ -112,6 +125,20 @@ class DisjointSplitter:
         neg_i, neg_j = standard_constraints(c)
         if agent is not None and agent == c.j:
             neg_i, neg_j = neg_j, neg_i
+        # the same conflict recurs all over a constraint tree: its children (immutable) are
+        # built once and shared
+        key = (neg_i, neg_j)
+        cache = self._children
+        kids = cache.get(key)
+        if kids is None:
+            kids = cache[key] = self._split(neg_i, neg_j)
+            if len(cache) > self.CHILDREN_CACHE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(key)
+        return kids
+
+    def _split(self, neg_i, neg_j) -> list[tuple[tuple, int]]:
         i, j = neg_i.agent, neg_j.agent
         rsum = float(self.radii[i] + self.radii[j])
         vertex: list = []
@@ -125,7 +152,7 @@ class DisjointSplitter:
             pos = MotionConstraint(i, u, v, t, positive=True)
             self._around(v, t, rsum, (t + 1,), vertex, motion)
             self._around(u, t - 1, rsum, (t - 1,), vertex, motion)
-            motion += [(a, b, t) for a, b in self._moves_conflicting(u, v, rsum)]
+            motion += self._at_step((u, v, rsum), self._moves_conflicting(u, v, rsum), t)
         # j's own part is always among them; listed explicitly so that j is sure to move
         if isinstance(neg_j, VertexConstraint):
             vertex.append((neg_j.v, neg_j.t))

@@ -1,5 +1,6 @@
 """Planners: optimality against an independent oracle, bounded suboptimality, validity, limits."""
 
+import dataclasses
 import math
 import os
 
@@ -526,6 +527,35 @@ def test_safe_intervals():
     iv = safe_intervals(ConstraintTable(cons, 9))
     assert iv[5] == [(0, 2), (5, 7), (8, 1 << 60)]
     assert iv[6] == [(1, 1 << 60)] and 1 not in iv and 2 not in iv
+
+
+def test_constraint_table_lookups_agree_with_its_sets():
+    """The per-time lookup and the forbidden waits, merged from whole implied sets, are exactly
+    those read off the flat vertex and motion sets; a repeated split shares its children."""
+    for _inst, _moves, sp, _all, c in split_cases("swept"):
+        kids = sp.children(c)
+        assert sp.children(c) is kids  # built once
+        (neg,), _ = kids[0]
+        (pos, implied), j = kids[1]
+        other = sp.children(dataclasses.replace(c, t=c.t + 2))[1][0][1]
+        cons = [
+            implied,
+            other,
+            dataclasses.replace(neg, agent=j),
+            MotionConstraint(j, 3, 3, 1),
+            VertexConstraint(j, 2, 7),
+        ]
+        for given in (cons, cons[:1], cons[2:]):
+            table = ConstraintTable(given, 0)
+            want: dict = {}
+            for v, t in table.vertex:
+                want.setdefault(t, (set(), set()))[0].add(v)
+            for u, v, t in table.motion:
+                want.setdefault(t, (set(), set()))[1].add((u, v))
+            assert {t: (set(a), set(b)) for t, (a, b) in table.by_time().items()} == want
+            assert set(table.waits) == {(v, t) for u, v, t in table.motion if u == v}
+        return
+    raise AssertionError("no conflict to split")
 
 
 def test_cbs_with_either_low_level_gives_the_same_cost():
