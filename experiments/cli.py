@@ -111,6 +111,11 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--biclique", action="store_true", help="biclique splitting instead of disjoint splitting (off by default)"
     )
+    g.add_argument(
+        "--hybrid",
+        action="store_true",
+        help="disjoint splitting, biclique splitting for a pair split on often (off by default)",
+    )
     g.add_argument("--wdg", action="store_true", help="optimal CBS: the WDG high-level heuristic (off by default)")
 
 
@@ -119,7 +124,7 @@ def cbs_options(a) -> dict:
     from search.cbs import IMPROVEMENTS
 
     out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
-    for k in ("target", "biclique", "wdg"):
+    for k in ("target", "biclique", "hybrid", "wdg"):
         if getattr(a, k):
             out[k] = True
     return out

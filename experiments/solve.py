@@ -136,7 +136,9 @@ def run(inst, a):
             if not taken:
                 raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
             flags = " ".join(f"--no-{k}" for k in taken)
-            raise InputError("--no-*/--target/--biclique/--wdg", f"{a.planner} takes only {flags} or --paper-cbs")
+            raise InputError(
+                "--no-*/--target/--biclique/--hybrid/--wdg", f"{a.planner} takes only {flags} or --paper-cbs"
+            )
     return plan(
         inst,
         a.planner,

@@ -51,7 +51,7 @@ INF = math.inf
 # paper's CBS. ``target`` (target reasoning) and ``wdg`` (a high-level heuristic) are off by
 # default: measured, neither solves more of our instances in the same time (README).
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
-OPTIONS = (*IMPROVEMENTS, "target", "biclique", "wdg")
+OPTIONS = (*IMPROVEMENTS, "target", "biclique", "hybrid", "wdg")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
 
 
@@ -239,6 +239,11 @@ class ConflictBasedSearch:
     ``search.splitting.DisjointSplitter.biclique_children``); it takes the place of ``disjoint``
     and of the standard split for every conflict target reasoning does not take.
 
+    ``hybrid`` (off by default): disjoint splitting, except that a pair of agents already split
+    on ``HYBRID_AFTER`` times in this search is split on a biclique from then on (both splits
+    are sound and complete, so the search stays optimal): the pairs whose overlapping disks make
+    a plateau of equal-cost nodes get the stronger split, the rest keep the cheaper one.
+
     ``target`` (off by default): target reasoning (CBSH2-RTC): a conflict with an agent a
     resting at its goal from t is split into "a arrives after t" and "the other agent avoids
     everything that conflicts with a at its goal, for good from t"
@@ -264,6 +269,7 @@ class ConflictBasedSearch:
     # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
     # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
     CAT_BUDGET = 2000
+    HYBRID_AFTER = 8  # with ``hybrid``: splits of one pair before its splits become bicliques
 
     def __init__(
         self,
@@ -283,6 +289,7 @@ class ConflictBasedSearch:
         target: bool = False,
         wdg: bool = False,
         biclique: bool = False,
+        hybrid: bool = False,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
         _parts: tuple | None = None,
@@ -303,13 +310,15 @@ class ConflictBasedSearch:
         self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
         self.target = target
         self.biclique = biclique
+        self.hybrid = hybrid
+        self._pair_splits: collections.Counter = collections.Counter()  # (i, j), i < j -> splits so far
         self.detector_backend, self.low_level_name = detector_backend, low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
             self._cat_factory = CATFactory(instance) if cat else None
-            self._splitter = DisjointSplitter(instance) if disjoint or target or biclique else None
+            self._splitter = DisjointSplitter(instance) if disjoint or target or biclique or hybrid else None
             self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
@@ -446,6 +455,7 @@ class ConflictBasedSearch:
             disjoint=self.disjoint,
             target=self.target,
             biclique=self.biclique,
+            hybrid=self.hybrid,
             wdg=False,
             initial_constraints=given,
             initial_paths=[paths[i], paths[j]],
@@ -526,7 +536,12 @@ class ConflictBasedSearch:
             kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
             if kids is not None:
                 return kids
-        if self.biclique and self._splitter is not None:
+        stuck = False
+        if self.hybrid:
+            pair = (min(c.i, c.j), max(c.i, c.j))
+            stuck = self._pair_splits[pair] >= self.HYBRID_AFTER
+            self._pair_splits[pair] += 1
+        if (self.biclique or stuck) and self._splitter is not None:
             s_i, s_j = int(self.instance.starts[c.i]), int(self.instance.starts[c.j])
             return self._splitter.biclique_children(c, self.dist_to(s_i), self.dist_to(s_j))
         if self.disjoint and self._splitter is not None:

@@ -26,8 +26,9 @@ def plan(
     **options,
 ) -> PlanResult:
     """Solve ``instance`` with ``planner``. ``options``: the CBS improvements to switch
-    (``cat``, ``prioritize``, ``bypass``, ``disjoint``, ``target``, ``biclique``, and ``wdg`` for cbs only; see
-    ``search.cbs.ConflictBasedSearch``), for cbs and focal; ecbs and eecbs take ``disjoint``."""
+    (``cat``, ``prioritize``, ``bypass``, ``disjoint``, ``target``, ``biclique``, ``hybrid``, and
+    ``wdg`` for cbs only; see ``search.cbs.ConflictBasedSearch``), for cbs and focal; ecbs and
+    eecbs take ``disjoint``."""
     from search.cbs import OPTIONS
 
     unknown = set(options) - set(OPTIONS)

@@ -100,8 +100,29 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
     assert solved >= 6
 
 
+@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
+def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypatch):
+    """Disjoint and biclique splits mixed in one tree (a pair switches after one split here, so
+    that the small puzzles see both kinds): still optimal, alone and beside the other options."""
+    monkeypatch.setattr(ConflictBasedSearch, "HYBRID_AFTER", 1)
+    solved = 0
+    for inst in tiny_cases(model, 14):
+        opt = optimal_flowtime(inst)
+        if opt is None or opt - independent_lower_bound(inst) > 5:
+            continue
+        for options in ({"hybrid": True}, {**PAPER_CBS, "hybrid": True}, {"hybrid": True, "target": True}):
+            r = cbs(inst, time_limit=600, node_limit=20000, **options)
+            assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
+            assert validate(inst, r.paths).ok
+        r = focal_cbs(inst, w=1.2, hybrid=True, time_limit=600, node_limit=20000)
+        assert r.status == "solved" and r.flowtime <= 1.2 * opt and validate(inst, r.paths).ok
+        solved += 1
+    assert solved >= 6
+
+
 @pytest.mark.parametrize(
-    "model,seeds,option_sets", [("swept", 100, [{}, {"biclique": True, "target": True}]), ("kinematic", 20, [{}])]
+    "model,seeds,option_sets",
+    [("swept", 100, [{}, {"biclique": True, "target": True}, {"hybrid": True}]), ("kinematic", 20, [{}])],
 )
 def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds, option_sets):
     """Overlapping disks on neighbouring vertices: plain CBS needs thousands of nodes on some of

@@ -1,5 +1,7 @@
 """The shipped models: they load by name, keep the invariances, and rank fresh CBS trees."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -16,9 +18,26 @@ from search.instance import random_instance
 SHIPPED = {
     "maze": ("maze", {}, 6, "46 of 55"),
     "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
-    "box": ("box", PAPER_CBS, 4, "104 of 109"),
+    "box-paper": ("box", PAPER_CBS, 4, "104 of 109"),
     "maze-linear": ("maze", {}, 6, "41 of 55"),
+    "box": ("box", {}, 4, "462 of 504"),
+    "box-linear": ("box", {}, 4, "464 of 504"),
 }
+# CBS trees of the fresh instances, shared by the models that rank the same ones
+NODE_LIMIT = 400
+
+
+@functools.cache
+def fresh_trees(env: str, options: tuple, agents: int) -> list:
+    out = []
+    for seed in range(10_000, 10_030):
+        inst = random_instance(env, agents, seed)
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=NODE_LIMIT, **dict(options)).solve()
+        if r.status == "solved":
+            out.append((inst, r.tree))
+    return out
+
+
 ENVS = [
     pytest.param(e, marks=pytest.mark.skipif(e not in pretrained.names(), reason=f"no shipped {e} model"))
     for e in SHIPPED
@@ -46,13 +65,9 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     name, model = shipped
     env, options, agents, _ = SHIPPED[name]
     good = total = 0
-    for seed in range(10_000, 10_030):
-        inst = random_instance(env, agents, seed)
-        r = ConflictBasedSearch(inst, record_tree=True, node_limit=400, **options).solve()
-        if r.status != "solved":
-            continue
-        recs = r.tree.records()
-        pos, neg = label_tree([x["parent"] for x in recs], r.tree.solution_id)
+    for inst, tree in fresh_trees(env, tuple(sorted(options.items())), agents):
+        recs = tree.records()
+        pos, neg = label_tree([x["parent"] for x in recs], tree.solution_id)
         if not neg:
             continue
         model.reset(inst)
@@ -60,7 +75,7 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
         det = ConflictDetector.for_instance(inst, backend="numpy")
         cands = []
         for k in pos + neg:  # as the search passes them to psi
-            x, paths = recs[k], r.tree.paths(k)
+            x, paths = recs[k], tree.paths(k)
             tab = det.table(paths)
             cands.append(
                 Candidate(
