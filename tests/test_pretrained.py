@@ -20,19 +20,21 @@ SHIPPED = {
     "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
     "box-paper": ("box", PAPER_CBS, 4, "104 of 109"),
     "maze-linear": ("maze", {}, 6, "41 of 55"),
-    "box": ("box", {}, 4, "462 of 504"),
-    "box-linear": ("box", {}, 4, "464 of 504"),
+    "box": ("box", {}, 4, "255 of 282"),
+    "box-linear": ("box", {}, 4, "257 of 282"),
 }
-# CBS trees of the fresh instances, shared by the models that rank the same ones
-NODE_LIMIT = 400
+# CBS trees of the fresh instances, shared by the models that rank the same ones; a Box node of
+# the default CBS costs several times a Maze one, so its unsolved seeds stop sooner
+NODE_LIMIT = {"box": 150}
 
 
 @functools.cache
 def fresh_trees(env: str, options: tuple, agents: int) -> list:
     out = []
+    limit = NODE_LIMIT.get(env, 400) if options == () else 400
     for seed in range(10_000, 10_030):
         inst = random_instance(env, agents, seed)
-        r = ConflictBasedSearch(inst, record_tree=True, node_limit=NODE_LIMIT, **dict(options)).solve()
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=limit, **dict(options)).solve()
         if r.status == "solved":
             out.append((inst, r.tree))
     return out
