@@ -124,6 +124,7 @@ def run_one(task: dict) -> dict:
         "makespan": res.makespan,
         "w": None if res.w is None else ("inf" if res.w == math.inf else res.w),
         "stats": res.stats.to_json(),
+        "code": task.get("code"),
         # what rebuilds the instance (``search.instance.random_instance``) and the solution:
         # ``python -m experiments.recheck`` re-validates every solved run from the files alone
         "instance": {
@@ -143,6 +144,27 @@ def run_one(task: dict) -> dict:
 
     write_json_atomic(task["path"], rec)
     return rec
+
+
+def code_version() -> str | None:
+    """The git commit of the code that runs the sweep (``-dirty`` when the tree has changes), or
+    None outside a git checkout: each run records it."""
+    import subprocess
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        head = subprocess.run(
+            ["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("-dirty" if dirty else "")
 
 
 def spec_dir(spec: str) -> str:
@@ -243,13 +265,14 @@ def main(argv=None) -> int:
         }:
             raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")
     os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
-    not_run = hopeless(a.out, planners, a.agents, a.instances)
+    not_run = hopeless(a.out, planners, a.agents, a.instances, a.first_pass or 0)
     config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
     done = settled(a.out, planners, a.agents, a.first_pass) if a.first_pass else {}
     if a.first_pass:
         config["first_pass"] = a.first_pass
         config["settled"] = {s: ms for s, ms in done.items() if ms}
     write_json_atomic(cfg_path, config)
+    code = code_version()
     tasks = []
     for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
         for m in a.agents:
@@ -271,6 +294,7 @@ def main(argv=None) -> int:
                         "time_limit": a.time_limit,
                         "checkpoints": ckpts,
                         "warm_steps": a.warm_steps,
+                        "code": code,
                         "path": path,
                     }
                 )
@@ -323,9 +347,10 @@ def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[
     return out_
 
 
-def hopeless(out: str, planners: list[dict], agents: list[int], n: int) -> dict[str, list[int]]:
+def hopeless(out: str, planners: list[dict], agents: list[int], n: int, n0: int = 0) -> dict[str, list[int]]:
     """Per spec, the agent counts not to run: those above two consecutive counts (in ``agents``'
-    order, sorted) at which it solved 0 of n runs on disk, and above any count already dropped."""
+    order, sorted) at which it solved 0 of n runs on disk (or, with a first pass of ``n0``, 0 of
+    its first n0 runs), and above any count already dropped."""
     order = sorted(set(agents))
     skip: dict[str, list[int]] = {}
     for p in planners:
@@ -333,7 +358,8 @@ def hopeless(out: str, planners: list[dict], agents: list[int], n: int) -> dict[
         zero = []  # per count: all n runs on disk failed
         for m in order:
             recs = _statuses(out, spec, m, n)
-            zero.append(None not in recs and "solved" not in recs)
+            first = recs[:n0] if 0 < n0 < n else recs
+            zero.append(None not in first and "solved" not in recs)
         skip[spec] = []
         for idx, m in enumerate(order):
             if idx >= 2 and ((zero[idx - 1] and zero[idx - 2]) or order[idx - 1] in skip[spec]):

@@ -280,3 +280,18 @@ def test_sweep_drops_a_planner_after_two_counts_with_no_success(tmp_path):
     # one of the two runs at 4 missing: the count is not complete, nothing is dropped
     (tmp_path / "runs" / "a" / "4-1.json").unlink()
     assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8, 10], n)["a"] == []
+
+
+def test_sweep_drops_a_planner_whose_first_pass_failed_at_two_counts(tmp_path):
+    """With a first pass of n0, 0 of the first n0 at two consecutive counts drops the larger
+    counts, though the later instances were never run there; a success among them keeps it."""
+    d = tmp_path / "runs" / "a"
+    d.mkdir(parents=True)
+    for m in (2, 4):
+        for k in range(3):
+            (d / f"{m}-{k}.json").write_text(json.dumps({"status": "timeout"}))
+    planners = [{"spec": "a"}]
+    assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10, 3)["a"] == [6, 8]
+    assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10)["a"] == []
+    (d / "4-7.json").write_text(json.dumps({"status": "solved"}))
+    assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10, 3)["a"] == []
