@@ -40,6 +40,7 @@ from search.cat import CATFactory, path_conflicts
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
+from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 from search.sipp import sipp
@@ -328,7 +329,7 @@ class ConflictBasedSearch:
         self._pairs: dict[tuple[int, int], tuple] = {}  # (i, j) -> (two-agent instance, its parts)
         self.ll_stats = SearchStats()
         self.stats = Stats()
-        self._mdds: collections.OrderedDict = collections.OrderedDict()  # (owner node id, agent) -> MDD
+        self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
@@ -484,12 +485,9 @@ class ConflictBasedSearch:
     MDD_CACHE = 4096  # MDDs kept (least recently used dropped): memory stays bounded
 
     def _mdd(self, agent, owner, cons, paths):
-        key = (owner.id, agent)
-        cache = self._mdds
-        levels = cache.get(key)
-        if levels is None:
+        def build():
             table = ConstraintTable(cons.get(agent, []), int(self.instance.goals[agent]))
-            levels = singletons(
+            return singletons(
                 mdd_levels(
                     self.adj,
                     self.h(agent),
@@ -500,12 +498,8 @@ class ConflictBasedSearch:
                     self.dist_to,
                 )
             )
-            cache[key] = levels
-            if len(cache) > self.MDD_CACHE:
-                cache.popitem(last=False)
-        else:
-            cache.move_to_end(key)
-        return levels
+
+        return self._mdds.get((owner.id, agent), build)
 
     def choose_conflict(self, node: CTNode, table: ConflictTable, paths, cons, owners) -> tuple[Conflict, int]:
         """The conflict to split on and how many of its two agents it is cardinal for (ICBS:

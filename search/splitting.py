@@ -23,12 +23,11 @@ Each is a conflict for *every* completion of i's path, so forbidding it loses no
 
 from __future__ import annotations
 
-import collections
-
 import numpy as np
 
 from search.conflicts import EPS, Conflict, motion_conflicts, point_segment_dist2
 from search.constraints import ClearFrom, ImpliedConstraints, LengthConstraint, MotionConstraint, VertexConstraint
+from search.lru import LRU
 
 
 def standard_constraints(c: Conflict) -> tuple:
@@ -56,7 +55,7 @@ class DisjointSplitter:
         self._conflicting_moves: dict = {}
         self._steps: dict = {}  # (moves key, step) -> the moves as (u, v, step) triples
         # (negative constraint on i, on j) -> ``children``'s answer, least recently used dropped
-        self._children: collections.OrderedDict = collections.OrderedDict()
+        self._children: LRU = LRU(self.CHILDREN_CACHE)
 
     def _vertices_near(self, v: int, rsum: float) -> list[int]:
         key = (v, rsum)
@@ -127,16 +126,7 @@ class DisjointSplitter:
             neg_i, neg_j = neg_j, neg_i
         # the same conflict recurs all over a constraint tree: its children (immutable) are
         # built once and shared
-        key = (neg_i, neg_j)
-        cache = self._children
-        kids = cache.get(key)
-        if kids is None:
-            kids = cache[key] = self._split(neg_i, neg_j)
-            if len(cache) > self.CHILDREN_CACHE:
-                cache.popitem(last=False)
-        else:
-            cache.move_to_end(key)
-        return kids
+        return self._children.get((neg_i, neg_j), lambda: self._split(neg_i, neg_j))
 
     def _split(self, neg_i, neg_j) -> list[tuple[tuple, int]]:
         i, j = neg_i.agent, neg_j.agent

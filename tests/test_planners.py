@@ -16,6 +16,7 @@ from search.ecbs import ecbs, eecbs
 from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
+from search.lru import LRU
 from search.pp import prioritized_planning
 from search.roadmap import Roadmap
 from search.sipp import safe_intervals, sipp
@@ -669,6 +670,37 @@ def test_seeded_runs_are_deterministic():
         a, b = f(inst, time_limit=600, node_limit=3000), f(inst, time_limit=600, node_limit=3000)
         assert a.paths == b.paths and a.stats.nodes_expanded == b.stats.nodes_expanded
         assert a.stats.low_level_expansions == b.stats.low_level_expansions
+
+
+def test_lru_keeps_the_most_recently_used():
+    built = []
+    c = LRU(2)
+    get = lambda k: c.get(k, lambda: built.append(k) or k * 10)  # noqa: E731
+    assert [get(1), get(2), get(1), get(3)] == [10, 20, 10, 30]  # 3 evicts 2, the least recent
+    assert 1 in c and 3 in c and 2 not in c and len(c) == 2
+    assert get(2) == 20 and built == [1, 2, 3, 2] and (c.hits, c.misses) == (1, 4)
+    with pytest.raises(ValueError):
+        LRU(0)
+
+
+def test_cbs_caches_do_not_change_the_tree(monkeypatch):
+    """MDDs and split children cached in one-entry LRUs (rebuilt nearly every time) give the same
+    tree, node for node, as the default caches."""
+    from search.splitting import DisjointSplitter
+
+    inst = random_instance("box", 6, 0, num_vertices=300)  # solved in 93 nodes
+    opts = dict(time_limit=600, node_limit=300)
+    a = cbs(inst, **opts)
+    monkeypatch.setattr(ConflictBasedSearch, "MDD_CACHE", 1)
+    monkeypatch.setattr(DisjointSplitter, "CHILDREN_CACHE", 1)
+    b = cbs(inst, **opts)
+    assert a.stats.nodes_expanded > 5
+    assert (a.status, a.paths, a.stats.nodes_expanded, a.stats.low_level_expansions) == (
+        b.status,
+        b.paths,
+        b.stats.nodes_expanded,
+        b.stats.low_level_expansions,
+    )
 
 
 def test_search_tree_recording():
