@@ -56,6 +56,7 @@ class DisjointSplitter:
         self._steps: dict = {}  # (moves key, step) -> the moves as (u, v, step) triples
         # (negative constraint on i, on j) -> ``children``'s answer, least recently used dropped
         self._children: LRU = LRU(self.CHILDREN_CACHE)
+        self._bicliques: LRU = LRU(self.CHILDREN_CACHE)
 
     def _vertices_near(self, v: int, rsum: float) -> list[int]:
         key = (v, rsum)
@@ -192,7 +193,12 @@ class DisjointSplitter:
         limited to what the agent can reach by then (``dist_i``, ``dist_j``: hop distances from
         its start): an unreachable one can never be taken, so it needs no conflict. A grows to
         everything of i's that conflicts with j's part of ``c``, then B to what conflicts with
-        all of A (or the other way round, whichever excludes more pairs)."""
+        all of A (or the other way round, whichever excludes more pairs). A repeated conflict
+        (``dist_i`` and ``dist_j`` depend only on the agents) shares its children."""
+        key = (c.i, c.j, c.kind, c.from_i, c.to_i, c.from_j, c.to_j, c.t)
+        return self._bicliques.get(key, lambda: self._biclique_split(c, dist_i, dist_j))
+
+    def _biclique_split(self, c: Conflict, dist_i, dist_j) -> list[tuple[tuple, int]]:
         i, j = c.i, c.j
         rsum = float(self.radii[i] + self.radii[j])
         t = c.t

@@ -683,13 +683,14 @@ def test_lru_keeps_the_most_recently_used():
         LRU(0)
 
 
-def test_cbs_caches_do_not_change_the_tree(monkeypatch):
-    """MDDs and split children cached in one-entry LRUs (rebuilt nearly every time) give the same
-    tree, node for node, as the default caches."""
+@pytest.mark.parametrize("options", [{}, {"biclique": True}])
+def test_cbs_caches_do_not_change_the_tree(monkeypatch, options):
+    """MDDs and split children (disjoint or biclique) cached in one-entry LRUs (rebuilt nearly
+    every time) give the same tree, node for node, as the default caches."""
     from search.splitting import DisjointSplitter
 
     inst = random_instance("box", 6, 0, num_vertices=300)  # solved in 93 nodes
-    opts = dict(time_limit=600, node_limit=300)
+    opts = dict(time_limit=600, node_limit=300, **options)
     a = cbs(inst, **opts)
     monkeypatch.setattr(ConflictBasedSearch, "MDD_CACHE", 1)
     monkeypatch.setattr(DisjointSplitter, "CHILDREN_CACHE", 1)
