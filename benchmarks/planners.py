@@ -23,7 +23,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
 - ``ecbs``: ECBS and EECBS (w = 1.1) on Maze 16/22 and Box 4/6/8, seeds 0-4, with the standard
   split and with disjoint splitting (the default).
 - ``splits``: CBS on Maze 12/16 and Box 5/6, seeds 0-7, with disjoint splitting (the default),
-  with biclique splitting, each with and without target reasoning.
+  with biclique splitting, each with and without target reasoning, and the hybrid (disjoint,
+  biclique for a pair split on often).
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -181,6 +182,7 @@ SPLIT_VARIANTS = [
     ("disjoint+target", {"target": True}),
     ("biclique", {"biclique": True}),
     ("biclique+target", {"biclique": True, "target": True}),
+    ("hybrid", {"hybrid": True}),
 ]
 
 

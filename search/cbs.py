@@ -91,6 +91,7 @@ class CTNode:
         "root_paths",
         "root_table",
         "root_lbs",
+        "pair",
     )
 
     # set on the root only (``ConflictBasedSearch.root``): every agent's path, the full conflict
@@ -112,6 +113,7 @@ class CTNode:
         self.lb = lb
         self.num_conflicts = num_conflicts
         self.conflict = conflict
+        self.pair: tuple[int, int] | None = None  # the pair whose split made this node (hybrid)
         self.closed = False
         self.h = None  # the high-level heuristic (WDG), computed when first popped
 
@@ -271,6 +273,7 @@ class ConflictBasedSearch:
     # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
     CAT_BUDGET = 2000
     HYBRID_AFTER = 8  # with ``hybrid``: splits of one pair before its splits become bicliques
+    HYBRID_SCOPE = "search"  # count a pair's splits in the whole search, or on the node's "branch"
 
     def __init__(
         self,
@@ -523,8 +526,9 @@ class ConflictBasedSearch:
                     break
         return best, best_rank
 
-    def split(self, c: Conflict, paths) -> list[tuple[tuple, int]]:
-        """``(new constraints, replanned agent)`` per child."""
+    def split(self, c: Conflict, paths, node: CTNode | None = None) -> list[tuple[tuple, int]]:
+        """``(new constraints, replanned agent)`` per child (``node``: the node split, whose
+        branch ``hybrid`` counts)."""
         if self.target and self._splitter is not None:
             goals = self.instance.goals
             kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
@@ -533,7 +537,14 @@ class ConflictBasedSearch:
         stuck = False
         if self.hybrid:
             pair = (min(c.i, c.j), max(c.i, c.j))
-            stuck = self._pair_splits[pair] >= self.HYBRID_AFTER
+            if self.HYBRID_SCOPE == "branch":
+                n, times = node, 0
+                while n is not None:
+                    times += n.pair == pair
+                    n = n.parent
+            else:
+                times = self._pair_splits[pair]
+            stuck = times >= self.HYBRID_AFTER
             self._pair_splits[pair] += 1
         if (self.biclique or stuck) and self._splitter is not None:
             s_i, s_j = int(self.instance.starts[c.i]), int(self.instance.starts[c.j])
@@ -557,7 +568,8 @@ class ConflictBasedSearch:
                 self.stats.time_conflicts_s += time.perf_counter() - t
             conflict, rank = self.choose_conflict(node, table, paths, cons, owners)
             children, child_paths, child_tables = [], [], []
-            for new_cons, a in self.split(conflict, paths):
+            pair = (min(conflict.i, conflict.j), max(conflict.i, conflict.j))
+            for new_cons, a in self.split(conflict, paths, node):
                 self._check_deadline()
                 ct = ConstraintTable(
                     cons.get(a, []) + [c for c in new_cons if c.agent == a], int(self.instance.goals[a])
@@ -575,7 +587,9 @@ class ConflictBasedSearch:
                 self.stats.time_conflicts_s += time.perf_counter() - t
                 cost = node.cost - arrival(paths[a]) + arrival(path)
                 lb = node.lb - lbs[a] + alb
-                children.append(self._new_node(node, a, new_cons, path, row, alb, cost, lb, child_table, new_paths))
+                child = self._new_node(node, a, new_cons, path, row, alb, cost, lb, child_table, new_paths)
+                child.pair = pair
+                children.append(child)
                 child_paths.append(new_paths)
                 child_tables.append(child_table)
             self.stats.nodes_expanded += 1

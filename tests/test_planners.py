@@ -101,11 +101,14 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
     assert solved >= 6
 
 
+@pytest.mark.parametrize("scope", ["search", "branch"])
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
-def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypatch):
+def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, scope, monkeypatch):
     """Disjoint and biclique splits mixed in one tree (a pair switches after one split here, so
-    that the small puzzles see both kinds): still optimal, alone and beside the other options."""
+    that the small puzzles see both kinds; counted in the whole search or on the node's branch):
+    still optimal, alone and beside the other options."""
     monkeypatch.setattr(ConflictBasedSearch, "HYBRID_AFTER", 1)
+    monkeypatch.setattr(ConflictBasedSearch, "HYBRID_SCOPE", scope)
     solved = 0
     for inst in tiny_cases(model, 14):
         opt = optimal_flowtime(inst)
