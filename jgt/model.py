@@ -179,6 +179,40 @@ class PathMessagePassing(nn.Module):
         return h
 
 
+class DenseParams(nn.Module):
+    """The kernel `[fan_in, features]` and bias of a Dense layer (the same names and initialisers
+    as ``nn.Dense``), for a layer applied in factored form."""
+
+    fan_in: int
+    features: int
+
+    @nn.compact
+    def __call__(self):
+        kernel = self.param("kernel", nn.initializers.lecun_normal(), (self.fan_in, self.features))
+        bias = self.param("bias", nn.initializers.zeros_init(), (self.features,))
+        return kernel, bias
+
+
+class EdgeMessage(nn.Module):
+    """MLP([x_j - x_i, x_j, x_i, y_ij]) for every edge i -> j, with y_ij = e_ij W_y + b_y.
+
+    Its first layer is linear in that input, so it is applied in factored form: per vertex
+    x (K_0 + K_1) and x (K_2 - K_0), gathered at each edge's two ends, plus e_ij (W_y K_3) from
+    the 2-d edge features. The same function as the concatenated form (up to rounding), with the
+    same parameters (``Dense_0``, ``Dense_1``), at a fifth of the multiplications per edge: only
+    the second layer runs at edge width."""
+
+    @nn.compact
+    def __call__(self, x, g: Graph, wy, by):
+        d = x.shape[-1]
+        w, b = DenseParams(4 * d, d, name="Dense_0")()
+        k0, k1, k2, k3 = w[:d], w[d : 2 * d], w[2 * d : 3 * d], w[3 * d :]
+        at_receiver = x @ (k0 + k1)  # [N, D]
+        at_sender = x @ (k2 - k0)
+        pre = at_receiver[g.receivers] + at_sender[g.senders] + g.edge_features @ (wy @ k3) + (by @ k3 + b)
+        return nn.Dense(d, name="Dense_1")(nn.relu(pre))
+
+
 class GraphTokenizer(nn.Module):
     """Stage 1: `[N, D]` vertex tokens."""
 
@@ -188,11 +222,10 @@ class GraphTokenizer(nn.Module):
     def __call__(self, g: Graph):
         d = self.config.d_model
         x = nn.Dense(d, name="f_x")(g.positions)
-        y = nn.Dense(d, name="f_y")(g.edge_features)
+        wy, by = DenseParams(g.edge_features.shape[-1], d, name="f_y")()  # y = f_y(e), folded in
         n = g.positions.shape[0]
         for k in range(self.config.mp_layers):
-            xi, xj = x[g.senders], x[g.receivers]
-            msg = MLP((d, d), name=f"f_{k + 1}")(jnp.concatenate([xj - xi, xj, xi, y], axis=-1))
+            msg = EdgeMessage(name=f"f_{k + 1}")(x, g, wy, by)
             msg = jnp.where(g.edge_mask[:, None], msg, -jnp.inf)
             agg = jax.ops.segment_max(msg, g.senders, num_segments=n)
             x = x + jnp.where(jnp.isfinite(agg), agg, 0.0)  # a vertex without edges gets no message

@@ -1,0 +1,95 @@
+"""Graph tokenisation per instance: the factored message layers against the concatenated form.
+
+    python -m benchmarks.tokenize [--checkpoint maze box] [--repeat 20] [--json OUT.json]
+
+A learned psi tokenises each new instance's roadmap on the search's clock (stage 1: f_x, f_y and
+the message-passing layers). ``jgt.model.EdgeMessage`` applies each message MLP's first layer in
+factored form (per-vertex products gathered at the edges); the reference here applies it to the
+concatenated edge input [x_j - x_i, x_j, x_i, y_ij], as the paper writes it, with the same
+parameters. Both are jitted and timed side by side on the same padded 1000-vertex roadmaps
+(median ms per call after compiling), and their outputs compared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from benchmarks.common import machine, table, timeit, write_json
+
+
+def concatenated_tokens(p, g, layers: int):
+    """Stage 1 with each message MLP applied to the concatenated edge input (the reference)."""
+    x = g.positions @ p["f_x"]["kernel"] + p["f_x"]["bias"]
+    y = g.edge_features @ p["f_y"]["kernel"] + p["f_y"]["bias"]
+    n = g.positions.shape[0]
+    for k in range(layers):
+        q = p[f"f_{k + 1}"]
+        xi, xj = x[g.senders], x[g.receivers]
+        h = jnp.concatenate([xj - xi, xj, xi, y], axis=-1) @ q["Dense_0"]["kernel"] + q["Dense_0"]["bias"]
+        msg = jax.nn.relu(h) @ q["Dense_1"]["kernel"] + q["Dense_1"]["bias"]
+        msg = jnp.where(g.edge_mask[:, None], msg, -jnp.inf)
+        agg = jax.ops.segment_max(msg, g.senders, num_segments=n)
+        x = x + jnp.where(jnp.isfinite(agg), agg, 0.0)
+    return jnp.where(g.vertex_mask[:, None], x, 0.0)
+
+
+def main(argv=None) -> int:
+    from jgt.checkpoints import load_model
+    from jgt.model import GraphTokenizer, make_graph
+    from search.instance import random_instance
+
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.tokenize")
+    ap.add_argument("--checkpoint", nargs="+", default=["maze", "box"])
+    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    rows, out = [], {"machine": machine(), "repeat": a.repeat, "results": []}
+    for name in a.checkpoint:
+        model, params, cfg = load_model(name)
+        mc = model.config
+        env = (cfg.get("data") or {}).get("env", "maze")
+        inst = random_instance(env, 8, 3, 1000)
+        rm = inst.roadmap
+        g = make_graph(rm.positions, rm.edges, 1024, -(-rm.num_edges // 1024) * 1024)
+        p = params["params"]["tokenizer"]
+        factored = jax.jit(lambda p, g: GraphTokenizer(mc).apply({"params": p}, g))
+        reference = jax.jit(lambda p, g: concatenated_tokens(p, g, mc.mp_layers))
+        diff = float(np.abs(np.asarray(factored(p, g)) - np.asarray(reference(p, g))).max())
+        t_ref = t_fac = 0.0
+        for _ in range(2):  # interleaved, so that load on the machine hits both alike
+            t_ref += timeit(lambda: jax.block_until_ready(reference(p, g)), repeat=a.repeat) / 2
+            t_fac += timeit(lambda: jax.block_until_ready(factored(p, g)), repeat=a.repeat) / 2
+        res = {
+            "checkpoint": name,
+            "env": env,
+            "vertices": rm.num_vertices,
+            "edges": rm.num_edges,
+            "concatenated_ms": 1000 * t_ref,
+            "factored_ms": 1000 * t_fac,
+            "speedup": t_ref / t_fac,
+            "max_abs_diff": diff,
+        }
+        out["results"].append(res)
+        rows.append(
+            [
+                name,
+                env,
+                rm.num_edges,
+                f"{res['concatenated_ms']:.1f}",
+                f"{res['factored_ms']:.1f}",
+                f"{res['speedup']:.1f}x",
+                f"{diff:.1e}",
+            ]
+        )
+    print(table(rows, ["model", "env", "edges", "concatenated ms", "factored ms", "speed-up", "max abs diff"]))
+    write_json(a.json, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
