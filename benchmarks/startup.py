@@ -20,7 +20,18 @@ import time
 from benchmarks.common import table, write_json
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-COMMANDS = ["solve", "instances", "generate_data", "dataset_stats", "train", "score", "sweep", "figures", "demo"]
+COMMANDS = [
+    "solve",
+    "instances",
+    "generate_data",
+    "dataset_stats",
+    "pack_data",
+    "train",
+    "score",
+    "sweep",
+    "figures",
+    "demo",
+]
 SOLVE = ["-m", "experiments.solve", "--env", "maze", "--agents", "4", "--seed", "1", "--vertices", "200"]
 
 

@@ -255,3 +255,35 @@ def test_unpad_inverts_pad():
     padded = pad_solution(sol, 8)
     assert arrival_steps(padded).tolist() == [2, 0, 4]
     assert unpad_solution(padded) == sol
+
+
+def test_pack_and_unpack_rebuild_the_same_dataset(tmp_path, capsys):
+    """A packed dataset (samples and fingerprints, no roadmaps) unpacks to the same shards, skip
+    markers and manifest; a roadmap that rebuilds differently is refused, naming the instance."""
+    from experiments import pack_data
+
+    ref = tmp_path / "ref"
+    assert generate_data.main(_with_node_limit(2) + ["--instances", "6", "--out", str(ref)]) == 0
+    assert list(ref.glob("*.skip.json")) and list(ref.glob("*.npz"))  # both kinds to carry over
+    packed = tmp_path / "d.npz"
+    assert pack_data.main(["pack", str(ref), str(packed)]) == 0
+    assert packed.stat().st_size < sum(f.stat().st_size for f in ref.glob("*.npz")) / 3
+    out = tmp_path / "out"
+    assert pack_data.main(["unpack", str(packed), str(out), "--workers", "2"]) == 0
+    assert_same_dataset(ref, out)
+    assert read_manifest(str(out)) == read_manifest(str(ref))
+    capsys.readouterr()
+    assert pack_data.main(["unpack", str(packed), str(out)]) == 2  # not empty
+    assert "not empty" in capsys.readouterr().err
+    # another roadmap under the same seed: the fingerprint no longer matches
+    z = dict(np.load(packed))
+    header = json.loads(z["header"].tobytes().decode())
+    header["shards"][0]["fingerprint"] = "0" * 64
+    z["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez_compressed(tmp_path / "bad.npz", **z)
+    assert pack_data.main(["unpack", str(tmp_path / "bad.npz"), str(tmp_path / "o2")]) == 2
+    err = capsys.readouterr().err
+    assert f"instance {header['shards'][0]['index']}" in err and "different roadmap" in err
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    assert pack_data.main(["unpack", str(tmp_path / "junk.npz"), str(tmp_path / "o3")]) == 2
+    assert "unreadable packed dataset" in capsys.readouterr().err
