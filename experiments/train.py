@@ -1,12 +1,16 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
     python -m experiments.train --data DIR --out CKPT_DIR [--arch paper|fast] [--steps N] [--resume]
+        [--init-from CKPT] [--equal-depth-pairs]
         [--seed S] [--learning-rate LR] [--no-temporal-encoding] [--no-agent-identifier]
         [--conflict-features] [--arrival-features] [--path-layers K] ...
 
 Every field of ``jgt.model.ModelConfig`` and ``jgt.train.TrainConfig`` is an option with the
 dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-path architecture
 (``jgt.fast``, defaults: 2 path layers, 2 interaction layers, the node features, unless given).
+``--init-from CKPT`` fine-tunes: training starts from that checkpoint's parameters and model
+configuration (model options are then refused) with a fresh optimizer; the checkpoint records
+where it started.
 """
 
 from __future__ import annotations
@@ -28,11 +32,27 @@ def parse(argv):
     p.add_argument("--data", required=True)
     p.add_argument("--out", required=True)
     p.add_argument("--resume", action="store_true")
+    p.add_argument(
+        "--init-from",
+        metavar="CKPT",
+        help="fine-tune: start from this checkpoint's parameters (directory or shipped name); "
+        "the model configuration is the checkpoint's",
+    )
     add_dataclass_args(p, ModelConfig, "model (jgt.model.ModelConfig)", skip=("conflict_model",))
     add_dataclass_args(p, TrainConfig, "training (jgt.train.TrainConfig)")
     given = {x.split("=")[0] for x in (argv if argv is not None else sys.argv[1:]) if x.startswith("--")}
     a = p.parse_args(argv)
     from jgt.config import ARCHS
+
+    if a.init_from is not None:
+        import dataclasses
+
+        flags = set()
+        for f in dataclasses.fields(ModelConfig):
+            flags |= {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")}
+        clash = sorted(given & flags)
+        if clash:
+            p.error(f"{', '.join(clash)}: with --init-from the model configuration is the checkpoint's")
 
     if a.arch not in ARCHS:
         p.error(f"--arch must be one of {', '.join(ARCHS)}")
@@ -120,7 +140,17 @@ def main(argv=None) -> int:
     models = {s.meta.get("conflict_model", "swept") for s in tr + va}
     if len(models) > 1:
         raise InputError("--data", f"instances mix conflict models {sorted(models)}")
-    mcfg = dataclass_from_args(ModelConfig, a, conflict_model=models.pop() if models else "swept")
+    conflict_model = models.pop() if models else "swept"
+    if a.init_from is not None:
+        from jgt.checkpoints import load_model
+
+        _, _, src = load_model(a.init_from)
+        mcfg = ModelConfig.from_json(src["model"])
+        if mcfg.conflict_model != conflict_model:
+            msg = f"the checkpoint's conflict model {mcfg.conflict_model!r} is not the data's"
+            raise InputError("--init-from", msg)
+    else:
+        mcfg = dataclass_from_args(ModelConfig, a, conflict_model=conflict_model)
     tcfg = dataclass_from_args(TrainConfig, a)
     res = train(
         tr,
@@ -130,6 +160,7 @@ def main(argv=None) -> int:
         tcfg,
         data_config={"dir": os.path.relpath(a.data, os.path.abspath(a.out)), **man["config"]},
         resume=a.resume,
+        init_from=a.init_from,
     )
     if res["history"]:
         plot_curve(

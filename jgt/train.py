@@ -148,8 +148,12 @@ def train(
     resume: bool = False,
     progress: bool = True,
     log=print,
+    init_from: str | None = None,
 ) -> dict:
-    """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss."""
+    """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss.
+    ``init_from``: a checkpoint (directory or shipped name) whose parameters are the starting
+    point instead of a random initialisation (fine-tuning; its model configuration must be
+    ``model_cfg``; the optimizer starts afresh). Ignored when resuming."""
     from tqdm import tqdm
 
     from jgt.dataset import batches
@@ -168,8 +172,13 @@ def train(
     if mesh is not None and cfg.instances_per_batch % len(jax.local_devices()):
         raise InputError("instances_per_batch", f"must be a multiple of the {len(jax.local_devices())} devices")
     params = init_params(model_cfg, jax.random.PRNGKey(cfg.seed))
-    opt_state = opt.init(params)
     full_cfg = {"model": model_cfg.to_json(), "train": cfg.to_json(), "data": data_config or {}}
+    if init_from is not None:
+        _, params, src_cfg = load_model(init_from)
+        if src_cfg.get("model") != full_cfg["model"]:
+            raise InputError("--init-from", f"{init_from}: its model configuration differs from this run's")
+        full_cfg["init_from"] = {"checkpoint": init_from, "best": src_cfg.get("best")}
+    opt_state = opt.init(params)
     start = 0
     best = {"loss": float("inf")}
     history = []

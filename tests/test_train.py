@@ -56,6 +56,31 @@ def test_early_stopping_history_and_schedule(tmp_path):
     assert conf["train"]["lr_schedule"] == "cosine" and conf["best"]["step"] == 2
 
 
+def test_init_from_starts_at_the_checkpoints_parameters(tmp_path):
+    """Fine-tuning starts from the source checkpoint's parameters (a learning rate of 0 keeps
+    them), records where it started, and refuses a checkpoint of another model configuration."""
+    tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
+    src = str(tmp_path / "src")
+    train(tr, va, src, SMALL, TrainConfig(steps=4, eval_every=2, checkpoint_every=2), progress=False)
+    _, p_src, _ = load_model(src)
+    frozen = TrainConfig(learning_rate=0.0, weight_decay=0.0, steps=2, eval_every=2, checkpoint_every=2)
+    train(tr, va, str(tmp_path / "ft"), SMALL, frozen, progress=False, init_from=src)
+    _, p_ft, conf = load_model(str(tmp_path / "ft"))
+    for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(p_ft)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert conf["init_from"]["checkpoint"] == src and conf["init_from"]["best"]["step"] in (2, 4)
+    fresh = str(tmp_path / "fresh")
+    train(tr, va, fresh, SMALL, frozen, progress=False)  # the same run from a random start differs
+    _, p_fresh, _ = load_model(fresh)
+    assert any(
+        not np.array_equal(np.asarray(x), np.asarray(y))
+        for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(p_fresh))
+    )
+    other = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2)
+    with pytest.raises(InputError, match="model configuration differs"):
+        train(tr, va, str(tmp_path / "bad"), other, frozen, progress=False, init_from=src)
+
+
 def test_checkpoint_errors_are_clear(tmp_path):
     with pytest.raises(InputError, match="no such checkpoint"):
         load_model(str(tmp_path / "missing"))
@@ -138,6 +163,25 @@ def test_train_cli_bad_input(tmp_path):
         text=True,
     )
     assert r.returncode == 2 and "manifest" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "experiments.train",
+            "--data",
+            "d",
+            "--out",
+            "o",
+            "--init-from",
+            "maze",
+            "--d-model",
+            "32",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "--d-model" in r.stderr and "checkpoint's" in r.stderr
 
 
 def test_checkpoint_error_groups_are_translated():
