@@ -1,7 +1,7 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
     python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
-        lowlevel ecbs splits memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
+        lowlevel ecbs splits hybrid memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -25,6 +25,9 @@ Sections (seeded instances; every returned solution is validated; each run on on
 - ``splits``: CBS on Maze 12/16 and Box 5/6, seeds 0-7, with disjoint splitting (the default),
   with biclique splitting, each with and without target reasoning, and the hybrid (disjoint,
   biclique for a pair split on often).
+- ``hybrid``: CBS on the first 40 instances of the Box training-data distribution (1-5 agents,
+  ``generate_data --seed 0``): disjoint splitting, the hybrid with a pair's splits counted in the
+  whole search or on the node's branch, and biclique splitting.
 
 Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 """
@@ -73,8 +76,14 @@ def run_task(task: dict) -> dict:
         with tempfile.TemporaryDirectory() as d:
             mp, sc = write_random_grid(d, 32, 32, 0.2, task["agents"], task["seed"])
             inst = load_movingai(mp, sc, task["agents"])
+    elif task["kind"] == "data":  # instance ``seed`` of the training-data distribution
+        from experiments.generate_data import task_seed
+
+        s = task_seed(0, task["seed"])
+        inst = random_instance(task["env"], int(np.random.default_rng(s).integers(1, task["agents"] + 1)), s)
     else:
         inst = random_instance(task["env"], task["agents"], task["seed"])
+    ConflictBasedSearch.HYBRID_SCOPE = task.get("hybrid_scope", "search")
     if task.get("low_level"):
         r = ConflictBasedSearch(
             inst, time_limit=task["time_limit"], seed=task["seed"], low_level=task["low_level"], **task["options"]
@@ -171,9 +180,23 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
             for label, opts in SPLIT_VARIANTS:
                 for s in range(max(seeds, 8)):
                     out.append({**base, **_task("splits", label, env, m, s, opts)})
+    if "hybrid" in sections:
+        for label, opts, scope in HYBRID_VARIANTS:
+            for s in range(max(seeds, 40)):
+                task = _task("hybrid", label, "box", 5, s, opts)
+                out.append({**base, **task, "kind": "data", "hybrid_scope": scope})
     for k, t in enumerate(out):
         t["index"] = k
     return out
+
+
+# the Box training-data distribution (1-5 agents; instance k of ``generate_data --seed 0``)
+HYBRID_VARIANTS = [
+    ("disjoint", {}, "search"),
+    ("hybrid (pair split 8 times in the search)", {"hybrid": True}, "search"),
+    ("hybrid (pair split 8 times on the branch)", {"hybrid": True}, "branch"),
+    ("biclique", {"biclique": True}, "search"),
+]
 
 
 SPLIT_SETTINGS = [("maze", 12), ("maze", 16), ("box", 5), ("box", 6)]
@@ -278,7 +301,7 @@ def main(argv=None):
         "--sections",
         nargs="+",
         default=["parts", "planners", "movingai", "maze12"],
-        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "splits", "memory"],
+        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "splits", "hybrid", "memory"],
     )
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
@@ -308,7 +331,7 @@ def main(argv=None):
         "conflict share",
         "flowtime",
     ]
-    for section in ("parts", "maze12", "lowlevel", "ecbs", "splits", "planners", "movingai"):
+    for section in ("parts", "maze12", "lowlevel", "ecbs", "splits", "hybrid", "planners", "movingai"):
         rows = []
         for (env, m, planner, w, label), s in grouped(results, section):
             out["summary"].setdefault(section, []).append(
@@ -320,7 +343,7 @@ def main(argv=None):
                     f"{env} {m}",
                     name,
                     label
-                    if section in ("parts", "lowlevel", "ecbs", "splits")
+                    if section in ("parts", "lowlevel", "ecbs", "splits", "hybrid")
                     else "all"
                     if planner in ("cbs", "focal")
                     else "-",
