@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from jgt.model import ModelConfig
+from jgt.model import ModelConfig, init_params
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, evaluate, load_model, make_eval_step, restore_checkpoint, train
 from search.errors import InputError
@@ -69,12 +69,10 @@ def test_init_from_starts_at_the_checkpoints_parameters(tmp_path):
     for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(p_ft)):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
     assert conf["init_from"]["checkpoint"] == src and conf["init_from"]["best"]["step"] in (2, 4)
-    fresh = str(tmp_path / "fresh")
-    train(tr, va, fresh, SMALL, frozen, progress=False)  # the same run from a random start differs
-    _, p_fresh, _ = load_model(fresh)
+    start = init_params(SMALL, jax.random.PRNGKey(0))  # where the same run starts without it
     assert any(
         not np.array_equal(np.asarray(x), np.asarray(y))
-        for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(p_fresh))
+        for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(start))
     )
     other = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2)
     with pytest.raises(InputError, match="model configuration differs"):
