@@ -8,6 +8,8 @@ replicated, so XLA splits the work and sums the gradients.
 
 from __future__ import annotations
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -177,7 +179,11 @@ def train(
         _, params, src_cfg = load_model(init_from)
         if src_cfg.get("model") != full_cfg["model"]:
             raise InputError("--init-from", f"{init_from}: its model configuration differs from this run's")
-        full_cfg["init_from"] = {"checkpoint": init_from, "best": src_cfg.get("best")}
+        # a shipped name as given, a directory relative to this checkpoint (no machine's paths)
+        src = init_from
+        if os.path.isdir(init_from):
+            src = os.path.relpath(os.path.abspath(init_from), os.path.abspath(out_dir))
+        full_cfg["init_from"] = {"checkpoint": src, "best": src_cfg.get("best")}
     opt_state = opt.init(params)
     start = 0
     best = {"loss": float("inf")}

@@ -68,7 +68,8 @@ def test_init_from_starts_at_the_checkpoints_parameters(tmp_path):
     _, p_ft, conf = load_model(str(tmp_path / "ft"))
     for x, y in zip(jax.tree_util.tree_leaves(p_src), jax.tree_util.tree_leaves(p_ft)):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    assert conf["init_from"]["checkpoint"] == src and conf["init_from"]["best"]["step"] in (2, 4)
+    assert conf["init_from"]["checkpoint"] == os.path.join("..", "src")  # relative to the new checkpoint
+    assert conf["init_from"]["best"]["step"] in (2, 4)
     start = init_params(SMALL, jax.random.PRNGKey(0))  # where the same run starts without it
     assert any(
         not np.array_equal(np.asarray(x), np.asarray(y))
