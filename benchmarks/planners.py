@@ -15,7 +15,8 @@ Sections (seeded instances; every returned solution is validated; each run on on
 - ``movingai``: random 32 x 32 grids with 20% blocked cells written in MovingAI format by a
   seeded generator (``search.generators``), graph conflicts, 60 s: CBS at 10/20/30 agents,
   EECBS (w = 1.1) at 30/50 agents.
-- ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share).
+- ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share), and per seed the
+  root's bound, the bound CBS proved and the flowtime focal CBS (w = inf) found.
 - ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
   bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
@@ -100,6 +101,11 @@ def run_task(task: dict) -> dict:
         "w": None if task["w"] is None else ("inf" if task["w"] == math.inf else task["w"]),
         "status": r.status,
         "flowtime": r.flowtime,
+        "lower_bound": r.lower_bound,
+        # the bound of the root (each agent's shortest path alone): the gap CBS had to close
+        "root_lower_bound": int(
+            sum(inst.roadmap.hop_distances_to(int(g))[int(st)] for st, g in zip(inst.starts, inst.goals))
+        ),
         "stats": r.stats.to_json(),
     }
 
@@ -163,6 +169,9 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
     if "maze12" in sections:
         for s in range(max(seeds, 10)):
             out.append({"kind": "roadmap", "time_limit": 60.0, **_task("maze12", "cbs", "maze", 12, s, {})})
+            # an upper bound beside CBS's proven lower bound: the gap a timeout leaves open
+            focal = _task("maze12", "(-depth, conflicts)", "maze", 12, s, {}, "focal", math.inf)
+            out.append({"kind": "roadmap", "time_limit": 60.0, **focal})
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
@@ -357,6 +366,25 @@ def main(argv=None):
             )
         if rows:
             print(f"\n{section}\n" + table(rows, hdr))
+    if "maze12" in a.sections:
+        print("\nmaze12 by seed: CBS's bounds and the best solution focal CBS found")
+        rows = []
+        for seed in sorted({r["seed"] for r in results if r["section"] == "maze12"}):
+            by = {r["planner"]: r for r in results if r["section"] == "maze12" and r["seed"] == seed}
+            c, f = by.get("cbs"), by.get("focal")
+            if c is None:
+                continue
+            rows.append(
+                [
+                    seed,
+                    c["status"],
+                    c["stats"]["nodes_expanded"],
+                    c["root_lower_bound"],
+                    fmt(c["lower_bound"], ".0f"),
+                    "-" if f is None or f["flowtime"] is None else f["flowtime"],
+                ]
+            )
+        print(table(rows, ["seed", "CBS", "CT nodes", "root bound", "CBS's proven bound", "focal w=inf flowtime"]))
     if "memory" in a.sections:
         _warm()
         from search.cbs import PAPER_CBS

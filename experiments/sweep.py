@@ -122,6 +122,8 @@ def run_one(task: dict) -> dict:
         "time_s": res.stats.time_s,
         "flowtime": res.flowtime,
         "makespan": res.makespan,
+        # the bound the search proved (CBS, focal CBS, ECBS, EECBS; for a timeout, its gap's floor)
+        "lower_bound": res.lower_bound,
         "w": None if res.w is None else ("inf" if res.w == math.inf else res.w),
         "stats": res.stats.to_json(),
         "code": task.get("code"),

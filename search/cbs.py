@@ -687,7 +687,9 @@ class ConflictBasedSearch:
                 tree,
                 heuristic=psi,
             )
-        return PlanResult(status, self.name, None, s, self.w, tree=tree, heuristic=psi)
+        # unsolved: the lower bound the search proved (a timeout's optimality gap), if it got past the root
+        lb = None if status == INFEASIBLE else getattr(self, "_final_lb", None)
+        return PlanResult(status, self.name, None, s, self.w, lower_bound=lb, tree=tree, heuristic=psi)
 
     def _limits(self):
         self._check_deadline()

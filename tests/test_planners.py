@@ -101,6 +101,34 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
     assert solved >= 6
 
 
+def test_a_stopped_search_reports_a_proven_lower_bound():
+    """CBS stopped by a node limit reports the lower bound it proved: at least the independent
+    bound, at most the oracle's optimum, never falling as the limit grows; an infeasible result
+    reports none."""
+    checked = 0
+    for inst in tiny_cases("swept", 14):
+        opt = optimal_flowtime(inst)
+        root = independent_lower_bound(inst)
+        if opt is None or opt == root:
+            continue
+        for options in ({}, PAPER_CBS, {"wdg": True}):
+            last = -1.0
+            for limit in (1, 2, 4, 8, 16):
+                r = cbs(inst, time_limit=600, node_limit=limit, **options)
+                if r.status == "solved":
+                    assert r.flowtime == opt
+                    break
+                assert r.status == "node_limit" and r.lower_bound is not None
+                assert root <= r.lower_bound <= opt and r.lower_bound >= last, (options, limit)
+                last = r.lower_bound
+                checked += 1
+        r = focal_cbs(inst, w=1.5, node_limit=1, time_limit=600)
+        assert r.status == "solved" or root <= r.lower_bound <= opt
+    assert checked >= 10
+    unreachable = line_instance([0.0, 1.0, 5.0, 6.0], [0, 2], [3, 1], edges=[(0, 1), (2, 3)])
+    assert cbs(unreachable, time_limit=600).lower_bound is None
+
+
 @pytest.mark.parametrize("scope", ["search", "branch"])
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, scope, monkeypatch):
