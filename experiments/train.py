@@ -1,7 +1,7 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
     python -m experiments.train --data DIR --out CKPT_DIR [--arch paper|fast] [--steps N] [--resume]
-        [--init-from CKPT] [--equal-depth-pairs]
+        [--init-from CKPT [--linear-skip] [--init-skip-from LINEAR_CKPT]] [--equal-depth-pairs]
         [--seed S] [--learning-rate LR] [--no-temporal-encoding] [--no-agent-identifier]
         [--conflict-features] [--arrival-features] [--path-layers K] ...
 
@@ -9,8 +9,9 @@ Every field of ``jgt.model.ModelConfig`` and ``jgt.train.TrainConfig`` is an opt
 dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-path architecture
 (``jgt.fast``, defaults: 2 path layers, 2 interaction layers, the node features, unless given).
 ``--init-from CKPT`` fine-tunes: training starts from that checkpoint's parameters and model
-configuration (model options are then refused) with a fresh optimizer; the checkpoint records
-where it started.
+configuration (model options are then refused, except ``--linear-skip``, which adds the fast
+model's linear skip, starting at zero) with a fresh optimizer; the checkpoint records where it
+started. ``--init-skip-from LINEAR_CKPT`` starts that skip from a learned linear model.
 """
 
 from __future__ import annotations
@@ -36,7 +37,12 @@ def parse(argv):
         "--init-from",
         metavar="CKPT",
         help="fine-tune: start from this checkpoint's parameters (directory or shipped name); "
-        "the model configuration is the checkpoint's",
+        "the model configuration is the checkpoint's (--linear-skip may add a skip to it)",
+    )
+    p.add_argument(
+        "--init-skip-from",
+        metavar="LINEAR_CKPT",
+        help="start the linear skip (--linear-skip) from a learned linear model's weights",
     )
     add_dataclass_args(p, ModelConfig, "model (jgt.model.ModelConfig)", skip=("conflict_model",))
     add_dataclass_args(p, TrainConfig, "training (jgt.train.TrainConfig)")
@@ -50,7 +56,7 @@ def parse(argv):
         flags = set()
         for f in dataclasses.fields(ModelConfig):
             flags |= {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")}
-        clash = sorted(given & flags)
+        clash = sorted((given & flags) - {"--linear-skip"})
         if clash:
             p.error(f"{', '.join(clash)}: with --init-from the model configuration is the checkpoint's")
 
@@ -146,11 +152,17 @@ def main(argv=None) -> int:
 
         _, _, src = load_model(a.init_from)
         mcfg = ModelConfig.from_json(src["model"])
+        if a.linear_skip:
+            import dataclasses
+
+            mcfg = dataclasses.replace(mcfg, linear_skip=True)
         if mcfg.conflict_model != conflict_model:
             msg = f"the checkpoint's conflict model {mcfg.conflict_model!r} is not the data's"
             raise InputError("--init-from", msg)
     else:
         mcfg = dataclass_from_args(ModelConfig, a, conflict_model=conflict_model)
+    if mcfg.linear_skip and not (mcfg.arch == "fast" and mcfg.node_features):
+        raise InputError("--linear-skip", "needs the fast architecture with its node features")
     tcfg = dataclass_from_args(TrainConfig, a)
     res = train(
         tr,
@@ -161,6 +173,7 @@ def main(argv=None) -> int:
         data_config={"dir": os.path.relpath(a.data, os.path.abspath(a.out)), **man["config"]},
         resume=a.resume,
         init_from=a.init_from,
+        init_skip_from=a.init_skip_from,
     )
     if res["history"]:
         plot_curve(

@@ -35,6 +35,11 @@ class ModelConfig:
     # Not in the paper (fast arch only): the node's hand-made features of ``jgt.linear`` (depth,
     # cost, cost over the lower bound, conflict counts, ...) added to the global token.
     node_features: bool = False
+    # Not in the paper (fast arch with node_features): phi also gets a linear term of the raw node
+    # features, the learned linear baseline as a residual (initialised at zero, or from a linear
+    # checkpoint with ``experiments.train --init-skip-from``), so the network learns what the
+    # hand-made features do not already say.
+    linear_skip: bool = False
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)

@@ -13,7 +13,8 @@ A CBS child differs from its parent in one agent's path and in that agent's conf
    token also gets an embedding of how many agents it conflicts with. Cost O(M^2 D), not
    O((M T)^2 D).
 4. An MLP head on the global token (optionally, ``node_features``, fed the node's hand-made
-   features of ``jgt.linear``: depth, cost, cost over the lower bound, conflict counts).
+   features of ``jgt.linear``: depth, cost, cost over the lower bound, conflict counts), plus
+   (``linear_skip``) a linear term of those features: the learned linear baseline as a residual.
 
 Properties kept from the paper's model: any number of agents, vertices and steps; invariance to
 agent order (pairs and agents enter symmetrically; no positional encoding over agents) and to
@@ -122,7 +123,11 @@ class Interaction(nn.Module):
         for k in range(c.encoder_layers):
             seq = BiasedLayer(c.heads, ff, name=f"interaction_{k}")(seq, keep, bias)
         out = nn.LayerNorm()(seq[0])
-        return MLP((d, 1), name="head")(out)[0]
+        out = MLP((d, 1), name="head")(out)[0]
+        if c.linear_skip:  # the linear ranker on the raw features, as a residual
+            zeros = nn.initializers.zeros
+            out = out + nn.Dense(1, kernel_init=zeros, bias_init=zeros, name="skip")(features)[0]
+        return out
 
 
 class FastRanker(nn.Module):

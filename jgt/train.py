@@ -8,6 +8,7 @@ replicated, so XLA splits the work and sums the gradients.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import jax
@@ -81,6 +82,47 @@ def has_pairs(shard, equal_depth: bool = False) -> bool:
     return bool(set(d[pos].tolist()) & set(d[~pos].tolist()))
 
 
+def overlay_params(params, src, name: str):
+    """``params`` with every leaf of ``src`` put in its place; ``src`` must be a sub-tree of the
+    same shapes (leaves only in ``params``, such as a new linear skip, keep their value)."""
+    from flax.core import unfreeze
+
+    out = unfreeze(params)
+
+    def put(dst, sub, path):
+        for k, v in sub.items():
+            if k not in dst:
+                raise InputError("--init-from", f"{name}: parameter {'/'.join(path + [k])} is not in this model")
+            if isinstance(v, dict):
+                put(dst[k], v, path + [k])
+            else:
+                if np.shape(dst[k]) != np.shape(v):
+                    raise InputError("--init-from", f"{name}: parameter {'/'.join(path + [k])} has another shape")
+                dst[k] = v
+
+    put(out, unfreeze(src), [])
+    return out
+
+
+def set_linear_skip(params, model_cfg: ModelConfig, linear_ckpt: str, out_dir: str):
+    """(params with the fast model's linear skip set to a linear checkpoint's weights, what to
+    record of it)."""
+    from flax.core import unfreeze
+
+    if not model_cfg.linear_skip:
+        raise InputError("--init-skip-from", "the model has no linear skip (--linear-skip)")
+    _, lin, lin_cfg = load_model(linear_ckpt)
+    arch = lin_cfg["model"].get("arch")
+    if arch != "linear":
+        raise InputError("--init-skip-from", f"{linear_ckpt}: not a linear model (arch {arch!r})")
+    out = unfreeze(params)
+    out["params"]["interaction"]["skip"] = {k: jnp.asarray(v) for k, v in unfreeze(lin)["params"]["w"].items()}
+    src = linear_ckpt
+    if os.path.isdir(linear_ckpt):
+        src = os.path.relpath(os.path.abspath(linear_ckpt), os.path.abspath(out_dir))
+    return out, {"checkpoint": src, "best": lin_cfg.get("best")}
+
+
 def loss_fn(params, model, b, gamma, equal_depth=False):
     phi = batch_phi(model, params, b)
     loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
@@ -151,11 +193,14 @@ def train(
     progress: bool = True,
     log=print,
     init_from: str | None = None,
+    init_skip_from: str | None = None,
 ) -> dict:
     """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss.
     ``init_from``: a checkpoint (directory or shipped name) whose parameters are the starting
     point instead of a random initialisation (fine-tuning; its model configuration must be
-    ``model_cfg``; the optimizer starts afresh). Ignored when resuming."""
+    ``model_cfg``, or differ only in ``linear_skip`` being added; the optimizer starts afresh).
+    ``init_skip_from``: a linear checkpoint (``arch="linear"``) whose weights start the fast
+    model's linear skip. Both ignored when resuming."""
     from tqdm import tqdm
 
     from jgt.dataset import batches
@@ -180,14 +225,21 @@ def train(
     params = init_params(model_cfg, jax.random.PRNGKey(cfg.seed))
     full_cfg = {"model": model_cfg.to_json(), "train": cfg.to_json(), "data": data_config or {}}
     if init_from is not None:
-        _, params, src_cfg = load_model(init_from)
-        if src_cfg.get("model") != full_cfg["model"]:
+        _, src_params, src_cfg = load_model(init_from)
+        src_model = ModelConfig.from_json(src_cfg["model"])
+        # the one change allowed: a linear skip added to a model without one (it starts at zero)
+        if dataclasses.replace(src_model, linear_skip=model_cfg.linear_skip) != model_cfg or (
+            src_model.linear_skip and not model_cfg.linear_skip
+        ):
             raise InputError("--init-from", f"{init_from}: its model configuration differs from this run's")
+        params = overlay_params(params, src_params, init_from)
         # a shipped name as given, a directory relative to this checkpoint (no machine's paths)
         src = init_from
         if os.path.isdir(init_from):
             src = os.path.relpath(os.path.abspath(init_from), os.path.abspath(out_dir))
         full_cfg["init_from"] = {"checkpoint": src, "best": src_cfg.get("best")}
+    if init_skip_from is not None:
+        params, full_cfg["init_skip_from"] = set_linear_skip(params, model_cfg, init_skip_from, out_dir)
     opt_state = opt.init(params)
     start = 0
     best = {"loss": float("inf")}

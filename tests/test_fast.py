@@ -2,6 +2,7 @@
 scratch on real CBS trees, invariances, padding, no compilation inside a search, learning."""
 
 import math
+import os
 
 import jax
 import jax.numpy as jnp
@@ -169,3 +170,38 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
             tab.endpoint,
         )
         np.testing.assert_allclose(candidate_features(c), shard.node_features()[k], rtol=1e-6)
+
+
+def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
+    """A fast model fine-tuned with ``linear_skip`` from a model without one starts as that model
+    (the skip at zero), and with ``init_skip_from`` as that model plus the linear ranker, to
+    float tolerance; the wrong sources are refused."""
+    import dataclasses
+
+    from jgt.dataset import batches
+    from jgt.train import batch_phi, load_model, loader_options
+    from search.errors import InputError
+
+    tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
+    quick = TrainConfig(steps=2, eval_every=2, checkpoint_every=2, learning_rate=1e-2)
+    train(tr, va, str(tmp_path / "src"), CFG, quick, progress=False)
+    lin_cfg = ModelConfig(arch="linear")
+    train(tr, va, str(tmp_path / "lin"), lin_cfg, dataclasses.replace(quick, steps=20), progress=False)
+    skip = dataclasses.replace(CFG, linear_skip=True)
+    frozen = TrainConfig(learning_rate=0.0, weight_decay=0.0, steps=2, eval_every=2, checkpoint_every=2)
+    src, lin = str(tmp_path / "src"), str(tmp_path / "lin")
+    train(tr, va, str(tmp_path / "zero"), skip, frozen, progress=False, init_from=src)
+    train(tr, va, str(tmp_path / "both"), skip, frozen, progress=False, init_from=src, init_skip_from=lin)
+    b = next(batches(va, np.random.default_rng(0), 3, 32, **loader_options("fast")))
+    phi = {k: np.asarray(batch_phi(*load_model(str(tmp_path / k))[:2], b)) for k in ("src", "lin", "zero", "both")}
+    keep = b["sample_mask"]
+    assert np.abs(phi["lin"][keep]).max() > 1e-3  # the linear ranker is not zero
+    np.testing.assert_allclose(phi["zero"][keep], phi["src"][keep], atol=1e-5)
+    np.testing.assert_allclose(phi["both"][keep], phi["src"][keep] + phi["lin"][keep], atol=1e-4)
+    assert load_model(str(tmp_path / "both"))[2]["init_skip_from"]["checkpoint"] == os.path.join("..", "lin")
+    with pytest.raises(InputError, match="no linear skip"):
+        train(tr, va, str(tmp_path / "x"), CFG, frozen, progress=False, init_from=src, init_skip_from=lin)
+    with pytest.raises(InputError, match="not a linear model"):
+        train(tr, va, str(tmp_path / "y"), skip, frozen, progress=False, init_from=src, init_skip_from=src)
+    with pytest.raises(InputError, match="differs"):  # a skip cannot be taken away
+        train(tr, va, str(tmp_path / "w"), CFG, frozen, progress=False, init_from=str(tmp_path / "both"))
