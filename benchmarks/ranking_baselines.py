@@ -5,7 +5,8 @@
 The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
 least as deep as the negative) that each score orders strictly correctly (lower for the
 positive): -depth, conflicting pairs, cost, cost then conflicting pairs, a seeded random score,
-and with ``--checkpoint`` a trained phi.
+and with ``--checkpoint`` a trained phi. Then, over the same pairs, how often the positive's cost
+and conflicting pairs are lower than, equal to or higher than the negative's.
 """
 
 from __future__ import annotations
@@ -31,6 +32,20 @@ def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
                     total += 1
                     good += bool(vals[p] < vals[n])
     return good / max(total, 1), total
+
+
+def relations(shards, score, equal_depth: bool = False) -> dict:
+    """Over the same pairs: the share in which the positive's value is lower than, equal to or
+    higher than the negative's (ties are what a strict ordering cannot count as correct)."""
+    c = {"lower": 0, "equal": 0, "higher": 0}
+    for s in shards:
+        vals = np.asarray(score(s))
+        for p in np.nonzero(s.positive)[0]:
+            for n in np.nonzero(~s.positive)[0]:
+                if s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
+                    c["lower" if vals[p] < vals[n] else "higher" if vals[p] > vals[n] else "equal"] += 1
+    total = max(sum(c.values()), 1)
+    return {k: round(v / total, 4) for k, v in c.items()}
 
 
 _CONFLICTS: dict = {}
@@ -90,6 +105,11 @@ def main(argv=None):
         acc, n = accuracy(shards, f, a.equal_depth_pairs)
         out[name] = acc
     out["pairs"] = n
+    # what the labels (the chain to CBS's optimal solution) prefer: the positive against the negative
+    out["positive against negative"] = {
+        "cost": relations(shards, lambda s: s.cost, a.equal_depth_pairs),
+        "conflicting pairs": relations(shards, conflicts, a.equal_depth_pairs),
+    }
     print(json.dumps(out, indent=1))
 
 
