@@ -12,6 +12,12 @@ ran under). ``--resume`` with a larger ``--time-limit`` (or ``--node-limit``) ru
 stopped by the smaller one again: the search is deterministic, so an instance solved within
 the smaller limit has the same tree within the larger one, and the dataset is the one the
 larger limit gives; the manifest records it. A smaller limit is refused.
+
+``--focal PSI [--focal-runs K]``: the trees of focal CBS at w = inf guided by a hand-made psi
+instead (of K seeded searches, a solved one with the fewest expansions), so that the positives are
+the chain a depth-first search should have followed rather than the one optimal CBS follows (on
+the Box data, CBS's positive sibling is the cheaper one in 87% of sibling pairs, which at w = inf,
+where cost is free, is not what reaches a solution soonest).
 """
 
 from __future__ import annotations
@@ -61,10 +67,11 @@ def generate_one(task: dict) -> dict:
 
     t0 = time.perf_counter()
     inst = random_instance(task["env"], task["num_agents"], task["instance_seed"], task["vertices"])
-    s = ConflictBasedSearch(
-        inst, record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], **task["cbs_options"]
-    )
-    r = s.solve()
+    kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], **task["cbs_options"])
+    if task.get("focal"):
+        r = focal_tree(inst, task["focal"], task.get("focal_runs", 1), kw)
+    else:
+        r = ConflictBasedSearch(inst, **kw).solve()
     meta = {
         "index": task["index"],
         "env": task["env"],
@@ -75,6 +82,7 @@ def generate_one(task: dict) -> dict:
         "status": r.status,
         "nodes_generated": r.stats.nodes_generated,
         "flowtime": r.flowtime,
+        "nodes_expanded": r.stats.nodes_expanded,
     }
     if r.status != "solved":  # the marker records the limits that stopped it (for a retry)
         meta = {**meta, "time_limit": task["time_limit"], "node_limit": task["node_limit"]}
@@ -86,6 +94,24 @@ def generate_one(task: dict) -> dict:
     if os.path.exists(stale):  # solved on a retry with a larger limit
         os.remove(stale)
     return {**meta, "samples": int(len(samples["positive"])), "time_s": time.perf_counter() - t0}
+
+
+def focal_tree(inst, psi: str, runs: int, kw: dict):
+    """The recorded tree of focal CBS (w = inf) with hand-made ``psi``: of ``runs`` searches
+    (seeds 0, 1, ...: they differ where psi breaks ties at random), a solved one that expanded the
+    fewest nodes (the first such), else the last. Its chain to the solution labels the siblings
+    that search should have preferred, rather than those optimal CBS prefers."""
+    import math
+
+    from search.cbs import ConflictBasedSearch
+    from search.heuristics import make_heuristic
+
+    best = r = None
+    for seed in range(runs):
+        r = ConflictBasedSearch(inst, w=math.inf, psi=make_heuristic(psi), seed=seed, **kw).solve()
+        if r.status == "solved" and (best is None or r.stats.nodes_expanded < best.stats.nodes_expanded):
+            best = r
+    return best or r
 
 
 def parse(argv):
@@ -104,6 +130,15 @@ def parse(argv):
     p.add_argument("--resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
     add_cbs_options(p)
+    g = p.add_argument_group("trees of focal CBS instead of optimal CBS")
+    g.add_argument(
+        "--focal",
+        choices=("depth-conflicts", "depth-random", "conflicts"),
+        help="label with the tree of focal CBS (w = inf) guided by this hand-made psi",
+    )
+    g.add_argument(
+        "--focal-runs", type=int, default=1, help="focal searches per instance (seeds 0..K-1); the fewest expansions"
+    )
     a = p.parse_args(argv)
     if a.instances < 1:
         p.error("--instances must be at least 1")
@@ -115,6 +150,10 @@ def parse(argv):
         p.error("--workers must be at least 1")
     if a.vertices < 2:
         p.error("--vertices must be at least 2")
+    if a.focal_runs < 1 or (a.focal_runs > 1 and a.focal is None):
+        p.error("--focal-runs must be at least 1, and more than 1 only with --focal")
+    if a.focal is not None and a.wdg:
+        p.error("--wdg is a heuristic for optimal CBS, not for --focal")
     return a
 
 
@@ -130,6 +169,8 @@ def config_of(a) -> dict:
         "node_limit": a.node_limit,
         "vertices": a.vertices,
         "cbs_options": resolved_options(cbs_options(a)),
+        # recorded only when used, so that manifests written before the option stay comparable
+        **({"focal": a.focal, "focal_runs": a.focal_runs} if a.focal else {}),
     }
 
 

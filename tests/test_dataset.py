@@ -287,3 +287,33 @@ def test_pack_and_unpack_rebuild_the_same_dataset(tmp_path, capsys):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     assert pack_data.main(["unpack", str(tmp_path / "junk.npz"), str(tmp_path / "o3")]) == 2
     assert "unreadable packed dataset" in capsys.readouterr().err
+
+
+def test_focal_trees_keep_the_search_with_the_fewest_expansions(tmp_path):
+    """--focal depth-random --focal-runs 3: each shard is the tree of the seeded focal search
+    (w = inf) that expanded the fewest nodes, labelled along its chain to the solution."""
+    import math
+
+    from search.cbs import focal_cbs
+    from search.heuristics import DepthRandom
+    from search.instance import random_instance
+
+    out = tmp_path / "f"
+    args = ARGS + ["--instances", "4", "--out", str(out), "--focal", "depth-random", "--focal-runs", "3"]
+    assert generate_data.main(args) == 0
+    assert read_manifest(str(out))["config"]["focal"] == "depth-random"
+    checked = 0
+    for f in sorted(out.glob("inst-*.npz")):
+        s = read_shard(str(f))
+        inst = random_instance("maze", s.num_agents, int(s.meta["seed"]), 200)
+        runs = [
+            focal_cbs(inst, w=math.inf, psi=DepthRandom(), seed=k, node_limit=300, time_limit=600) for k in range(3)
+        ]
+        fewest = min(r.stats.nodes_expanded for r in runs if r.status == "solved")
+        assert s.meta["nodes_expanded"] == fewest
+        assert s.meta["flowtime"] in {r.flowtime for r in runs if r.stats.nodes_expanded == fewest}
+        checked += len({r.stats.nodes_expanded for r in runs}) > 1  # the choice mattered
+    assert checked >= 1
+    with pytest.raises(SystemExit) as e:  # several runs only where they can differ: with --focal
+        generate_data.main(ARGS + ["--instances", "2", "--out", str(tmp_path / "g"), "--focal-runs", "2"])
+    assert e.value.code == 2
