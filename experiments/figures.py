@@ -177,6 +177,12 @@ def summarize(out: str, limits=None, first: int | None = None) -> dict:
                 else None,
                 "all_solved_instances": sum((m, r["k"]) in all_solved for r in solved),
                 "mean_nodes_expanded": float(np.mean([r["stats"]["nodes_expanded"] for r in rs])),
+                # what a CT node cost the low level, over every run (where a psi leads the search)
+                "low_level_expansions_per_node": (
+                    sum(r["stats"].get("low_level_expansions", 0) for r in rs) / nodes
+                    if (nodes := sum(r["stats"]["nodes_expanded"] for r in rs))
+                    else None  # no constraint tree (PP, ORCA)
+                ),
                 "invalid": sum(r["status"] == "invalid" for r in rs),
                 "flowtime_ratio_to_cbs": float(np.mean(ratios)) if ratios else None,
                 "bound_violations": violations,
@@ -299,8 +305,9 @@ def markdown(summary: dict) -> str:
     """The summary as a Markdown table: one row per planner spec and agent count."""
     lines = [
         "| planner | agents | runs | success (Wilson 95%) | median time s (quartiles) | mean flowtime (n) "
-        "| flowtime where all but CBS solved (n) | flowtime / CBS's | mean nodes expanded |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| flowtime where all but CBS solved (n) | flowtime / CBS's | mean nodes expanded "
+        "| low-level expansions per node |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s, rows in summary["table"].items():
         for m, r in sorted(rows.items(), key=lambda kv: int(kv[0])):
@@ -317,7 +324,9 @@ def markdown(summary: dict) -> str:
             ratio_txt = "-" if ratio is None else f"{ratio:.3f}"
             lines.append(
                 f"| {s} | {m} | {r['runs']} | {r['success_rate']:.2f} ({lo:.2f}-{hi:.2f}) | "
-                f"{med:.2f} ({q1:.2f}-{q3:.2f}) | {flow} | {both} | {ratio_txt} | {r['mean_nodes_expanded']:.0f} |"
+                f"{med:.2f} ({q1:.2f}-{q3:.2f}) | {flow} | {both} | {ratio_txt} | {r['mean_nodes_expanded']:.0f} | "
+                + ("-" if (x := r.get("low_level_expansions_per_node")) is None else f"{x:.0f}")
+                + " |"
             )
     for spec, ms in summary.get("not_run", {}).items():
         lines.append(f"\n{spec}: not run at {', '.join(map(str, ms))} agents (0 solved at two smaller counts)")
