@@ -4,9 +4,10 @@
 
 The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
 least as deep as the negative) that each score orders strictly correctly (lower for the
-positive): -depth, conflicting pairs, cost, cost then conflicting pairs, a seeded random score,
-and with ``--checkpoint`` a trained phi. Then, over the same pairs, how often the positive's cost
-and conflicting pairs are lower than, equal to or higher than the negative's.
+positive): -depth, conflicting pairs, cost, cost then conflicting pairs, conflicting pairs then
+cost, a seeded random score, and with ``--checkpoint`` a trained phi. Then, over the same pairs,
+how often the positive's cost and conflicting pairs are lower than, equal to or higher than the
+negative's.
 """
 
 from __future__ import annotations
@@ -96,6 +97,8 @@ def main(argv=None):
         ("conflicting pairs", conflicts),
         ("cost", lambda s: s.cost),
         ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
+        # the order of focal CBS's (-depth, conflicts) among equally deep nodes (FOCAL breaks its ties by cost)
+        ("conflicting pairs, then cost", lambda s: np.asarray(conflicts(s)) * 10**6 + np.asarray(s.cost)),
         ("random", lambda s: rng.random(len(s.cost))),
     )
     for spec in a.checkpoint:
