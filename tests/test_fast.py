@@ -178,24 +178,32 @@ def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     float tolerance; the wrong sources are refused."""
     import dataclasses
 
+    from jgt.checkpoints import save_checkpoint
+    from jgt.config import make_optimizer
     from jgt.dataset import batches
     from jgt.train import batch_phi, load_model, loader_options, overlay_params
     from search.errors import InputError
 
     tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
-    quick = TrainConfig(steps=2, eval_every=2, checkpoint_every=2, learning_rate=1e-2)
-    train(tr, va, str(tmp_path / "src"), CFG, quick, progress=False)
-    lin_cfg = ModelConfig(arch="linear")
-    train(tr, va, str(tmp_path / "lin"), lin_cfg, dataclasses.replace(quick, steps=20), progress=False)
+    # two source checkpoints with random (non-zero) parameters, written without training
+    for name, cfg, seed in (("src", CFG, 5), ("lin", ModelConfig(arch="linear"), 6)):
+        p = init_params(cfg, jax.random.PRNGKey(seed))
+        opt = make_optimizer(TrainConfig()).init(p)
+        save_checkpoint(str(tmp_path / name), 0, p, opt, {"model": cfg.to_json(), "best": {"step": 0}}, best=True)
     skip = dataclasses.replace(CFG, linear_skip=True)
     frozen = TrainConfig(learning_rate=0.0, weight_decay=0.0, steps=2, eval_every=2, checkpoint_every=2)
     src, lin = str(tmp_path / "src"), str(tmp_path / "lin")
     train(tr, va, str(tmp_path / "both"), skip, frozen, progress=False, init_from=src, init_skip_from=lin)
     b = next(batches(va, np.random.default_rng(0), 3, 32, **loader_options("fast")))
-    phi = {k: np.asarray(batch_phi(*load_model(str(tmp_path / k))[:2], b)) for k in ("src", "lin", "both")}
+
+    def score(model, params):
+        return np.asarray(jax.jit(lambda p: batch_phi(model, p, b))(params))
+
+    phi = {k: score(*load_model(str(tmp_path / k))[:2]) for k in ("src", "lin", "both")}
     # the skip added without a linear source: the source model's parameters, the skip at zero
-    zero = overlay_params(init_params(skip, jax.random.PRNGKey(3)), load_model(src)[1], src)
-    phi["zero"] = np.asarray(batch_phi(FastRanker(skip), zero, b))
+    phi["zero"] = score(
+        FastRanker(skip), overlay_params(init_params(skip, jax.random.PRNGKey(3)), load_model(src)[1], src)
+    )
     keep = b["sample_mask"]
     assert np.abs(phi["lin"][keep]).max() > 1e-3  # the linear ranker is not zero
     np.testing.assert_allclose(phi["zero"][keep], phi["src"][keep], atol=1e-5)
