@@ -23,15 +23,21 @@ from jgt.dataset import read_split
 from search.conflicts import ConflictDetector
 
 
-def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
-    good = total = 0
+def scored_pairs(shards, score, equal_depth: bool = False):
+    """(positive's score, negative's score) of every valid pair (sibling pairs with ``equal_depth``)."""
     for s in shards:
         vals = np.asarray(score(s))
         for p in np.nonzero(s.positive)[0]:
             for n in np.nonzero(~s.positive)[0]:
                 if s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
-                    total += 1
-                    good += bool(vals[p] < vals[n])
+                    yield vals[p], vals[n]
+
+
+def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
+    good = total = 0
+    for vp, vn in scored_pairs(shards, score, equal_depth):
+        total += 1
+        good += bool(vp < vn)
     return good / max(total, 1), total
 
 
@@ -39,12 +45,8 @@ def relations(shards, score, equal_depth: bool = False) -> dict:
     """Over the same pairs: the share in which the positive's value is lower than, equal to or
     higher than the negative's (ties are what a strict ordering cannot count as correct)."""
     c = {"lower": 0, "equal": 0, "higher": 0}
-    for s in shards:
-        vals = np.asarray(score(s))
-        for p in np.nonzero(s.positive)[0]:
-            for n in np.nonzero(~s.positive)[0]:
-                if s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
-                    c["lower" if vals[p] < vals[n] else "higher" if vals[p] > vals[n] else "equal"] += 1
+    for vp, vn in scored_pairs(shards, score, equal_depth):
+        c["lower" if vp < vn else "higher" if vp > vn else "equal"] += 1
     total = max(sum(c.values()), 1)
     return {k: round(v / total, 4) for k, v in c.items()}
 

@@ -117,10 +117,15 @@ def set_linear_skip(params, model_cfg: ModelConfig, linear_ckpt: str, out_dir: s
         raise InputError("--init-skip-from", f"{linear_ckpt}: not a linear model (arch {arch!r})")
     out = unfreeze(params)
     out["params"]["interaction"]["skip"] = {k: jnp.asarray(v) for k, v in unfreeze(lin)["params"]["w"].items()}
-    src = linear_ckpt
-    if os.path.isdir(linear_ckpt):
-        src = os.path.relpath(os.path.abspath(linear_ckpt), os.path.abspath(out_dir))
-    return out, {"checkpoint": src, "best": lin_cfg.get("best")}
+    return out, {"checkpoint": checkpoint_ref(linear_ckpt, out_dir), "best": lin_cfg.get("best")}
+
+
+def checkpoint_ref(ckpt: str, out_dir: str) -> str:
+    """How a checkpoint records another: a shipped name as given, a directory relative to
+    ``out_dir`` (no machine's paths)."""
+    if os.path.isdir(ckpt):
+        return os.path.relpath(os.path.abspath(ckpt), os.path.abspath(out_dir))
+    return ckpt
 
 
 def loss_fn(params, model, b, gamma, equal_depth=False):
@@ -233,11 +238,7 @@ def train(
         ):
             raise InputError("--init-from", f"{init_from}: its model configuration differs from this run's")
         params = overlay_params(params, src_params, init_from)
-        # a shipped name as given, a directory relative to this checkpoint (no machine's paths)
-        src = init_from
-        if os.path.isdir(init_from):
-            src = os.path.relpath(os.path.abspath(init_from), os.path.abspath(out_dir))
-        full_cfg["init_from"] = {"checkpoint": src, "best": src_cfg.get("best")}
+        full_cfg["init_from"] = {"checkpoint": checkpoint_ref(init_from, out_dir), "best": src_cfg.get("best")}
     if init_skip_from is not None:
         params, full_cfg["init_skip_from"] = set_linear_skip(params, model_cfg, init_skip_from, out_dir)
     opt_state = opt.init(params)
