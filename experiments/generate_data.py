@@ -99,9 +99,6 @@ def generate_one(task: dict) -> dict:
     return {**meta, "samples": int(len(samples["positive"])), "time_s": time.perf_counter() - t0}
 
 
-_LEARNED: dict = {}  # per worker process: checkpoint -> its focal heuristic, loaded once
-
-
 def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = None):
     """The recorded tree of focal CBS (w = inf) with hand-made ``psi``: of ``runs`` searches
     (seeds 0, 1, ...: they differ where psi breaks ties at random), and with ``checkpoint`` one
@@ -115,11 +112,9 @@ def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = Non
 
     guides = [(make_heuristic(psi), seed) for seed in range(runs)]
     if checkpoint is not None:
-        if checkpoint not in _LEARNED:
-            from jgt.heuristic import load_heuristic
+        from jgt.heuristic import cached_heuristic
 
-            _LEARNED[checkpoint] = load_heuristic(checkpoint)
-        guides.append((_LEARNED[checkpoint], 0))
+        guides.append((cached_heuristic(checkpoint), 0))
     best = r = None
     for h, seed in guides:
         r = ConflictBasedSearch(inst, w=math.inf, psi=h, seed=seed, **kw).solve()

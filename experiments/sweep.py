@@ -91,18 +91,6 @@ def instance_seed(seed: int, agents: int, k: int) -> int:
     return int(np.random.SeedSequence([seed, agents, k, 0x7E57]).generate_state(1)[0])
 
 
-_MODELS: dict = {}
-
-
-def _learned(directory: str, psi: str):
-    from jgt.heuristic import LearnedHeuristic
-
-    key = (directory, psi)
-    if key not in _MODELS:
-        _MODELS[key] = LearnedHeuristic.from_checkpoint(directory, psi)
-    return _MODELS[key]
-
-
 def run_one(task: dict) -> dict:
     """Solve one instance with one planner; returns the record written for it."""
     from search.instance import random_instance
@@ -114,7 +102,9 @@ def run_one(task: dict) -> dict:
     w = p["w"]
     kw = dict(time_limit=task["time_limit"], seed=task["instance_seed"] % 2**31)
     if p["name"] in ("gt", "gt-phi"):
-        h = _learned(task["checkpoints"][p["model"]], "depth-phi" if p["name"] == "gt" else "phi")
+        from jgt.heuristic import cached_heuristic
+
+        h = cached_heuristic(task["checkpoints"][p["model"]], "depth-phi" if p["name"] == "gt" else "phi")
         h.warm_steps = task["warm_steps"]
         res = plan(inst, "focal", w=w, heuristic=h, **kw)
     elif p["name"] in HEURISTICS:
@@ -247,6 +237,7 @@ def checkpoints_from(args: list[str]) -> dict:
 @main_guard
 def main(argv=None) -> int:
     from experiments.runner import map_tasks
+    from jgt.heuristic import cached_heuristic
     from search.instance import write_json_atomic
 
     a = parse(argv)
@@ -257,7 +248,7 @@ def main(argv=None) -> int:
         raise InputError("--planners", "a spec is repeated")
     for p in planners:  # load each model once here: a missing or corrupt checkpoint fails now
         if p["model"]:
-            _learned(ckpts[p["model"]], "depth-phi")
+            cached_heuristic(ckpts[p["model"]], "depth-phi")
     config = {
         "env": a.env,
         "agents": a.agents,

@@ -114,6 +114,18 @@ def load_heuristic(directory: str, psi: str = "depth-phi"):
     return h
 
 
+_CACHE: dict = {}
+
+
+def cached_heuristic(directory: str, psi: str = "depth-phi"):
+    """``load_heuristic``, loaded once per process for each (checkpoint, psi): what a worker
+    that solves many instances with the same model calls (its jit caches then stay warm)."""
+    key = (directory, psi)
+    if key not in _CACHE:
+        _CACHE[key] = load_heuristic(directory, psi)
+    return _CACHE[key]
+
+
 def as_candidates(items, instance_or_detector) -> list:
     """``items`` as ``search.Candidate``: candidates stay; a bare solution (one vertex list per
     agent) becomes a depth-0 candidate with its conflict table computed (NumPy detector)."""

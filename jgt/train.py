@@ -144,11 +144,30 @@ def make_train_step(model, opt, gamma: float, equal_depth: bool = False):
     return step
 
 
-def make_eval_step(model, gamma: float, equal_depth: bool = False):
+# the loader keys with a sample axis (axis 1), which evaluation cuts into chunks
+SAMPLE_KEYS = ("paths", "time_mask", "positive", "sample_mask", "depth", "earliest", "endpoint", "features")
+EVAL_CHUNK = 32  # samples per instance scored at once in evaluation
+
+
+def make_eval_step(model, gamma: float, equal_depth: bool = False, chunk: int = EVAL_CHUNK):
+    """Validation loss and accuracy of a loader batch. An instance's samples are scored
+    ``chunk`` at a time (phi of a node does not depend on the other samples), then ranked
+    together: a validation instance can hold hundreds of nodes (a focal search tree), and one
+    pass over all of them would need their activations at once (18 GB on the Maze focal data)."""
+    phi_of = jax.jit(lambda params, b: batch_phi(model, params, b))
+
     @jax.jit
-    def ev(params, b):
-        loss, (acc, n) = loss_fn(params, model, b, gamma, equal_depth)
+    def loss_of(phi, b):
+        loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
         return {"loss": loss, "accuracy": acc, "pairs": n}
+
+    def ev(params, b):
+        s = b["positive"].shape[1]
+        parts = [
+            phi_of(params, {k: v[:, c : c + chunk] if k in SAMPLE_KEYS else v for k, v in b.items()})
+            for c in range(0, s, chunk)
+        ]
+        return loss_of(jnp.concatenate(parts, axis=1), b)
 
     return ev
 

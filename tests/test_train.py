@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from jgt.model import ModelConfig, init_params
+from jgt.model import ModelConfig, build_model, init_params
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, evaluate, load_model, make_eval_step, restore_checkpoint, train
 from search.errors import InputError
@@ -195,3 +195,19 @@ def test_checkpoint_error_groups_are_translated():
     assert _unreadable(ExceptionGroup("outer", [group, OSError("truncated")]))
     assert not _unreadable(ExceptionGroup("bug", [ValueError("x"), ZeroDivisionError()]))
     assert not _unreadable(ZeroDivisionError())
+
+
+@pytest.mark.parametrize("arch", ["paper", "fast"])
+def test_evaluation_in_sample_chunks_equals_one_pass(arch):
+    """Evaluation scores an instance's samples a chunk at a time (memory), then ranks them
+    together: the loss, accuracy and pair count are those of one pass over every sample."""
+    cfg = SMALL if arch == "paper" else ModelConfig(arch="fast", d_model=16, mp_layers=1, encoder_layers=1, heads=2)
+    model = build_model(cfg)
+    params = init_params(cfg, jax.random.PRNGKey(3))
+    va = synthetic_shards(5, 8, per_instance=40)
+    tc = TrainConfig(instances_per_batch=2)
+    whole = evaluate(make_eval_step(model, 0.1, chunk=10**6), params, va, tc, arch=arch)
+    chunked = evaluate(make_eval_step(model, 0.1, chunk=8), params, va, tc, arch=arch)
+    assert whole["pairs"] == chunked["pairs"] > 0
+    assert chunked["loss"] == pytest.approx(whole["loss"], rel=1e-5)
+    assert chunked["accuracy"] == pytest.approx(whole["accuracy"], abs=1e-6)
