@@ -1,4 +1,22 @@
+import atexit
 import os
+import shutil
 import sys
+import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+# One XLA compilation cache for the whole run, set before JAX is imported (and inherited by the
+# CLI subprocesses): many tests build the same small models and kernels, and each new jit
+# closure would compile them again (a 4-step training run: 29 s compiling, 6 s from the cache).
+# Trace counts, which the no-recompilation tests assert on, are unaffected.
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    _cache = tempfile.mkdtemp(prefix="jgt-test-xla-")
+    atexit.register(shutil.rmtree, _cache, ignore_errors=True)
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = _cache
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.3")
+    if "jax" in sys.modules:  # imported already (by a plugin): configure it directly
+        import jax
+
+        jax.config.update("jax_compilation_cache_dir", _cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.3)

@@ -20,19 +20,21 @@ SHIPPED = {
     "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
     "box-paper": ("box", PAPER_CBS, 4, "104 of 109"),
     "maze-linear": ("maze", {}, 6, "41 of 55"),
-    "box": ("box", {}, 4, "255 of 282"),
-    "box-linear": ("box", {}, 4, "257 of 282"),
+    "box": ("box", {}, 4, "121 of 132"),
+    "box-linear": ("box", {}, 4, "122 of 132"),
 }
 # CBS trees of the fresh instances, shared by the models that rank the same ones; a Box node of
-# the default CBS costs several times a Maze one, so its unsolved seeds stop sooner
+# the default CBS costs several times a Maze one, so its unsolved seeds stop sooner, and its
+# trees are larger, so fewer seeds give enough pairs
 NODE_LIMIT = {"box": 150}
+SEEDS = {"box": 11}
 
 
 @functools.cache
 def fresh_trees(env: str, options: tuple, agents: int) -> list:
     out = []
     limit = NODE_LIMIT.get(env, 400) if options == () else 400
-    for seed in range(10_000, 10_030):
+    for seed in range(10_000, 10_000 + (SEEDS.get(env, 30) if options == () else 30)):
         inst = random_instance(env, agents, seed)
         r = ConflictBasedSearch(inst, record_tree=True, node_limit=limit, **dict(options)).solve()
         if r.status == "solved":
