@@ -128,9 +128,13 @@ def checkpoint_ref(ckpt: str, out_dir: str) -> str:
     return ckpt
 
 
+def ranking_loss(phi, b, gamma, equal_depth=False):
+    """(loss, accuracy, pairs) of a batch's phi: the one place training and evaluation rank."""
+    return contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
+
+
 def loss_fn(params, model, b, gamma, equal_depth=False):
-    phi = batch_phi(model, params, b)
-    loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
+    loss, acc, n = ranking_loss(batch_phi(model, params, b), b, gamma, equal_depth)
     return loss, (acc, n)
 
 
@@ -158,7 +162,7 @@ def make_eval_step(model, gamma: float, equal_depth: bool = False, chunk: int = 
 
     @jax.jit
     def loss_of(phi, b):
-        loss, acc, n = contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
+        loss, acc, n = ranking_loss(phi, b, gamma, equal_depth)
         return {"loss": loss, "accuracy": acc, "pairs": n}
 
     def ev(params, b):
