@@ -28,6 +28,15 @@ from search.conflicts import round_up
 from search.errors import InputError
 from search.instance import write_bytes_atomic
 
+
+def quarter_bucket(n: int, minimum: int) -> int:
+    """``minimum`` if ``n`` fits in it, else ``n`` rounded up to a quarter of an octave: the
+    smallest multiple of b / 8 that is >= n, for b the power-of-two bucket of ``n``. Four shapes
+    per doubling, at most 25% padding (a power of two wastes up to 100%)."""
+    b = _bucket(n, minimum)
+    return b if b == minimum else round_up(n, b // 8)
+
+
 SHARD_GLOB = "inst-*.npz"
 SKIP_GLOB = "inst-*.skip.json"
 MANIFEST = "manifest.json"
@@ -384,8 +393,10 @@ def batches(
     features: bool = False,
 ):
     """Yield padded numpy batches, each holding whole instances (so that every positive has its
-    negatives beside it), in a seeded random order. Shapes are rounded up to buckets: vertices,
-    edges and samples to powers of two, agents to a multiple of 4 and time steps to a multiple of
+    negatives beside it), in a seeded random order. Shapes are rounded up to buckets: vertices
+    and samples to powers of two, edges to a quarter octave (``quarter_bucket``: message passing
+    costs the padded edge count, and the Box roadmaps' 26-36 thousand edges would pad to 65536 in
+    most batches of four), agents to a multiple of 4 and time steps to a multiple of
     16 (attention costs the square of agents x steps, so those two are padded tightly).
 
     Keys and shapes (K instances, N vertices, E edges, S samples, M agents, T time steps):
@@ -406,7 +417,7 @@ def batches(
             picks.append(idx)
         k = instances_per_batch
         n = _bucket(max(len(s.positions) for s in group), min_buckets[0])
-        e = _bucket(max(len(s.indices) for s in group), min_buckets[1])
+        e = quarter_bucket(max(len(s.indices) for s in group), min_buckets[1])
         sm = _bucket(max(len(p) for p in picks), min_buckets[2])
         m = round_up(max(s.num_agents for s in group), min_buckets[3])
         t = round_up(max(s.paths.shape[2] for s in group), min_buckets[4])

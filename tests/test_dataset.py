@@ -11,7 +11,16 @@ import numpy as np
 import pytest
 
 from experiments import generate_data
-from jgt.dataset import batches, label_tree, read_manifest, read_shard, read_split, split_indices, stats
+from jgt.dataset import (
+    batches,
+    label_tree,
+    quarter_bucket,
+    read_manifest,
+    read_shard,
+    read_split,
+    split_indices,
+    stats,
+)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ARGS = [
@@ -238,6 +247,8 @@ def test_loader_batches_by_instance(tmp_path):
         k, s, m, t = b["paths"].shape
         assert (s & (s - 1)) == 0 and m % 4 == 0 and t % 16 == 0
         assert b["positions"].shape[1] % 256 == 0
+        real_edges = b["edge_mask"].sum(axis=1).max()
+        assert b["senders"].shape[1] == quarter_bucket(int(real_edges), 1024) >= real_edges
         # padded time steps repeat the goal; each sample's horizon is its own last arrival
         for g in range(k):
             for j in np.nonzero(b["sample_mask"][g])[0]:
@@ -246,6 +257,23 @@ def test_loader_batches_by_instance(tmp_path):
                 assert (b["paths"][g, j, :, tt:] == b["paths"][g, j, :, tt - 1 : tt]).all()
                 real = b["agent_mask"][g]
                 assert tt == 1 or (b["paths"][g, j, real, tt - 2] != b["paths"][g, j, real, tt - 1]).any()
+
+
+def test_quarter_bucket_pads_edges_at_most_a_quarter():
+    assert [quarter_bucket(n, 8192) for n in (1, 8192, 8193, 10240, 10241, 31191, 33000, 65536)] == [
+        8192,
+        8192,
+        10240,
+        10240,
+        12288,
+        32768,
+        40960,
+        65536,
+    ]
+    sizes = {quarter_bucket(n, 1024) for n in range(1, 2**16 + 1)}
+    assert len([b for b in sizes if 2**15 < b <= 2**16]) == 4  # four shapes per doubling
+    for n in (1025, 3000, 20001, 40000):
+        assert n <= quarter_bucket(n, 1024) <= 1.25 * n
 
 
 def test_unpad_inverts_pad():
