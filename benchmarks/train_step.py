@@ -19,8 +19,11 @@ import time
 import numpy as np
 
 from benchmarks.common import machine, table, write_json
+from experiments.cli import main_guard
+from search.errors import InputError
 
 
+@main_guard
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.train_step")
     ap.add_argument("--data", default="data/box-2700")
@@ -28,6 +31,8 @@ def main(argv=None) -> int:
     ap.add_argument("--batches", type=int, default=24)
     ap.add_argument("--json")
     a = ap.parse_args(argv)
+    if a.batches < 1:
+        raise InputError("--batches", "must be at least 1")
 
     import jax
 
