@@ -209,14 +209,14 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
                 fs = f_row(succ, nt)
             else:
                 fs = [nt + h[v] for v in succ]
-            if not succ:
+            # only the moves that keep f within the cap are counted (the table is the hot spot)
+            keep = [(v, fv) for v, fv in zip(succ, fs) if 0 <= fv <= cap]
+            if not keep:
                 continue
-            counts = cat.move_conflicts(u, succ, nt)
+            counts = cat.move_conflicts(u, [v for v, _ in keep], nt)
             base = nt * n
             negt = -nt
-            for v, fv, k in zip(succ, fs, counts):
-                if fv < 0 or fv > cap:
-                    continue
+            for (v, fv), k in zip(keep, counts):
                 nc = c + k
                 if nc >= c_cap:
                     continue

@@ -25,6 +25,7 @@ call costs a fixed dispatch overhead (``benchmarks/conflicts.py`` measures the c
 
 from __future__ import annotations
 
+import bisect
 import collections
 import dataclasses
 import functools
@@ -477,6 +478,22 @@ def vertex_reach(roadmap) -> np.ndarray:
     return out
 
 
+class _LazyRows:
+    """``rows[t]`` is ``array[t].tolist()``, converted once, on first use."""
+
+    __slots__ = ("array", "rows")
+
+    def __init__(self, array: np.ndarray):
+        self.array = array
+        self.rows: dict[int, list] = {}
+
+    def __getitem__(self, t: int) -> list:
+        r = self.rows.get(t)
+        if r is None:
+            r = self.rows[t] = self.array[t].tolist()
+        return r
+
+
 class ReservationTable:
     """Other agents' fixed paths, against which one agent's candidate moves are tested all at
     once (NumPy, float64): ECBS's low level counts the conflicts, prioritized planning forbids
@@ -525,10 +542,34 @@ class ReservationTable:
         mid = 0.5 * (prev + self.P)
         half = 0.5 * np.linalg.norm(self.P - prev, axis=-1) + (self.rsum[:, None] if others else 0.0) + EPS
         # the hot loop reads Python floats: per step, (mid x, mid y, half length + radius sum)
-        self.broad = np.stack([mid[..., 0], mid[..., 1], half], axis=-1).transpose(1, 0, 2).tolist()
-        self.p_list = self.P.transpose(1, 0, 2).tolist()  # [S][K] -> [x, y]
-        self.v_list = self.V.T.tolist()  # [S][K] vertex ids
+        # (each step's row converted on first use: a search touches a fraction of the steps, and
+        # converting all of them cost more than the queries of a short low-level call)
+        self.broad = _LazyRows(np.stack([mid[..., 0], mid[..., 1], half], axis=-1).transpose(1, 0, 2))
+        self.p_list = _LazyRows(self.P.transpose(1, 0, 2))  # [S][K] -> [x, y]
+        self.v_list = _LazyRows(self.V.T)  # [S][K] vertex ids
         self.rsum_list = self.rsum.tolist()
+        self.num_others = len(others)
+        self._by_x: dict[int, tuple[list[float], list[int], float]] = {}  # see _near
+
+    def _near(self, t1: int, px: float, py: float, reach: float) -> list[int]:
+        """The other agents whose step-``t1`` motion may come within ``reach`` of (px, py):
+        |p - midpoint| < reach + (half length + radius sum). Per step, the agents are sorted by
+        their midpoints' x once (on first use), so a query tests only those inside the x window."""
+        row = self.broad[t1]
+        entry = self._by_x.get(t1)
+        if entry is None:
+            order = sorted(range(len(row)), key=lambda k: row[k][0])
+            entry = ([row[k][0] for k in order], order, max(r[2] for r in row))
+            self._by_x[t1] = entry
+        xs, order, hmax = entry
+        w = reach + hmax
+        lo, hi = bisect.bisect_left(xs, px - w), bisect.bisect_right(xs, px + w)
+        near = []
+        for k in order[lo:hi]:
+            mx, my, h = row[k]
+            if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h):
+                near.append(k)
+        return near
 
     def _at(self, t: int):
         return min(max(t, 0), self.horizon)
@@ -536,9 +577,11 @@ class ReservationTable:
     def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> list[int]:
         """Number of other agents each move ``u -> vs[c]`` during step ``t`` conflicts with."""
         n = len(vs)
-        if len(self.others) == 0:
+        if self.num_others == 0:
             return [0] * n
-        t0, t1 = self._at(t - 1), self._at(t)
+        hz = self.horizon
+        t0 = hz if t - 1 > hz else max(t - 1, 0)
+        t1 = hz if t > hz else max(t, 0)
         if self.model == "graph":
             conflict, _ = motion_conflicts(
                 np,
@@ -555,13 +598,8 @@ class ReservationTable:
             )
             return conflict.sum(axis=1).tolist()
         px, py = self.pos_list[u]
-        reach = self.reach_list[u]
         # |u - midpoint| - (half length) bounds the distance from u to each other agent's segment
-        near = [
-            k
-            for k, (mx, my, h) in enumerate(self.broad[t1])
-            if (mx - px) * (mx - px) + (my - py) * (my - py) < (reach + h) * (reach + h)
-        ]
+        near = self._near(t1, px, py, self.reach_list[u])
         if not near:
             return [0] * n
         if self.moves_of is not None:
@@ -615,27 +653,21 @@ class ReservationTable:
             hits = cache.get(key)
             if hits is None:
                 assert self.moves_of is not None  # the caller checked
-                mv = self.moves_of[u]
-                if len(mv) <= 8:
-                    pl = self.pos_list
-                    a0, q0, q1 = pl[u], self.p_list[t0][k], self.p_list[t1][k]
-                    hits = frozenset(v for v in mv if _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs))
-                else:  # many moves (dense roadmaps): one vectorised test
-                    mv = np.asarray(mv)  # type: ignore[assignment]
-                    hit, _ = motion_conflicts(
-                        np,
-                        self.model,
-                        self.positions[u],
-                        self.positions[mv],
-                        self.P[k, t0],
-                        self.P[k, t1],
-                        u,
-                        mv,
-                        v0[k],
-                        v1[k],
-                        rs,
-                    )
-                    hits = frozenset(mv[hit].tolist())
+                # scalar code: on these few moves it beats one vectorised call several times over;
+                # a move whose bounding disk is apart from k's motion's (inflated by the radius
+                # sum) cannot conflict with it
+                pl = self.pos_list
+                a0, q0, q1 = pl[u], self.p_list[t0][k], self.p_list[t1][k]
+                mx, my, hb = self.broad[t1][k]
+                ux, uy = a0
+                found = []
+                for v in self.moves_of[u]:
+                    vx, vy = pl[v]
+                    dx, dy = 0.5 * (ux + vx) - mx, 0.5 * (uy + vy) - my
+                    reach = 0.5 * math.hypot(vx - ux, vy - uy) + hb
+                    if dx * dx + dy * dy < reach * reach and _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs):
+                        found.append(v)
+                hits = frozenset(found)
                 cache[key] = hits
             if hits:
                 if out is None:

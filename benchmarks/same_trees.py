@@ -1,0 +1,164 @@
+"""The same searches on two commits: are the trees identical, and how does the time compare?
+
+    python -m benchmarks.same_trees --baseline REV [--repeats 3] [--cases maze12 box6 ...]
+        [--json OUT.json]
+
+For a change meant to make the planners faster without changing what they do. Each case is one
+search with a node limit on a sweep test instance (``experiments.sweep``'s seeds, sweep seed 0).
+The baseline is checked out into a temporary git worktree; every run is a fresh process (the
+current tree's and the baseline's alternate, ``--repeats`` times each), so both pay the same
+start-up and caches start cold. What a search did (status, flowtime, proved bound, CT nodes,
+low-level calls and expansions) must agree between the two commits, or the command fails; the
+time is compared as the ratio of medians of the search's own clock (start-up excluded).
+Run it on an otherwise idle core (``taskset -c 1 ...``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+from benchmarks.common import table, write_json
+from experiments.cli import main_guard
+from search.errors import InputError
+
+# name -> (env, agents, instance index k, planner, w, heuristic, node limit)
+CASES = {
+    "maze12": ("maze", 12, 0, "cbs", None, None, 300),
+    "maze12b": ("maze", 12, 13, "cbs", None, None, 300),
+    "maze16": ("maze", 16, 1, "cbs", None, None, 300),
+    "maze20-focal": ("maze", 20, 0, "focal", "inf", "depth-conflicts", 300),
+    "box6": ("box", 6, 2, "cbs", None, None, 150),
+    "box8-focal": ("box", 8, 0, "focal", "inf", "depth-conflicts", 150),
+    "box8-ecbs": ("box", 8, 0, "ecbs", 1.1, None, 150),
+}
+# what must be identical between the commits
+SAME = (
+    "status",
+    "flowtime",
+    "lower_bound",
+    "nodes_expanded",
+    "nodes_generated",
+    "low_level_calls",
+    "low_level_expansions",
+)
+
+# Run in the tree under test (``python -c``), so it may use only what both commits have.
+WORKER = r"""
+import json, math, sys
+from search.instance import random_instance
+from search.planners import plan
+env, m, seed, planner, w, heuristic, node_limit = json.loads(sys.argv[1])
+inst = random_instance(env, m, seed, 1000)
+kw = {} if heuristic is None else {"heuristic": heuristic}
+w = math.inf if w == "inf" else w
+res = plan(inst, planner, w=w, time_limit=600.0, node_limit=node_limit, seed=seed % 2**31, **kw)
+s = res.stats.to_json()
+print(json.dumps({"status": res.status, "flowtime": res.flowtime, "lower_bound": res.lower_bound,
+    **{k: s[k] for k in ("nodes_expanded", "nodes_generated", "low_level_calls", "low_level_expansions",
+    "time_s", "time_low_level_s")}}))
+"""
+
+
+def _run(tree: str, args: list) -> dict:
+    env = dict(os.environ, PYTHONPATH=tree)
+    p = subprocess.run(
+        [sys.executable, "-c", WORKER, json.dumps(args)], cwd=tree, env=env, capture_output=True, text=True
+    )
+    if p.returncode != 0:
+        raise RuntimeError(f"a run in {tree} failed: {p.stderr.strip().splitlines()[-1:]}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+@main_guard
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.same_trees")
+    ap.add_argument("--baseline", required=True, help="git revision to compare with")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    if a.repeats < 1:
+        raise InputError("--repeats", "must be at least 1")
+    from experiments.sweep import instance_seed
+
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    rev = subprocess.run(
+        ["git", "rev-parse", "--verify", a.baseline + "^{commit}"], cwd=here, capture_output=True, text=True
+    )
+    if rev.returncode != 0:
+        raise InputError("--baseline", f"{a.baseline!r} is not a commit of this repository")
+    base_sha = rev.stdout.strip()
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True).stdout.strip()
+    dirty = bool(
+        subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here, capture_output=True, text=True
+        ).stdout.strip()
+    )
+    results = []
+    with tempfile.TemporaryDirectory() as tmp:
+        base = os.path.join(tmp, "baseline")
+        subprocess.run(
+            ["git", "worktree", "add", "--detach", base, base_sha], cwd=here, check=True, capture_output=True
+        )
+        try:
+            for name in a.cases:
+                env, m, k, planner, w, heuristic, nl = CASES[name]
+                args = [env, m, instance_seed(0, m, k), planner, w, heuristic, nl]
+                runs: dict[str, list] = {"baseline": [], "current": []}
+                for _ in range(a.repeats):
+                    runs["baseline"].append(_run(base, args))
+                    runs["current"].append(_run(here, args))
+                first = runs["baseline"][0]
+                same = all({f: r[f] for f in SAME} == {f: first[f] for f in SAME} for rs in runs.values() for r in rs)
+                tb = statistics.median(r["time_s"] for r in runs["baseline"])
+                tc = statistics.median(r["time_s"] for r in runs["current"])
+                rec = {
+                    "case": name,
+                    "spec": CASES[name],
+                    "same_search": same,
+                    "baseline_s": tb,
+                    "current_s": tc,
+                    "speedup": tb / tc if tc > 0 else None,
+                    "runs": runs,
+                }
+                results.append(rec)
+                verdict = "same search" if same else "SEARCHES DIFFER"
+                print(f"{name}: {verdict}, {tb:.2f} s -> {tc:.2f} s ({tb / tc:.2f}x)", flush=True)
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", base], cwd=here, capture_output=True)
+    rows = [
+        [
+            r["case"],
+            r["runs"]["current"][0]["nodes_expanded"],
+            "yes" if r["same_search"] else "NO",
+            f"{r['baseline_s']:.2f}",
+            f"{r['current_s']:.2f}",
+            f"{r['speedup']:.2f}",
+        ]
+        for r in results
+    ]
+    print(table(rows, ["case", "CT nodes", "same search", "baseline s", "current s", "speed-up"]))
+    write_json(
+        a.json,
+        {
+            "baseline": base_sha,
+            "current": head,
+            "current_has_uncommitted_changes": dirty,
+            "repeats": a.repeats,
+            "results": results,
+        },
+    )
+    if not all(r["same_search"] for r in results):
+        print("error: the two commits search differently", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
