@@ -95,11 +95,9 @@ def main(argv=None) -> int:
         raise InputError("--baseline", f"{a.baseline!r} is not a commit of this repository")
     base_sha = rev.stdout.strip()
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True).stdout.strip()
-    dirty = bool(
-        subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=here, capture_output=True, text=True
-        ).stdout.strip()
-    )
+    # uncommitted changes to Python files (what runs), not to results or documents
+    status = ["git", "status", "--porcelain", "--untracked-files=no", "--", "*.py"]
+    dirty = bool(subprocess.run(status, cwd=here, capture_output=True, text=True).stdout.strip())
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         base = os.path.join(tmp, "baseline")

@@ -133,3 +133,15 @@ def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path
 
 def test_there_are_at_least_thirty_cases():
     assert len(CASES) >= 30 and len({c for c, _, _ in CASES}) == 8
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [(["--baseline", "no-such-revision"], "--baseline"), (["--baseline", "HEAD", "--repeats", "0"], "--repeats")],
+)
+def test_same_trees_bad_input(argv, needle, capsys):
+    from benchmarks.same_trees import main
+
+    rc = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and needle in err, (rc, err)
