@@ -71,7 +71,8 @@ def _run(tree: str, args: list) -> dict:
         [sys.executable, "-c", WORKER, json.dumps(args)], cwd=tree, env=env, capture_output=True, text=True
     )
     if p.returncode != 0:
-        raise RuntimeError(f"a run in {tree} failed: {p.stderr.strip().splitlines()[-1:]}")
+        last = (p.stderr.strip().splitlines() or ["no message"])[-1]
+        raise InputError("--baseline", f"a search failed in {tree} (a commit without this API?): {last}")
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 

@@ -571,9 +571,6 @@ class ReservationTable:
                 near.append(k)
         return near
 
-    def _at(self, t: int):
-        return min(max(t, 0), self.horizon)
-
     def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> list[int]:
         """Number of other agents each move ``u -> vs[c]`` during step ``t`` conflicts with."""
         n = len(vs)
