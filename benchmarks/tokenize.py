@@ -8,6 +8,11 @@ factored form (per-vertex products gathered at the edges); the reference here ap
 concatenated edge input [x_j - x_i, x_j, x_i, y_ij], as the paper writes it, with the same
 parameters. Both are jitted and timed side by side on the same padded 1000-vertex roadmaps
 (median ms per call after compiling), and their outputs compared.
+
+Then the padding a search tokenises with: the factored form on ``jgt.model.roadmap_graph``'s
+quarter-octave edge padding against a power-of-two edge bucket (the earlier padding), on the
+roadmaps of ``--instances`` test instances per model, interleaved; the tokens of the real
+vertices are compared.
 """
 
 from __future__ import annotations
@@ -46,9 +51,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.tokenize")
     ap.add_argument("--checkpoint", nargs="+", default=["maze", "box"])
     ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--instances", type=int, default=5)
     ap.add_argument("--json")
     a = ap.parse_args(argv)
-    rows, out = [], {"machine": machine(), "repeat": a.repeat, "results": []}
+    if a.repeat < 1 or a.instances < 1:
+        ap.error("--repeat and --instances must be at least 1")
+    rows, out = [], {"machine": machine(), "repeat": a.repeat, "results": [], "padding": []}
     for name in a.checkpoint:
         model, params, cfg = load_model(name)
         mc = model.config
@@ -87,8 +95,63 @@ def main(argv=None) -> int:
             ]
         )
     print(table(rows, ["model", "env", "edges", "concatenated ms", "factored ms", "speed-up", "max abs diff"]))
+    rows = []
+    for name in a.checkpoint:
+        res = padding_case(name, a.instances, a.repeat)
+        out["padding"].append(res)
+        rows.append(
+            [
+                name,
+                f"{res['mean_edges']:.0f}",
+                f"{res['mean_pow2_edges']:.0f}",
+                f"{res['mean_quarter_edges']:.0f}",
+                f"{res['pow2_ms']:.1f}",
+                f"{res['quarter_ms']:.1f}",
+                f"{res['pow2_ms'] / res['quarter_ms']:.2f}x",
+                f"{res['max_abs_diff']:.1e}",
+            ]
+        )
+    heads = ["model", "edges (mean)", "power-of-two edges", "quarter-octave edges", "power-of-two ms", "quarter ms"]
+    print(table(rows, heads + ["speed-up", "max abs diff"]))
     write_json(a.json, out)
     return 0
+
+
+def padding_case(name: str, instances: int, repeat: int) -> dict:
+    """Mean ms per tokenisation over ``instances`` test roadmaps, both paddings interleaved."""
+    from jgt.checkpoints import load_model
+    from jgt.model import GraphTokenizer, make_graph, roadmap_graph
+    from search.conflicts import bucket
+    from search.instance import random_instance
+
+    model, params, cfg = load_model(name)
+    env = (cfg.get("data") or {}).get("env", "maze")
+    p = params["params"]["tokenizer"]
+    tok = jax.jit(lambda p, g: GraphTokenizer(model.config).apply({"params": p}, g))
+    edges, pow2, quarter, t_pow2, t_quarter, diff = [], [], [], 0.0, 0.0, 0.0
+    for seed in range(instances):
+        rm = random_instance(env, 8, 100 + seed, 1000).roadmap
+        g_q = roadmap_graph(rm.positions, rm.edges)
+        g_p = make_graph(rm.positions, rm.edges, g_q.positions.shape[0], bucket(max(rm.num_edges, 1), 1024))
+        edges.append(rm.num_edges)
+        pow2.append(g_p.senders.shape[0])
+        quarter.append(g_q.senders.shape[0])
+        n = rm.num_vertices
+        diff = max(diff, float(np.abs(np.asarray(tok(p, g_q))[:n] - np.asarray(tok(p, g_p))[:n]).max()))
+        for _ in range(2):  # interleaved, so that load on the machine hits both alike
+            t_pow2 += timeit(lambda: jax.block_until_ready(tok(p, g_p)), repeat=repeat) / 2 / instances
+            t_quarter += timeit(lambda: jax.block_until_ready(tok(p, g_q)), repeat=repeat) / 2 / instances
+    return {
+        "checkpoint": name,
+        "env": env,
+        "instances": instances,
+        "mean_edges": float(np.mean(edges)),
+        "mean_pow2_edges": float(np.mean(pow2)),
+        "mean_quarter_edges": float(np.mean(quarter)),
+        "pow2_ms": 1000 * t_pow2,
+        "quarter_ms": 1000 * t_quarter,
+        "max_abs_diff": diff,
+    }
 
 
 if __name__ == "__main__":

@@ -24,18 +24,9 @@ import zipfile
 import numpy as np
 
 from search.conflicts import bucket as _bucket
-from search.conflicts import round_up
+from search.conflicts import quarter_bucket, round_up
 from search.errors import InputError
 from search.instance import write_bytes_atomic
-
-
-def quarter_bucket(n: int, minimum: int) -> int:
-    """``minimum`` if ``n`` fits in it, else ``n`` rounded up to a quarter of an octave: the
-    smallest multiple of b / 8 that is >= n, for b the power-of-two bucket of ``n``. Four shapes
-    per doubling, at most 25% padding (a power of two wastes up to 100%)."""
-    b = _bucket(n, minimum)
-    return b if b == minimum else round_up(n, b // 8)
-
 
 SHARD_GLOB = "inst-*.npz"
 SKIP_GLOB = "inst-*.skip.json"

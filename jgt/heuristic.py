@@ -20,7 +20,7 @@ import jax
 import numpy as np
 
 from jgt.linear import FEATURES, LinearHeuristic, candidate_features
-from jgt.model import GraphTransformer, make_graph, make_solutions
+from jgt.model import GraphTransformer, make_solutions, roadmap_graph
 from jgt.psi import LearnedPsi
 from search.conflicts import NO_CONFLICT, round_up
 from search.conflicts import bucket as _bucket
@@ -56,7 +56,7 @@ class LearnedHeuristic(LearnedPsi):
 
     def set_roadmap(self, positions, edges, radii) -> None:
         """Tokenise a roadmap (vertex positions, directed edges `[E, 2]`) for agents of ``radii``."""
-        g = make_graph(positions, edges, _bucket(len(positions), 256), _bucket(max(len(edges), 1), 1024))
+        g = roadmap_graph(positions, edges)
         self.tokens = self._tokenize(self.params, g)
         self.positions = g.positions
         self.radii = np.asarray(radii, np.float32)
@@ -185,7 +185,7 @@ class FastHeuristic(LearnedPsi):
 
         self._detector = ConflictDetector.for_instance(instance, backend="numpy")
         rm = instance.roadmap
-        g = make_graph(rm.positions, rm.edges, _bucket(rm.num_vertices, 256), _bucket(max(rm.num_edges, 1), 1024))
+        g = roadmap_graph(rm.positions, rm.edges)
         self.tokens = self._tokenize(self.params, g)
         self._cache = {}
         self.encoded = 0

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jgt.config import ARCHS, ModelConfig  # noqa: F401  (re-exported)
-from search.conflicts import step_conflicts
+from search.conflicts import bucket, quarter_bucket, step_conflicts
 
 # chex dataclasses are JAX pytrees; type checkers see them as the plain dataclasses they extend
 if typing.TYPE_CHECKING:
@@ -63,6 +63,13 @@ class Solutions:
     agent_mask: chex.Array
     time_mask: chex.Array
     radii: chex.Array | None = None
+
+
+def roadmap_graph(positions: np.ndarray, edges: np.ndarray) -> Graph:
+    """A roadmap padded as the learned heuristics tokenise it: vertices to a power of two (at
+    least 256), edges to a quarter octave (at least 1024), so tokenising costs at most 25% more
+    than the unpadded roadmap and a sweep's roadmaps share a few shapes."""
+    return make_graph(positions, edges, bucket(len(positions), 256), quarter_bucket(max(len(edges), 1), 1024))
 
 
 def make_graph(

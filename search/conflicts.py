@@ -60,6 +60,14 @@ def round_up(n: int, k: int) -> int:
     return max(k, -(-n // k) * k)
 
 
+def quarter_bucket(n: int, minimum: int) -> int:
+    """``minimum`` if ``n`` fits in it, else ``n`` rounded up to a quarter of an octave: the
+    smallest multiple of b / 8 that is >= n, for b the power-of-two bucket of ``n``. Four shapes
+    per doubling, at most 25% padding (a power of two wastes up to 100%)."""
+    b = bucket(n, minimum)
+    return b if b == minimum else round_up(n, b // 8)
+
+
 # ---------------------------------------------------------------------------------------
 # Geometry primitives, written once for both array modules (``xp`` is numpy or jax.numpy).
 # ---------------------------------------------------------------------------------------

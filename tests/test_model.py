@@ -7,7 +7,16 @@ import pytest
 from helpers import random_walks
 
 from jgt.loss import contrastive_loss
-from jgt.model import GraphTransformer, ModelConfig, init_params, make_graph, make_solutions, temporal_encoding
+from jgt.model import (
+    GraphTransformer,
+    ModelConfig,
+    init_params,
+    make_graph,
+    make_solutions,
+    roadmap_graph,
+    temporal_encoding,
+)
+from search.conflicts import quarter_bucket
 from search.instance import random_instance
 
 CFG = ModelConfig(d_model=16, mp_layers=2, encoder_layers=2)
@@ -37,6 +46,18 @@ def test_invariant_to_agent_order_and_padding(setup):
     padded = phi(params, pos, e, [paths], nv=128, ne=len(e) + 50, m=8, t=32)[0]
     assert abs(padded - base) < 1e-5
     assert np.isfinite(base)
+
+
+def test_roadmap_graph_pads_to_the_heuristics_buckets_without_changing_phi(setup):
+    inst, params, paths = setup
+    pos, e = inst.roadmap.positions, inst.roadmap.edges
+    g = roadmap_graph(pos, e)
+    assert g.positions.shape == (256, 2) and g.senders.shape == (1024,)  # 60 vertices, < 1024 edges
+    assert int(g.edge_mask.sum()) == len(e) and int(g.vertex_mask.sum()) == len(pos)
+    s = make_solutions([paths], len(paths), max(len(p) for p in paths))
+    assert abs(float(GraphTransformer(CFG).apply(params, g, s)[0]) - phi(params, pos, e, [paths])[0]) < 1e-5
+    big = np.zeros((4500, 2), np.int64)  # only the shape matters: 4500 edges pad to 5120, not 8192
+    assert roadmap_graph(pos, big).senders.shape == (quarter_bucket(4500, 1024),) == (5120,)
 
 
 def test_invariant_to_vertex_relabelling(setup):
