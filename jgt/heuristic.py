@@ -8,7 +8,8 @@
   small interaction stage on the cached embeddings and the conflict tables the search passes.
 
 Shapes are padded to buckets (agents to a multiple of 4, time steps to a multiple of 16, batches
-to powers of two), so a search compiles a few times at most; ``warm_up`` compiles them before
+to powers of two, roadmap edges to a quarter octave by ``jgt.model.roadmap_graph``), so a search
+compiles a few times at most; ``warm_up`` compiles them before
 the planner's clock starts. ``load_heuristic`` picks the class from the checkpoint.
 """
 
