@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from benchmarks.common import machine, table, timeit, write_json
+from experiments.cli import main_guard
 
 
 def concatenated_tokens(p, g, layers: int):
@@ -43,6 +44,7 @@ def concatenated_tokens(p, g, layers: int):
     return jnp.where(g.vertex_mask[:, None], x, 0.0)
 
 
+@main_guard
 def main(argv=None) -> int:
     from jgt.checkpoints import load_model
     from jgt.model import GraphTokenizer, make_graph
@@ -57,8 +59,8 @@ def main(argv=None) -> int:
     if a.repeat < 1 or a.instances < 1:
         ap.error("--repeat and --instances must be at least 1")
     rows, out = [], {"machine": machine(), "repeat": a.repeat, "results": [], "padding": []}
-    for name in a.checkpoint:
-        model, params, cfg = load_model(name)
+    loaded = {name: load_model(name) for name in a.checkpoint}
+    for name, (model, params, cfg) in loaded.items():
         mc = model.config
         env = (cfg.get("data") or {}).get("env", "maze")
         inst = random_instance(env, 8, 3, 1000)
@@ -96,8 +98,8 @@ def main(argv=None) -> int:
         )
     print(table(rows, ["model", "env", "edges", "concatenated ms", "factored ms", "speed-up", "max abs diff"]))
     rows = []
-    for name in a.checkpoint:
-        res = padding_case(name, a.instances, a.repeat)
+    for name, (model, params, cfg) in loaded.items():
+        res = padding_case(name, model, params, cfg, a.instances, a.repeat)
         out["padding"].append(res)
         rows.append(
             [
@@ -117,14 +119,12 @@ def main(argv=None) -> int:
     return 0
 
 
-def padding_case(name: str, instances: int, repeat: int) -> dict:
+def padding_case(name: str, model, params, cfg: dict, instances: int, repeat: int) -> dict:
     """Mean ms per tokenisation over ``instances`` test roadmaps, both paddings interleaved."""
-    from jgt.checkpoints import load_model
     from jgt.model import GraphTokenizer, make_graph, roadmap_graph
     from search.conflicts import bucket
     from search.instance import random_instance
 
-    model, params, cfg = load_model(name)
     env = (cfg.get("data") or {}).get("env", "maze")
     p = params["params"]["tokenizer"]
     tok = jax.jit(lambda p, g: GraphTokenizer(model.config).apply({"params": p}, g))
