@@ -1,7 +1,8 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
     python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
-        lowlevel ecbs splits hybrid memory] [--seeds 3] [--time-limit 20] [--maps 20] [--workers 2]
+        lowlevel ecbs splits hybrid timeouts memory] [--seeds 3] [--time-limit 20] [--maps 20]
+        [--sweep DIR --sweep-agents 12] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -17,6 +18,9 @@ Sections (seeded instances; every returned solution is validated; each run on on
   EECBS (w = 1.1) at 30/50 agents.
 - ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share), and per seed the
   root's bound, the bound CBS proved and the flowtime focal CBS (w = inf) found.
+- ``timeouts``: the CBS runs of a sweep (``--sweep DIR``, at ``--sweep-agents``) that timed out,
+  rerun from their run files' instance recipes with the WDG heuristic, alone and with target
+  reasoning, at the sweep's limit: the bound each proves beside the sweep's own.
 - ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
   bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
@@ -35,15 +39,16 @@ Memory per constraint-tree node is measured with tracemalloc on CBS trees.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
+import sys
 import tempfile
 import tracemalloc
 
 import numpy as np
 
 from benchmarks.common import machine, table, write_json
+from experiments.cli import Parser, main_guard
 from search.cbs import IMPROVEMENTS, ConflictBasedSearch
 
 SETTINGS = [("maze", 8), ("maze", 12), ("maze", 16), ("box", 4), ("box", 6)]
@@ -77,6 +82,8 @@ def run_task(task: dict) -> dict:
         with tempfile.TemporaryDirectory() as d:
             mp, sc = write_random_grid(d, 32, 32, 0.2, task["agents"], task["seed"])
             inst = load_movingai(mp, sc, task["agents"])
+    elif task["kind"] == "sweep":  # a sweep run's instance, rebuilt from its recipe
+        inst = random_instance(task["env"], task["agents"], task["instance_seed"], task["vertices"])
     elif task["kind"] == "data":  # instance ``seed`` of the training-data distribution
         from experiments.generate_data import task_seed
 
@@ -139,7 +146,7 @@ def _task(section: str, label: str, env: str, m: int, seed: int, options: dict, 
     }
 
 
-def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
+def tasks_for(sections, seeds, time_limit, maps, sweep=None, sweep_agents=12) -> list[dict]:
     out = []
     base = {"kind": "roadmap", "time_limit": time_limit}
     if "parts" in sections:
@@ -171,6 +178,8 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
             # an upper bound beside CBS's proven lower bound: the gap a timeout leaves open
             focal = _task("maze12", "(-depth, conflicts)", "maze", 12, s, {}, "focal", math.inf)
             out.append({"kind": "roadmap", "time_limit": 60.0, **focal})
+    if "timeouts" in sections:
+        out += timeout_tasks(sweep, sweep_agents)
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
@@ -195,6 +204,47 @@ def tasks_for(sections, seeds, time_limit, maps) -> list[dict]:
                 out.append({**base, **task, "kind": "data"})
     for k, t in enumerate(out):
         t["index"] = k
+    return out
+
+
+TIMEOUT_VARIANTS = [("wdg", {"wdg": True}), ("wdg+target", {"wdg": True, "target": True})]
+
+
+def timeout_tasks(sweep: str | None, agents: int) -> list[dict]:
+    """The ``timeouts`` section: CBS variants on a sweep's CBS timeouts at ``agents``."""
+    import json
+
+    from search.errors import InputError
+
+    if not sweep:
+        raise InputError("--sweep", "the timeouts section needs a sweep folder")
+    folder = os.path.join(sweep, "runs", "cbs")
+    if not os.path.isdir(folder):
+        raise InputError("--sweep", f"{folder}: no CBS runs there")
+    with open(os.path.join(sweep, "sweep.json")) as f:
+        cfg = json.load(f)
+    out = []
+    for name in sorted(os.listdir(folder), key=lambda n: (len(n), n)):
+        if not name.startswith(f"{agents}-") or not name.endswith(".json"):
+            continue
+        with open(os.path.join(folder, name)) as f:
+            run = json.load(f)
+        if run["status"] != "timeout":
+            continue
+        meta = run.get("instance") or {}
+        for label, opts in TIMEOUT_VARIANTS:
+            task = _task("timeouts", label, meta.get("env", cfg["env"]), agents, int(run["k"]), dict(opts))
+            task.update(
+                kind="sweep",
+                time_limit=float(cfg["time_limit"]),
+                instance_seed=int(meta.get("seed", run["instance_seed"])),
+                vertices=int(meta.get("vertices", cfg.get("vertices", 1000))),
+                sweep_lower_bound=run["lower_bound"],
+                sweep_nodes=run["stats"]["nodes_expanded"],
+            )
+            out.append(task)
+    if not out:
+        raise InputError("--sweep-agents", f"no CBS timeouts at {agents} agents in {folder}")
     return out
 
 
@@ -299,23 +349,37 @@ def node_memory(env: str, m: int, seed: int, node_limit: int, options: dict):
     }
 
 
-def main(argv=None):
+@main_guard
+def main(argv=None) -> int:
     from experiments.runner import map_tasks
 
-    ap = argparse.ArgumentParser(prog="python -m benchmarks.planners")
+    ap = Parser(prog="python -m benchmarks.planners")
     ap.add_argument("--json")
     ap.add_argument(
         "--sections",
         nargs="+",
         default=["parts", "planners", "movingai", "maze12"],
-        choices=["parts", "planners", "movingai", "maze12", "lowlevel", "ecbs", "splits", "hybrid", "memory"],
+        choices=[
+            "parts",
+            "planners",
+            "movingai",
+            "maze12",
+            "lowlevel",
+            "ecbs",
+            "splits",
+            "hybrid",
+            "timeouts",
+            "memory",
+        ],
     )
+    ap.add_argument("--sweep", help="the sweep folder of the timeouts section")
+    ap.add_argument("--sweep-agents", type=int, default=12)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--maps", type=int, default=20)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     a = ap.parse_args(argv)
-    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps)
+    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps, a.sweep, a.sweep_agents)
     results = sorted(
         map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"), key=lambda r: r["index"]
     )
@@ -383,6 +447,22 @@ def main(argv=None):
                 ]
             )
         print(table(rows, ["seed", "CBS", "CT nodes", "root bound", "CBS's proven bound", "focal w=inf flowtime"]))
+    if "timeouts" in a.sections:
+        print(f"\ntimeouts: the sweep's CBS timeouts at {a.sweep_agents} agents, rerun")
+        rows = [
+            [
+                r["seed"],
+                r["sweep_nodes"],
+                fmt(r["sweep_lower_bound"], ".0f"),
+                r["label"],
+                r["status"],
+                r["stats"]["nodes_expanded"],
+                fmt(r["lower_bound"], ".0f"),
+            ]
+            for r in results
+            if r["section"] == "timeouts"
+        ]
+        print(table(rows, ["k", "sweep CT nodes", "sweep bound", "variant", "status", "CT nodes", "proven bound"]))
     if "memory" in a.sections:
         _warm()
         from search.cbs import PAPER_CBS
@@ -409,7 +489,8 @@ def main(argv=None):
             )
         )
     write_json(a.json, out)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -610,22 +610,14 @@ class ReservationTable:
         if self.moves_of is not None:
             return self._cached_counts(u, vs, t0, t1, near)
         if len(near) * n <= self.NARROW_SCALAR_MAX:
-            pl = self.pos_list
-            a0 = pl[u]
             out = [0] * n
-            cand = []
-            for v in vs:  # midpoint and half length of each candidate move
-                vx, vy = pl[v]
-                cand.append((0.5 * (px + vx), 0.5 * (py + vy), 0.5 * math.hypot(vx - px, vy - py), pl[v]))
-            row = self.broad[t1]
             for k in near:
-                mx, my, hb = row[k]
-                q0, q1, rs = self.p_list[t0][k], self.p_list[t1][k], self.rsum_list[k]
-                for c, (ax, ay, ha, a1) in enumerate(cand):
-                    dx, dy = ax - mx, ay - my
-                    if dx * dx + dy * dy >= (ha + hb) * (ha + hb):
-                        continue  # the two segments' bounding disks are apart
-                    out[c] += _scalar_motion_conflict(self.model, a0, a1, q0, q1, rs)
+                hits = self._scalar_hits(u, vs, t0, t1, k)
+                if hits:
+                    hit = set(hits)
+                    for c, v in enumerate(vs):
+                        if v in hit:
+                            out[c] += 1
             return out
         kn = np.asarray(near)
         va = np.asarray(vs)
@@ -646,6 +638,23 @@ class ReservationTable:
         )
         return conflict.sum(axis=1).tolist()
 
+    def _scalar_hits(self, u: int, moves: Sequence[int], t0: int, t1: int, k: int) -> list[int]:
+        """The moves ``u -> v`` (v in ``moves``) that conflict with other agent ``k``'s motion of
+        step t0 -> t1, in scalar code. A move whose bounding disk is apart from k's motion's
+        (inflated by the radius sum) cannot conflict with it and skips the exact test."""
+        pl = self.pos_list
+        a0, q0, q1, rs = pl[u], self.p_list[t0][k], self.p_list[t1][k], self.rsum_list[k]
+        mx, my, hb = self.broad[t1][k]
+        ux, uy = a0
+        found = []
+        for v in moves:
+            vx, vy = pl[v]
+            dx, dy = 0.5 * (ux + vx) - mx, 0.5 * (uy + vy) - my
+            reach = 0.5 * math.hypot(vx - ux, vy - uy) + hb
+            if dx * dx + dy * dy < reach * reach and _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs):
+                found.append(v)
+        return found
+
     def _cached_counts(self, u, vs, t0, t1, near) -> list[int]:
         """Per near agent k, the set of moves out of ``u`` that conflict with k's motion in this
         step, computed once for every move of ``u`` and cached by (u, k's motion, radius sum)."""
@@ -658,21 +667,8 @@ class ReservationTable:
             hits = cache.get(key)
             if hits is None:
                 assert self.moves_of is not None  # the caller checked
-                # scalar code: on these few moves it beats one vectorised call several times over;
-                # a move whose bounding disk is apart from k's motion's (inflated by the radius
-                # sum) cannot conflict with it
-                pl = self.pos_list
-                a0, q0, q1 = pl[u], self.p_list[t0][k], self.p_list[t1][k]
-                mx, my, hb = self.broad[t1][k]
-                ux, uy = a0
-                found = []
-                for v in self.moves_of[u]:
-                    vx, vy = pl[v]
-                    dx, dy = 0.5 * (ux + vx) - mx, 0.5 * (uy + vy) - my
-                    reach = 0.5 * math.hypot(vx - ux, vy - uy) + hb
-                    if dx * dx + dy * dy < reach * reach and _scalar_motion_conflict(self.model, a0, pl[v], q0, q1, rs):
-                        found.append(v)
-                hits = frozenset(found)
+                # scalar code: on these few moves it beats one vectorised call several times over
+                hits = frozenset(self._scalar_hits(u, self.moves_of[u], t0, t1, k))
                 cache[key] = hits
             if hits:
                 if out is None:

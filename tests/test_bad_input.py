@@ -145,3 +145,22 @@ def test_same_trees_bad_input(argv, needle, capsys):
     rc = main(argv)
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1 and needle in err, (rc, err)
+
+
+PAPER_MAZE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "experiments/results/paper-maze")
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["--sections", "timeouts"], "--sweep"),
+        (["--sections", "timeouts", "--sweep", "no/such/sweep"], "no CBS runs"),
+        (["--sections", "timeouts", "--sweep", PAPER_MAZE, "--sweep-agents", "2"], "no CBS timeouts"),
+    ],
+)
+def test_planner_benchmark_timeouts_bad_input(argv, needle, capsys):
+    from benchmarks.planners import main
+
+    rc = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and needle in err, (rc, err)
