@@ -18,9 +18,10 @@ Sections (seeded instances; every returned solution is validated; each run on on
   EECBS (w = 1.1) at 30/50 agents.
 - ``maze12``: CBS on Maze 12 with a 60 s limit (success and conflict share), and per seed the
   root's bound, the bound CBS proved and the flowtime focal CBS (w = inf) found.
-- ``timeouts``: the CBS runs of a sweep (``--sweep DIR``, at ``--sweep-agents``) that timed out,
-  rerun from their run files' instance recipes with the WDG heuristic, alone and with target
-  reasoning, at the sweep's limit: the bound each proves beside the sweep's own.
+- ``timeouts``: the CBS runs of a sweep (``--sweep DIR``, at ``--sweep-agents``) that timed out
+  (or all of them, ``--sweep-runs all``), rerun from their run files' instance recipes with the
+  WDG heuristic, alone and with target reasoning (``--variants``), at the sweep's limit: the bound
+  each proves beside the sweep's own.
 - ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
   bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
@@ -146,7 +147,9 @@ def _task(section: str, label: str, env: str, m: int, seed: int, options: dict, 
     }
 
 
-def tasks_for(sections, seeds, time_limit, maps, sweep=None, sweep_agents=12) -> list[dict]:
+def tasks_for(
+    sections, seeds, time_limit, maps, sweep=None, sweep_agents=12, sweep_runs="timeouts", variants=None
+) -> list[dict]:
     out = []
     base = {"kind": "roadmap", "time_limit": time_limit}
     if "parts" in sections:
@@ -179,7 +182,7 @@ def tasks_for(sections, seeds, time_limit, maps, sweep=None, sweep_agents=12) ->
             focal = _task("maze12", "(-depth, conflicts)", "maze", 12, s, {}, "focal", math.inf)
             out.append({"kind": "roadmap", "time_limit": 60.0, **focal})
     if "timeouts" in sections:
-        out += timeout_tasks(sweep, sweep_agents)
+        out += timeout_tasks(sweep, sweep_agents, sweep_runs, variants)
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
@@ -207,11 +210,12 @@ def tasks_for(sections, seeds, time_limit, maps, sweep=None, sweep_agents=12) ->
     return out
 
 
-TIMEOUT_VARIANTS = [("wdg", {"wdg": True}), ("wdg+target", {"wdg": True, "target": True})]
+TIMEOUT_VARIANTS = {"default": {}, "wdg": {"wdg": True}, "wdg+target": {"wdg": True, "target": True}}
 
 
-def timeout_tasks(sweep: str | None, agents: int) -> list[dict]:
-    """The ``timeouts`` section: CBS variants on a sweep's CBS timeouts at ``agents``."""
+def timeout_tasks(sweep: str | None, agents: int, runs: str = "timeouts", variants=None) -> list[dict]:
+    """The ``timeouts`` section: CBS variants on a sweep's CBS timeouts at ``agents`` (or, with
+    ``runs="all"``, on every instance its CBS ran there)."""
     import json
 
     from search.errors import InputError
@@ -229,16 +233,18 @@ def timeout_tasks(sweep: str | None, agents: int) -> list[dict]:
             continue
         with open(os.path.join(folder, name)) as f:
             run = json.load(f)
-        if run["status"] != "timeout":
+        if runs == "timeouts" and run["status"] != "timeout":
             continue
         meta = run.get("instance") or {}
-        for label, opts in TIMEOUT_VARIANTS:
+        for label in variants or ("wdg", "wdg+target"):
+            opts = TIMEOUT_VARIANTS[label]
             task = _task("timeouts", label, meta.get("env", cfg["env"]), agents, int(run["k"]), dict(opts))
             task.update(
                 kind="sweep",
                 time_limit=float(cfg["time_limit"]),
                 instance_seed=int(meta.get("seed", run["instance_seed"])),
                 vertices=int(meta.get("vertices", cfg.get("vertices", 1000))),
+                sweep_status=run["status"],
                 sweep_lower_bound=run["lower_bound"],
                 sweep_nodes=run["stats"]["nodes_expanded"],
             )
@@ -374,12 +380,14 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--sweep", help="the sweep folder of the timeouts section")
     ap.add_argument("--sweep-agents", type=int, default=12)
+    ap.add_argument("--sweep-runs", choices=["timeouts", "all"], default="timeouts")
+    ap.add_argument("--variants", nargs="+", choices=sorted(TIMEOUT_VARIANTS), help="of the timeouts section")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--maps", type=int, default=20)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     a = ap.parse_args(argv)
-    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps, a.sweep, a.sweep_agents)
+    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps, a.sweep, a.sweep_agents, a.sweep_runs, a.variants)
     results = sorted(
         map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"), key=lambda r: r["index"]
     )
@@ -448,10 +456,11 @@ def main(argv=None) -> int:
             )
         print(table(rows, ["seed", "CBS", "CT nodes", "root bound", "CBS's proven bound", "focal w=inf flowtime"]))
     if "timeouts" in a.sections:
-        print(f"\ntimeouts: the sweep's CBS timeouts at {a.sweep_agents} agents, rerun")
+        print(f"\ntimeouts: the sweep's CBS runs at {a.sweep_agents} agents ({a.sweep_runs}), rerun")
         rows = [
             [
                 r["seed"],
+                r["sweep_status"],
                 r["sweep_nodes"],
                 fmt(r["sweep_lower_bound"], ".0f"),
                 r["label"],
@@ -462,7 +471,11 @@ def main(argv=None) -> int:
             for r in results
             if r["section"] == "timeouts"
         ]
-        print(table(rows, ["k", "sweep CT nodes", "sweep bound", "variant", "status", "CT nodes", "proven bound"]))
+        print(
+            table(
+                rows, ["k", "sweep", "sweep CT nodes", "sweep bound", "variant", "status", "CT nodes", "proven bound"]
+            )
+        )
     if "memory" in a.sections:
         _warm()
         from search.cbs import PAPER_CBS
