@@ -213,11 +213,10 @@ def tasks_for(
 TIMEOUT_VARIANTS = {"default": {}, "wdg": {"wdg": True}, "wdg+target": {"wdg": True, "target": True}}
 
 
-def timeout_tasks(sweep: str | None, agents: int, runs: str = "timeouts", variants=None) -> list[dict]:
+def timeout_tasks(sweep: str | None, agents: int, runs_kind: str = "timeouts", variants=None) -> list[dict]:
     """The ``timeouts`` section: CBS variants on a sweep's CBS timeouts at ``agents`` (or, with
-    ``runs="all"``, on every instance its CBS ran there)."""
-    import json
-
+    ``runs_kind="all"``, on every instance its CBS ran there)."""
+    from experiments.figures import instance_recipe, load_runs
     from search.errors import InputError
 
     if not sweep:
@@ -225,25 +224,19 @@ def timeout_tasks(sweep: str | None, agents: int, runs: str = "timeouts", varian
     folder = os.path.join(sweep, "runs", "cbs")
     if not os.path.isdir(folder):
         raise InputError("--sweep", f"{folder}: no CBS runs there")
-    with open(os.path.join(sweep, "sweep.json")) as f:
-        cfg = json.load(f)
+    cfg, runs = load_runs(sweep)
     out = []
-    for name in sorted(os.listdir(folder), key=lambda n: (len(n), n)):
-        if not name.startswith(f"{agents}-") or not name.endswith(".json"):
+    for run in sorted(runs, key=lambda r: r["k"]):
+        if run["spec"] != "cbs" or run["agents"] != agents or (runs_kind == "timeouts" and run["status"] != "timeout"):
             continue
-        with open(os.path.join(folder, name)) as f:
-            run = json.load(f)
-        if runs == "timeouts" and run["status"] != "timeout":
-            continue
-        meta = run.get("instance") or {}
+        env, m, seed, vertices = instance_recipe(run, cfg)
         for label in variants or ("wdg", "wdg+target"):
-            opts = TIMEOUT_VARIANTS[label]
-            task = _task("timeouts", label, meta.get("env", cfg["env"]), agents, int(run["k"]), dict(opts))
+            task = _task("timeouts", label, env, m, int(run["k"]), dict(TIMEOUT_VARIANTS[label]))
             task.update(
                 kind="sweep",
                 time_limit=float(cfg["time_limit"]),
-                instance_seed=int(meta.get("seed", run["instance_seed"])),
-                vertices=int(meta.get("vertices", cfg.get("vertices", 1000))),
+                instance_seed=seed,
+                vertices=vertices,
                 sweep_status=run["status"],
                 sweep_lower_bound=run["lower_bound"],
                 sweep_nodes=run["stats"]["nodes_expanded"],

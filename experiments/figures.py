@@ -113,6 +113,19 @@ def load_runs(out: str) -> tuple[dict, list[dict]]:
     return cfg, runs
 
 
+def instance_recipe(run: dict, cfg: dict) -> tuple[str, int, int, int]:
+    """``(env, agents, seed, vertices)``: what rebuilds a sweep run's instance with
+    ``search.instance.random_instance`` (the run's own record first, the sweep's settings for
+    runs written before runs kept one)."""
+    meta = run.get("instance") or {}
+    return (
+        meta.get("env", cfg["env"]),
+        int(meta.get("agents", run["agents"])),
+        int(meta.get("seed", run["instance_seed"])),
+        int(meta.get("vertices", cfg.get("vertices", 1000))),
+    )
+
+
 def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     """Wilson score interval (95% by default) of a success rate k / n."""
     if n == 0:

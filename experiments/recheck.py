@@ -18,7 +18,7 @@ import math
 import sys
 
 from experiments.cli import Parser, main_guard
-from experiments.figures import load_runs
+from experiments.figures import instance_recipe, load_runs
 
 
 def recheck(out: str) -> dict:
@@ -37,15 +37,9 @@ def recheck(out: str) -> dict:
         if "paths" not in r:
             without += 1
             continue
-        meta = r.get("instance") or {}
-        recipe = (
-            meta.get("env", cfg["env"]),
-            int(meta.get("agents", r["agents"])),
-            int(meta.get("seed", r["instance_seed"])),
-            int(meta.get("vertices", cfg.get("vertices", 1000))),
-        )
+        recipe = instance_recipe(r, cfg)
         if recipe not in instances:
-            instances[recipe] = random_instance(recipe[0], recipe[1], recipe[2], recipe[3])
+            instances[recipe] = random_instance(*recipe)
         inst = instances[recipe]
         checked += 1
         try:
