@@ -130,6 +130,19 @@ def limit_value(x) -> float:
     return math.inf if x is None else float(x)
 
 
+def skip_limit_key(meta: dict) -> str:
+    """How a skip marker's instance stopped, with the limit that stopped it: ``"timeout@20"``,
+    ``"node_limit@500"``, or the status alone (``"infeasible"``; a marker that does not record
+    its limit: ``"timeout@?"``). An interrupted retry with a larger limit leaves markers of both
+    limits, and the manifest counts each."""
+    status = str(meta.get("status"))
+    field = {"timeout": "time_limit", "node_limit": "node_limit"}.get(status)
+    if field is None:
+        return status
+    v = meta.get(field)
+    return f"{status}@{'?' if v is None else format(float(v), 'g')}"
+
+
 def retry_indices(directory: str, time_limit: float | None, node_limit: int | None, default: dict) -> set[int]:
     """Instances skipped at a limit below the given ones (``default``: the limits of markers
     that do not record theirs): with larger limits, the same deterministic search may finish.
@@ -285,13 +298,16 @@ def code_version() -> str:
         return "unknown"
 
 
+COUNTS = ("instances", "solved", "unsolved", "unsolved_by_limit", "samples", "positives", "negatives")
+
+
 def write_manifest(directory: str, config: dict) -> dict:
     st = stats(directory)
     man = {
         "format": FORMAT,
         "config": config,
         "code_version": code_version(),
-        "counts": {k: st[k] for k in ("instances", "solved", "unsolved", "samples", "positives", "negatives")},
+        "counts": {k: st[k] for k in COUNTS},
     }
     write_bytes_atomic(os.path.join(directory, MANIFEST), json.dumps(man, indent=1, sort_keys=True).encode())
     return man
@@ -326,11 +342,15 @@ def stats(directory: str) -> dict:
         for d, c in zip(*np.unique(s.depth, return_counts=True)):
             depth_hist[int(d)] = depth_hist.get(int(d), 0) + int(c)
         agent_hist[s.num_agents] = agent_hist.get(s.num_agents, 0) + 1
+    by_limit: dict[str, int] = {}
     for f in skips:
         with open(f) as fh:
-            m = json.load(fh).get("agents")
+            meta = json.load(fh)
+        m = meta.get("agents")
         if m is not None:
             agent_hist[int(m)] = agent_hist.get(int(m), 0) + 1
+        key = skip_limit_key(meta)
+        by_limit[key] = by_limit.get(key, 0) + 1
     size = sum(
         os.path.getsize(os.path.join(directory, f))
         for f in os.listdir(directory)
@@ -340,6 +360,7 @@ def stats(directory: str) -> dict:
         "instances": len(shards) + len(skips),
         "solved": len(shards),
         "unsolved": len(skips),
+        "unsolved_by_limit": {k: by_limit[k] for k in sorted(by_limit)},
         "samples": samples,
         "positives": positives,
         "negatives": samples - positives,

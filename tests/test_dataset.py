@@ -136,12 +136,15 @@ def test_resume_with_a_larger_limit_retries_only_the_stopped_instances(tmp_path,
     assert generate_data.main(_with_node_limit(2) + ["--instances", "6", "--out", str(run)]) == 0
     stopped = sorted(run.glob("*.skip.json"))
     assert stopped and all(json.loads(f.read_text())["status"] == "node_limit" for f in stopped)
+    assert read_manifest(str(run))["counts"]["unsolved_by_limit"] == {"node_limit@2": len(stopped)}
     kept = {f.name: f.stat().st_mtime_ns for f in run.glob("*.npz")}
     assert generate_data.main(_with_node_limit(300) + ["--instances", "6", "--out", str(run), "--resume"]) == 0
     assert_same_dataset(ref, run)
     assert sorted(f.name for f in run.glob("*.skip.json")) == sorted(f.name for f in ref.glob("*.skip.json"))
     assert all((run / name).stat().st_mtime_ns == t for name, t in kept.items())  # not redone
     assert read_manifest(str(run))["config"]["node_limit"] == 300
+    left = read_manifest(str(run))["counts"]["unsolved_by_limit"]
+    assert set(left) <= {"node_limit@300"} and sum(left.values()) == len(list(run.glob("*.skip.json")))
     capsys.readouterr()
     assert generate_data.main(_with_node_limit(100) + ["--instances", "6", "--out", str(run), "--resume"]) == 2
     assert "only a larger one" in capsys.readouterr().err
