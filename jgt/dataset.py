@@ -130,13 +130,17 @@ def limit_value(x) -> float:
     return math.inf if x is None else float(x)
 
 
+# a skip marker's status -> the limit that stopped it (other statuses: no limit changes them)
+LIMIT_FIELD = {"timeout": "time_limit", "node_limit": "node_limit"}
+
+
 def skip_limit_key(meta: dict) -> str:
     """How a skip marker's instance stopped, with the limit that stopped it: ``"timeout@20"``,
     ``"node_limit@500"``, or the status alone (``"infeasible"``; a marker that does not record
     its limit: ``"timeout@?"``). An interrupted retry with a larger limit leaves markers of both
     limits, and the manifest counts each."""
     status = str(meta.get("status"))
-    field = {"timeout": "time_limit", "node_limit": "node_limit"}.get(status)
+    field = LIMIT_FIELD.get(status)
     if field is None:
         return status
     v = meta.get(field)
@@ -158,13 +162,11 @@ def retry_indices(directory: str, time_limit: float | None, node_limit: int | No
                 meta = json.load(fh)
         except (OSError, json.JSONDecodeError) as exc:
             raise InputError(f, f"unreadable skip marker ({exc})") from None
-        if meta.get("status") not in ("timeout", "node_limit"):
+        field = LIMIT_FIELD.get(meta.get("status"))
+        if field is None:
             continue  # infeasible: no limit changes that
-        t = limit_value(meta.get("time_limit", default.get("time_limit")))
-        n = limit_value(meta.get("node_limit", default.get("node_limit")))
-        if (meta["status"] == "timeout" and limit_value(time_limit) > t) or (
-            meta["status"] == "node_limit" and limit_value(node_limit) > n
-        ):
+        asked = time_limit if field == "time_limit" else node_limit
+        if limit_value(asked) > limit_value(meta.get(field, default.get(field))):
             out.add(index)
     return out
 
