@@ -210,13 +210,35 @@ def parse(argv):
     return a
 
 
-def portable(directory: str, out: str) -> str:
+def repository_root(path: str) -> str | None:
+    """The nearest folder at or above ``path`` that is a git checkout (a clone or a worktree)."""
+    d = os.path.abspath(path)
+    while True:
+        if os.path.exists(os.path.join(d, ".git")):
+            return d
+        up = os.path.dirname(d)
+        if up == d:
+            return None
+        d = up
+
+
+def portable(directory: str) -> str:
     """How a record names a checkpoint: a shipped model by its name, else its path relative to
-    the sweep's folder (no machine's absolute paths in committed results)."""
+    the root of the repository that holds it (the same in every clone and worktree), else only
+    its folder's name, with a warning: committed results never hold a machine's paths."""
     from jgt import pretrained
 
-    shipped = os.path.dirname(os.path.abspath(directory)) == os.path.abspath(pretrained.HERE)
-    return os.path.basename(directory) if shipped else os.path.relpath(directory, os.path.abspath(out))
+    directory = os.path.abspath(directory)
+    if os.path.dirname(directory) == os.path.abspath(pretrained.HERE):
+        return os.path.basename(directory)
+    root = repository_root(directory)
+    if root is not None:
+        return os.path.relpath(directory, root)
+    print(
+        f"warning: {directory} lies outside any repository; the results name it by its folder only",
+        file=sys.stderr,
+    )
+    return os.path.basename(directory)
 
 
 def checkpoints_from(args: list[str]) -> dict:
@@ -254,7 +276,7 @@ def main(argv=None) -> int:
         "agents": a.agents,
         "instances": a.instances,
         "planners": a.planners,
-        "checkpoints": {k: portable(v, a.out) for k, v in ckpts.items()},
+        "checkpoints": {k: portable(v) for k, v in ckpts.items()},
         "time_limit": a.time_limit,
         "vertices": a.vertices,
         "seed": a.seed,

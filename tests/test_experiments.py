@@ -217,6 +217,27 @@ def test_sweep_refuses_a_non_empty_directory_and_bad_checkpoints(tmp_path, check
     assert figures.main([str(tmp_path)]) == 2
 
 
+def test_sweep_names_checkpoints_without_machine_paths(tmp_path, capsys):
+    """Shipped models by name; others relative to the root of the checkout that holds them (a
+    worktree's ``.git`` is a file); outside any checkout, the folder's name and a warning."""
+    from jgt.pretrained import resolve
+
+    assert sweep.portable(resolve("maze")) == "maze"
+    clone, tree = tmp_path / "clone", tmp_path / "tree"
+    (clone / ".git").mkdir(parents=True)
+    tree.mkdir()
+    (tree / ".git").write_text("gitdir: elsewhere\n")
+    for root in (clone, tree):
+        ck = root / "experiments" / "results" / "ck"
+        ck.mkdir(parents=True)
+        assert sweep.portable(str(ck)) == os.path.join("experiments", "results", "ck")
+    loose = tmp_path / "loose" / "ck"
+    loose.mkdir(parents=True)
+    if sweep.repository_root(str(loose)) is None:  # tmp_path may itself lie inside a checkout
+        assert sweep.portable(str(loose)) == "ck"
+        assert "outside any repository" in capsys.readouterr().err
+
+
 def test_sigterm_stops_a_parallel_run_and_its_workers():
     """SIGTERM (as Ctrl-C) during ``map_tasks``: the finished results were yielded, the pending
     tasks cancelled, the running workers terminated (not left to finish their 60 s tasks)."""
