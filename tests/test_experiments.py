@@ -389,3 +389,21 @@ def test_compare_pairs_runs_by_instance_across_sweeps(tmp_path, capsys):
     ):
         assert compare.main(argv) == 2
         assert needle in capsys.readouterr().err
+
+
+def test_hard_core_grows_clusters_by_pair_cost():
+    from benchmarks.hard_core import grow
+
+    extra = {(0, 2): 5, (1, 2): 3, (2, 3): 4, (3, 4): 10, (0, 1): 0, (4, 5): None}
+    pairs = [{"agents": list(k), "extra": v} for k, v in extra.items()]
+    # the costliest pair, then the agent adding most to the cluster: 2 (4), 0 (5 against 1's 3), 1
+    assert grow(pairs) == [[3, 4], [2, 3, 4], [0, 2, 3, 4], [0, 1, 2, 3, 4]]
+    assert grow([{"agents": [0, 1], "extra": 0}]) == []
+
+
+def test_hard_core_rejects_bad_arguments(capsys):
+    from benchmarks.hard_core import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["--agents", "1", "--seed", "0"])
+    assert e.value.code == 2 and "at least 2" in capsys.readouterr().err
