@@ -34,6 +34,11 @@ def machine() -> dict:
     }
 
 
+def shortest_lengths(inst) -> list[int]:
+    """Each agent's shortest-path length alone (hops); their sum is the CBS root's bound."""
+    return [int(inst.roadmap.hop_distances_to(int(g))[int(s)]) for s, g in zip(inst.starts, inst.goals)]
+
+
 def write_json(path: str | None, obj: dict) -> None:
     if path:
         from search.instance import write_json_atomic

@@ -21,16 +21,11 @@ import argparse
 import itertools
 import sys
 
-from benchmarks.common import table, write_json
+from benchmarks.common import shortest_lengths, table, write_json
 from experiments.cli import Parser, main_guard, seed_int, time_limit
 
 
-def root_cost(inst) -> int:
-    """The sum of the agents' shortest-path lengths: the root's bound."""
-    return int(sum(inst.roadmap.hop_distances_to(int(g))[int(s)] for s, g in zip(inst.starts, inst.goals)))
-
-
-def pair_costs(inst, node_limit: int, limit: float) -> list[dict]:
+def pair_costs(inst, shortest: list[int], node_limit: int, limit: float) -> list[dict]:
     from search.cbs import ConflictBasedSearch
 
     out = []
@@ -43,7 +38,7 @@ def pair_costs(inst, node_limit: int, limit: float) -> list[dict]:
                 "agents": [i, j],
                 "status": r.status,
                 "exact": r.status == "solved",
-                "extra": None if bound is None else int(bound) - root_cost(sub),
+                "extra": None if bound is None else int(bound) - shortest[i] - shortest[j],
                 "nodes": r.stats.nodes_expanded,
                 "time_s": r.stats.time_s,
             }
@@ -72,7 +67,7 @@ def grow(pairs: list[dict]) -> list[list[int]]:
         out.append(cluster)
 
 
-def solve_cluster(inst, agents: list[int], limit: float, wdg: bool) -> dict:
+def solve_cluster(inst, shortest: list[int], agents: list[int], limit: float, wdg: bool) -> dict:
     from search.planners import plan
 
     sub = inst.with_agent_subset(agents)
@@ -80,7 +75,7 @@ def solve_cluster(inst, agents: list[int], limit: float, wdg: bool) -> dict:
     return {
         "agents": agents,
         "status": r.status,
-        "root": root_cost(sub),
+        "root": sum(shortest[a] for a in agents),
         "flowtime": r.flowtime,
         "lower_bound": r.lower_bound,
         "nodes": r.stats.nodes_expanded,
@@ -111,9 +106,11 @@ def main(argv=None) -> int:
 
     a = parse(argv)
     inst = random_instance(a.env, a.agents, a.seed, a.vertices)
-    pairs = pair_costs(inst, a.pair_node_limit, a.pair_time_limit)
+    shortest = shortest_lengths(inst)
+    root = sum(shortest)
+    pairs = pair_costs(inst, shortest, a.pair_node_limit, a.pair_time_limit)
     costly = sorted((p for p in pairs if (p["extra"] or 0) > 0), key=lambda p: -p["extra"])
-    print(f"{a.env} {a.agents} agents, seed {a.seed}: root bound {root_cost(inst)}; pairs with a cost alone:")
+    print(f"{a.env} {a.agents} agents, seed {a.seed}: root bound {root}; pairs with a cost alone:")
     rows = [
         [f"{i}, {j}", ("" if p["exact"] else ">= ") + str(p["extra"]), p["nodes"], f"{p['time_s']:.2f}"]
         for p in costly
@@ -122,7 +119,7 @@ def main(argv=None) -> int:
     print(table(rows, ["pair", "extra cost", "CT nodes", "time s"]))
     clusters = []
     for agents in grow(pairs):
-        c = solve_cluster(inst, agents, a.time_limit, a.wdg)
+        c = solve_cluster(inst, shortest, agents, a.time_limit, a.wdg)
         clusters.append(c)
         if c["status"] != "solved":
             break
@@ -150,7 +147,7 @@ def main(argv=None) -> int:
             "vertices": a.vertices,
             "wdg": a.wdg,
             "time_limit_s": a.time_limit,
-            "root": root_cost(inst),
+            "root": root,
             "pairs": pairs,
             "clusters": clusters,
             "hard_core": hard,

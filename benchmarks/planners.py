@@ -50,7 +50,7 @@ import tracemalloc
 
 import numpy as np
 
-from benchmarks.common import machine, table, write_json
+from benchmarks.common import machine, shortest_lengths, table, write_json
 from experiments.cli import Parser, main_guard
 from search.cbs import IMPROVEMENTS, OPTIONS, ConflictBasedSearch
 
@@ -114,9 +114,7 @@ def run_task(task: dict) -> dict:
         "flowtime": r.flowtime,
         "lower_bound": r.lower_bound,
         # the bound of the root (each agent's shortest path alone): the gap CBS had to close
-        "root_lower_bound": int(
-            sum(inst.roadmap.hop_distances_to(int(g))[int(st)] for st, g in zip(inst.starts, inst.goals))
-        ),
+        "root_lower_bound": sum(shortest_lengths(inst)),
         "stats": r.stats.to_json(),
     }
 
