@@ -217,6 +217,8 @@ def summarize(out: str, limits=None, first: int | None = None) -> dict:
         "speed_probes": cfg.get("speed_probes", []),
         "settled": cfg.get("settled", {}),
         "first_pass": cfg.get("first_pass"),
+        "second_pass": cfg.get("second_pass"),
+        "leaders": cfg.get("leaders", {}),
         "flowtime_rule": "instances CBS solved" if have_cbs else "own solved instances",
         "limits": limits,
         "table": table,
@@ -368,6 +370,11 @@ def markdown(summary: dict) -> str:
         lines.append(
             f"\n{spec}: {summary.get('first_pass')} runs only at {', '.join(map(str, ms))} agents "
             "(all solved or all unsolved in the first pass)"
+        )
+    for m, specs in summary.get("leaders", {}).items():
+        lines.append(
+            f"\n{' and '.join(specs)}: the two best at {m} agents after {summary.get('second_pass')} runs, "
+            "with overlapping intervals: the only planners run past them there"
         )
     if probe := probe_spread(summary.get("speed_probes", [])):
         lines.append("\n" + probe)

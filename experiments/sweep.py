@@ -18,10 +18,16 @@ experiments.figures`` turns OUT into the figures.
 
 With ``--first-pass N0`` (the sequential design), instances past the first N0 are run for a
 planner at an agent count only where its first N0 runs are mixed (``sweep.json`` lists the others
-under ``settled``). A planner that solved 0 of the n instances at two consecutive agent counts (runs
-on disk when the sweep starts) is not run at larger counts; ``sweep.json`` and the summary list those points under
-``not_run``. The summary counts solutions costing more than w times CBS's optimum
-(``bound_violations``); any makes the sweep exit 1.
+under ``settled``). With ``--second-pass N1`` as well, instances past the first N1 are run at an
+agent count only for its two best planners (most successes among their runs below N1, then the
+lower median time), and only where their Wilson 95% intervals overlap and one of them is mixed:
+the comparison still open there (``sweep.json``, ``leaders``). Leaders are chosen once every
+planner's runs below N1 at that count are on disk (a later ``--resume`` runs the rest), and a
+leader settled in the first pass gets its runs from N0 on too. A planner that solved 0 of the n
+instances at two consecutive agent counts (runs on disk when the sweep starts) is not run at
+larger counts; ``sweep.json`` and the summary list those points under ``not_run``. The
+summary counts solutions costing more than w times CBS's optimum (``bound_violations``); any
+makes the sweep exit 1.
 
 Learned heuristics are compiled for the run's padded shapes before the clock starts (a model
 serving many searches compiles once); tokenising the roadmap is timed.
@@ -190,6 +196,20 @@ def parse(argv):
         help="sequential design: past the first N0 instances, run a planner at an agent count only where "
         "its first N0 runs (on disk) neither all succeeded nor all failed",
     )
+    p.add_argument(
+        "--second-pass",
+        type=int,
+        metavar="N1",
+        help="with --first-pass: past the first N1 instances, run only the two best planners at an agent "
+        "count, where their Wilson intervals overlap and one of them is mixed",
+    )
+    p.add_argument(
+        "--order",
+        choices=("instance", "count"),
+        default="instance",
+        help="instance: instance by instance across the counts (a partial sweep covers every count "
+        "evenly; the default); count: count by count, smallest first (a partial sweep finishes points)",
+    )
     p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
     p.add_argument(
         "--speed-probe",
@@ -207,6 +227,8 @@ def parse(argv):
         p.error("--instances, --time-limit, --workers and --agents must be positive")
     if a.vertices < 2:
         p.error("--vertices must be at least 2")
+    if a.second_pass is not None and not (a.first_pass and a.first_pass < a.second_pass < a.instances):
+        p.error("--second-pass N1 needs --first-pass N0 with N0 < N1 < --instances")
     return a
 
 
@@ -299,9 +321,21 @@ def main(argv=None) -> int:
     not_run = hopeless(a.out, planners, a.agents, a.instances, a.first_pass or 0)
     config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
     done = settled(a.out, planners, a.agents, a.first_pass) if a.first_pass else {}
+    lead: dict[int, list[str]] = {}
+    if a.second_pass:
+        lead, pending = leaders(a.out, planners, a.agents, a.first_pass, a.second_pass, not_run)
+        config["second_pass"] = a.second_pass
+        config["leaders"] = {str(m): specs for m, specs in sorted(lead.items())}
+        if pending:
+            print(
+                f"note: leaders not chosen yet at {', '.join(map(str, pending))} agents (runs below "
+                f"{a.second_pass} still missing); a later --resume runs their last instances",
+                file=sys.stderr,
+            )
     if a.first_pass:
         config["first_pass"] = a.first_pass
-        config["settled"] = {s: ms for s, ms in done.items() if ms}
+        config["settled"] = {s: [m for m in ms if s not in lead.get(m, [])] for s, ms in done.items() if ms}
+        config["settled"] = {s: ms for s, ms in config["settled"].items() if ms}
     code = code_version()
     probes = list(old.get("speed_probes", []))  # one per invocation of the sweep, kept on --resume
     if a.speed_probe:
@@ -316,7 +350,10 @@ def main(argv=None) -> int:
                 path = os.path.join(a.out, "runs", spec_dir(p["spec"]), f"{m}-{k}.json")
                 if os.path.exists(path) or m in not_run[p["spec"]]:
                     continue
-                if a.first_pass and k >= a.first_pass and m in done[p["spec"]]:
+                leader = p["spec"] in lead.get(m, [])
+                if a.second_pass and k >= a.second_pass and not leader:
+                    continue
+                if a.first_pass and k >= a.first_pass and m in done[p["spec"]] and not leader:
                     continue
                 os.makedirs(os.path.dirname(path), exist_ok=True)
                 tasks.append(
@@ -334,6 +371,16 @@ def main(argv=None) -> int:
                         "path": path,
                     }
                 )
+    if a.order == "count":
+        tasks.sort(key=lambda t: (t["agents"], t["k"]))  # stable: planners keep their order
+    if tasks and not a.quiet:
+        hours = estimate_hours(a.out, tasks, a.time_limit)
+        print(
+            f"{len(tasks)} runs to do, about {hours:.2f} CPU hours (each at the mean time of its "
+            f"planner's runs on disk at that count, else the limit); {hours / a.workers:.2f} h with "
+            f"{a.workers} worker(s)",
+            file=sys.stderr,
+        )
     bad = 0
     for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
         bad += rec["status"] == "invalid"
@@ -402,6 +449,76 @@ def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[
             if None not in st and UNREADABLE not in st and len({x == "solved" for x in st}) == 1:
                 out_[p["spec"]].append(m)
     return out_
+
+
+def estimate_hours(out: str, tasks: list[dict], limit: float) -> float:
+    """CPU hours the tasks will take if each costs the mean search time of its planner's runs
+    already on disk at its agent count (the time limit where there are none)."""
+    mean: dict[tuple[str, int], float] = {}
+    total = 0.0
+    for t in tasks:
+        key = (t["planner"]["spec"], t["agents"])
+        if key not in mean:
+            times = [r["time_s"] for r in _records(out, key[0], key[1], t["k"]) if r and "time_s" in r]
+            mean[key] = float(np.mean(times)) if times else limit
+        total += mean[key]
+    return total / 3600
+
+
+def leaders(
+    out: str, planners: list[dict], agents: list[int], n0: int, n1: int, not_run: dict[str, list[int]]
+) -> tuple[dict[int, list[str]], list[int]]:
+    """The third stage of the sequential design: per agent count, the two best planners (most
+    successes among their runs below ``n1`` on disk, then the lower median time, then the spec),
+    where their Wilson 95% intervals overlap and not both are settled; and the counts at which
+    some planner's runs below ``n1`` (below ``n0`` where settled) are not all on disk yet."""
+    from experiments.figures import wilson
+
+    chosen: dict[int, list[str]] = {}
+    pending = []
+    for m in sorted(set(agents)):
+        ranked = []
+        for p in planners:
+            if m in not_run.get(p["spec"], []):
+                continue
+            # what the first two stages give it: n0 runs where settled, n1 where mixed
+            recs = _records(out, p["spec"], m, n0)
+            if None not in recs and _mixed(recs):
+                recs = _records(out, p["spec"], m, n1)
+            if None in recs:
+                ranked = None
+                break
+            ok = sum(r["status"] == "solved" for r in recs)
+            t = float(np.median([r.get("time_s", math.inf) for r in recs]))
+            ranked.append((-ok / len(recs), t, p["spec"], ok, len(recs), _mixed(recs)))
+        if ranked is None:
+            pending.append(m)
+            continue
+        if len(ranked) < 2:
+            continue
+        ranked.sort()
+        (_, _, a, ka, na, mixed_a), (_, _, b, kb, nb, mixed_b) = ranked[:2]
+        (la, ha), (lb, hb) = wilson(ka, na), wilson(kb, nb)
+        if (mixed_a or mixed_b) and la <= hb and lb <= ha:
+            chosen[m] = [a, b]
+    return chosen, pending
+
+
+def _records(out: str, spec: str, m: int, n: int) -> list:
+    """The first ``n`` run records of ``spec`` at ``m`` agents, None where missing or unreadable."""
+    got = []
+    for k in range(n):
+        path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
+        try:
+            rec = read_json(path) if os.path.exists(path) else None
+        except (OSError, ValueError):
+            rec = None
+        got.append(rec if isinstance(rec, dict) and "status" in rec else None)
+    return got
+
+
+def _mixed(recs: list[dict]) -> bool:
+    return len({r["status"] == "solved" for r in recs}) == 2
 
 
 def hopeless(out: str, planners: list[dict], agents: list[int], n: int, n0: int = 0) -> dict[str, list[int]]:

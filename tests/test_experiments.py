@@ -290,6 +290,111 @@ def test_wilson_interval_known_values():
     assert all(wilson(n, n)[1] == 1.0 and wilson(0, n)[0] == 0.0 for n in range(1, 200))
 
 
+def _write_runs(root, spec, m, outcomes):
+    """Run records of ``spec`` at ``m`` agents: one per (status, time) in ``outcomes``, k = 0, 1, ..."""
+    d = root / "runs" / sweep.spec_dir(spec)
+    d.mkdir(parents=True, exist_ok=True)
+    for k, (status, t) in enumerate(outcomes):
+        (d / f"{m}-{k}.json").write_text(json.dumps({"status": status, "time_s": t}))
+
+
+def test_third_stage_picks_the_two_best_planners_where_their_intervals_overlap(tmp_path):
+    """Ranked by successes (settled planners by their n0 runs, mixed ones by n1), then by median
+    time; chosen only where the two intervals overlap and one is mixed; pending until every
+    planner's runs below n1 are on disk."""
+    S, T = "solved", "timeout"
+    planners = [{"spec": s} for s in ("a", "b", "c", "d")]
+    # 4 agents: a 3/4 fast, b 3/4 slow, c 2/4, d settled 0/2: the two best are a, then b
+    _write_runs(tmp_path, "a", 4, [(S, 1.0), (T, 60.0), (S, 1.0), (S, 2.0)])
+    _write_runs(tmp_path, "b", 4, [(S, 5.0), (T, 60.0), (S, 6.0), (S, 7.0)])
+    _write_runs(tmp_path, "c", 4, [(S, 1.0), (T, 60.0), (T, 60.0), (S, 1.0)])
+    _write_runs(tmp_path, "d", 4, [(T, 60.0), (T, 60.0)])
+    # 6 agents: a and b settled solved (2/2), c mixed 1/4: a and b lead but both are settled
+    for spec in "ab":
+        _write_runs(tmp_path, spec, 6, [(S, 1.0), (S, 1.0)])
+    _write_runs(tmp_path, "c", 6, [(S, 1.0), (T, 60.0), (T, 60.0), (T, 60.0)])
+    _write_runs(tmp_path, "d", 6, [(T, 60.0), (T, 60.0)])
+    # 8 agents: a settled 2/2 and c mixed 1/4 lead; b and d settled unsolved
+    _write_runs(tmp_path, "a", 8, [(S, 1.0), (S, 1.0)])
+    _write_runs(tmp_path, "c", 8, [(T, 60.0), (S, 1.0), (T, 60.0), (T, 60.0)])
+    for spec in "bd":
+        _write_runs(tmp_path, spec, 8, [(T, 60.0), (T, 60.0)])
+    # 10 agents: c's third run missing: pending
+    for spec in "abd":
+        _write_runs(tmp_path, spec, 10, [(S, 1.0), (S, 1.0)])
+    _write_runs(tmp_path, "c", 10, [(S, 1.0), (T, 60.0)])
+    chosen, pending = sweep.leaders(str(tmp_path), planners, [4, 6, 8, 10], 2, 4, {})
+    # wilson(2, 2) = (0.34, 1) and wilson(1, 4) = (0.05, 0.70) overlap at 8 agents
+    assert chosen == {4: ["a", "b"], 8: ["a", "c"]} and pending == [10]
+    # a planner not run at a count takes no part there
+    chosen, pending = sweep.leaders(str(tmp_path), planners, [4, 10], 2, 4, {"a": [4], "c": [10]})
+    assert chosen == {4: ["b", "c"]} and pending == []
+    # intervals apart: a settled 2/2 against c 0 of 4 solved past its first pass (1/2 there)
+    _write_runs(tmp_path, "b", 12, [(T, 60.0), (T, 60.0)])
+    _write_runs(tmp_path, "d", 12, [(T, 60.0), (T, 60.0)])
+    _write_runs(tmp_path, "c", 12, [(S, 1.0), (T, 60.0), (T, 60.0), (T, 60.0)] + [(T, 60.0)] * 16)
+    _write_runs(tmp_path, "a", 12, [(S, 1.0)] * 2)
+    assert sweep.leaders(str(tmp_path), planners, [12], 2, 20, {})[0] == {}
+
+
+def test_sweep_estimates_cpu_hours_from_the_runs_on_disk(tmp_path):
+    _write_runs(tmp_path, "a", 4, [("solved", 30.0), ("timeout", 60.0)])
+    tasks = [{"planner": {"spec": s}, "agents": m, "k": k} for s, m, k in (("a", 4, 2), ("a", 4, 3), ("b", 4, 0))]
+    # two runs of a at its mean, 45 s; b has none: the 60 s limit
+    assert sweep.estimate_hours(str(tmp_path), tasks, 60.0) == pytest.approx((45 + 45 + 60) / 3600)
+
+
+def test_third_stage_runs_the_last_instances_only_for_the_leaders(tmp_path, checkpoint, swept):
+    import shutil
+
+    out = tmp_path / "sweep"
+    shutil.copytree(swept, out)
+    # at 3 agents: CBS and ECBS mixed in the first pass (k = 1 lost), the two others 0 of 2
+    for spec, ks in (("cbs", [1]), ("ecbs@1.1", [1]), ("depth-random@inf", [0, 1]), ("gt@1.05", [0, 1])):
+        for k in ks:
+            f = out / "runs" / sweep.spec_dir(spec) / f"3-{k}.json"
+            r = json.loads(f.read_text())
+            kept = {key: v for key, v in r.items() if key != "paths"}
+            f.write_text(json.dumps({**kept, "status": "timeout", "flowtime": None, "makespan": None}))
+    args = _args(out, checkpoint, "--resume", "--first-pass", "2", "--second-pass", "3", "--no-speed-probe")
+    args[args.index("--instances") + 1] = "4"
+
+    def ran():
+        return sorted((r["spec"], r["agents"], r["k"]) for r in figures.load_runs(str(out))[1] if r["k"] >= 2)
+
+    # the first invocation runs the second stage; leaders wait for it
+    assert sweep.main(args) == 0
+    assert ran() == [("cbs", 3, 2), ("ecbs@1.1", 3, 2)]
+    assert json.loads((out / "sweep.json").read_text())["leaders"] == {}
+    # the next one: the two leaders at 3 agents get their last instance, nobody else anything
+    assert sweep.main(args) == 0
+    assert ran() == [("cbs", 3, 2), ("cbs", 3, 3), ("ecbs@1.1", 3, 2), ("ecbs@1.1", 3, 3)]
+    cfg = json.loads((out / "sweep.json").read_text())
+    assert sorted(cfg["leaders"]["3"]) == ["cbs", "ecbs@1.1"] and set(cfg["leaders"]) == {"3"}
+    assert all(3 not in ms for s, ms in cfg["settled"].items() if s in ("cbs", "ecbs@1.1"))
+    assert figures.main([str(out)]) == 0
+    assert "the two best at 3 agents after 3 runs" in (out / "table.md").read_text()
+    with pytest.raises(SystemExit):
+        sweep.parse(
+            [
+                "--env",
+                "maze",
+                "--agents",
+                "2",
+                "--instances",
+                "4",
+                "--planners",
+                "cbs",
+                "--out",
+                "x",
+                "--first-pass",
+                "2",
+                "--second-pass",
+                "4",
+            ]
+        )
+
+
 def test_sweep_drops_a_planner_after_two_counts_with_no_success(tmp_path):
     """0 of n at two consecutive counts: larger counts are not run (nor anything above a dropped
     count); one success, or a count not yet complete, keeps it running."""
