@@ -19,11 +19,12 @@ experiments.figures`` turns OUT into the figures.
 With ``--first-pass N0`` (the sequential design), instances past the first N0 are run for a
 planner at an agent count only where its first N0 runs are mixed (``sweep.json`` lists the others
 under ``settled``). With ``--second-pass N1`` as well, instances past the first N1 are run at an
-agent count only for its two best planners (most successes among their runs below N1, then the
-lower median time), and only where their Wilson 95% intervals overlap and one of them is mixed:
-the comparison still open there (``sweep.json``, ``leaders``). Leaders are chosen once every
-planner's runs below N1 at that count are on disk (a later ``--resume`` runs the rest), and a
-leader settled in the first pass gets its runs from N0 on too. A planner that solved 0 of the n
+agent count only for its two best planners (the highest success rate in what the first two
+stages gave them, then the lower median time), and only where their Wilson 95% intervals
+overlap and one of them is mixed: the comparison still open there (``sweep.json``,
+``leaders``). Leaders are chosen once every planner's runs below N1 at that count are on disk (a
+later ``--resume`` runs the rest), and a leader settled in the first pass gets its runs from N0
+on too. A planner that solved 0 of the n
 instances at two consecutive agent counts (runs on disk when the sweep starts) is not run at
 larger counts; ``sweep.json`` and the summary list those points under ``not_run``. The
 summary counts solutions costing more than w times CBS's optimum (``bound_violations``); any
@@ -468,8 +469,9 @@ def estimate_hours(out: str, tasks: list[dict], limit: float) -> float:
 def leaders(
     out: str, planners: list[dict], agents: list[int], n0: int, n1: int, not_run: dict[str, list[int]]
 ) -> tuple[dict[int, list[str]], list[int]]:
-    """The third stage of the sequential design: per agent count, the two best planners (most
-    successes among their runs below ``n1`` on disk, then the lower median time, then the spec),
+    """The third stage of the sequential design: per agent count, the two best planners (the
+    highest success rate over their runs below ``n1``, or below ``n0`` where settled; then the
+    lower median time, then the spec),
     where their Wilson 95% intervals overlap and not both are settled; and the counts at which
     some planner's runs below ``n1`` (below ``n0`` where settled) are not all on disk yet."""
     from experiments.figures import wilson
