@@ -335,8 +335,8 @@ def main(argv=None) -> int:
             )
     if a.first_pass:
         config["first_pass"] = a.first_pass
-        config["settled"] = {s: [m for m in ms if s not in lead.get(m, [])] for s, ms in done.items() if ms}
-        config["settled"] = {s: ms for s, ms in config["settled"].items() if ms}
+        kept = {s: [m for m in ms if s not in lead.get(m, [])] for s, ms in done.items()}
+        config["settled"] = {s: ms for s, ms in kept.items() if ms}
     code = code_version()
     probes = list(old.get("speed_probes", []))  # one per invocation of the sweep, kept on --resume
     if a.speed_probe:
@@ -426,17 +426,28 @@ def speed_probe() -> dict:
 UNREADABLE = "unreadable"
 
 
-def _statuses(out: str, spec: str, m: int, n: int) -> list:
-    """The status of each of the first ``n`` runs of ``spec`` at ``m`` agents: None where the run
-    is missing, ``UNREADABLE`` where its file cannot be read."""
-    got = []
+def _read_runs(out: str, spec: str, m: int, n: int) -> list:
+    """The first ``n`` run records of ``spec`` at ``m`` agents: None where the run is missing,
+    ``UNREADABLE`` where its file cannot be read as a record."""
+    got: list = []
     for k in range(n):
         path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
         try:
-            got.append(read_json(path).get("status") if os.path.exists(path) else None)
-        except (OSError, ValueError, AttributeError):
-            got.append(UNREADABLE)
+            rec = read_json(path) if os.path.exists(path) else None
+        except (OSError, ValueError):
+            rec = UNREADABLE
+        got.append(rec if rec is None or isinstance(rec, dict) else UNREADABLE)
     return got
+
+
+def _statuses(out: str, spec: str, m: int, n: int) -> list:
+    """The status of each of the first ``n`` runs (None where missing, ``UNREADABLE``)."""
+    return [r.get("status") if isinstance(r, dict) else r for r in _read_runs(out, spec, m, n)]
+
+
+def _records(out: str, spec: str, m: int, n: int) -> list:
+    """The first ``n`` run records that have a status; None for the others."""
+    return [r if isinstance(r, dict) and "status" in r else None for r in _read_runs(out, spec, m, n)]
 
 
 def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[str, list[int]]:
@@ -484,9 +495,9 @@ def leaders(
             if m in not_run.get(p["spec"], []):
                 continue
             # what the first two stages give it: n0 runs where settled, n1 where mixed
-            recs = _records(out, p["spec"], m, n0)
-            if None not in recs and _mixed(recs):
-                recs = _records(out, p["spec"], m, n1)
+            recs = _records(out, p["spec"], m, n1)
+            if None in recs[:n0] or not _mixed(recs[:n0]):
+                recs = recs[:n0]
             if None in recs:
                 ranked = None
                 break
@@ -504,19 +515,6 @@ def leaders(
         if (mixed_a or mixed_b) and la <= hb and lb <= ha:
             chosen[m] = [a, b]
     return chosen, pending
-
-
-def _records(out: str, spec: str, m: int, n: int) -> list:
-    """The first ``n`` run records of ``spec`` at ``m`` agents, None where missing or unreadable."""
-    got = []
-    for k in range(n):
-        path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
-        try:
-            rec = read_json(path) if os.path.exists(path) else None
-        except (OSError, ValueError):
-            rec = None
-        got.append(rec if isinstance(rec, dict) and "status" in rec else None)
-    return got
 
 
 def _mixed(recs: list[dict]) -> bool:
