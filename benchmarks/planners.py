@@ -1,8 +1,8 @@
 """Planner benchmark: the CBS improvements one by one, every planner side by side, MovingAI grids.
 
     python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
-        lowlevel ecbs splits hybrid timeouts memory] [--seeds 3] [--time-limit 20] [--maps 20]
-        [--sweep DIR --sweep-agents 12] [--workers 2]
+        lowlevel ecbs splits hybrid timeouts long memory] [--seeds 3] [--time-limit 20] [--maps 20]
+        [--sweep DIR --sweep-agents 12] [--long-seeds 5 8 --long-limit 600] [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -24,6 +24,9 @@ Sections (seeded instances; every returned solution is validated; each run on on
   WDG heuristic, alone and with target reasoning (``--variants``; ``default`` reruns the sweep's
   CBS beside them, ``wdg-noreuse`` and ``wdg+paircat`` switch off what makes WDG's two-agent
   searches cheap), at the sweep's limit: the bound each proves beside the sweep's own.
+- ``long``: CBS with WDG and target reasoning on the Maze 12 seeds ``--long-seeds`` (the ones
+  ``maze12`` leaves unsolved) with a longer limit, ``--long-limit`` (600 s): would a faster CBS
+  of the same kind solve them, and where does the bound stand then.
 - ``lowlevel``: CBS (all improvements) on Maze 12/16 and Box 6, seeds 0-9: the exact
   lexicographic space-time A* low level (``astar``, the earlier default) against SIPP with the
   bounded fewest-conflicts search (``sipp``, the default), and SIPP with the WDG heuristic or
@@ -150,7 +153,16 @@ def _task(section: str, label: str, env: str, m: int, seed: int, options: dict, 
 
 
 def tasks_for(
-    sections, seeds, time_limit, maps, sweep=None, sweep_agents=12, sweep_runs="timeouts", variants=None
+    sections,
+    seeds,
+    time_limit,
+    maps,
+    sweep=None,
+    sweep_agents=12,
+    sweep_runs="timeouts",
+    variants=None,
+    long_seeds=(5, 8),
+    long_limit=600.0,
 ) -> list[dict]:
     out = []
     base = {"kind": "roadmap", "time_limit": time_limit}
@@ -189,6 +201,10 @@ def tasks_for(
             out.append({"kind": "roadmap", "time_limit": 60.0, **focal})
     if "timeouts" in sections:
         out += timeout_tasks(sweep, sweep_agents, sweep_runs, variants)
+    if "long" in sections:
+        for s in long_seeds:
+            task = _task("long", "cbs+wdg+target", "maze", 12, s, {"wdg": True, "target": True})
+            out.append({"kind": "roadmap", "time_limit": long_limit, **task})
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
             for label, low, opts in LOW_LEVEL_VARIANTS:
@@ -391,6 +407,7 @@ def main(argv=None) -> int:
             "splits",
             "hybrid",
             "timeouts",
+            "long",
             "memory",
         ],
     )
@@ -398,12 +415,25 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-agents", type=int, default=12)
     ap.add_argument("--sweep-runs", choices=["timeouts", "all"], default="timeouts")
     ap.add_argument("--variants", nargs="+", choices=sorted(TIMEOUT_VARIANTS), help="of the timeouts section")
+    ap.add_argument("--long-seeds", type=int, nargs="+", default=[5, 8], help="of the long section")
+    ap.add_argument("--long-limit", type=float, default=600.0, help="of the long section, s")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--time-limit", type=float, default=20.0)
     ap.add_argument("--maps", type=int, default=20)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     a = ap.parse_args(argv)
-    tasks = tasks_for(a.sections, a.seeds, a.time_limit, a.maps, a.sweep, a.sweep_agents, a.sweep_runs, a.variants)
+    tasks = tasks_for(
+        a.sections,
+        a.seeds,
+        a.time_limit,
+        a.maps,
+        a.sweep,
+        a.sweep_agents,
+        a.sweep_runs,
+        a.variants,
+        a.long_seeds,
+        a.long_limit,
+    )
     results = sorted(
         map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"), key=lambda r: r["index"]
     )
@@ -474,6 +504,15 @@ def main(argv=None) -> int:
         hdr = ["seed", "CBS", "CT nodes", "root bound", "CBS's proven bound", "CBS+WDG: status, nodes, bound"]
         hdr.append("CBS+WDG+target: status, nodes, bound")
         print(table(rows, [*hdr, "focal w=inf flowtime"]))
+    if "long" in a.sections:
+        print(f"\nlong: CBS with WDG and target reasoning on Maze 12, {a.long_limit:g} s")
+        rows = [
+            [r["seed"], r["status"], r["stats"]["nodes_expanded"], r["root_lower_bound"], fmt(r["lower_bound"], ".0f")]
+            + [fmt(r["flowtime"], ".0f"), fmt(r["stats"]["time_s"], ".0f")]
+            for r in results
+            if r["section"] == "long"
+        ]
+        print(table(rows, ["seed", "status", "CT nodes", "root bound", "proven bound", "flowtime", "time s"]))
     if "timeouts" in a.sections:
         print(f"\ntimeouts: the sweep's CBS runs at {a.sweep_agents} agents ({a.sweep_runs}), rerun")
         rows = [

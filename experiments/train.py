@@ -1,7 +1,8 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
     python -m experiments.train --data DIR --out CKPT_DIR [--arch paper|fast] [--steps N] [--resume]
-        [--init-from CKPT [--linear-skip] [--init-skip-from LINEAR_CKPT]] [--equal-depth-pairs]
+        [--init-from CKPT [--linear-skip [--network-gate]] [--init-skip-from LINEAR_CKPT]]
+        [--equal-depth-pairs]
         [--seed S] [--learning-rate LR] [--no-temporal-encoding] [--no-agent-identifier]
         [--conflict-features] [--arrival-features] [--path-layers K] ...
 
@@ -10,8 +11,10 @@ dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-p
 (``jgt.fast``, defaults: 2 path layers, 2 interaction layers, the node features, unless given).
 ``--init-from CKPT`` fine-tunes: training starts from that checkpoint's parameters and model
 configuration (model options are then refused, except ``--linear-skip``, which adds the fast
-model's linear skip, starting at zero) with a fresh optimizer; the checkpoint records where it
-started. ``--init-skip-from LINEAR_CKPT`` starts that skip from a learned linear model.
+model's linear skip, starting at zero, and ``--network-gate``, which multiplies the network's part
+of phi by a learned scalar starting at zero) with a fresh optimizer; the checkpoint records where
+it started. ``--init-skip-from LINEAR_CKPT`` starts that skip from a learned linear model (with
+``--network-gate``, training then starts exactly at that linear model).
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ def parse(argv):
         "--init-from",
         metavar="CKPT",
         help="fine-tune: start from this checkpoint's parameters (directory or shipped name); "
-        "the model configuration is the checkpoint's (--linear-skip may add a skip to it)",
+        "the model configuration is the checkpoint's (--linear-skip and --network-gate may be added)",
     )
     p.add_argument(
         "--init-skip-from",
@@ -56,7 +59,7 @@ def parse(argv):
         flags = set()
         for f in dataclasses.fields(ModelConfig):
             flags |= {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")}
-        clash = sorted((given & flags) - {"--linear-skip"})
+        clash = sorted((given & flags) - {"--linear-skip", "--network-gate"})
         if clash:
             p.error(f"{', '.join(clash)}: with --init-from the model configuration is the checkpoint's")
 
@@ -152,10 +155,11 @@ def main(argv=None) -> int:
 
         _, _, src = load_model(a.init_from)
         mcfg = ModelConfig.from_json(src["model"])
-        if a.linear_skip:
+        if a.linear_skip or a.network_gate:
             import dataclasses
 
-            mcfg = dataclasses.replace(mcfg, linear_skip=True)
+            added = {k: True for k in ("linear_skip", "network_gate") if getattr(a, k)}
+            mcfg = dataclasses.replace(mcfg, **added)
         if mcfg.conflict_model != conflict_model:
             msg = f"the checkpoint's conflict model {mcfg.conflict_model!r} is not the data's"
             raise InputError("--init-from", msg)
@@ -163,6 +167,8 @@ def main(argv=None) -> int:
         mcfg = dataclass_from_args(ModelConfig, a, conflict_model=conflict_model)
     if mcfg.linear_skip and not (mcfg.arch == "fast" and mcfg.node_features):
         raise InputError("--linear-skip", "needs the fast architecture with its node features")
+    if mcfg.network_gate and not mcfg.linear_skip:
+        raise InputError("--network-gate", "needs the linear skip (--linear-skip)")
     tcfg = dataclass_from_args(TrainConfig, a)
     res = train(
         tr,

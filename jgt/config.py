@@ -40,6 +40,10 @@ class ModelConfig:
     # checkpoint with ``experiments.train --init-skip-from``), so the network learns what the
     # hand-made features do not already say.
     linear_skip: bool = False
+    # Not in the paper (fast arch with linear_skip): the network's part of phi is multiplied by a
+    # learned scalar that starts at zero, so a fine-tune with ``--init-skip-from`` starts exactly
+    # at the linear model and the network enters only as far as it lowers the loss.
+    network_gate: bool = False
 
     def to_json(self) -> dict:
         return dataclasses.asdict(self)

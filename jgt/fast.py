@@ -124,6 +124,8 @@ class Interaction(nn.Module):
             seq = BiasedLayer(c.heads, ff, name=f"interaction_{k}")(seq, keep, bias)
         out = nn.LayerNorm()(seq[0])
         out = MLP((d, 1), name="head")(out)[0]
+        if c.network_gate:  # starts at zero: phi is then the skip alone
+            out = out * self.param("gate", nn.initializers.zeros, ())
         if c.linear_skip:  # the linear ranker on the raw features, as a residual
             zeros = nn.initializers.zeros
             out = out + nn.Dense(1, kernel_init=zeros, bias_init=zeros, name="skip")(features)[0]

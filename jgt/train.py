@@ -226,7 +226,8 @@ def train(
     """Train, checkpointing every ``checkpoint_every`` steps and at the best validation loss.
     ``init_from``: a checkpoint (directory or shipped name) whose parameters are the starting
     point instead of a random initialisation (fine-tuning; its model configuration must be
-    ``model_cfg``, or differ only in ``linear_skip`` being added; the optimizer starts afresh).
+    ``model_cfg``, or differ only in ``linear_skip`` or ``network_gate`` being added; the optimizer
+    starts afresh).
     ``init_skip_from``: a linear checkpoint (``arch="linear"``) whose weights start the fast
     model's linear skip. Both ignored when resuming."""
     from tqdm import tqdm
@@ -255,9 +256,10 @@ def train(
     if init_from is not None:
         _, src_params, src_cfg = load_model(init_from)
         src_model = ModelConfig.from_json(src_cfg["model"])
-        # the one change allowed: a linear skip added to a model without one (it starts at zero)
-        if dataclasses.replace(src_model, linear_skip=model_cfg.linear_skip) != model_cfg or (
-            src_model.linear_skip and not model_cfg.linear_skip
+        # the changes allowed: a linear skip and a network gate added (each starts at zero)
+        added = {k: getattr(model_cfg, k) for k in ("linear_skip", "network_gate")}
+        if dataclasses.replace(src_model, **added) != model_cfg or any(
+            getattr(src_model, k) and not v for k, v in added.items()
         ):
             raise InputError("--init-from", f"{init_from}: its model configuration differs from this run's")
         params = overlay_params(params, src_params, init_from)

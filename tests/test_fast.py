@@ -174,8 +174,9 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
 
 def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     """A fast model fine-tuned with ``linear_skip`` from a model without one starts as that model
-    (the skip at zero), and with ``init_skip_from`` as that model plus the linear ranker, to
-    float tolerance; the wrong sources are refused."""
+    (the skip at zero), with ``init_skip_from`` as that model plus the linear ranker, and with the
+    network gate as well as the linear ranker alone, to float tolerance (the gate then moves when
+    trained); the wrong sources are refused."""
     import dataclasses
 
     from jgt.checkpoints import save_checkpoint
@@ -209,6 +210,16 @@ def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     np.testing.assert_allclose(phi["zero"][keep], phi["src"][keep], atol=1e-5)
     np.testing.assert_allclose(phi["both"][keep], phi["src"][keep] + phi["lin"][keep], atol=1e-4)
     assert load_model(str(tmp_path / "both"))[2]["init_skip_from"]["checkpoint"] == os.path.join("..", "lin")
+    # with the network gate (at zero) as well, the fine-tune starts exactly at the linear ranker
+    gated = dataclasses.replace(skip, network_gate=True)
+    train(tr, va, str(tmp_path / "gated"), gated, frozen, progress=False, init_from=src, init_skip_from=lin)
+    phi["gated"] = score(*load_model(str(tmp_path / "gated"))[:2])
+    np.testing.assert_allclose(phi["gated"][keep], phi["lin"][keep], atol=1e-5)
+    # and the gate lets the network in: a step with a learning rate moves phi off the linear ranker
+    moving = dataclasses.replace(frozen, learning_rate=0.05)
+    train(tr, va, str(tmp_path / "moved"), gated, moving, progress=False, init_from=src, init_skip_from=lin)
+    gate = load_model(str(tmp_path / "moved"))[1]["params"]["interaction"]["gate"]
+    assert abs(float(gate)) > 1e-3
     with pytest.raises(InputError, match="no linear skip"):
         train(tr, va, str(tmp_path / "x"), CFG, frozen, progress=False, init_from=src, init_skip_from=lin)
     with pytest.raises(InputError, match="not a linear model"):
