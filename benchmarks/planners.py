@@ -2,7 +2,8 @@
 
     python -m benchmarks.planners [--json OUT.json] [--sections parts planners movingai maze12
         lowlevel ecbs splits hybrid timeouts long memory] [--seeds 3] [--time-limit 20] [--maps 20]
-        [--sweep DIR --sweep-agents 12] [--long-seeds 5 8 --long-limit 600] [--workers 2]
+        [--maze12-variants V ...] [--sweep DIR --sweep-agents 12] [--long-seeds 5 8 --long-limit 600]
+        [--workers 2]
 
 Sections (seeded instances; every returned solution is validated; each run on one core):
 
@@ -16,8 +17,9 @@ Sections (seeded instances; every returned solution is validated; each run on on
 - ``movingai``: random 32 x 32 grids with 20% blocked cells written in MovingAI format by a
   seeded generator (``search.generators``), graph conflicts, 60 s: CBS at 10/20/30 agents,
   EECBS (w = 1.1) at 30/50 agents.
-- ``maze12``: CBS on Maze 12 with a 60 s limit, without and with the WDG heuristic (success and
-  conflict share), and per seed the root's bound, the bound CBS proved and the flowtime focal
+- ``maze12``: CBS on Maze 12 seeds 0-9 with a 60 s limit, without and with the WDG heuristic,
+  target reasoning, and biclique or hybrid splitting (``MAZE12_VARIANTS``; ``--maze12-variants``
+  picks some), and per seed the root's bound, the bound each CBS proved and the flowtime focal
   CBS (w = inf) found.
 - ``timeouts``: the CBS runs of a sweep (``--sweep DIR``, at ``--sweep-agents``) that timed out
   (or all of them, ``--sweep-runs all``), rerun from their run files' instance recipes with the
@@ -163,6 +165,7 @@ def tasks_for(
     variants=None,
     long_seeds=(5, 8),
     long_limit=600.0,
+    maze12_variants=None,
 ) -> list[dict]:
     out = []
     base = {"kind": "roadmap", "time_limit": time_limit}
@@ -191,14 +194,11 @@ def tasks_for(
                     out.append({"kind": "movingai", "time_limit": 60.0, **task})
     if "maze12" in sections:
         for s in range(max(seeds, 10)):
-            out.append({"kind": "roadmap", "time_limit": 60.0, **_task("maze12", "cbs", "maze", 12, s, {})})
-            wdg = _task("maze12", "cbs+wdg", "maze", 12, s, {"wdg": True})
-            out.append({"kind": "roadmap", "time_limit": 60.0, **wdg})
-            wdg_target = _task("maze12", "cbs+wdg+target", "maze", 12, s, {"wdg": True, "target": True})
-            out.append({"kind": "roadmap", "time_limit": 60.0, **wdg_target})
-            # an upper bound beside CBS's proven lower bound: the gap a timeout leaves open
-            focal = _task("maze12", "(-depth, conflicts)", "maze", 12, s, {}, "focal", math.inf)
-            out.append({"kind": "roadmap", "time_limit": 60.0, **focal})
+            for label in maze12_variants or MAZE12_VARIANTS:
+                planner, w, opts = MAZE12_VARIANTS[label]
+                out.append(
+                    {"kind": "roadmap", "time_limit": 60.0, **_task("maze12", label, "maze", 12, s, opts, planner, w)}
+                )
     if "timeouts" in sections:
         out += timeout_tasks(sweep, sweep_agents, sweep_runs, variants)
     if "long" in sections:
@@ -233,12 +233,30 @@ def tasks_for(
 
 
 # the "CBS parts" column of the summary for the maze12 section's CBS variants
-PARTS_SHOWN = {"cbs+wdg": "all + WDG", "cbs+wdg+target": "all + WDG + target"}
+PARTS_SHOWN = {
+    "cbs+wdg": "all + WDG",
+    "cbs+wdg+target": "all + WDG + target",
+    "cbs+wdg+target+biclique": "all + WDG + target + biclique",
+    "cbs+wdg+target+hybrid": "all + WDG + target + hybrid",
+}
+
+# the maze12 section's runs: (planner, w, options); focal CBS gives an upper bound beside CBS's
+# proven lower bound, the gap a timeout leaves open
+MAZE12_VARIANTS = {
+    "cbs": ("cbs", None, {}),
+    "cbs+wdg": ("cbs", None, {"wdg": True}),
+    "cbs+wdg+target": ("cbs", None, {"wdg": True, "target": True}),
+    "cbs+wdg+target+biclique": ("cbs", None, {"wdg": True, "target": True, "biclique": True}),
+    "cbs+wdg+target+hybrid": ("cbs", None, {"wdg": True, "target": True, "hybrid": True}),
+    "(-depth, conflicts)": ("focal", math.inf, {}),
+}
 
 TIMEOUT_VARIANTS = {
     "default": {},
     "wdg": {"wdg": True},
     "wdg+target": {"wdg": True, "target": True},
+    "wdg+target+biclique": {"wdg": True, "target": True, "biclique": True},
+    "wdg+target+hybrid": {"wdg": True, "target": True, "hybrid": True},
     # WDG answering no pair from an ancestor's optimal pair of paths (what that reuse saves), and
     # WDG whose two-agent searches break ties by conflicts (what leaving it out saves)
     "wdg-noreuse": {"wdg": True, "wdg_reuse": False},
@@ -415,6 +433,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-agents", type=int, default=12)
     ap.add_argument("--sweep-runs", choices=["timeouts", "all"], default="timeouts")
     ap.add_argument("--variants", nargs="+", choices=sorted(TIMEOUT_VARIANTS), help="of the timeouts section")
+    ap.add_argument(
+        "--maze12-variants", nargs="+", choices=list(MAZE12_VARIANTS), help="of the maze12 section (default: all)"
+    )
     ap.add_argument("--long-seeds", type=int, nargs="+", default=[5, 8], help="of the long section")
     ap.add_argument("--long-limit", type=float, default=600.0, help="of the long section, s")
     ap.add_argument("--seeds", type=int, default=3)
@@ -433,6 +454,7 @@ def main(argv=None) -> int:
         a.variants,
         a.long_seeds,
         a.long_limit,
+        a.maze12_variants,
     )
     results = sorted(
         map_tasks(run_task, tasks, workers=a.workers, progress=True, desc="planner runs"), key=lambda r: r["index"]
@@ -482,28 +504,26 @@ def main(argv=None) -> int:
             print(f"\n{section}\n" + table(rows, hdr))
     if "maze12" in a.sections:
         print("\nmaze12 by seed: CBS's bounds and the best solution focal CBS found")
+        runs = [r for r in results if r["section"] == "maze12"]
+        labels = [k for k in MAZE12_VARIANTS if any(r["label"] == k for r in runs)]
         rows = []
-        for seed in sorted({r["seed"] for r in results if r["section"] == "maze12"}):
-            by = {r["label"]: r for r in results if r["section"] == "maze12" and r["seed"] == seed}
-            c, f, wd = by.get("cbs"), by.get("(-depth, conflicts)"), by.get("cbs+wdg")
-            wt = by.get("cbs+wdg+target")
-            if c is None:
-                continue
-            rows.append(
-                [
-                    seed,
-                    c["status"],
-                    c["stats"]["nodes_expanded"],
-                    c["root_lower_bound"],
-                    fmt(c["lower_bound"], ".0f"),
-                    "-" if wd is None else _brief(wd),
-                    "-" if wt is None else _brief(wt),
-                    "-" if f is None or f["flowtime"] is None else f["flowtime"],
-                ]
-            )
-        hdr = ["seed", "CBS", "CT nodes", "root bound", "CBS's proven bound", "CBS+WDG: status, nodes, bound"]
-        hdr.append("CBS+WDG+target: status, nodes, bound")
-        print(table(rows, [*hdr, "focal w=inf flowtime"]))
+        for seed in sorted({r["seed"] for r in runs}):
+            by = {r["label"]: r for r in runs if r["seed"] == seed}
+            root = next((r["root_lower_bound"] for r in by.values() if r.get("root_lower_bound") is not None), None)
+            cells = []
+            for k in labels:
+                r = by.get(k)
+                if r is None:
+                    cells.append("-")
+                elif r["planner"] == "focal":
+                    cells.append(fmt(r["flowtime"], ".0f"))
+                else:
+                    cells.append(_brief(r))
+            rows.append([seed, "-" if root is None else root, *cells])
+        hdr = [
+            f"{k}: status, nodes, bound" if MAZE12_VARIANTS[k][0] == "cbs" else f"{k} w=inf flowtime" for k in labels
+        ]
+        print(table(rows, ["seed", "root bound", *hdr]))
     if "long" in a.sections:
         print(f"\nlong: CBS with WDG and target reasoning on Maze 12, {a.long_limit:g} s")
         rows = [

@@ -4,6 +4,7 @@ and nothing already on disk changed or half made (table-driven, in process)."""
 import hashlib
 import importlib
 import json
+import math
 import os
 
 import pytest
@@ -184,3 +185,25 @@ def test_planner_benchmark_timeouts_reads_older_run_files():
     assert task["options"] == {"wdg": True, "wdg_reuse": False}
     r = run_task(task)
     assert r["status"] == "solved" and r["stats"]["pair_reuses"] == 0 and r["options"] == task["options"]
+
+
+def test_planner_benchmark_maze12_variants_and_long_section(capsys):
+    """``--maze12-variants`` picks runs of the maze12 section (ten seeds each, 60 s, each with its
+    own options and planner); the long section runs CBS with WDG and target reasoning on the given
+    seeds at the given limit; an unknown variant is refused in one line."""
+    from benchmarks.planners import MAZE12_VARIANTS, main, tasks_for
+
+    tasks = tasks_for(["maze12"], 3, 20.0, 20, maze12_variants=["cbs+wdg+target+biclique", "(-depth, conflicts)"])
+    assert len(tasks) == 20 and {t["seed"] for t in tasks} == set(range(10))
+    assert all(t["time_limit"] == 60.0 and t["agents"] == 12 and t["env"] == "maze" for t in tasks)
+    by = {t["label"]: t for t in tasks}
+    assert by["cbs+wdg+target+biclique"]["options"] == {"wdg": True, "target": True, "biclique": True}
+    assert by["(-depth, conflicts)"]["planner"] == "focal" and by["(-depth, conflicts)"]["w"] == math.inf
+    assert len(tasks_for(["maze12"], 3, 20.0, 20)) == 10 * len(MAZE12_VARIANTS)
+    long = tasks_for(["long"], 3, 20.0, 20, long_seeds=[5, 8, 2], long_limit=123.0)
+    assert [t["seed"] for t in long] == [5, 8, 2] and all(t["time_limit"] == 123.0 for t in long)
+    assert all(t["options"] == {"wdg": True, "target": True} for t in long)
+    with pytest.raises(SystemExit) as e:
+        main(["--sections", "maze12", "--maze12-variants", "nope"])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and len(err.splitlines()) == 1 and "nope" in err, err
