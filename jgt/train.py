@@ -120,6 +120,17 @@ def set_linear_skip(params, model_cfg: ModelConfig, linear_ckpt: str, out_dir: s
     return out, {"checkpoint": checkpoint_ref(linear_ckpt, out_dir), "best": lin_cfg.get("best")}
 
 
+def same_model(saved: dict | None, model_cfg: ModelConfig) -> bool:
+    """Whether a checkpoint's recorded model configuration is ``model_cfg``: a field it does not
+    record (one added to ``ModelConfig`` since it was written) has its default, as when it loads."""
+    if saved is None:
+        return False
+    try:
+        return ModelConfig.from_json(saved) == model_cfg
+    except TypeError:  # a field this version does not know
+        return False
+
+
 def checkpoint_ref(ckpt: str, out_dir: str) -> str:
     """How a checkpoint records another: a shipped name as given, a directory relative to
     ``out_dir`` (no machine's paths)."""
@@ -272,7 +283,7 @@ def train(
     history = []
     if resume and latest_step(out_dir) is not None:
         params, opt_state, start, old = restore_checkpoint(out_dir, params, opt_state)
-        if old.get("model") != full_cfg["model"]:
+        if not same_model(old.get("model"), model_cfg):
             raise InputError("--resume", "the checkpoint's model configuration differs")
         best = old.get("best", best)
         history = [r for r in old.get("history", []) if r["step"] <= start]

@@ -211,3 +211,19 @@ def test_evaluation_in_sample_chunks_equals_one_pass(arch):
     assert whole["pairs"] == chunked["pairs"] > 0
     assert chunked["loss"] == pytest.approx(whole["loss"], rel=1e-5)
     assert chunked["accuracy"] == pytest.approx(whole["accuracy"], abs=1e-6)
+
+
+def test_resume_accepts_a_checkpoint_written_before_a_model_field_existed():
+    """A run checkpointed before a ``ModelConfig`` field was added (its metadata lacks the key)
+    resumes: the missing field has its default, as when the checkpoint loads; another value or an
+    unknown field is a different model."""
+    import dataclasses
+
+    from jgt.train import same_model
+
+    cfg = ModelConfig(arch="fast", node_features=True)
+    old = {k: v for k, v in cfg.to_json().items() if k != "network_gate"}
+    assert same_model(old, cfg) and same_model(cfg.to_json(), cfg)
+    assert not same_model(old, dataclasses.replace(cfg, network_gate=True))
+    assert not same_model({**cfg.to_json(), "a_field_from_the_future": 1}, cfg)
+    assert not same_model(None, cfg)
