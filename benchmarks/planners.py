@@ -203,7 +203,7 @@ def tasks_for(
         out += timeout_tasks(sweep, sweep_agents, sweep_runs, variants)
     if "long" in sections:
         for s in long_seeds:
-            task = _task("long", "cbs+wdg+target", "maze", 12, s, {"wdg": True, "target": True})
+            task = _task("long", "cbs+wdg+target", "maze", 12, s, MAZE12_VARIANTS["cbs+wdg+target"][2])
             out.append({"kind": "roadmap", "time_limit": long_limit, **task})
     if "lowlevel" in sections:
         for env, m in (("maze", 12), ("maze", 16), ("box", 6)):
@@ -232,14 +232,6 @@ def tasks_for(
     return out
 
 
-# the "CBS parts" column of the summary for the maze12 section's CBS variants
-PARTS_SHOWN = {
-    "cbs+wdg": "all + WDG",
-    "cbs+wdg+target": "all + WDG + target",
-    "cbs+wdg+target+biclique": "all + WDG + target + biclique",
-    "cbs+wdg+target+hybrid": "all + WDG + target + hybrid",
-}
-
 # the maze12 section's runs: (planner, w, options); focal CBS gives an upper bound beside CBS's
 # proven lower bound, the gap a timeout leaves open
 MAZE12_VARIANTS = {
@@ -249,6 +241,14 @@ MAZE12_VARIANTS = {
     "cbs+wdg+target+biclique": ("cbs", None, {"wdg": True, "target": True, "biclique": True}),
     "cbs+wdg+target+hybrid": ("cbs", None, {"wdg": True, "target": True, "hybrid": True}),
     "(-depth, conflicts)": ("focal", math.inf, {}),
+}
+
+# the "CBS parts" column of the summary for the maze12 section's CBS variants: every default
+# improvement, then what each adds
+PARTS_SHOWN = {
+    label: " + ".join(["all"] + [k.upper() if k == "wdg" else k for k in opts])
+    for label, (planner, _, opts) in MAZE12_VARIANTS.items()
+    if planner == "cbs" and opts
 }
 
 TIMEOUT_VARIANTS = {

@@ -30,7 +30,7 @@ FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
 
 
 def parse(argv):
-    from jgt.config import ModelConfig, TrainConfig
+    from jgt.config import ADDED_ON_FINE_TUNE, ModelConfig, TrainConfig
 
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
     p.add_argument("--data", required=True)
@@ -59,7 +59,7 @@ def parse(argv):
         flags = set()
         for f in dataclasses.fields(ModelConfig):
             flags |= {"--" + f.name.replace("_", "-"), "--no-" + f.name.replace("_", "-")}
-        clash = sorted((given & flags) - {"--linear-skip", "--network-gate"})
+        clash = sorted((given & flags) - {"--" + k.replace("_", "-") for k in ADDED_ON_FINE_TUNE})
         if clash:
             p.error(f"{', '.join(clash)}: with --init-from the model configuration is the checkpoint's")
 
@@ -135,6 +135,7 @@ def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
 @main_guard
 def main(argv=None) -> int:
     a = parse(argv)
+    from jgt.config import ADDED_ON_FINE_TUNE
     from jgt.dataset import read_manifest, read_split
     from jgt.model import ModelConfig
     from jgt.train import TrainConfig, latest_step, train
@@ -155,10 +156,10 @@ def main(argv=None) -> int:
 
         _, _, src = load_model(a.init_from)
         mcfg = ModelConfig.from_json(src["model"])
-        if a.linear_skip or a.network_gate:
+        added = {k: True for k in ADDED_ON_FINE_TUNE if getattr(a, k)}
+        if added:
             import dataclasses
 
-            added = {k: True for k in ("linear_skip", "network_gate") if getattr(a, k)}
             mcfg = dataclasses.replace(mcfg, **added)
         if mcfg.conflict_model != conflict_model:
             msg = f"the checkpoint's conflict model {mcfg.conflict_model!r} is not the data's"

@@ -55,6 +55,10 @@ class ModelConfig:
 
 ARCHS = ("paper", "fast", "linear")
 
+# the model options a fine-tune (``--init-from``) may add to its source's configuration: each
+# starts at zero (the skip) or at a value that leaves phi as the source's plus the skip (the gate)
+ADDED_ON_FINE_TUNE = ("linear_skip", "network_gate")
+
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:

@@ -24,7 +24,7 @@ from jgt.checkpoints import (  # noqa: F401  (re-exported: the checkpoint API pr
     restore_checkpoint,
     save_checkpoint,
 )
-from jgt.config import LR_SCHEDULES, TrainConfig, make_optimizer  # noqa: F401
+from jgt.config import ADDED_ON_FINE_TUNE, LR_SCHEDULES, TrainConfig, make_optimizer  # noqa: F401
 from jgt.loss import contrastive_loss
 from jgt.model import Graph, ModelConfig, Solutions, build_model, init_params
 from search.errors import InputError
@@ -268,7 +268,7 @@ def train(
         _, src_params, src_cfg = load_model(init_from)
         src_model = ModelConfig.from_json(src_cfg["model"])
         # the changes allowed: a linear skip and a network gate added (each starts at zero)
-        added = {k: getattr(model_cfg, k) for k in ("linear_skip", "network_gate")}
+        added = {k: getattr(model_cfg, k) for k in ADDED_ON_FINE_TUNE}
         if dataclasses.replace(src_model, **added) != model_cfg or any(
             getattr(src_model, k) and not v for k, v in added.items()
         ):
