@@ -240,13 +240,21 @@ MAZE12_VARIANTS = {
     "cbs+wdg+target": ("cbs", None, {"wdg": True, "target": True}),
     "cbs+wdg+target+biclique": ("cbs", None, {"wdg": True, "target": True, "biclique": True}),
     "cbs+wdg+target+hybrid": ("cbs", None, {"wdg": True, "target": True, "hybrid": True}),
+    # the same searches without the cache of SIPP's answers (what it saves; same trees)
+    "cbs+wdg+target-nocache": ("cbs", None, {"wdg": True, "target": True, "sipp_cache": False}),
+    "cbs+wdg+target+biclique-nocache": (
+        "cbs",
+        None,
+        {"wdg": True, "target": True, "biclique": True, "sipp_cache": False},
+    ),
     "(-depth, conflicts)": ("focal", math.inf, {}),
 }
 
 # the "CBS parts" column of the summary for the maze12 section's CBS variants: every default
 # improvement, then what each adds
 PARTS_SHOWN = {
-    label: " + ".join(["all"] + [k.upper() if k == "wdg" else k for k in opts])
+    label: " + ".join(["all"] + [k.upper() if k == "wdg" else k for k, on in opts.items() if on])
+    + ("" if opts.get("sipp_cache", True) else ", no SIPP cache")
     for label, (planner, _, opts) in MAZE12_VARIANTS.items()
     if planner == "cbs" and opts
 }
@@ -257,6 +265,8 @@ TIMEOUT_VARIANTS = {
     "wdg+target": {"wdg": True, "target": True},
     "wdg+target+biclique": {"wdg": True, "target": True, "biclique": True},
     "wdg+target+hybrid": {"wdg": True, "target": True, "hybrid": True},
+    "wdg+target-nocache": {"wdg": True, "target": True, "sipp_cache": False},
+    "wdg+target+biclique-nocache": {"wdg": True, "target": True, "biclique": True, "sipp_cache": False},
     # WDG answering no pair from an ancestor's optimal pair of paths (what that reuse saves), and
     # WDG whose two-agent searches break ties by conflicts (what leaving it out saves)
     "wdg-noreuse": {"wdg": True, "wdg_reuse": False},

@@ -259,6 +259,9 @@ class ConflictBasedSearch:
     the smaller trees save: 1.5x to 12x the CT nodes in 60 s on the Maze 12 timeouts), and answer a
     pair from an ancestor's optimal pair of paths where they still fit unless not ``wdg_reuse``.
 
+    ``sipp_cache`` (on by default): SIPP's answers are kept by (start, goal, the constraints'
+    content) and shared with the two-agent searches of ``wdg``; the tree is the same without it.
+
     ``initial_constraints`` (agent -> constraints) bind every node of the search, and
     ``initial_paths`` (optimal under them) replace the root's low-level calls: the two-agent
     searches of ``wdg`` use both.
@@ -274,6 +277,7 @@ class ConflictBasedSearch:
     # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
     # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
     CAT_BUDGET = 2000
+    SIPP_CACHE = 30_000  # SIPP's paths kept by (start, goal, constraints) (see _sipp)
     HYBRID_AFTER = 8  # with ``hybrid``: splits of one pair on a node's branch before bicliques
 
     def __init__(
@@ -299,6 +303,7 @@ class ConflictBasedSearch:
         hybrid: bool = False,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
+        sipp_cache: bool = True,
         _parts: tuple | None = None,
     ):
         if w is not None and not (w >= 1):
@@ -336,6 +341,7 @@ class ConflictBasedSearch:
         self.ll_stats = SearchStats()
         self.stats = Stats()
         self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
+        self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if sipp_cache else None
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
@@ -358,7 +364,7 @@ class ConflictBasedSearch:
         if self.low_level_name == "astar":
             path = space_time_astar(self.adj, h, s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
         else:
-            path = sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+            path = self._sipp(s, g, h, table)
             if path is not None and cat is not None:
                 have = path_conflicts(cat, path)
                 if have > 0:  # look for fewer among the paths of SIPP's cost
@@ -380,6 +386,20 @@ class ConflictBasedSearch:
                         path = fewer
                     self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
         return None if path is None else (path, float(arrival(path)))
+
+    def _sipp(self, s: int, g: int, h, table: ConstraintTable):
+        """SIPP's path from ``s`` to ``g`` under ``table``, or None: a pure function of the
+        endpoints and of the constraints' content, so it is kept (``SIPP_CACHE`` entries, least
+        recently used dropped) and shared with the two-agent searches of ``wdg``, which meet the
+        same constraint sets again and again. The search is the same with or without it."""
+        if self._sipp_cache is None:
+            return sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+        key = (s, g, table.content())
+        cache = self._sipp_cache
+        hits = cache.hits
+        path = cache.get(key, lambda: sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to))
+        self.stats.low_level_reuses += cache.hits - hits
+        return path
 
     def _timed_low_level(self, agent, table, paths):
         t = time.perf_counter()
@@ -478,9 +498,11 @@ class ConflictBasedSearch:
         if ctx is None:
             self._pairs[(i, j)] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
             s._h = self._h
+        s._sipp_cache = self._sipp_cache  # keyed by start and goal: one cache for every search
         r = s.solve()
         st, sub_st = self.stats, s.stats
         st.pair_searches += 1
+        st.low_level_reuses += sub_st.low_level_reuses
         st.time_low_level_s += sub_st.time_low_level_s
         st.time_conflicts_s += sub_st.time_conflicts_s
         self.ll_stats.calls += s.ll_stats.calls

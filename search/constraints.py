@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Iterable
+from collections.abc import Hashable, Iterable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +46,10 @@ class ImpliedConstraints:
     # Derived once per object (a split's implied constraints are shared by every node below it
     # and, through the splitter's cache, by every node that splits on the same conflict): the
     # tables built from them then merge whole sets instead of looping over their members.
+    @functools.cached_property
+    def content(self) -> _Key:
+        return _Key((3, self.vertex, self.motion))
+
     @functools.cached_property
     def vertex_set(self) -> frozenset[tuple[int, int]]:
         return frozenset(self.vertex)
@@ -113,8 +117,41 @@ class ClearFrom:
     def t(self) -> int:
         return min(self.vertex_from, self.move_from)
 
+    @functools.cached_property
+    def content(self) -> _Key:
+        return _Key((4, self.vertices, self.moves, self.vertex_from, self.move_from))
+
 
 Constraint = VertexConstraint | MotionConstraint | ImpliedConstraints | LengthConstraint | ClearFrom
+
+
+class _Key:
+    """A hashable value whose hash is computed once (a large constraint's content)."""
+
+    __slots__ = ("value", "_hash")
+
+    def __init__(self, value: tuple):
+        self.value = value
+        self._hash = hash(value)
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other) -> bool:
+        return self is other or (isinstance(other, _Key) and self._hash == other._hash and self.value == other.value)
+
+
+def content_key(c: Constraint) -> Hashable:
+    """What ``c`` requires or forbids, without its agent: equal for constraints that say the same
+    (as the copy of a constraint made for another agent index does), so a set of them keys
+    what a low-level search returns under them."""
+    if isinstance(c, VertexConstraint):
+        return (0, c.v, c.t, c.positive)
+    if isinstance(c, MotionConstraint):
+        return (1, c.u, c.v, c.t, c.positive)
+    if isinstance(c, LengthConstraint):
+        return (2, c.t)
+    return c.content
 
 
 class ConstraintTable:
@@ -141,10 +178,12 @@ class ConstraintTable:
         "_single_motion",
         "_by_time",
         "_reduced",
+        "source",
     )
 
     def __init__(self, constraints: Iterable[Constraint], goal: int):
         self.goal = goal
+        self.source: tuple[Constraint, ...] = tuple(constraints)  # what the table was built from
         self.vertex: set[tuple[int, int]] = set()
         self.motion: set[tuple[int, int, int]] = set()
         self.landmarks: dict[int, int] = {}
@@ -163,7 +202,7 @@ class ConstraintTable:
         self._implied: list[ImpliedConstraints] = []
         self._single_vertex: list[tuple[int, int]] = []
         self._single_motion: list[tuple[int, int, int]] = []
-        for c in constraints:
+        for c in self.source:
             if isinstance(c, LengthConstraint):
                 self.finish_after = max(self.finish_after, c.t)
                 continue
@@ -296,6 +335,11 @@ class ConstraintTable:
             and t > self.last_off_goal_landmark
             and t > self.finish_after
         )
+
+    def content(self) -> frozenset:
+        """The constraints' content without their agent (``content_key``): equal for tables that
+        forbid and require the same, whichever agent index they were built for."""
+        return frozenset(map(content_key, self.source))
 
     def __len__(self):
         return len(self.vertex) + len(self.motion) + len(self.landmarks) + len(self.clear_vertex) + len(self.clear_move)

@@ -26,6 +26,7 @@ class Stats:
     cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see CAT_BUDGET)
     low_level_calls: int = 0
     low_level_expansions: int = 0
+    low_level_reuses: int = 0  # CBS: SIPP's answers read from the cache instead of searched (see cbs._sipp)
     time_low_level_s: float = 0.0
     time_conflicts_s: float = 0.0
     time_heuristic_s: float = 0.0

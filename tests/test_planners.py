@@ -852,3 +852,58 @@ def test_wdg_reuse_of_ancestor_pair_solutions_is_exact():
                 assert h == node.h
                 compared += 1
     assert reused >= 50 and compared >= 60
+
+
+def test_constraint_content_ignores_the_agent_and_keys_equal_tables():
+    """``content_key`` is equal for a constraint and its copy for another agent index (what the
+    two-agent searches make), and for implied sets of the same members built apart; it differs
+    when anything else differs. Tables of the same constraints in any order share ``content``."""
+    from search.constraints import ImpliedConstraints, content_key
+
+    a = ImpliedConstraints(3, ((4, 2), (5, 2)), ((1, 2, 2),), 2)
+    b = ImpliedConstraints(3, ((4, 2), (5, 2)), ((1, 2, 2),), 2)
+    assert a != b  # compared by identity as constraints...
+    assert content_key(a) == content_key(b) == content_key(dataclasses.replace(a, agent=0))  # ...by content here
+    assert content_key(a) != content_key(ImpliedConstraints(3, ((4, 2),), ((1, 2, 2),), 2))
+    cf = ClearFrom(1, (4, 5), ((4, 5),), 3, 4)
+    assert content_key(cf) == content_key(dataclasses.replace(cf, agent=0))
+    assert content_key(cf) != content_key(ClearFrom(1, (4, 5), ((4, 5),), 3, 5))
+    v, m = VertexConstraint(2, 7, 3), MotionConstraint(2, 7, 8, 3)
+    assert content_key(v) == content_key(VertexConstraint(0, 7, 3)) != content_key(VertexConstraint(0, 7, 3, True))
+    assert content_key(m) != content_key(MotionConstraint(2, 8, 7, 3))
+    length = content_key(LengthConstraint(1, 5))
+    assert length == content_key(LengthConstraint(0, 5)) != content_key(LengthConstraint(0, 6))
+    cons = [v, m, a, cf, LengthConstraint(2, 5)]
+    assert ConstraintTable(cons, 9).content() == ConstraintTable(cons[::-1], 9).content()
+    assert ConstraintTable(cons, 9).content() != ConstraintTable(cons[1:], 9).content()
+
+
+@pytest.mark.parametrize(
+    "env, m, seed, options",
+    [
+        ("maze", 10, 7, {"wdg": True, "target": True, "biclique": True}),
+        ("maze", 8, 2, {"wdg": True, "target": True}),
+        ("box", 5, 0, {}),
+    ],
+)
+def test_sipp_cache_changes_nothing_but_the_work(env, m, seed, options):
+    """With the cache of SIPP's answers (on by default, shared with WDG's two-agent searches) the
+    search builds the very same tree as without it, and each answer read from the cache is one
+    low-level call fewer."""
+    from search.constraints import content_key
+
+    inst = random_instance(env, m, seed, num_vertices=250)
+    runs = []
+    for cache in (False, True):
+        s = ConflictBasedSearch(inst, time_limit=600, node_limit=40, record_tree=True, sipp_cache=cache, **options)
+        r = s.solve()
+        tree = [
+            (n.parent and n.parent.id, n.cost, n.lb, n.num_conflicts, n.agent, [content_key(c) for c in n.constraints])
+            for n in s.nodes
+        ]
+        paths = [None if n.path is None else n.path.tolist() for n in s.nodes]
+        runs.append((r.status, r.flowtime, r.lower_bound, tree, paths, r.stats))
+    (st0, f0, lb0, t0, p0, s0), (st1, f1, lb1, t1, p1, s1) = runs
+    assert (st0, f0, lb0) == (st1, f1, lb1) and t0 == t1 and p0 == p1
+    assert s0.low_level_reuses == 0 and s1.low_level_reuses > 0
+    assert s0.low_level_calls == s1.low_level_calls + s1.low_level_reuses
