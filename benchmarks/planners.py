@@ -247,6 +247,13 @@ MAZE12_VARIANTS = {
         None,
         {"wdg": True, "target": True, "biclique": True, "sipp_cache": False},
     ),
+    "cbs+wdg+target+adaptive": ("cbs", None, {"wdg": True, "target": True, "adaptive": True}),
+    "cbs+wdg+target+deeper": ("cbs", None, {"wdg": True, "target": True, "deeper": True}),
+    "cbs+wdg+target+adaptive+deeper": (
+        "cbs",
+        None,
+        {"wdg": True, "target": True, "adaptive": True, "deeper": True},
+    ),
     "(-depth, conflicts)": ("focal", math.inf, {}),
 }
 
@@ -265,6 +272,9 @@ TIMEOUT_VARIANTS = {
     "wdg+target": {"wdg": True, "target": True},
     "wdg+target+biclique": {"wdg": True, "target": True, "biclique": True},
     "wdg+target+hybrid": {"wdg": True, "target": True, "hybrid": True},
+    "wdg+target+adaptive": {"wdg": True, "target": True, "adaptive": True},
+    "wdg+target+deeper": {"wdg": True, "target": True, "deeper": True},
+    "wdg+target+adaptive+deeper": {"wdg": True, "target": True, "adaptive": True, "deeper": True},
     "wdg+target-nocache": {"wdg": True, "target": True, "sipp_cache": False},
     "wdg+target+biclique-nocache": {"wdg": True, "target": True, "biclique": True, "sipp_cache": False},
     # WDG answering no pair from an ancestor's optimal pair of paths (what that reuse saves), and

@@ -116,7 +116,15 @@ def add_cbs_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="disjoint splitting, biclique splitting for a pair split on often (off by default)",
     )
+    g.add_argument(
+        "--adaptive",
+        action="store_true",
+        help="with --wdg: biclique splitting for the pairs whose two-agent search ran out of nodes (off by default)",
+    )
     g.add_argument("--wdg", action="store_true", help="optimal CBS: the WDG high-level heuristic (off by default)")
+    g.add_argument(
+        "--deeper", action="store_true", help="optimal CBS: ties in OPEN to the deeper node (off by default)"
+    )
 
 
 def cbs_options(a) -> dict:
@@ -124,7 +132,7 @@ def cbs_options(a) -> dict:
     from search.cbs import IMPROVEMENTS
 
     out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
-    for k in ("target", "biclique", "hybrid", "wdg"):
+    for k in ("target", "biclique", "hybrid", "adaptive", "wdg", "deeper"):
         if getattr(a, k):
             out[k] = True
     return out

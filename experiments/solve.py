@@ -137,7 +137,8 @@ def run(inst, a):
                 raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
             flags = " ".join(f"--no-{k}" for k in taken)
             raise InputError(
-                "--no-*/--target/--biclique/--hybrid/--wdg", f"{a.planner} takes only {flags} or --paper-cbs"
+                "--no-*/--target/--biclique/--hybrid/--adaptive/--wdg/--deeper",
+                f"{a.planner} takes only {flags} or --paper-cbs",
             )
     return plan(
         inst,

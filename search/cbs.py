@@ -51,7 +51,7 @@ INF = math.inf
 # paper's CBS. ``target`` (target reasoning) and ``wdg`` (a high-level heuristic) are off by
 # default: measured, neither solves more of our instances in the same time (README).
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
-OPTIONS = (*IMPROVEMENTS, "target", "biclique", "hybrid", "wdg")
+OPTIONS = (*IMPROVEMENTS, "target", "biclique", "hybrid", "adaptive", "wdg", "deeper")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
 
 
@@ -246,6 +246,16 @@ class ConflictBasedSearch:
     are sound and complete, so the search stays optimal): the pairs whose overlapping disks make
     a plateau of equal-cost nodes get the stronger split, the rest keep the cheaper one.
 
+    ``adaptive`` (off by default; needs ``wdg``): disjoint splitting, except for the pairs of
+    agents one of whose two-agent searches (WDG's) ran out of nodes, which are split on
+    bicliques from then on, there and in their two-agent searches: a pair that fills its search
+    limit most likely makes a plateau of equal-cost nodes, the case biclique splits are for, and
+    the other pairs keep the cheaper split. Sound and complete as ``hybrid``.
+
+    ``deeper`` (off by default; optimal CBS only): nodes of equal f and equal conflicting pairs
+    leave OPEN deepest first (else first generated), which reaches a solution sooner once the
+    lower bound stands at the optimum over a plateau of nodes of that cost.
+
     ``target`` (off by default): target reasoning (CBSH2-RTC): a conflict with an agent a
     resting at its goal from t is split into "a arrives after t" and "the other agent avoids
     everything that conflicts with a at its goal, for good from t"
@@ -304,12 +314,16 @@ class ConflictBasedSearch:
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
         sipp_cache: bool = True,
+        adaptive: bool = False,
+        deeper: bool = False,
         _parts: tuple | None = None,
     ):
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         if wdg and w is not None:
             raise ValueError("wdg is a heuristic for optimal CBS (w=None); focal searches keep OPEN by cost")
+        if deeper and w is not None:
+            raise ValueError("deeper breaks ties in optimal CBS's OPEN (w=None); focal searches order FOCAL by psi")
         self.instance = instance
         self.w = w
         self.psi = psi if psi is not None else (DepthConflicts() if w is not None else None)
@@ -323,13 +337,20 @@ class ConflictBasedSearch:
         self.target = target
         self.biclique = biclique
         self.hybrid = hybrid
+        if adaptive and not wdg:
+            raise ValueError("adaptive reads the WDG's two-agent searches: it needs wdg")
+        self.adaptive = adaptive
+        self._hard: set[tuple[int, int]] = set()  # the pairs split on bicliques (adaptive)
+        self.deeper = deeper
         self.detector_backend, self.low_level_name = detector_backend, low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
             self._cat_factory = CATFactory(instance) if cat else None
-            self._splitter = DisjointSplitter(instance) if disjoint or target or biclique or hybrid else None
+            self._splitter = (
+                DisjointSplitter(instance) if disjoint or target or biclique or hybrid or adaptive else None
+            )
             self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
@@ -488,7 +509,7 @@ class ConflictBasedSearch:
             bypass=self.bypass,
             disjoint=self.disjoint,
             target=self.target,
-            biclique=self.biclique,
+            biclique=self.biclique or (i, j) in self._hard,
             hybrid=self.hybrid,
             wdg=False,
             initial_constraints=given,
@@ -509,6 +530,8 @@ class ConflictBasedSearch:
         self.ll_stats.expansions += s.ll_stats.expansions
         if r.status == TIMEOUT:
             raise _Deadline
+        if self.adaptive and r.status == NODE_LIMIT:
+            self._hard.add((i, j))  # a plateau of equal-cost nodes, most likely
         if r.status == SOLVED:
             assert r.flowtime is not None
             return True, float(r.flowtime), sub_st.nodes_expanded, r.paths
@@ -574,6 +597,8 @@ class ConflictBasedSearch:
                 times += n.pair == pair
                 n = n.parent
             stuck = times >= self.HYBRID_AFTER
+        if self.adaptive and (min(c.i, c.j), max(c.i, c.j)) in self._hard:
+            stuck = True
         if (self.biclique or stuck) and self._splitter is not None:
             s_i, s_j = int(self.instance.starts[c.i]), int(self.instance.starts[c.j])
             return self._splitter.biclique_children(c, self.dist_to(s_i), self.dist_to(s_j))
@@ -729,9 +754,10 @@ class ConflictBasedSearch:
         """Best-first on f = cost (+ h with ``wdg``, computed when a node is first popped; a
         child's f starts at max(its cost, its parent's f), both lower bounds)."""
         self._final_lb = float(root.cost)
-        heap = [(root.cost, root.num_conflicts, root.id, root)]
+        heap = [(root.cost, root.num_conflicts, 0, root.id, root)]
+        deep = int(self.deeper)
         while heap:
-            f, _, _, node = heapq.heappop(heap)
+            f, _, _, _, node = heapq.heappop(heap)
             gathered = None
             if self._wdg is not None and node.h is None and node.conflict is not None:
                 self._check_deadline()
@@ -739,7 +765,7 @@ class ConflictBasedSearch:
                 if node.h == INF:  # a pair of agents has no solution under these constraints
                     continue
                 if node.cost + node.h > f:
-                    heapq.heappush(heap, (node.cost + node.h, node.num_conflicts, node.id, node))
+                    heapq.heappush(heap, (node.cost + node.h, node.num_conflicts, -node.depth * deep, node.id, node))
                     continue
             self._final_lb = float(f)
             if node.conflict is None:
@@ -748,7 +774,7 @@ class ConflictBasedSearch:
                 return NODE_LIMIT, None
             children, _, _ = self.expand(node, gathered)
             for c in children:
-                heapq.heappush(heap, (max(c.cost, f), c.num_conflicts, c.id, c))
+                heapq.heappush(heap, (max(c.cost, f), c.num_conflicts, -c.depth * deep, c.id, c))
         return INFEASIBLE, None
 
     def focal_key(self, nodes, paths_list, tables):

@@ -27,8 +27,8 @@ def plan(
 ) -> PlanResult:
     """Solve ``instance`` with ``planner``. ``options``: the CBS improvements to switch
     (``cat``, ``prioritize``, ``bypass``, ``disjoint``, ``target``, ``biclique``, ``hybrid``, and
-    ``wdg`` for cbs only; see ``search.cbs.ConflictBasedSearch``), for cbs and focal; ecbs and
-    eecbs take ``disjoint``."""
+    ``wdg``, ``adaptive`` and ``deeper`` for cbs only; see ``search.cbs.ConflictBasedSearch``),
+    for cbs and focal; ecbs and eecbs take ``disjoint``."""
     from search.cbs import OPTIONS
 
     unknown = set(options) - set(OPTIONS)
@@ -39,8 +39,11 @@ def plan(
         raise InputError(
             "options", f"{planner} takes {'only ' + repr(list(taken)) if taken else 'none'} of {list(OPTIONS)}"
         )
-    if options.get("wdg") and planner != "cbs":
-        raise InputError("options", "wdg is a heuristic for optimal CBS only")
+    for k in ("wdg", "deeper", "adaptive"):
+        if options.get(k) and planner != "cbs":
+            raise InputError("options", f"{k} is for optimal CBS only")
+    if options.get("adaptive") and not options.get("wdg"):
+        raise InputError("options", "adaptive reads WDG's two-agent searches: it needs wdg")
     if planner not in PLANNERS:
         raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
     if w is not None and not (w >= 1):

@@ -62,6 +62,8 @@ CASES = [
     ("solve", ["--instance", "{files}/i.json", "--planner", "gt"], "--checkpoint"),
     ("solve", ["--instance", "{files}/i.json", "--planner", "gt", "--checkpoint", "nodir/ck"], "checkpoint"),
     ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--no-cat"], "--no-"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "cbs", "--adaptive"], "needs wdg"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "focal", "--deeper"], "optimal CBS only"),
     (
         "generate_data",
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--seed", "-1", "--out", "g"],

@@ -81,6 +81,11 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "b.json").read_text())
     assert res["status"] == "solved" and validate(inst, res["paths"]).ok
+    flags = ["--planner", "cbs", "--wdg", "--target", "--adaptive", "--deeper", "--out", str(tmp_path / "a.json")]
+    r = solve("--instance", str(tmp_path / "i.json"), *flags)
+    assert r.returncode == 0, r.stderr
+    strong = json.loads((tmp_path / "a.json").read_text())
+    assert strong["status"] == "solved" and strong["flowtime"] == res["flowtime"]
     r = solve(
         "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
     )

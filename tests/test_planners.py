@@ -151,6 +151,34 @@ def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypat
     assert solved >= 6
 
 
+@pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
+def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_oracle(model, monkeypatch):
+    """``adaptive`` (biclique splits for the pairs whose two-agent WDG search ran out of nodes;
+    the limit is 1 here, so that the small puzzles mark pairs) and ``deeper`` (ties in OPEN go
+    to the deeper node): still optimal, and pairs do get marked."""
+    from search.wdg import WeightedDependencyGraph
+
+    monkeypatch.setattr(WeightedDependencyGraph, "PAIR_NODE_LIMIT", 1)
+    solved = marked = bicliques = 0
+    for inst in tiny_cases(model, 14):
+        opt = optimal_flowtime(inst)
+        if opt is None or opt - independent_lower_bound(inst) > 5:
+            continue
+        for options in ({"adaptive": True}, {"adaptive": True, "target": True, "deeper": True}, {"deeper": True}):
+            s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, wdg=True, **options)
+            r = s.solve()
+            assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
+            assert validate(inst, r.paths).ok
+            marked += bool(s._hard)
+            # biclique splits made, at the high level or in the two-agent searches
+            splitters = [s._splitter] + [parts[1] for _, parts in s._pairs.values()]
+            bicliques += sum(sp._bicliques.misses for sp in splitters if sp is not None)
+        solved += 1
+    assert solved >= 6 and marked >= 2 and bicliques >= 1
+    with pytest.raises(ValueError, match="needs wdg"):
+        ConflictBasedSearch(tiny_cases(model, 1)[0], adaptive=True)
+
+
 @pytest.mark.parametrize(
     "model,seeds,option_sets",
     [("swept", 100, [{}, {"biclique": True, "target": True}, {"hybrid": True}]), ("kinematic", 20, [{}])],
