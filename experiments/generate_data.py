@@ -168,8 +168,11 @@ def parse(argv):
         p.error("--focal-runs must be at least 1, and more than 1 only with --focal")
     if a.focal_checkpoint is not None and a.focal is None:
         p.error("--focal-checkpoint needs --focal")
-    if a.focal is not None and a.wdg:
-        p.error("--wdg is a heuristic for optimal CBS, not for --focal")
+    for k in ("wdg", "adaptive", "deeper"):
+        if a.focal is not None and getattr(a, k):
+            p.error(f"--{k} is for optimal CBS, not for --focal")
+    if a.adaptive and not a.wdg:
+        p.error("--adaptive reads WDG's two-agent searches: it needs --wdg")
     return a
 
 

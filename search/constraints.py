@@ -47,10 +47,6 @@ class ImpliedConstraints:
     # and, through the splitter's cache, by every node that splits on the same conflict): the
     # tables built from them then merge whole sets instead of looping over their members.
     @functools.cached_property
-    def content(self) -> _Key:
-        return _Key((3, self.vertex, self.motion))
-
-    @functools.cached_property
     def vertex_set(self) -> frozenset[tuple[int, int]]:
         return frozenset(self.vertex)
 
@@ -79,6 +75,11 @@ class ImpliedConstraints:
             if u == v:
                 wt[v] = max(wt.get(v, -1), t)
         return vt, wt
+
+    @functools.cached_property
+    def content(self) -> _Key:
+        """What the set forbids, without its agent (``content_key``)."""
+        return _Key((3, self.vertex, self.motion))
 
 
 def _by_time(vertex, motion) -> dict[int, tuple[frozenset, frozenset]]:

@@ -72,6 +72,12 @@ CASES = [
     ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "3", "2", "--out", "g"], "--agents"),
     (
         "generate_data",
+        ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--focal", "conflicts", "--deeper"],
+        "--deeper",
+    ),
+    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--adaptive"], "--wdg"),
+    (
+        "generate_data",
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--time-limit", "nan", "--out", "g"],
         "--time-limit",
     ),
