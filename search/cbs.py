@@ -269,8 +269,9 @@ class ConflictBasedSearch:
     the smaller trees save: 1.5x to 12x the CT nodes in 60 s on the Maze 12 timeouts), and answer a
     pair from an ancestor's optimal pair of paths where they still fit unless not ``wdg_reuse``.
 
-    ``sipp_cache`` (on by default): SIPP's answers are kept by (start, goal, the constraints'
-    content) and shared with the two-agent searches of ``wdg``; the tree is the same without it.
+    ``sipp_cache`` (on by default): SIPP's answers and the MDDs are kept by (start, goal, the
+    constraints' content; the cost, for an MDD) and shared with the two-agent searches of
+    ``wdg``; the tree is the same without it.
 
     ``initial_constraints`` (agent -> constraints) bind every node of the search, and
     ``initial_paths`` (optimal under them) replace the root's low-level calls: the two-agent
@@ -363,6 +364,7 @@ class ConflictBasedSearch:
         self.stats = Stats()
         self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
         self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if sipp_cache else None
+        self._mdd_cache: LRU | None = LRU(self.MDD_CACHE) if sipp_cache else None  # by content (_mdd)
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
@@ -519,7 +521,8 @@ class ConflictBasedSearch:
         if ctx is None:
             self._pairs[(i, j)] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
             s._h = self._h
-        s._sipp_cache = self._sipp_cache  # keyed by start and goal: one cache for every search
+        # keyed by start and goal: one cache of each for every search
+        s._sipp_cache, s._mdd_cache = self._sipp_cache, self._mdd_cache
         r = s.solve()
         st, sub_st = self.stats, s.stats
         st.pair_searches += 1
@@ -543,19 +546,20 @@ class ConflictBasedSearch:
     MDD_CACHE = 4096  # MDDs kept (least recently used dropped): memory stays bounded
 
     def _mdd(self, agent, owner, cons, paths):
+        """The agent's MDD (``singletons``) at its path's cost: by its constraints' owner node,
+        then, with ``sipp_cache``, by content, as SIPP's answers are (shared with WDG's
+        two-agent searches)."""
+        s, g, cost = int(self.instance.starts[agent]), int(self.instance.goals[agent]), arrival(paths[agent])
+
         def build():
-            table = ConstraintTable(cons.get(agent, []), int(self.instance.goals[agent]))
-            return singletons(
-                mdd_levels(
-                    self.adj,
-                    self.h(agent),
-                    int(self.instance.starts[agent]),
-                    int(self.instance.goals[agent]),
-                    table,
-                    arrival(paths[agent]),
-                    self.dist_to,
-                )
-            )
+            table = ConstraintTable(cons.get(agent, []), g)
+
+            def levels():
+                return singletons(mdd_levels(self.adj, self.h(agent), s, g, table, cost, self.dist_to))
+
+            if self._mdd_cache is None:
+                return levels()
+            return self._mdd_cache.get((s, g, table.content(), cost), levels)
 
         return self._mdds.get((owner.id, agent), build)
 
