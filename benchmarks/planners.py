@@ -581,6 +581,7 @@ def main(argv=None) -> int:
         mem = [
             node_memory("maze", 12, 0, 3000, PAPER_CBS),
             node_memory("maze", 12, 5, 400, {}),
+            node_memory("maze", 12, 5, 400, {"wdg": True, "target": True, "adaptive": True, "deeper": True}),
             node_memory("maze", 20, 1, 3000, PAPER_CBS),
         ]
         out["node_memory"] = mem
@@ -589,7 +590,9 @@ def main(argv=None) -> int:
                 [
                     [
                         f"{x['env']} {x['agents']} seed {x['seed']}",
-                        "none" if x["options"] else "all",
+                        "none"
+                        if x["options"] == PAPER_CBS
+                        else " + ".join(["all", *(k.upper() if k == "wdg" else k for k in x["options"])]),
                         x["nodes"],
                         f"{x['bytes_per_node']:.0f}",
                         f"{x['mean_replanned_path_steps']:.1f}",
