@@ -915,9 +915,10 @@ def test_constraint_content_ignores_the_agent_and_keys_equal_tables():
     ],
 )
 def test_sipp_cache_changes_nothing_but_the_work(env, m, seed, options):
-    """With the cache of SIPP's answers (on by default, shared with WDG's two-agent searches) the
-    search builds the very same tree as without it, and each answer read from the cache is one
-    low-level call fewer."""
+    """With the caches of SIPP's answers and of MDDs by content (``sipp_cache``, on by default,
+    shared with WDG's two-agent searches) the search builds the very same tree as without them
+    (MDDs decide the conflict split on), and each answer read from the cache is one low-level
+    call fewer."""
     from search.constraints import content_key
 
     inst = random_instance(env, m, seed, num_vertices=250)
