@@ -48,8 +48,9 @@ from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
 # The improvements over plain CBS (see ConflictBasedSearch), on by default; all off is the
-# paper's CBS. ``target`` (target reasoning) and ``wdg`` (a high-level heuristic) are off by
-# default: measured, neither solves more of our instances in the same time (README).
+# paper's CBS. ``target`` (target reasoning), ``wdg`` (a high-level heuristic), ``adaptive``
+# and ``deeper`` are off by default, so that the sweeps, the training data and the tables keep
+# one meaning; together they are the strongest optimal CBS measured (README, "Measured").
 IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
 OPTIONS = (*IMPROVEMENTS, "target", "biclique", "hybrid", "adaptive", "wdg", "deeper")
 PAPER_CBS = {k: False for k in IMPROVEMENTS}
