@@ -266,17 +266,15 @@ PARTS_SHOWN = {
     if planner == "cbs" and opts
 }
 
+# the timeouts section's variants: the default, every CBS variant of the maze12 section (the
+# same options, named without "cbs+"), and two that only this section runs
 TIMEOUT_VARIANTS = {
     "default": {},
-    "wdg": {"wdg": True},
-    "wdg+target": {"wdg": True, "target": True},
-    "wdg+target+biclique": {"wdg": True, "target": True, "biclique": True},
-    "wdg+target+hybrid": {"wdg": True, "target": True, "hybrid": True},
-    "wdg+target+adaptive": {"wdg": True, "target": True, "adaptive": True},
-    "wdg+target+deeper": {"wdg": True, "target": True, "deeper": True},
-    "wdg+target+adaptive+deeper": {"wdg": True, "target": True, "adaptive": True, "deeper": True},
-    "wdg+target-nocache": {"wdg": True, "target": True, "sipp_cache": False},
-    "wdg+target+biclique-nocache": {"wdg": True, "target": True, "biclique": True, "sipp_cache": False},
+    **{
+        label.removeprefix("cbs+"): opts
+        for label, (planner, _, opts) in MAZE12_VARIANTS.items()
+        if planner == "cbs" and opts
+    },
     # WDG answering no pair from an ancestor's optimal pair of paths (what that reuse saves), and
     # WDG whose two-agent searches break ties by conflicts (what leaving it out saves)
     "wdg-noreuse": {"wdg": True, "wdg_reuse": False},
