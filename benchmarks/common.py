@@ -34,6 +34,20 @@ def machine() -> dict:
     }
 
 
+# the CBS switches of the benchmarks' tables, written before search.options: on top of each
+# planner's default of then (``icbs`` for CBS and focal CBS, ``ecbs`` for ECBS and EECBS)
+IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
+
+
+def legacy_options(planner: str, switches: dict):
+    """The ``search.options.CBSOptions`` that a table's switches (``{"wdg": True}``,
+    ``{"disjoint": False}``, ``{"biclique": True}``) meant when the table was measured."""
+    from search.options import PRESETS, CBSOptions
+
+    base = PRESETS["ecbs" if planner in ("ecbs", "eecbs") else "icbs"]
+    return CBSOptions.from_json(dict(switches), base)
+
+
 def shortest_lengths(inst) -> list[int]:
     """Each agent's shortest-path length alone (hops); their sum is the CBS root's bound."""
     return [int(inst.roadmap.hop_distances_to(int(g))[int(s)]) for s, g in zip(inst.starts, inst.goals)]

@@ -89,7 +89,7 @@ def cbs_rows() -> list[dict]:
     out = []
     for m in (12, 20, 26):
         inst = random_instance("maze", m, 0)
-        s = ConflictBasedSearch(inst)
+        s = ConflictBasedSearch(inst, options="icbs")
         paths = s.root().root_paths
         dn = ConflictDetector.for_instance(inst, backend="numpy")
         dj = ConflictDetector.for_instance(inst, backend="jax")

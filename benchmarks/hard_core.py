@@ -21,7 +21,7 @@ import argparse
 import itertools
 import sys
 
-from benchmarks.common import shortest_lengths, table, write_json
+from benchmarks.common import legacy_options, shortest_lengths, table, write_json
 from experiments.cli import Parser, main_guard, seed_int, time_limit
 
 
@@ -31,7 +31,7 @@ def pair_costs(inst, shortest: list[int], node_limit: int, limit: float) -> list
     out = []
     for i, j in itertools.combinations(range(inst.num_agents), 2):
         sub = inst.with_agent_subset([i, j])
-        r = ConflictBasedSearch(sub, time_limit=limit, node_limit=node_limit).solve()
+        r = ConflictBasedSearch(sub, time_limit=limit, node_limit=node_limit, options="icbs").solve()
         bound = r.flowtime if r.status == "solved" else r.lower_bound
         out.append(
             {
@@ -71,7 +71,7 @@ def solve_cluster(inst, shortest: list[int], agents: list[int], limit: float, wd
     from search.planners import plan
 
     sub = inst.with_agent_subset(agents)
-    r = plan(sub, "cbs", time_limit=limit, wdg=wdg)
+    r = plan(sub, "cbs", time_limit=limit, options=legacy_options("cbs", {"wdg": wdg}))
     return {
         "agents": agents,
         "status": r.status,

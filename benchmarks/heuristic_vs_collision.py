@@ -29,8 +29,9 @@ import shapely
 
 from benchmarks.common import machine, table, write_json
 from experiments.cli import main_guard
+from jgt.architectures import init_params
 from jgt.heuristic import LearnedHeuristic
-from jgt.model import GraphTransformer, ModelConfig, init_params
+from jgt.model import GraphTransformer, ModelConfig
 from search.cbs import ConflictBasedSearch
 from search.conflicts import ConflictDetector
 from search.heuristics import DepthConflicts

@@ -55,9 +55,9 @@ import tracemalloc
 
 import numpy as np
 
-from benchmarks.common import machine, shortest_lengths, table, write_json
+from benchmarks.common import IMPROVEMENTS, legacy_options, machine, shortest_lengths, table, write_json
 from experiments.cli import Parser, main_guard
-from search.cbs import IMPROVEMENTS, OPTIONS, ConflictBasedSearch
+from search.cbs import ConflictBasedSearch
 
 SETTINGS = [("maze", 8), ("maze", 12), ("maze", 16), ("box", 4), ("box", 6)]
 # improvements switched on in turn: none (the paper's CBS), then one more at a time
@@ -93,21 +93,16 @@ def run_task(task: dict) -> dict:
     elif task["kind"] == "sweep":  # a sweep run's instance, rebuilt from its recipe
         inst = random_instance(task["env"], task["agents"], task["instance_seed"], task["vertices"])
     elif task["kind"] == "data":  # instance ``seed`` of the training-data distribution
-        from experiments.generate_data import task_seed
+        from experiments.runs import task_seed
 
         s = task_seed(0, task["seed"])
         inst = random_instance(task["env"], int(np.random.default_rng(s).integers(1, task["agents"] + 1)), s)
     else:
         inst = random_instance(task["env"], task["agents"], task["seed"])
-    # a low level or a search setting that is not a planner option: build the search directly
-    if task.get("low_level") or set(task["options"]) - set(OPTIONS):
-        low = task.get("low_level") or "sipp"
-        r = ConflictBasedSearch(
-            inst, time_limit=task["time_limit"], seed=task["seed"], low_level=low, **task["options"]
-        ).solve()
-    else:
-        kw = dict(w=task["w"], time_limit=task["time_limit"], seed=task["seed"])
-        r = plan(inst, task["planner"], **kw, **task["options"])
+    opts = legacy_options(task["planner"], task["options"])
+    if task.get("low_level"):
+        opts = opts.replace(low_level=task["low_level"])
+    r = plan(inst, task["planner"], w=task["w"], time_limit=task["time_limit"], seed=task["seed"], options=opts)
     if r.paths is not None:
         rep = validate(inst, r.paths)
         assert rep.ok and rep.flowtime == r.flowtime, (task, rep.errors[:1])
@@ -136,7 +131,7 @@ def _warm():
 
         for env in ("maze", "box"):
             for m in (3, 12, 20):
-                plan(random_instance(env, m, 0), "cbs", time_limit=2, node_limit=3)
+                plan(random_instance(env, m, 0), "cbs", time_limit=2, node_limit=3, options="icbs")
         _WARM = True
 
 
@@ -285,18 +280,19 @@ TIMEOUT_VARIANTS = {
 def timeout_tasks(sweep: str | None, agents: int, runs_kind: str = "timeouts", variants=None) -> list[dict]:
     """The ``timeouts`` section: CBS variants on a sweep's CBS timeouts at ``agents`` (or, with
     ``runs_kind="all"``, on every instance its CBS ran there)."""
-    from experiments.figures import instance_recipe, load_runs
+    from experiments.runs import instance_recipe, load_runs, optimal_spec
     from search.errors import InputError
 
     if not sweep:
         raise InputError("--sweep", "the timeouts section needs a sweep folder")
-    folder = os.path.join(sweep, "runs", "cbs")
-    if not os.path.isdir(folder):
-        raise InputError("--sweep", f"{folder}: no CBS runs there")
     cfg, runs = load_runs(sweep)
+    # the sweep's CBS runs (``cbs:icbs`` in the sweeps run before the strongest preset)
+    spec = next((s for s in cfg["planners"] if optimal_spec(s)), None)
+    if spec is None:
+        raise InputError("--sweep", f"{sweep}: no CBS runs there")
     out = []
     for run in sorted(runs, key=lambda r: r["k"]):
-        if run["spec"] != "cbs" or run["agents"] != agents or (runs_kind == "timeouts" and run["status"] != "timeout"):
+        if run["spec"] != spec or run["agents"] != agents or (runs_kind == "timeouts" and run["status"] != "timeout"):
             continue
         env, m, seed, vertices = instance_recipe(run, cfg)
         for label in variants or ("wdg", "wdg+target"):
@@ -313,7 +309,7 @@ def timeout_tasks(sweep: str | None, agents: int, runs_kind: str = "timeouts", v
             )
             out.append(task)
     if not out:
-        raise InputError("--sweep-agents", f"no CBS timeouts at {agents} agents in {folder}")
+        raise InputError("--sweep-agents", f"no CBS timeouts at {agents} agents in {sweep}")
     return out
 
 
@@ -403,7 +399,8 @@ def node_memory(env: str, m: int, seed: int, node_limit: int, options: dict):
     from search.instance import random_instance
 
     inst = random_instance(env, m, seed)
-    s = ConflictBasedSearch(inst, record_tree=True, time_limit=300, node_limit=node_limit, **options)
+    opts = legacy_options("cbs", options)
+    s = ConflictBasedSearch(inst, record_tree=True, time_limit=300, node_limit=node_limit, options=opts)
     tracemalloc.start()
     before = tracemalloc.get_traced_memory()[0]
     r = s.solve()
@@ -574,7 +571,7 @@ def main(argv=None) -> int:
         )
     if "memory" in a.sections:
         _warm()
-        from search.cbs import PAPER_CBS
+        PAPER_CBS = dict.fromkeys(IMPROVEMENTS, False)  # the paper preset, as the tables' switches
 
         mem = [
             node_memory("maze", 12, 0, 3000, PAPER_CBS),

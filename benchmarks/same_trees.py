@@ -86,7 +86,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.repeats < 1:
         raise InputError("--repeats", "must be at least 1")
-    from experiments.sweep import instance_seed
+    from experiments.runs import instance_seed
 
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     rev = subprocess.run(

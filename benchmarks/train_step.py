@@ -36,10 +36,10 @@ def main(argv=None) -> int:
 
     import jax
 
+    from jgt.architectures import build_model, init_params
     from jgt.checkpoints import load_model
     from jgt.config import ModelConfig, TrainConfig, make_optimizer
     from jgt.dataset import batches, read_split
-    from jgt.model import build_model, init_params
     from jgt.train import data_parallel, has_pairs, loader_options, make_train_step
     from search.conflicts import bucket
 

@@ -99,45 +99,6 @@ def check_output_dir(path: str, flag: str) -> None:
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
 
 
-def add_cbs_options(p: argparse.ArgumentParser) -> None:
-    """``--paper-cbs`` and ``--no-cat`` / ``--no-prioritize`` / ``--no-bypass`` / ``--no-disjoint``."""
-    from search.cbs import IMPROVEMENTS
-
-    g = p.add_argument_group("CBS improvements (all on by default)")
-    g.add_argument("--paper-cbs", action="store_true", help="plain CBS as in the paper: every improvement off")
-    for k in IMPROVEMENTS:
-        g.add_argument(f"--no-{k}", action="store_true", help=f"switch off {k}")
-    g.add_argument("--target", action="store_true", help="target reasoning (off by default)")
-    g.add_argument(
-        "--biclique", action="store_true", help="biclique splitting instead of disjoint splitting (off by default)"
-    )
-    g.add_argument(
-        "--hybrid",
-        action="store_true",
-        help="disjoint splitting, biclique splitting for a pair split on often (off by default)",
-    )
-    g.add_argument(
-        "--adaptive",
-        action="store_true",
-        help="with --wdg: biclique splitting for the pairs whose two-agent search ran out of nodes (off by default)",
-    )
-    g.add_argument("--wdg", action="store_true", help="optimal CBS: the WDG high-level heuristic (off by default)")
-    g.add_argument(
-        "--deeper", action="store_true", help="optimal CBS: ties in OPEN to the deeper node (off by default)"
-    )
-
-
-def cbs_options(a) -> dict:
-    """The options given by ``add_cbs_options``, as keyword arguments (only those changed)."""
-    from search.cbs import IMPROVEMENTS
-
-    out = {k: False for k in IMPROVEMENTS if a.paper_cbs or getattr(a, f"no_{k}")}
-    for k in ("target", "biclique", "hybrid", "adaptive", "wdg", "deeper"):
-        if getattr(a, k):
-            out[k] = True
-    return out
-
-
 def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[str, ...] = ()) -> None:
     """One option per field of the frozen dataclass ``cls`` (``field_name`` -> ``--field-name``;
     booleans as ``--x/--no-x``), with the dataclass's own default: defaults live in one place."""
@@ -153,6 +114,9 @@ def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[
         kind = hints[f.name]
         if kind is bool:
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default)
+            continue
+        if typing.get_origin(kind) is typing.Literal:  # a choice among names
+            g.add_argument(flag, choices=typing.get_args(kind), default=f.default)
             continue
         args = [a for a in typing.get_args(kind) if a is not type(None)]  # X | None -> X
         g.add_argument(flag, type=args[0] if args else kind, default=f.default, metavar=f.name.upper())

@@ -20,7 +20,8 @@ import sys
 import numpy as np
 
 from experiments.cli import Parser, main_guard
-from experiments.figures import PROBE_TOLERANCE, load_runs, probe_seconds
+from experiments.runs import load_runs
+from experiments.summary import PROBE_TOLERANCE, probe_seconds
 from search.errors import InputError
 
 SAME = ("env", "seed", "vertices", "time_limit")

@@ -1,13 +1,14 @@
 """Generate training data from CBS search trees.
 
     python -m experiments.generate_data --env maze --instances 2700 --agents 2 10 --seed 0
-        --time-limit 60 --out DIR [--node-limit N] [--workers K | --scheduler ADDR] [--resume] [--paper-cbs]
+        --time-limit 60 --out DIR [--node-limit N] [--workers K | --scheduler ADDR] [--resume] [--preset P]
 
 Instance i uses the seed derived from (seed, i) and an agent count drawn uniformly from
-[MIN, MAX]. CBS (every improvement on unless ``--paper-cbs`` or ``--no-*``: the trees, hence the data,
-differ) runs with the time limit (and node limit, which unlike the time limit does not
-depend on the machine's speed: use it when the dataset must be reproducible bit for bit). An
-instance CBS does not solve gives no samples and a ``.skip.json`` marker (with the limits it
+[MIN, MAX]. CBS (the ``icbs`` preset unless ``--preset`` or an option flag says otherwise: the
+trees, hence the data, differ; the manifest records the options in full) runs with the time
+limit (and node limit, which unlike the time limit does not depend on the machine's speed: use
+it when the dataset must be reproducible bit for bit). An instance CBS does not solve gives no
+samples and a ``.skip.json`` marker (with the limits it
 ran under). ``--resume`` with a larger ``--time-limit`` (or ``--node-limit``) runs the instances
 stopped by the smaller one again: the search is deterministic, so an instance solved within
 the smaller limit has the same tree within the larger one, and the dataset is the one the
@@ -31,8 +32,9 @@ import time
 
 import numpy as np
 
-from experiments.cli import Parser, add_cbs_options, cbs_options, check_output_dir, main_guard, seed_int, time_limit
+from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
 from experiments.runner import map_tasks
+from experiments.runs import task_seed
 from jgt.dataset import (
     done_indices,
     limit_value,
@@ -46,10 +48,6 @@ from jgt.dataset import (
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import read_json
-
-
-def task_seed(seed: int, index: int) -> int:
-    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
 
 
 def make_tasks(cfg: dict, skip: set[int]) -> list[dict]:
@@ -70,7 +68,10 @@ def generate_one(task: dict) -> dict:
 
     t0 = time.perf_counter()
     inst = random_instance(task["env"], task["num_agents"], task["instance_seed"], task["vertices"])
-    kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], **task["cbs_options"])
+    from search.options import CBSOptions
+
+    options = CBSOptions.from_json(task["cbs_options"])
+    kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], options=options)
     if task.get("focal"):
         r = focal_tree(inst, task["focal"], task.get("focal_runs", 1), kw, task.get("focal_checkpoint_path"))
     else:
@@ -138,7 +139,9 @@ def parse(argv):
     g.add_argument("--scheduler")
     p.add_argument("--resume", action="store_true")
     p.add_argument("--quiet", action="store_true")
-    add_cbs_options(p)
+    from search.options import add_flags
+
+    add_flags(p, ("cbs", "focal"))  # the trees' CBS; default preset: DATA_PRESET
     g = p.add_argument_group("trees of focal CBS instead of optimal CBS")
     g.add_argument(
         "--focal",
@@ -168,11 +171,6 @@ def parse(argv):
         p.error("--focal-runs must be at least 1, and more than 1 only with --focal")
     if a.focal_checkpoint is not None and a.focal is None:
         p.error("--focal-checkpoint needs --focal")
-    for k in ("wdg", "adaptive", "deeper"):
-        if a.focal is not None and getattr(a, k):
-            p.error(f"--{k} is for optimal CBS, not for --focal")
-    if a.adaptive and not a.wdg:
-        p.error("--adaptive reads WDG's two-agent searches: it needs --wdg")
     return a
 
 
@@ -182,9 +180,15 @@ def _checkpoint_ref(ckpt: str, out: str) -> str:
     return checkpoint_ref(ckpt, out)
 
 
-def config_of(a) -> dict:
-    from search.cbs import resolved_options
+# the CBS of the training data's trees unless --preset or a flag says otherwise: every shipped
+# dataset and model was made with it (a manifest records the options in full)
+DATA_PRESET = "icbs"
 
+
+def config_of(a) -> dict:
+    from search.options import from_flags
+
+    options = from_flags(a, "focal" if a.focal else "cbs", default=DATA_PRESET)
     return {
         "env": a.env,
         "instances": a.instances,
@@ -193,7 +197,7 @@ def config_of(a) -> dict:
         "time_limit": a.time_limit,
         "node_limit": a.node_limit,
         "vertices": a.vertices,
-        "cbs_options": resolved_options(cbs_options(a)),
+        "cbs_options": options.to_json(),
         # recorded only when used, so that manifests written before the option stay comparable
         **({"focal": a.focal, "focal_runs": a.focal_runs} if a.focal else {}),
         **({"focal_checkpoint": _checkpoint_ref(a.focal_checkpoint, a.out)} if a.focal_checkpoint else {}),
@@ -203,11 +207,11 @@ def config_of(a) -> dict:
 def _comparable(cfg: dict) -> dict:
     """A configuration for the --resume check: every CBS option spelled out (manifests written
     before options were recorded in full hold only those switched off)."""
-    from search.cbs import resolved_options
+    from search.options import CBSOptions
 
     out = {k: v for k, v in cfg.items() if k not in ("instances", "time_limit", "node_limit")}
     if isinstance(out.get("cbs_options"), dict):
-        out["cbs_options"] = resolved_options(out["cbs_options"])
+        out["cbs_options"] = CBSOptions.from_json(out["cbs_options"]).to_json()
     return out
 
 

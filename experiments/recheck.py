@@ -18,7 +18,7 @@ import math
 import sys
 
 from experiments.cli import Parser, main_guard
-from experiments.figures import instance_recipe, load_runs
+from experiments.runs import instance_recipe, load_runs, optimal_spec
 
 
 def recheck(out: str) -> dict:
@@ -30,7 +30,7 @@ def recheck(out: str) -> dict:
     instances: dict = {}
     cbs_flowtime: dict = {}
     checked, without, failures = 0, 0, []
-    for r in sorted(runs, key=lambda r: r["spec"] != "cbs"):  # CBS first: the optimum for the bounds
+    for r in sorted(runs, key=lambda r: not optimal_spec(r["spec"])):  # CBS first: the optimum for the bounds
         if r["status"] != "solved":
             continue
         key = (r["spec"], r["agents"], r["k"])
@@ -59,7 +59,7 @@ def recheck(out: str) -> dict:
                 )
             )
             continue
-        if r["spec"] == "cbs":
+        if optimal_spec(r["spec"]):
             cbs_flowtime[(r["agents"], r["k"])] = rep.flowtime
             continue
         w = r.get("w")

@@ -15,8 +15,6 @@ import sys
 from experiments.cli import (
     IMAGE_SUFFIXES,
     Parser,
-    add_cbs_options,
-    cbs_options,
     check_output,
     main_guard,
     seed_int,
@@ -26,7 +24,8 @@ from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
-from search.planners import PLANNERS, TAKES_ONLY, plan
+from search.options import add_flags, from_flags
+from search.planners import PLANNERS, plan
 from search.validate import validate
 
 EXIT_UNSOLVED = 3
@@ -85,7 +84,7 @@ def parse(argv):
     p.add_argument("--psi", default="depth-phi", choices=["depth-phi", "phi"], help="learned psi (--planner gt)")
     p.add_argument("--time-limit", type=time_limit, default=60.0)
     p.add_argument("--node-limit", type=int)
-    add_cbs_options(p)
+    add_flags(p)
     p.add_argument("--out")
     p.add_argument("--png")
     p.add_argument("--gif")
@@ -123,23 +122,11 @@ def run(inst, a):
             time_limit=a.time_limit,
             node_limit=a.node_limit,
             seed=a.seed,
-            **cbs_options(a),
+            options=from_flags(a, "focal"),
         )
         res.planner = "gt"
         return res
-    opts = cbs_options(a)
-    taken = TAKES_ONLY.get(a.planner)
-    if taken is not None and opts:
-        if a.paper_cbs and taken:  # --paper-cbs: what the planner takes, switched off
-            opts = {k: False for k in taken}
-        elif set(opts) - set(taken):
-            if not taken:
-                raise InputError("--paper-cbs/--no-*", f"only cbs, focal and gt take them, not {a.planner}")
-            flags = " ".join(f"--no-{k}" for k in taken)
-            raise InputError(
-                "--no-*/--target/--biclique/--hybrid/--adaptive/--wdg/--deeper",
-                f"{a.planner} takes only {flags} or --paper-cbs",
-            )
+    opts = from_flags(a, a.planner)
     return plan(
         inst,
         a.planner,
@@ -148,7 +135,7 @@ def run(inst, a):
         time_limit=a.time_limit,
         node_limit=a.node_limit,
         seed=a.seed,
-        **opts,
+        options=opts,
     )
 
 

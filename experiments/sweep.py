@@ -7,10 +7,12 @@
 A planner spec is ``NAME[:MODEL][@W]``: NAME is one of cbs, ecbs, eecbs, pp, orca, gt (focal CBS with
 psi = (-depth, phi)), gt-phi (psi = phi, ablation (a)), or a hand-made focal heuristic
 (depth-conflicts, depth-random, conflicts); MODEL names a ``--checkpoint NAME=DIR`` (needed when
-several are given, ablation (b)); W is the suboptimality bound (a number or inf).
+several are given, ablation (b)), or for cbs a preset of ``search.options`` (``cbs:icbs``,
+``cbs:paper``; plain ``cbs`` runs the default, ``strongest``); W is the suboptimality bound (a
+number or inf). Every run records the CBS options it ran with.
 
-Each run is one JSON file ``OUT/runs/SPEC/AGENTS-K.json`` written atomically, so an interrupted
-sweep continues with ``--resume``; it keeps the solution and what rebuilds its instance, so that
+Runs are appended to ``OUT/runs.jsonl.gz`` (``experiments.runs``) as they finish, so an
+interrupted sweep continues with ``--resume``; each record keeps the solution and what rebuilds its instance, so that
 ``python -m experiments.recheck OUT`` re-validates it from the files alone. Test instances come
 from seeds derived from ``--seed``, the agent count and the index k, apart from the training
 data's seeds. Every solution is checked by the independent validator. ``python -m
@@ -52,12 +54,15 @@ import time
 import numpy as np
 
 from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
+from experiments.runs import RunFile, instance_seed
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import read_json
 
 BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
+# what --resume must find unchanged (the planners, counts and instances may grow)
+RESUME_SAME = ("env", "time_limit", "vertices", "seed", "cbs_options")
 
 
 def parse_spec(spec: str, checkpoints: dict) -> dict:
@@ -88,14 +93,14 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
             model = next(iter(checkpoints))
         if model not in checkpoints:
             raise InputError("--planners", f"{spec!r}: no --checkpoint named {model!r}")
+    elif name == "cbs" and model:
+        from search.options import PRESETS
+
+        if model not in PRESETS:
+            raise InputError("--planners", f"{spec!r}: no preset {model!r}; choose from {', '.join(PRESETS)}")
     elif model:
-        raise InputError("--planners", f"{spec!r}: only gt and gt-phi take a model")
+        raise InputError("--planners", f"{spec!r}: only gt and gt-phi take a model, cbs a preset")
     return {"spec": spec, "name": name, "model": model or None, "w": w}
-
-
-def instance_seed(seed: int, agents: int, k: int) -> int:
-    # "test" in the entropy keeps these apart from experiments.generate_data's seeds
-    return int(np.random.SeedSequence([seed, agents, k, 0x7E57]).generate_state(1)[0])
 
 
 def run_one(task: dict) -> dict:
@@ -116,6 +121,8 @@ def run_one(task: dict) -> dict:
         res = plan(inst, "focal", w=w, heuristic=h, **kw)
     elif p["name"] in HEURISTICS:
         res = plan(inst, "focal", w=w, heuristic=p["name"], **kw)
+    elif p["name"] == "cbs":
+        res = plan(inst, "cbs", options=p["model"], **kw, **task.get("cbs_changes", {}))
     else:
         res = plan(inst, p["name"], w=w, **kw)
     rec = {
@@ -131,6 +138,7 @@ def run_one(task: dict) -> dict:
         "lower_bound": res.lower_bound,
         "w": None if res.w is None else ("inf" if res.w == math.inf else res.w),
         "stats": res.stats.to_json(),
+        "options": res.options,
         "code": task.get("code"),
         # what rebuilds the instance (``search.instance.random_instance``) and the solution:
         # ``python -m experiments.recheck`` re-validates every solved run from the files alone
@@ -147,9 +155,6 @@ def run_one(task: dict) -> dict:
         if not rep.ok or rep.flowtime != res.flowtime:
             rec["status"] = "invalid"
             rec["error"] = rep.errors[:1]
-    from search.instance import write_json_atomic
-
-    write_json_atomic(task["path"], rec)
     return rec
 
 
@@ -172,10 +177,6 @@ def code_version() -> str | None:
     except (OSError, subprocess.CalledProcessError):
         return None
     return head + ("-dirty" if dirty else "")
-
-
-def spec_dir(spec: str) -> str:
-    return spec.replace("@", "_at_").replace(":", "_")
 
 
 def parse(argv):
@@ -212,6 +213,9 @@ def parse(argv):
         "evenly; the default); count: count by count, smallest first (a partial sweep finishes points)",
     )
     p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
+    from search.options import add_flags
+
+    add_flags(p, ("cbs",), preset=False)  # changes to the preset of every cbs spec
     p.add_argument(
         "--speed-probe",
         action=argparse.BooleanOptionalAction,
@@ -282,7 +286,6 @@ def checkpoints_from(args: list[str]) -> dict:
 @main_guard
 def main(argv=None) -> int:
     from experiments.runner import map_tasks
-    from jgt.heuristic import cached_heuristic
     from search.instance import write_json_atomic
 
     a = parse(argv)
@@ -292,7 +295,9 @@ def main(argv=None) -> int:
     if len({p["spec"] for p in planners}) != len(planners):
         raise InputError("--planners", "a spec is repeated")
     for p in planners:  # load each model once here: a missing or corrupt checkpoint fails now
-        if p["model"]:
+        if p["name"] in ("gt", "gt-phi"):
+            from jgt.heuristic import cached_heuristic  # JAX loads only for a learned planner
+
             cached_heuristic(ckpts[p["model"]], "depth-phi")
     config = {
         "env": a.env,
@@ -304,6 +309,17 @@ def main(argv=None) -> int:
         "vertices": a.vertices,
         "seed": a.seed,
     }
+    from search.options import changes, resolve
+
+    cbs_changes = changes(a)
+    for p in planners:  # an option that does not fit a spec's preset fails now, in one line
+        if p["name"] == "cbs":
+            try:
+                resolve("cbs", p["model"], **cbs_changes)
+            except InputError as exc:
+                raise InputError(f"--{exc.field.replace('_', '-')}", f"{exc.message} (spec {p['spec']})") from None
+    if cbs_changes:  # recorded only when given, so that sweeps from before stay comparable
+        config["cbs_options"] = cbs_changes
     cfg_path = os.path.join(a.out, "sweep.json")
     old: dict = {}
     if os.path.isdir(a.out) and os.listdir(a.out):
@@ -314,11 +330,21 @@ def main(argv=None) -> int:
         old = read_json(cfg_path)
         if not isinstance(old, dict):
             raise InputError("--resume", f"{cfg_path}: not a sweep configuration")
-        if {k: old.get(k) for k in ("env", "time_limit", "vertices", "seed")} != {
-            k: config[k] for k in ("env", "time_limit", "vertices", "seed")
-        }:
-            raise InputError("--resume", "env, time limit, vertices or seed differ from the sweep in OUT")
-    os.makedirs(os.path.join(a.out, "runs"), exist_ok=True)
+        unset = {"cbs_options": {}}  # what a configuration without the key ran with
+        was, now = ({k: c.get(k, unset.get(k)) for k in RESUME_SAME} for c in (old, config))
+        differ = [f"{k} {was[k]!r} -> {now[k]!r}" for k in RESUME_SAME if was[k] != now[k]]
+        if differ:
+            raise InputError("--resume", f"{cfg_path} was run with other settings: {'; '.join(differ)}")
+    os.makedirs(a.out, exist_ok=True)
+    if os.path.isdir(os.path.join(a.out, "runs")):
+        raise InputError(
+            "--resume", f"{a.out}: per-run files of an older sweep; first: python -m experiments.pack_runs {a.out}"
+        )
+    store = RunFile(a.out)
+    _, problems = store.read()
+    for line in problems:
+        print(f"warning: {line}", file=sys.stderr)
+    done_keys = set(_index(a.out))
     not_run = hopeless(a.out, planners, a.agents, a.instances, a.first_pass or 0)
     config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
     done = settled(a.out, planners, a.agents, a.first_pass) if a.first_pass else {}
@@ -348,15 +374,13 @@ def main(argv=None) -> int:
     for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
         for m in a.agents:
             for p in planners:
-                path = os.path.join(a.out, "runs", spec_dir(p["spec"]), f"{m}-{k}.json")
-                if os.path.exists(path) or m in not_run[p["spec"]]:
+                if (p["spec"], m, k) in done_keys or m in not_run[p["spec"]]:
                     continue
                 leader = p["spec"] in lead.get(m, [])
                 if a.second_pass and k >= a.second_pass and not leader:
                     continue
                 if a.first_pass and k >= a.first_pass and m in done[p["spec"]] and not leader:
                     continue
-                os.makedirs(os.path.dirname(path), exist_ok=True)
                 tasks.append(
                     {
                         "planner": p,
@@ -369,7 +393,7 @@ def main(argv=None) -> int:
                         "checkpoints": ckpts,
                         "warm_steps": a.warm_steps,
                         "code": code,
-                        "path": path,
+                        "cbs_changes": cbs_changes,
                     }
                 )
     if a.order == "count":
@@ -384,8 +408,9 @@ def main(argv=None) -> int:
         )
     bad = 0
     for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
+        store.append([rec])  # synced before the next: an interruption loses only runs in flight
         bad += rec["status"] == "invalid"
-    from experiments.figures import summarize
+    from experiments.summary import summarize
 
     summary = summarize(a.out)
     write_json_atomic(os.path.join(a.out, "summary.json"), summary)
@@ -417,31 +442,41 @@ def speed_probe() -> dict:
     best, nodes = math.inf, 0
     for _ in range(PROBE["repeats"]):
         t = time.perf_counter()
-        r = ConflictBasedSearch(inst, node_limit=PROBE["node_limit"], time_limit=600.0).solve()
+        # the icbs preset: the workload of every probe recorded since probes began
+        r = ConflictBasedSearch(inst, node_limit=PROBE["node_limit"], time_limit=600.0, options="icbs").solve()
         best = min(best, time.perf_counter() - t)
         nodes = r.stats.nodes_expanded
     return {"seconds": best, "nodes": nodes}
 
 
-UNREADABLE = "unreadable"
+_INDEX: dict[str, tuple[tuple, dict]] = {}
+
+
+def _index(out: str) -> dict:
+    """``(spec, agents, k) -> record`` of the sweep's readable runs (re-read when the run file
+    changes; a torn or malformed line counts as not done)."""
+    path = RunFile(out).path
+    try:
+        st = os.stat(path)
+        stamp: tuple = (st.st_size, st.st_mtime_ns)
+    except OSError:
+        stamp = ()
+    hit = _INDEX.get(out)
+    if hit is None or hit[0] != stamp:
+        runs, _ = RunFile(out).read()
+        hit = (stamp, {(r["spec"], r["agents"], r["k"]): r for r in runs})
+        _INDEX[out] = hit
+    return hit[1]
 
 
 def _read_runs(out: str, spec: str, m: int, n: int) -> list:
-    """The first ``n`` run records of ``spec`` at ``m`` agents: None where the run is missing,
-    ``UNREADABLE`` where its file cannot be read as a record."""
-    got: list = []
-    for k in range(n):
-        path = os.path.join(out, "runs", spec_dir(spec), f"{m}-{k}.json")
-        try:
-            rec = read_json(path) if os.path.exists(path) else None
-        except (OSError, ValueError):
-            rec = UNREADABLE
-        got.append(rec if rec is None or isinstance(rec, dict) else UNREADABLE)
-    return got
+    """The first ``n`` run records of ``spec`` at ``m`` agents: None where the run is missing."""
+    idx = _index(out)
+    return [idx.get((spec, m, k)) for k in range(n)]
 
 
 def _statuses(out: str, spec: str, m: int, n: int) -> list:
-    """The status of each of the first ``n`` runs (None where missing, ``UNREADABLE``)."""
+    """The status of each of the first ``n`` runs (None where missing)."""
     return [r.get("status") if isinstance(r, dict) else r for r in _read_runs(out, spec, m, n)]
 
 
@@ -458,7 +493,7 @@ def settled(out: str, planners: list[dict], agents: list[int], n0: int) -> dict[
         out_[p["spec"]] = []
         for m in sorted(set(agents)):
             st = _statuses(out, p["spec"], m, n0)
-            if None not in st and UNREADABLE not in st and len({x == "solved" for x in st}) == 1:
+            if None not in st and len({x == "solved" for x in st}) == 1:
                 out_[p["spec"]].append(m)
     return out_
 
@@ -485,7 +520,7 @@ def leaders(
     lower median time, then the spec),
     where their Wilson 95% intervals overlap and not both are settled; and the counts at which
     some planner's runs below ``n1`` (below ``n0`` where settled) are not all on disk yet."""
-    from experiments.figures import wilson
+    from experiments.runs import wilson
 
     chosen: dict[int, list[str]] = {}
     pending = []

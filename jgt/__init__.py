@@ -1,28 +1,42 @@
 """The learned focal heuristics: the paper's Graph Transformer, the fast cached architecture and
 a learned linear baseline (``load_heuristic`` picks the class from a checkpoint or a shipped
-model's name); training in ``jgt.train``, data in ``jgt.dataset``.
+model's name); training in ``jgt.train``, data in ``jgt.dataset``, the architectures' registry
+in ``jgt.architectures``.
 
-Names are imported on first use (JAX and Flax load only when a model does)."""
+The configurations import without JAX; the heuristics load JAX and Flax on first use (so that a
+classical solve that imports ``jgt`` stays free of them). Type checkers see every name through
+the ``TYPE_CHECKING`` imports below.
+"""
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-_WHERE = {
-    "FastHeuristic": "jgt.heuristic",
-    "LearnedHeuristic": "jgt.heuristic",
-    "load_heuristic": "jgt.heuristic",
-    "LinearHeuristic": "jgt.linear",
-    "ARCHS": "jgt.config",
-    "ModelConfig": "jgt.config",
-    "TrainConfig": "jgt.config",
-}
+from jgt.config import ARCHS, Arch, ModelConfig, TrainConfig
 
-__all__ = sorted(_WHERE)
+if TYPE_CHECKING:
+    from jgt.heuristic import FastHeuristic, LearnedHeuristic, load_heuristic
+    from jgt.linear import LinearHeuristic
+
+__all__ = [
+    "ARCHS",
+    "Arch",
+    "FastHeuristic",
+    "LearnedHeuristic",
+    "LinearHeuristic",
+    "ModelConfig",
+    "TrainConfig",
+    "load_heuristic",
+]
 
 
 def __getattr__(name: str) -> Any:
-    if name in _WHERE:
-        return getattr(importlib.import_module(_WHERE[name]), name)
+    if name in ("FastHeuristic", "LearnedHeuristic", "load_heuristic"):
+        from jgt import heuristic
+
+        return getattr(heuristic, name)
+    if name == "LinearHeuristic":
+        from jgt import linear
+
+        return linear.LinearHeuristic
     raise AttributeError(f"module 'jgt' has no attribute {name!r}")

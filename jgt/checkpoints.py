@@ -7,8 +7,8 @@ import os
 
 import jax
 
-from jgt.config import TrainConfig, make_optimizer
-from jgt.model import ModelConfig, build_model, init_params
+from jgt.architectures import build_model, init_params
+from jgt.config import ModelConfig, TrainConfig, make_optimizer
 from search.errors import InputError
 
 # what orbax and tensorstore raise for missing, truncated or mismatched files

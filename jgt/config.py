@@ -4,8 +4,11 @@ from them without importing JAX) and the optimizer a training configuration buil
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal, get_args
 
 from search.errors import InputError
+
+Arch = Literal["paper", "fast", "linear"]  # the architectures of jgt.architectures
 
 
 @dataclasses.dataclass(frozen=True)
@@ -27,7 +30,7 @@ class ModelConfig:
     # "paper": attention over every agent x step token (the paper's model); "fast": per-path
     # encoders cached across the tree and a small Transformer over agents (``jgt.fast``);
     # "linear": a linear function of hand-made node features (``jgt.linear``).
-    arch: str = "paper"
+    arch: Arch = "paper"
     # message-passing layers along each agent's path (consecutive steps linked) before the agent
     # identifier; the authors' model has 3 (``reference-setup.md``), the shipped paper-arch
     # models were trained with 0; the fast arch's path encoder uses it too.
@@ -53,7 +56,7 @@ class ModelConfig:
         return ModelConfig(**d)
 
 
-ARCHS = ("paper", "fast", "linear")
+ARCHS: tuple[str, ...] = get_args(Arch)
 
 # the model options a fine-tune (``--init-from``) may add to its source's configuration: each
 # starts at zero (the skip) or at a value that leaves phi as the source's plus the skip (the gate)

@@ -22,7 +22,7 @@ import numpy as np
 
 from jgt.linear import FEATURES, LinearHeuristic, candidate_features
 from jgt.model import GraphTransformer, make_solutions, roadmap_graph
-from jgt.psi import LearnedPsi
+from jgt.psi import LearnedPsi, as_candidates
 from search.conflicts import NO_CONFLICT, round_up
 from search.conflicts import bucket as _bucket
 
@@ -125,25 +125,6 @@ def cached_heuristic(directory: str, psi: str = "depth-phi"):
     if key not in _CACHE:
         _CACHE[key] = load_heuristic(directory, psi)
     return _CACHE[key]
-
-
-def as_candidates(items, instance_or_detector) -> list:
-    """``items`` as ``search.Candidate``: candidates stay; a bare solution (one vertex list per
-    agent) becomes a depth-0 candidate with its conflict table computed (NumPy detector)."""
-    from search.heuristics import Candidate
-
-    out = []
-    det = instance_or_detector
-    for x in items:
-        if isinstance(x, Candidate):
-            out.append(x)
-            continue
-        tab = det.table(x)
-        cost = sum(len(p) - 1 for p in x)
-        out.append(
-            Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest, tab.endpoint)
-        )
-    return out
 
 
 def _arrival(path) -> int:

@@ -16,7 +16,7 @@ import flax.linen as nn
 import jax.numpy as jnp
 import numpy as np
 
-from jgt.psi import LearnedPsi
+from jgt.psi import LearnedPsi, as_candidates
 from search.conflicts import NO_CONFLICT
 
 FEATURES = (
@@ -101,8 +101,6 @@ class LinearHeuristic(LearnedPsi):
 
     def phi(self, candidates) -> np.ndarray:
         """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
-        from jgt.heuristic import as_candidates
-
         if any(not hasattr(c, "depth") for c in candidates):
             candidates = as_candidates(candidates, self._detector)
         return np.array([candidate_features(c) @ self.w + self.b for c in candidates])

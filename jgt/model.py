@@ -331,30 +331,8 @@ class GraphTransformer(nn.Module):
         )
 
 
-def build_model(config: ModelConfig):
-    """The Flax module for ``config.arch``."""
-    if config.arch == "fast":
-        from jgt.fast import FastRanker
-
-        return FastRanker(config)
-    if config.arch == "linear":
-        from jgt.linear import LinearRanker
-
-        return LinearRanker()
-    if config.arch != "paper":
-        raise ValueError(f"unknown arch {config.arch!r}; choose from {list(ARCHS)}")
-    return GraphTransformer(config)
-
-
-def init_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):
-    if config.arch == "fast":
-        from jgt.fast import init_fast_params
-
-        return init_fast_params(config, rng)
-    if config.arch == "linear":
-        from jgt.linear import init_linear_params
-
-        return init_linear_params(rng)
+def init_paper_params(config: ModelConfig, rng: jax.Array, num_vertices: int = 8, num_edges: int = 8):
+    """Parameters of the paper's architecture (``GraphTransformer``) for ``config``."""
     model = GraphTransformer(config)
     g = make_graph(np.zeros((2, 2), np.float32), np.array([[0, 1], [1, 0]]), num_vertices, num_edges)
     s = make_solutions([[[0, 1]]], 2, 4)

@@ -3,7 +3,8 @@
 psi is ``(-depth, phi)`` (``"depth-phi"``, the paper's) or phi alone (``"phi"``, ablation (a));
 ``phi(candidates)`` is the model's part, lower is better. ``trained_on`` is the environment of
 the training data (``jgt.heuristic.load_heuristic`` sets it from the checkpoint), which callers
-compare with an instance's before they use the model on it.
+compare with an instance's before they use the model on it. ``as_candidates`` turns bare
+solutions into what ``phi`` takes.
 """
 
 from __future__ import annotations
@@ -36,3 +37,22 @@ class LearnedPsi:
 
 
 __all__ = ["PSI_KINDS", "LearnedPsi"]
+
+
+def as_candidates(items, instance_or_detector) -> list:
+    """``items`` as ``search.Candidate``: candidates stay; a bare solution (one vertex list per
+    agent) becomes a depth-0 candidate with its conflict table computed (NumPy detector)."""
+    from search.heuristics import Candidate
+
+    out = []
+    det = instance_or_detector
+    for x in items:
+        if isinstance(x, Candidate):
+            out.append(x)
+            continue
+        tab = det.table(x)
+        cost = sum(len(p) - 1 for p in x)
+        out.append(
+            Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest, tab.endpoint)
+        )
+    return out

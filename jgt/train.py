@@ -17,6 +17,7 @@ import numpy as np
 import optax
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from jgt.architectures import build_model, init_params
 from jgt.checkpoints import (  # noqa: F401  (re-exported: the checkpoint API predates jgt.checkpoints)
     ORBAX_ERRORS,
     latest_step,
@@ -26,7 +27,7 @@ from jgt.checkpoints import (  # noqa: F401  (re-exported: the checkpoint API pr
 )
 from jgt.config import ADDED_ON_FINE_TUNE, LR_SCHEDULES, TrainConfig, make_optimizer  # noqa: F401
 from jgt.loss import contrastive_loss
-from jgt.model import Graph, ModelConfig, Solutions, build_model, init_params
+from jgt.model import Graph, ModelConfig, Solutions
 from search.errors import InputError
 
 

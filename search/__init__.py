@@ -4,12 +4,13 @@ No neural-network code lives here; ``jgt`` plugs into the planners through their
 interface.
 """
 
-from search.cbs import PAPER_CBS, ConflictBasedSearch
+from search.cbs import ConflictBasedSearch
 from search.conflicts import Conflict, ConflictDetector, ConflictTable
 from search.environments import Environment, make_box, make_environment, make_maze
 from search.errors import InputError
 from search.heuristics import Candidate, FocalHeuristic, make_heuristic
 from search.instance import Instance, load_instance, random_agents, random_instance
+from search.options import PRESETS, CBSOptions
 from search.planners import PLANNERS, plan
 from search.result import PlanResult, Stats
 from search.roadmap import Roadmap, build_roadmap
@@ -17,8 +18,9 @@ from search.validate import validate
 from search.workspace import Obstacle, Workspace
 
 __all__ = [
-    "PAPER_CBS",
     "PLANNERS",
+    "PRESETS",
+    "CBSOptions",
     "Candidate",
     "Conflict",
     "ConflictBasedSearch",

@@ -41,28 +41,14 @@ from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, L
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
+from search.options import CBSOptions, resolve
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
 from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
-# The improvements over plain CBS (see ConflictBasedSearch), on by default; all off is the
-# paper's CBS. ``target`` (target reasoning), ``wdg`` (a high-level heuristic), ``adaptive``
-# and ``deeper`` are off by default, so that the sweeps, the training data and the tables keep
-# one meaning; together they are the strongest optimal CBS measured (README, "Measured").
-IMPROVEMENTS = ("cat", "prioritize", "bypass", "disjoint")
-OPTIONS = (*IMPROVEMENTS, "target", "biclique", "hybrid", "adaptive", "wdg", "deeper")
-PAPER_CBS = {k: False for k in IMPROVEMENTS}
-
-
-def resolved_options(options: dict) -> dict:
-    """Every option's setting once ``options`` (those given) are applied to the defaults."""
-    unknown = set(options) - set(OPTIONS)
-    if unknown:
-        raise ValueError(f"unknown CBS options {sorted(unknown)}; choose from {list(OPTIONS)}")
-    return {k: bool(options.get(k, k in IMPROVEMENTS)) for k in OPTIONS}
-
+# the options (``search.options.CBSOptions``) and their presets are declared in search.options
 
 # Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
 LOW_LEVELS = ("astar", "sipp")
@@ -224,55 +210,37 @@ class _Deadline(Exception):
 
 
 class ConflictBasedSearch:
-    """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``.
-
-    Improvements over plain CBS, each switchable (all on by default; all off reproduces the
-    paper's CBS, ``PAPER_CBS``):
+    """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``, run with
+    the options of ``search.options.CBSOptions`` (each field's help says what it does; the
+    presets ``paper``, ``icbs`` and ``strongest`` name the configurations experiments report).
+    How the options work:
 
     - ``cat``: the low level breaks ties among cost-optimal paths by fewest conflicts with the
-      other agents' current paths (space-time A* on (cost, conflicts); ``search.cat``);
-    - ``prioritize``: split on a cardinal conflict first, then a semi-cardinal one (ICBS; MDDs
-      from ``search.mdd``), else the earliest;
-    - ``bypass``: when a child keeps the cost and has fewer conflicting pairs, adopt its path
-      instead of branching (ICBS);
-    - ``disjoint``: disjoint splitting with positive constraints (``search.splitting``);
-
-    ``biclique`` (off by default): split on a biclique of the conflict's step instead (i avoids
-    a set of places or moves, j a set each of which conflicts with every one of i's;
-    ``search.splitting.DisjointSplitter.biclique_children``); it takes the place of ``disjoint``
-    and of the standard split for every conflict target reasoning does not take.
-
-    ``hybrid`` (off by default): disjoint splitting, except that a pair of agents already split
-    on ``HYBRID_AFTER`` times in this search is split on a biclique from then on (both splits
-    are sound and complete, so the search stays optimal): the pairs whose overlapping disks make
-    a plateau of equal-cost nodes get the stronger split, the rest keep the cheaper one.
-
-    ``adaptive`` (off by default; needs ``wdg``): disjoint splitting, except for the pairs of
-    agents one of whose two-agent searches (WDG's) ran out of nodes, which are split on
-    bicliques from then on, there and in their two-agent searches: a pair that fills its search
-    limit most likely makes a plateau of equal-cost nodes, the case biclique splits are for, and
-    the other pairs keep the cheaper split. Sound and complete as ``hybrid``.
-
-    ``deeper`` (off by default; optimal CBS only): nodes of equal f and equal conflicting pairs
-    leave OPEN deepest first (else first generated), which reaches a solution sooner once the
-    lower bound stands at the optimum over a plateau of nodes of that cost.
-
-    ``target`` (off by default): target reasoning (CBSH2-RTC): a conflict with an agent a
-    resting at its goal from t is split into "a arrives after t" and "the other agent avoids
-    everything that conflicts with a at its goal, for good from t"
-    (``search.splitting.DisjointSplitter.target_children``); the low levels and MDDs honour
-    both kinds of constraint (``search.constraints.LengthConstraint``, ``ClearFrom``).
-
-    ``wdg`` (off by default): the weighted-dependency-graph heuristic at the high level (CBSH2;
-    ``search.wdg``): OPEN is ordered by cost + h, h computed when a node is first taken from OPEN.
-    Optimal CBS only (``w=None``); focal searches keep OPEN by cost. Its two-agent searches skip
-    the conflict-avoidance tie-break unless ``wdg_pair_cat`` (with two agents it costs more than
-    the smaller trees save: 1.5x to 12x the CT nodes in 60 s on the Maze 12 timeouts), and answer a
-    pair from an ancestor's optimal pair of paths where they still fit unless not ``wdg_reuse``.
-
-    ``sipp_cache`` (on by default): SIPP's answers and the MDDs are kept by (start, goal, the
-    constraints' content; the cost, for an MDD) and shared with the two-agent searches of
-    ``wdg``; the tree is the same without it.
+      other agents' current paths (``search.cat``); ``prioritize``: cardinal, then
+      semi-cardinal conflicts first (ICBS; MDDs from ``search.mdd``), else the earliest;
+      ``bypass``: a child that keeps the cost and has fewer conflicting pairs gives its path to
+      the parent instead of branching (ICBS).
+    - ``split``: ``standard``; ``disjoint`` (a positive and a negative constraint,
+      ``search.splitting``); ``biclique`` (i avoids a set of places or moves, j a set each of
+      which conflicts with every one of i's); ``hybrid`` (disjoint, except that a pair already
+      split on ``HYBRID_AFTER`` times on a node's branch gets bicliques); ``adaptive`` (disjoint,
+      except for the pairs one of whose WDG two-agent searches ran out of nodes, which get
+      bicliques there and in their own two-agent searches: a pair that fills its search limit
+      most likely makes a plateau of equal-cost nodes). Every split is sound and complete, so
+      the search stays optimal.
+    - ``target``: target reasoning (CBSH2-RTC): a conflict with an agent a resting at its goal
+      from t is split into "a arrives after t" and "the other agent avoids everything that
+      conflicts with a at its goal, for good from t" (``search.constraints.LengthConstraint``,
+      ``ClearFrom``); it takes precedence over ``split`` for the conflicts it applies to.
+    - ``wdg``: the weighted-dependency-graph heuristic (CBSH2; ``search.wdg``): OPEN by cost + h,
+      h computed when a node is first taken from OPEN; optimal CBS only. Its two-agent searches
+      skip the conflict-avoidance tie-break unless ``wdg_pair_cat`` (1.5x to 12x the CT nodes
+      in 60 s on the Maze 12 timeouts with it) and answer a pair from an ancestor's optimal pair
+      of paths where they still fit unless not ``wdg_reuse``.
+    - ``deeper``: nodes of equal f and equal conflicting pairs leave OPEN deepest first, which
+      reaches a solution sooner once the lower bound stands at the optimum over a plateau.
+    - ``sipp_cache``: SIPP's answers and the MDDs kept by (start, goal, the constraints'
+      content), shared with WDG's two-agent searches; the tree is the same without it.
 
     ``initial_constraints`` (agent -> constraints) bind every node of the search, and
     ``initial_paths`` (optimal under them) replace the root's low-level calls: the two-agent
@@ -285,6 +253,7 @@ class ConflictBasedSearch:
     """
 
     name = "cbs"
+    uses_psi = True  # FOCAL ordered by psi (ECBS and EECBS have their own order)
     BEST_FIRST_EVERY = 8  # at w = inf (see _focal)
     # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
     # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
@@ -301,31 +270,19 @@ class ConflictBasedSearch:
         node_limit: int | None = None,
         record_tree: bool = False,
         seed: int = 0,
-        detector_backend: str = "numpy",
-        low_level: str = "sipp",
-        cat: bool = True,
-        prioritize: bool = True,
-        bypass: bool = True,
-        disjoint: bool = True,
-        target: bool = False,
-        wdg: bool = False,
-        wdg_reuse: bool = True,
-        wdg_pair_cat: bool = False,
-        biclique: bool = False,
-        hybrid: bool = False,
+        options: CBSOptions | str | None = None,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
-        sipp_cache: bool = True,
-        adaptive: bool = False,
-        deeper: bool = False,
         _parts: tuple | None = None,
+        **changes,
     ):
+        """``options``: a ``search.options.CBSOptions`` or a preset's name (default: the preset of
+        optimal CBS, ``strongest``, or of focal CBS, ``icbs``); ``changes``: fields of it to
+        replace, ``ConflictBasedSearch(inst, wdg=False)``."""
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
-        if wdg and w is not None:
-            raise ValueError("wdg is a heuristic for optimal CBS (w=None); focal searches keep OPEN by cost")
-        if deeper and w is not None:
-            raise ValueError("deeper breaks ties in optimal CBS's OPEN (w=None); focal searches order FOCAL by psi")
+        opts = resolve(self._planner_name(w), options, **changes)
+        self.options = opts
         self.instance = instance
         self.w = w
         self.psi = psi if psi is not None else (DepthConflicts() if w is not None else None)
@@ -333,43 +290,40 @@ class ConflictBasedSearch:
         self.node_limit = node_limit
         self.record_tree = record_tree
         self.seed = seed
-        if low_level not in LOW_LEVELS:
-            raise ValueError(f"unknown low level {low_level!r}; choose from {sorted(LOW_LEVELS)}")
-        self.cat, self.prioritize, self.bypass, self.disjoint = cat, prioritize, bypass, disjoint
-        self.target = target
-        self.biclique = biclique
-        self.hybrid = hybrid
-        if adaptive and not wdg:
-            raise ValueError("adaptive reads the WDG's two-agent searches: it needs wdg")
-        self.adaptive = adaptive
+        self.cat, self.prioritize, self.bypass = opts.cat, opts.prioritize, opts.bypass
+        self.split_mode = opts.split
+        self.target = opts.target
+        self.adaptive = opts.split == "adaptive"
         self._hard: set[tuple[int, int]] = set()  # the pairs split on bicliques (adaptive)
-        self.deeper = deeper
-        self.detector_backend, self.low_level_name = detector_backend, low_level
+        self.deeper = opts.deeper
+        self.detector_backend, self.low_level_name = opts.detector_backend, opts.low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
-            self._cat_factory = CATFactory(instance) if cat else None
-            self._splitter = (
-                DisjointSplitter(instance) if disjoint or target or biclique or hybrid or adaptive else None
-            )
-            self.detector = ConflictDetector.for_instance(instance, backend=detector_backend)
+            self._cat_factory = CATFactory(instance) if opts.cat else None
+            self._splitter = DisjointSplitter(instance) if opts.split != "standard" or opts.target else None
+            self.detector = ConflictDetector.for_instance(instance, backend=opts.detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self._initial = initial_constraints or {}
         self._initial_paths = initial_paths
-        self._wdg = WeightedDependencyGraph(self._pair_search, reuse=wdg_reuse) if wdg else None
-        self._pair_cat = wdg_pair_cat
+        self._wdg = WeightedDependencyGraph(self._pair_search, reuse=opts.wdg_reuse) if opts.wdg else None
+        self._pair_cat = opts.wdg_pair_cat
         self._pairs: dict[tuple[int, int], tuple] = {}  # (i, j) -> (two-agent instance, its parts)
         self.ll_stats = SearchStats()
         self.stats = Stats()
         self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
-        self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if sipp_cache else None
-        self._mdd_cache: LRU | None = LRU(self.MDD_CACHE) if sipp_cache else None  # by content (_mdd)
+        self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if opts.sipp_cache else None
+        self._mdd_cache: LRU | None = LRU(self.MDD_CACHE) if opts.sipp_cache else None  # by content (_mdd)
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
     # ---- pieces -------------------------------------------------------------------------
+    def _planner_name(self, w) -> str:
+        """Which planner's options apply (``search.options``): subclasses name their own."""
+        return self.name if self.name != "cbs" else ("cbs" if w is None else "focal")
+
     def dist_to(self, v: int) -> list[int]:
         """Hop distances to vertex ``v`` (cached)."""
         if v not in self._h:
@@ -501,20 +455,12 @@ class ConflictBasedSearch:
         given = {
             k: [dataclasses.replace(c, agent=k) for c in cons.get(a, [])] for k, a in enumerate((i, j)) if a in cons
         }
+        pair_split = "biclique" if (i, j) in self._hard else ("disjoint" if self.adaptive else self.split_mode)
         s = ConflictBasedSearch(
             sub,
             time_limit=max(self._deadline - time.perf_counter(), 1e-6),
             node_limit=node_limit,
-            detector_backend=self.detector_backend,
-            low_level=self.low_level_name,
-            cat=self.cat and self._pair_cat,
-            prioritize=self.prioritize,
-            bypass=self.bypass,
-            disjoint=self.disjoint,
-            target=self.target,
-            biclique=self.biclique or (i, j) in self._hard,
-            hybrid=self.hybrid,
-            wdg=False,
+            options=self.options.replace(cat=self.cat and self._pair_cat, wdg=False, deeper=False, split=pair_split),
             initial_constraints=given,
             initial_paths=[paths[i], paths[j]],
             _parts=None if ctx is None else ctx[1],
@@ -594,20 +540,19 @@ class ConflictBasedSearch:
             kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
             if kids is not None:
                 return kids
-        stuck = False
-        if self.hybrid:
-            pair = (min(c.i, c.j), max(c.i, c.j))
+        mode, pair = self.split_mode, (min(c.i, c.j), max(c.i, c.j))
+        if mode == "hybrid":
             n, times = node, 0
             while n is not None and times < self.HYBRID_AFTER:
                 times += n.pair == pair
                 n = n.parent
-            stuck = times >= self.HYBRID_AFTER
-        if self.adaptive and (min(c.i, c.j), max(c.i, c.j)) in self._hard:
-            stuck = True
-        if (self.biclique or stuck) and self._splitter is not None:
+            mode = "biclique" if times >= self.HYBRID_AFTER else "disjoint"
+        elif mode == "adaptive":
+            mode = "biclique" if pair in self._hard else "disjoint"
+        if mode == "biclique" and self._splitter is not None:
             s_i, s_j = int(self.instance.starts[c.i]), int(self.instance.starts[c.j])
             return self._splitter.biclique_children(c, self.dist_to(s_i), self.dist_to(s_j))
-        if self.disjoint and self._splitter is not None:
+        if mode == "disjoint" and self._splitter is not None:
             return self._splitter.children(c)
         return [((con,), con.agent) for con in standard_constraints(c)]
 
@@ -727,7 +672,8 @@ class ConflictBasedSearch:
         s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
         s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
         tree = SearchTree(self.nodes, self.m) if self.record_tree else None
-        psi = getattr(self.psi, "name", type(self.psi).__name__) if self.w is not None else None
+        # the focal heuristic, where FOCAL is ordered by psi (ECBS and EECBS order it themselves)
+        psi = getattr(self.psi, "name", type(self.psi).__name__) if self.uses_psi and self.w is not None else None
         if status == SOLVED:
             assert node is not None
             paths = [list(map(int, p)) for p in collect(node, self.m)[0]]
@@ -851,10 +797,6 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
 __all__ = [
     "CTNode",
     "ConflictBasedSearch",
-    "IMPROVEMENTS",
-    "OPTIONS",
-    "PAPER_CBS",
-    "resolved_options",
     "SearchTree",
     "cbs",
     "collect",

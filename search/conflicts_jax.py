@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from search.conflicts import NO_CONFLICT, TRACE_COUNTS, step_conflicts
+from search.conflict_math import NO_CONFLICT, TRACE_COUNTS, step_conflicts
 
 
 # ---------------------------------------------------------------------------------------

@@ -20,13 +20,12 @@ from search.result import INFEASIBLE, NODE_LIMIT, SOLVED
 
 class ECBS(ConflictBasedSearch):
     name = "ecbs"
+    uses_psi = False
 
     def __init__(self, instance, w: float = 1.1, **kw):
-        # its focal low level already avoids conflicts; MDD-based prioritisation, bypass and
-        # target reasoning's constraints assume the optimal low level; disjoint splitting's
-        # landmarks are honoured by the focal low level (on by default, as in CBS)
-        for k in ("cat", "prioritize", "bypass", "target"):
-            kw.setdefault(k, False)
+        # its options default to the ``ecbs`` preset (search.options): the focal low level
+        # already avoids conflicts; MDD-based prioritisation, bypass and target reasoning's
+        # constraints assume the optimal low level; disjoint splitting's landmarks are honoured
         super().__init__(instance, w=w, psi=None, **kw)
         self._reservations = CATFactory(instance)
 

@@ -56,6 +56,8 @@ class PlanResult:
     # ORCA: positions `[M][T + 1][2]` sampled once per time step, and the first collision if any
     trajectories: list | None = None
     failure: str | None = None
+    # the CBS options it ran with (``search.options.record``); None for PP and ORCA
+    options: dict | None = None
 
     @property
     def solved(self) -> bool:
@@ -74,7 +76,7 @@ class PlanResult:
         }
         if self.lower_bound is not None:
             out["lower_bound"] = self.lower_bound
-        for k in ("heuristic", "trajectories", "failure"):
+        for k in ("heuristic", "options", "trajectories", "failure"):
             if getattr(self, k) is not None:
                 out[k] = getattr(self, k)
         if instance is not None:

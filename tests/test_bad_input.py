@@ -1,6 +1,7 @@
 """Every command's bad input: one line on stderr naming the problem, exit code 2, no traceback,
 and nothing already on disk changed or half made (table-driven, in process)."""
 
+import gzip
 import hashlib
 import importlib
 import json
@@ -22,9 +23,11 @@ def files(tmp_path_factory):
     (d / "ds" / "manifest.json").write_text("{not json")
     (d / "sw").mkdir()
     (d / "sw" / "sweep.json").write_text("{")
-    (d / "sw2" / "runs" / "cbs").mkdir(parents=True)
+    (d / "sw2").mkdir()
     (d / "sw2" / "sweep.json").write_text(json.dumps({"env": "maze", "agents": [2], "planners": ["cbs"]}))
-    (d / "sw2" / "runs" / "cbs" / "2-0.json").write_text(json.dumps({"spec": "cbs", "agents": 2}))
+    (d / "sw2" / "runs.jsonl.gz").write_bytes(gzip.compress(b'{"spec": "cbs", "agents": 2}\n'))
+    (d / "sw3" / "runs" / "cbs").mkdir(parents=True)
+    (d / "sw3" / "sweep.json").write_text(json.dumps({"env": "maze", "agents": [2], "planners": ["cbs"]}))
     res = {"instance": inst.to_json()}
     (d / "oor.json").write_text(json.dumps({**res, "paths": [[0, 99999], [1]]}))
     (d / "str.json").write_text(json.dumps({**res, "paths": [["a", "b"], [1]]}))
@@ -61,9 +64,11 @@ CASES = [
     ("solve", ["--instance", "{files}/afile"], "malformed"),
     ("solve", ["--instance", "{files}/i.json", "--planner", "gt"], "--checkpoint"),
     ("solve", ["--instance", "{files}/i.json", "--planner", "gt", "--checkpoint", "nodir/ck"], "checkpoint"),
-    ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--no-cat"], "--no-"),
-    ("solve", ["--instance", "{files}/i.json", "--planner", "cbs", "--adaptive"], "needs wdg"),
-    ("solve", ["--instance", "{files}/i.json", "--planner", "focal", "--deeper"], "optimal CBS only"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--no-cat"], "--cat: does not apply to pp"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "cbs", "--no-wdg"], "needs wdg"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "focal", "--deeper"], "--deeper: does not apply to focal"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "eecbs", "--split", "hybrid"], "standard or disjoint"),
+    ("solve", ["--instance", "{files}/i.json", "--preset", "nosuch"], "--preset"),
     (
         "generate_data",
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--seed", "-1", "--out", "g"],
@@ -75,7 +80,11 @@ CASES = [
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--focal", "conflicts", "--deeper"],
         "--deeper",
     ),
-    ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--adaptive"], "--wdg"),
+    (
+        "generate_data",
+        ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--split", "adaptive"],
+        "needs wdg",
+    ),
     (
         "generate_data",
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--time-limit", "nan", "--out", "g"],
@@ -94,7 +103,9 @@ CASES = [
     ("sweep", M2 + ["--instances", "1", "--out", "{files}/sw", "--resume", "--planners", "cbs"], "malformed"),
     ("sweep", M2 + ["--instances", "1", "--out", "{files}/afile", "--planners", "cbs"], "--out"),
     ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "gt@inf"], "checkpoint"),
-    ("figures", ["{files}/sw2"], "missing"),
+    ("figures", ["{files}/sw2"], "no readable runs"),
+    ("figures", ["{files}/sw3"], "pack them"),
+    ("recheck", ["{files}/sw3"], "pack them"),
     ("figures", ["{files}/sw"], "malformed"),
     ("figures", ["nowhere"], "sweep.json"),
     ("score", ["--result", "{files}/oor.json", "--checkpoint", "maze-linear"], "vertex id"),
@@ -141,7 +152,7 @@ def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path
 
 
 def test_there_are_at_least_thirty_cases():
-    assert len(CASES) >= 30 and len({c for c, _, _ in CASES}) == 8
+    assert len(CASES) >= 30 and len({c for c, _, _ in CASES}) == 9
 
 
 @pytest.mark.parametrize(
@@ -163,7 +174,7 @@ PAPER_MAZE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file
     "argv,needle",
     [
         (["--sections", "timeouts"], "--sweep"),
-        (["--sections", "timeouts", "--sweep", "no/such/sweep"], "no CBS runs"),
+        (["--sections", "timeouts", "--sweep", "no/such/sweep"], "not a sweep folder"),
         (["--sections", "timeouts", "--sweep", PAPER_MAZE, "--sweep-agents", "2"], "no CBS timeouts"),
     ],
 )

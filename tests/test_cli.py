@@ -8,6 +8,7 @@ import sys
 import pytest
 
 from search.instance import load_instance, random_instance
+from search.options import PRESETS
 from search.validate import validate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -23,6 +24,7 @@ def solve(*args, cwd=ROOT):
     )
 
 
+@pytest.mark.slow
 def test_solve_writes_a_validated_result(tmp_path):
     out, png = tmp_path / "r.json", tmp_path / "r.png"
     r = solve(
@@ -57,23 +59,27 @@ def test_solve_writes_a_validated_result(tmp_path):
     assert png.exists() and (tmp_path / "r.gif").exists()
 
 
+@pytest.mark.slow
 def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     inst = random_instance("box", 2, 4, num_vertices=300)
     inst.save(str(tmp_path / "i.json"))
     r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs")
     assert r.returncode == 0, r.stderr
-    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--no-disjoint")
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--split", "standard")
     assert r.returncode == 0, r.stderr
     r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--no-cat")
-    assert r.returncode == 2 and "takes only --no-disjoint" in r.stderr
-    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--biclique")
-    assert r.returncode == 2 and "takes only --no-disjoint" in r.stderr
+    assert r.returncode == 2 and "--cat: does not apply to ecbs" in r.stderr
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "ecbs", "--split", "biclique")
+    assert r.returncode == 2 and "ecbs splits standard or disjoint" in r.stderr
     r = solve(
         "--instance",
         str(tmp_path / "i.json"),
         "--planner",
         "cbs",
-        "--biclique",
+        "--preset",
+        "icbs",
+        "--split",
+        "biclique",
         "--target",
         "--out",
         str(tmp_path / "b.json"),
@@ -81,11 +87,12 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "b.json").read_text())
     assert res["status"] == "solved" and validate(inst, res["paths"]).ok
-    flags = ["--planner", "cbs", "--wdg", "--target", "--adaptive", "--deeper", "--out", str(tmp_path / "a.json")]
-    r = solve("--instance", str(tmp_path / "i.json"), *flags)
+    assert res["options"] == {"preset": None, **PRESETS["icbs"].to_json(), "split": "biclique", "target": True}
+    r = solve("--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--out", str(tmp_path / "a.json"))
     assert r.returncode == 0, r.stderr
-    strong = json.loads((tmp_path / "a.json").read_text())
+    strong = json.loads((tmp_path / "a.json").read_text())  # the default: the strongest preset
     assert strong["status"] == "solved" and strong["flowtime"] == res["flowtime"]
+    assert strong["options"] == {"preset": "strongest", **PRESETS["strongest"].to_json()}
     r = solve(
         "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
     )
@@ -98,6 +105,7 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
     assert r.returncode == 3 and "infeasible" in r.stdout
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args,needle",
     [

@@ -188,6 +188,7 @@ def test_killed_run_resumes_to_the_same_dataset(tmp_path):
     assert_same_dataset(ref, run)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_equals_local_run(tmp_path):
     distributed = pytest.importorskip("distributed")
     local, dask = tmp_path / "local", tmp_path / "dask"

@@ -38,6 +38,7 @@ def test_maze_grid_properties(seed):
     assert corridor.any()
 
 
+@pytest.mark.slow
 def test_maze_map_statistics_match_the_papers_maps():
     """Over many seeds: wall fraction mean 0.41, sd 0.09, range within 0.25-0.57, and about 56
     free 2 x 2 blocks per map (the authors' 3000 maps); every map connected."""

@@ -1,5 +1,6 @@
 """Sweeps and figures: records, resume, optimality across planners, summaries, bad input."""
 
+import gzip
 import json
 import os
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 
 from experiments import figures, sweep
+from experiments.runs import RunFile, load_runs
 from jgt.model import ModelConfig
 
 CFG = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1)
@@ -56,12 +58,13 @@ def swept(tmp_path_factory, checkpoint):
     return out
 
 
+@pytest.mark.slow
 def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint, swept):
     import shutil
 
     out = tmp_path / "sweep"
     shutil.copytree(swept, out)
-    runs = {(r["spec"], r["agents"], r["k"]): r for r in figures.load_runs(str(out))[1]}
+    runs = {(r["spec"], r["agents"], r["k"]): r for r in load_runs(str(out))[1]}
     assert len(runs) == 4 * 2 * 2
     for (spec, m, k), r in runs.items():
         ref = runs[("cbs", m, k)]
@@ -88,19 +91,25 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint, swept):
                 assert row["flowtime_ratio_to_cbs"] == pytest.approx(np.mean(co)) and row["bound_violations"] == 0
     assert s["bound_violations"] == 0 and s["not_run"] == {}
     assert s["cpu_hours"]["search"] == pytest.approx(sum(r["time_s"] for r in runs.values()) / 3600)
-    # an interrupted sweep: one run lost; --resume redoes only that one
-    victim = out / "runs" / "ecbs_at_1.1" / "3-1.json"
-    before = json.loads(victim.read_text())
-    victim.unlink()
-    kept = (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns
+    # every run records the options it ran with: plain cbs is the strongest preset
+    assert all(r["options"]["preset"] == "strongest" for (spec, _, _), r in runs.items() if spec == "cbs")
+    assert all(r["options"] is None for (spec, _, _), r in runs.items() if spec == "orca")
+    # an interrupted sweep: one run lost, the last write torn; --resume redoes only that one
+    before = runs[("ecbs@1.1", 3, 1)]
+    kept = runs[("cbs", 2, 0)]
+    _edit_runs(out, lambda rs: [r for r in rs if (r["spec"], r["agents"], r["k"]) != ("ecbs@1.1", 3, 1)])
+    with open(out / "runs.jsonl.gz", "ab") as f:
+        f.write(gzip.compress(b'{"spec": "cbs", "agents": 2, "k": 0, "status": "sol')[:-9])
     assert sweep.main(_args(out, checkpoint, "--resume")) == 0
-    again = json.loads(victim.read_text())
-    assert (again["status"], again["flowtime"], again["instance_seed"]) == (
+    again = {(r["spec"], r["agents"], r["k"]): r for r in load_runs(str(out))[1]}
+    assert len(again) == len(runs)
+    new = again[("ecbs@1.1", 3, 1)]
+    assert (new["status"], new["flowtime"], new["instance_seed"]) == (
         before["status"],
         before["flowtime"],
         before["instance_seed"],
     )
-    assert (out / "runs" / "cbs" / "2-0.json").stat().st_mtime_ns == kept
+    assert again[("cbs", 2, 0)] == kept
     # one speed probe per invocation, kept on --resume: the same fixed work each time
     probes = json.loads((out / "sweep.json").read_text())["speed_probes"]
     assert len(probes) == 2 and probes[0]["nodes"] == probes[1]["nodes"] >= sweep.PROBE["node_limit"]
@@ -118,13 +127,15 @@ def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixe
 
     out = tmp_path / "sweep"
     shutil.copytree(swept, out)
-    status = {(r["spec"], r["agents"], r["k"]): r["status"] for r in figures.load_runs(str(out))[1]}
+    status = {(r["spec"], r["agents"], r["k"]): r["status"] for r in load_runs(str(out))[1]}
     # make one point mixed: the first pass of CBS at 3 agents becomes solved + timed out
-    f = out / "runs" / "cbs" / "3-1.json"
-    r = json.loads(f.read_text())
-    r["status"] = "solved" if r["status"] != "solved" else "timeout"
-    f.write_text(json.dumps(r))
-    status[("cbs", 3, 1)] = r["status"]
+    flipped = "solved" if status[("cbs", 3, 1)] != "solved" else "timeout"
+
+    def flip(rs):
+        return [{**r, "status": flipped} if (r["spec"], r["agents"], r["k"]) == ("cbs", 3, 1) else r for r in rs]
+
+    _edit_runs(out, flip)
+    status[("cbs", 3, 1)] = flipped
     args = _args(out, checkpoint, "--resume", "--first-pass", "2")
     args[args.index("--instances") + 1] = "3"
     assert sweep.main(args) == 0
@@ -132,7 +143,7 @@ def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixe
     for spec in ("cbs", "ecbs@1.1", "depth-random@inf", "gt@1.05"):
         for m in (2, 3):
             mixed = len({status[(spec, m, 0)] == "solved", status[(spec, m, 1)] == "solved"}) == 2
-            ran = (out / "runs" / sweep.spec_dir(spec) / f"{m}-2.json").exists()
+            ran = (spec, m, 2) in {(r["spec"], r["agents"], r["k"]) for r in load_runs(str(out))[1]}
             assert ran == mixed, (spec, m)
             assert (m in cfg["settled"].get(spec, [])) == (not mixed)
     assert figures.main([str(out)]) == 0
@@ -152,31 +163,35 @@ def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
 
     out = tmp_path / "sweep"
     shutil.copytree(swept, out)
-    runs = figures.load_runs(str(out))[1]
+    runs = load_runs(str(out))[1]
     solved = [r for r in runs if r["status"] == "solved"]
     assert solved and all(len(r["paths"]) == r["agents"] for r in solved)
     res = recheck.recheck(str(out))
     assert res == {"checked": len(solved), "without_paths": 0, "failures": []}
     assert recheck.main([str(out)]) == 0
     # a solved run: teleport an agent (skip a step of its path); another claims a lower flowtime
-    paths = {}
-    for spec in ("depth-random_at_inf", "ecbs_at_1.1"):
-        f = next(f for f in sorted((out / "runs" / spec).glob("*.json")) if json.loads(f.read_text())["paths"])
-        paths[spec] = f
-    r = json.loads(paths["depth-random_at_inf"].read_text())
-    longest = max(range(len(r["paths"])), key=lambda i: len(r["paths"][i]))
-    assert len(r["paths"][longest]) >= 3
-    del r["paths"][longest][1]
-    paths["depth-random_at_inf"].write_text(json.dumps(r))
-    r = json.loads(paths["ecbs_at_1.1"].read_text())
-    r["flowtime"] -= 1
-    paths["ecbs_at_1.1"].write_text(json.dumps(r))
-    # and one run from before runs kept paths
-    old = out / "runs" / "cbs" / "2-0.json"
-    r = json.loads(old.read_text())
-    r.pop("paths", None)
-    r.pop("instance")
-    old.write_text(json.dumps(r))
+    first = {}
+    for r in runs:
+        if r["spec"] in ("depth-random@inf", "ecbs@1.1") and r.get("paths") and r["spec"] not in first:
+            first[r["spec"]] = (r["agents"], r["k"])
+
+    def tamper(rs):
+        out_ = []
+        for r in rs:
+            key = (r["agents"], r["k"])
+            if r["spec"] == "depth-random@inf" and key == first["depth-random@inf"]:
+                r = json.loads(json.dumps(r))
+                longest = max(range(len(r["paths"])), key=lambda i: len(r["paths"][i]))
+                assert len(r["paths"][longest]) >= 3
+                del r["paths"][longest][1]
+            elif r["spec"] == "ecbs@1.1" and key == first["ecbs@1.1"]:
+                r = {**r, "flowtime": r["flowtime"] - 1}
+            elif (r["spec"], *key) == ("cbs", 2, 0):  # and one run from before runs kept paths
+                r = {k: v for k, v in r.items() if k not in ("paths", "instance")}
+            out_.append(r)
+        return out_
+
+    _edit_runs(out, tamper)
     capsys.readouterr()
     assert recheck.main([str(out)]) == 1
     text = capsys.readouterr().out
@@ -309,7 +324,7 @@ def _running(pid: int) -> bool:
 
 
 def test_wilson_interval_known_values():
-    from experiments.figures import wilson
+    from experiments.runs import wilson
 
     lo, hi = wilson(5, 10)
     assert abs(lo - 0.2366) < 1e-4 and abs(hi - 0.7634) < 1e-4
@@ -321,12 +336,19 @@ def test_wilson_interval_known_values():
     assert all(wilson(n, n)[1] == 1.0 and wilson(0, n)[0] == 0.0 for n in range(1, 200))
 
 
+def _record(spec, m, k, status, t=1.0, **extra):
+    return {"spec": spec, "agents": m, "k": k, "status": status, "time_s": t, "flowtime": None, "stats": {}, **extra}
+
+
 def _write_runs(root, spec, m, outcomes):
     """Run records of ``spec`` at ``m`` agents: one per (status, time) in ``outcomes``, k = 0, 1, ..."""
-    d = root / "runs" / sweep.spec_dir(spec)
-    d.mkdir(parents=True, exist_ok=True)
-    for k, (status, t) in enumerate(outcomes):
-        (d / f"{m}-{k}.json").write_text(json.dumps({"status": status, "time_s": t}))
+    RunFile(str(root)).append([_record(spec, m, k, status, t) for k, (status, t) in enumerate(outcomes)])
+
+
+def _edit_runs(out, fn):
+    """Rewrite a sweep's packed runs with ``fn(list of records)``."""
+    runs, _ = RunFile(str(out)).read()
+    RunFile(str(out)).write_all(fn(runs))
 
 
 def test_third_stage_picks_the_two_best_planners_where_their_intervals_overlap(tmp_path):
@@ -375,23 +397,37 @@ def test_sweep_estimates_cpu_hours_from_the_runs_on_disk(tmp_path):
     assert sweep.estimate_hours(str(tmp_path), tasks, 60.0) == pytest.approx((45 + 45 + 60) / 3600)
 
 
+@pytest.mark.slow
 def test_third_stage_runs_the_last_instances_only_for_the_leaders(tmp_path, checkpoint, swept):
     import shutil
 
     out = tmp_path / "sweep"
     shutil.copytree(swept, out)
     # at 3 agents: CBS and ECBS mixed in the first pass (k = 1 lost), the two others 0 of 2
-    for spec, ks in (("cbs", [1]), ("ecbs@1.1", [1]), ("depth-random@inf", [0, 1]), ("gt@1.05", [0, 1])):
-        for k in ks:
-            f = out / "runs" / sweep.spec_dir(spec) / f"3-{k}.json"
-            r = json.loads(f.read_text())
-            kept = {key: v for key, v in r.items() if key != "paths"}
-            f.write_text(json.dumps({**kept, "status": "timeout", "flowtime": None, "makespan": None}))
+    lost = {
+        ("cbs", 1),
+        ("ecbs@1.1", 1),
+        ("depth-random@inf", 0),
+        ("depth-random@inf", 1),
+        ("gt@1.05", 0),
+        ("gt@1.05", 1),
+    }
+
+    def time_out(rs):
+        out_ = []
+        for r in rs:
+            if r["agents"] == 3 and (r["spec"], r["k"]) in lost:
+                r = {**{key: v for key, v in r.items() if key != "paths"}, "status": "timeout", "flowtime": None}
+                r["makespan"] = None
+            out_.append(r)
+        return out_
+
+    _edit_runs(out, time_out)
     args = _args(out, checkpoint, "--resume", "--first-pass", "2", "--second-pass", "3", "--no-speed-probe")
     args[args.index("--instances") + 1] = "4"
 
     def ran():
-        return sorted((r["spec"], r["agents"], r["k"]) for r in figures.load_runs(str(out))[1] if r["k"] >= 2)
+        return sorted((r["spec"], r["agents"], r["k"]) for r in load_runs(str(out))[1] if r["k"] >= 2)
 
     # the first invocation runs the second stage; leaders wait for it
     assert sweep.main(args) == 0
@@ -432,32 +468,26 @@ def test_sweep_drops_a_planner_after_two_counts_with_no_success(tmp_path):
     n = 2
     outcomes = {"a": {2: "timeout", 4: "timeout", 6: None}, "b": {2: "timeout", 4: "solved", 6: "timeout"}}
     for spec, by_m in outcomes.items():
-        d = tmp_path / "runs" / sweep.spec_dir(spec)
-        d.mkdir(parents=True)
         for m, status in by_m.items():
-            for k in range(n):
-                if status is not None:
-                    (d / f"{m}-{k}.json").write_text(json.dumps({"status": status}))
+            if status is not None:
+                _write_runs(tmp_path, spec, m, [(status, 1.0)] * n)
     planners = [{"spec": "a"}, {"spec": "b"}]
     got = sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8, 10], n)
     assert got == {"a": [6, 8, 10], "b": []}
     # one of the two runs at 4 missing: the count is not complete, nothing is dropped
-    (tmp_path / "runs" / "a" / "4-1.json").unlink()
+    _edit_runs(tmp_path, lambda rs: [r for r in rs if (r["spec"], r["agents"], r["k"]) != ("a", 4, 1)])
     assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8, 10], n)["a"] == []
 
 
 def test_sweep_drops_a_planner_whose_first_pass_failed_at_two_counts(tmp_path):
     """With a first pass of n0, 0 of the first n0 at two consecutive counts drops the larger
     counts, though the later instances were never run there; a success among them keeps it."""
-    d = tmp_path / "runs" / "a"
-    d.mkdir(parents=True)
     for m in (2, 4):
-        for k in range(3):
-            (d / f"{m}-{k}.json").write_text(json.dumps({"status": "timeout"}))
+        _write_runs(tmp_path, "a", m, [("timeout", 1.0)] * 3)
     planners = [{"spec": "a"}]
     assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10, 3)["a"] == [6, 8]
     assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10)["a"] == []
-    (d / "4-7.json").write_text(json.dumps({"status": "solved"}))
+    RunFile(str(tmp_path)).append([_record("a", 4, 7, "solved")])
     assert sweep.hopeless(str(tmp_path), planners, [2, 4, 6, 8], 10, 3)["a"] == []
 
 
@@ -474,15 +504,16 @@ def test_mcnemar_exact_known_values():
 
 def _fake_sweep(root, spec, outcomes, **cfg):
     """``outcomes``: {(agents, instance seed): (status, time)}; runs in the order given."""
-    d = root / "runs" / sweep.spec_dir(spec)
-    d.mkdir(parents=True)
+    root.mkdir(parents=True)
     config = {"env": "box", "seed": 0, "vertices": 1000, "time_limit": 60.0, "planners": [spec], **cfg}
     config["agents"] = sorted({m for m, _ in outcomes})
     (root / "sweep.json").write_text(json.dumps(config))
+    runs = []
     for k, ((m, s), (status, t)) in enumerate(outcomes.items()):
         run = {"spec": spec, "agents": m, "k": k, "instance_seed": s, "status": status, "time_s": t}
         run.update(flowtime=10 if status == "solved" else None, stats={"nodes_expanded": 1})
-        (d / f"{m}-{k}.json").write_text(json.dumps(run))
+        runs.append(run)
+    RunFile(str(root)).append(runs)
     return str(root)
 
 

@@ -10,14 +10,15 @@ import numpy as np
 import pytest
 
 from jgt import heuristic as H
+from jgt.architectures import init_params
 from jgt.dataset import unpad_solution
 from jgt.fast import FastRanker
 from jgt.heuristic import FastHeuristic
 from jgt.linear import LinearHeuristic, candidate_features
-from jgt.model import ModelConfig, init_params, make_graph, make_solutions
+from jgt.model import ModelConfig, make_graph, make_solutions
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, train
-from search.cbs import PAPER_CBS, ConflictBasedSearch, focal_cbs
+from search.cbs import ConflictBasedSearch, focal_cbs
 from search.conflicts import NO_CONFLICT, ConflictDetector
 from search.heuristics import Candidate
 from search.instance import random_instance
@@ -52,11 +53,14 @@ def full_phi(model, params, inst, sols, m_pad=None, t_pad=None, n_pad=None, feat
     return np.asarray(model.apply(params, g, s, jnp.asarray(e), jnp.asarray(ep), f))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env,agents,seed", [("maze", 6, 3), ("box", 5, 1)])
 def test_incremental_scores_equal_scores_from_scratch_on_cbs_trees(fast, env, agents, seed):
     inst = random_instance(env, agents, seed, num_vertices=300)
     # the paper's CBS: larger trees than with its improvements
-    s = ConflictBasedSearch(inst, w=math.inf, psi=fast, record_tree=True, node_limit=40, time_limit=600, **PAPER_CBS)
+    s = ConflictBasedSearch(
+        inst, w=math.inf, psi=fast, record_tree=True, node_limit=40, time_limit=600, options="paper"
+    )
     r = s.solve()
     assert r.stats.nodes_generated >= 3
     tree = r.tree
@@ -90,6 +94,7 @@ def _tab(det, paths):
     return t.earliest, t.endpoint
 
 
+@pytest.mark.slow
 def test_fast_model_invariances_and_padding(fast):
     inst = random_instance("maze", 5, 7, num_vertices=200)
     s = ConflictBasedSearch(inst)
@@ -172,6 +177,7 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
         np.testing.assert_allclose(candidate_features(c), shard.node_features()[k], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     """A fast model fine-tuned with ``linear_skip`` from a model without one starts as that model
     (the skip at zero), with ``init_skip_from`` as that model plus the linear ranker, and with the

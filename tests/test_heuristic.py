@@ -7,8 +7,9 @@ import jax
 import pytest
 
 from jgt import heuristic as H
+from jgt.architectures import init_params
 from jgt.heuristic import LearnedHeuristic
-from jgt.model import GraphTransformer, ModelConfig, init_params
+from jgt.model import GraphTransformer, ModelConfig
 from search.cbs import cbs, focal_cbs
 from search.instance import random_instance
 from search.validate import validate
@@ -22,6 +23,7 @@ def learned():
     return LearnedHeuristic(GraphTransformer(CFG), init_params(CFG, jax.random.PRNGKey(0)))
 
 
+@pytest.mark.slow
 def test_learned_focal_cbs_is_bounded_and_valid(learned):
     solved = 0
     for seed in range(4):
@@ -38,6 +40,7 @@ def test_learned_focal_cbs_is_bounded_and_valid(learned):
     assert solved >= 4
 
 
+@pytest.mark.slow
 def test_no_recompilation_across_agent_counts_and_lengths(learned):
     inst = random_instance("maze", 12, 3, num_vertices=300)
     focal_cbs(inst.with_agents(3), w=float("inf"), psi=learned, time_limit=600)
@@ -58,6 +61,7 @@ def test_agent_order_invariance_of_score(learned):
     assert abs(a - b) < 1e-5
 
 
+@pytest.mark.slow
 def test_score_and_solve_cli_with_a_checkpoint(tmp_path, capsys):
     from helpers import tiny_checkpoint
 

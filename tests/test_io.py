@@ -156,6 +156,7 @@ def run_cli(*args):
     )
 
 
+@pytest.mark.slow
 def test_cli_writes_instance_and_picture(tmp_path):
     out, png = tmp_path / "i.json", tmp_path / "i.png"
     r = run_cli(
@@ -185,6 +186,7 @@ def test_cli_writes_instance_and_picture(tmp_path):
     assert len(list((tmp_path / "set").iterdir())) == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args",
     [

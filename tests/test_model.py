@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from helpers import random_walks
 
+from jgt.architectures import init_params
 from jgt.loss import contrastive_loss
 from jgt.model import (
     GraphTransformer,
     ModelConfig,
-    init_params,
     make_graph,
     make_solutions,
     roadmap_graph,
@@ -37,6 +37,7 @@ def phi(params, positions, edges, solutions, nv=None, ne=None, m=None, t=None, c
     return np.asarray(GraphTransformer(cfg).apply(params, g, make_solutions(solutions, m, t)))
 
 
+@pytest.mark.slow
 def test_invariant_to_agent_order_and_padding(setup):
     inst, params, paths = setup
     pos, e = inst.roadmap.positions, inst.roadmap.edges
@@ -72,6 +73,7 @@ def test_invariant_to_vertex_relabelling(setup):
     assert abs(phi(params, pos2, e2, [paths2])[0] - base) < 1e-4
 
 
+@pytest.mark.slow
 def test_single_agent_single_step_is_finite(setup):
     inst, params, _ = setup
     v = int(inst.starts[0])
@@ -79,6 +81,7 @@ def test_single_agent_single_step_is_finite(setup):
     assert np.isfinite(out).all()
 
 
+@pytest.mark.slow
 def test_temporal_encoding_sees_time_order(setup):
     inst, params, paths = setup
     pos, e = inst.roadmap.positions, inst.roadmap.edges
@@ -168,6 +171,7 @@ def reference_phi(params, cfg, pos, edges, paths):
     return float(_mlp(ag["head"], out)[0])
 
 
+@pytest.mark.slow
 def test_matches_unbatched_reference(setup):
     inst, params, paths = setup
     pos = inst.roadmap.positions[:20]
@@ -199,6 +203,7 @@ def test_contrastive_loss_hand_computed():
     assert np.isfinite(np.asarray(g)).all()
 
 
+@pytest.mark.slow
 def test_last_layer_global_token_only_is_exact(setup):
     inst, params, paths = setup
     g = make_graph(inst.roadmap.positions, inst.roadmap.edges)
@@ -237,6 +242,7 @@ def test_token_conflicts_match_the_validator():
     np.testing.assert_array_equal(got, want)
 
 
+@pytest.mark.slow
 def test_conflict_features_invariant_and_sensitive(setup):
     inst, _, paths = setup
     cfg = ModelConfig(d_model=16, mp_layers=1, encoder_layers=1, conflict_features=True)
@@ -253,6 +259,7 @@ def test_conflict_features_invariant_and_sensitive(setup):
     assert abs(a - c) > 1e-6
 
 
+@pytest.mark.slow
 def test_arrival_flags_and_features():
     from jgt.model import arrived
 

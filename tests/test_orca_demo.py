@@ -1,6 +1,7 @@
 """ORCA (through pyrvo) and the demo's comparison table."""
 
 import numpy as np
+import pytest
 import shapely
 from helpers import grid_instance_open, line_instance
 
@@ -53,6 +54,7 @@ def test_orca_reports_a_blocked_corridor_as_failed():
     assert _min_gap(traj, inst.radii) >= -1e-6 or r.failure  # stopped, not pushed through each other
 
 
+@pytest.mark.slow
 def test_demo_prints_one_row_per_planner(tmp_path, capsys):
     from experiments import demo
 
@@ -61,6 +63,9 @@ def test_demo_prints_one_row_per_planner(tmp_path, capsys):
     out = capsys.readouterr().out.splitlines()
     head = next(k for k, line in enumerate(out) if line.startswith("planner"))
     rows = [line for line in out[head + 1 :] if line.strip() and not line.startswith(str(png))]
+    # the two closing lines: the proved optimum and each bound kept, then who failed
+    assert any(line.startswith("Optimal flowtime") for line in out), out
+    assert any(line.startswith("Every planner solved it.") for line in out), out
     labels = [label for _, _, label in demo.RUNS]
     for label in labels:
         row = next(r for r in rows if r.startswith(label))

@@ -11,13 +11,14 @@ from helpers import line_instance
 from oracle import optimal_flowtime
 
 from search.astar import space_time_astar
-from search.cbs import IMPROVEMENTS, PAPER_CBS, ConflictBasedSearch, cbs, focal_cbs
+from search.cbs import ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ClearFrom, ConstraintTable, LengthConstraint, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs, eecbs
 from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
 from search.lru import LRU
+from search.options import PRESETS, SPLITS
 from search.pp import prioritized_planning
 from search.roadmap import Roadmap
 from search.sipp import safe_intervals, sipp
@@ -60,15 +61,19 @@ def independent_lower_bound(inst):
     return sum(int(inst.roadmap.hop_distances_to(int(g))[s]) for s, g in zip(inst.starts, inst.goals))
 
 
-# each improvement alone, all of them, none (the paper's CBS), and WDG and target reasoning with either
-OPTION_SETS = [{}, PAPER_CBS, {"wdg": True}, {**PAPER_CBS, "wdg": True}, {"target": True}]
-OPTION_SETS += [{**PAPER_CBS, "target": True}]
-# biclique splitting in place of disjoint splitting, alone, with target reasoning, and with WDG
-OPTION_SETS += [{"biclique": True}, {**PAPER_CBS, "biclique": True}, {"biclique": True, "target": True}]
-OPTION_SETS += [{"biclique": True, "wdg": True}]
-OPTION_SETS += [{**PAPER_CBS, k: True} for k in IMPROVEMENTS]
+# changes to the icbs preset: each improvement alone, all of them, none (the paper's CBS), WDG and
+# target reasoning with either, every split mode (adaptive with WDG), and the presets themselves
+PAPER = {"cat": False, "prioritize": False, "bypass": False, "split": "standard"}
+OPTION_SETS = [{}, PAPER, {"wdg": True}, {**PAPER, "wdg": True}, {"target": True}]
+OPTION_SETS += [{**PAPER, "target": True}]
+OPTION_SETS += [{"split": "biclique"}, {**PAPER, "split": "biclique"}, {"split": "biclique", "target": True}]
+OPTION_SETS += [{"split": "biclique", "wdg": True}]
+OPTION_SETS += [{**PAPER, k: True} for k in ("cat", "prioritize", "bypass")] + [{**PAPER, "split": "disjoint"}]
+OPTION_SETS += [{"split": s, "wdg": s == "adaptive"} for s in SPLITS]
+OPTION_SETS += [dict(PRESETS[p].to_json()) for p in ("paper", "icbs", "strongest")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_cbs_is_optimal_against_joint_state_oracle(model):
     solved = 0
@@ -79,7 +84,7 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
             continue
         for options in OPTION_SETS:
             # bounded by nodes, not by a clock (a loaded machine must not fail the test)
-            r = cbs(inst, time_limit=600, node_limit=20000, **options)
+            r = cbs(inst, time_limit=600, node_limit=20000, options="icbs", **options)
             assert r.status == "solved", (model, options, r.status)
             assert r.flowtime == opt, options
             rep = validate(inst, r.paths)
@@ -88,11 +93,12 @@ def test_cbs_is_optimal_against_joint_state_oracle(model):
         # w = 1 is optimal too, for focal CBS, ECBS and EECBS
         lim = dict(time_limit=600, node_limit=20000)
         assert focal_cbs(inst, w=1.0, **lim).flowtime == opt
-        for dj in (True, False):  # with disjoint splitting (the default) and without
-            assert ecbs(inst, w=1.0, disjoint=dj, **lim).flowtime == opt
-            assert eecbs(inst, w=1.0, disjoint=dj, **lim).flowtime == opt
+        assert cbs(inst, **lim).flowtime == opt  # the default: the strongest preset
+        for split in ("disjoint", "standard"):  # with disjoint splitting (the default) and without
+            assert ecbs(inst, w=1.0, split=split, **lim).flowtime == opt
+            assert eecbs(inst, w=1.0, split=split, **lim).flowtime == opt
             for f in (ecbs, eecbs):
-                r = f(inst, w=1.3, disjoint=dj, **lim)
+                r = f(inst, w=1.3, split=split, **lim)
                 assert r.status == "solved" and validate(inst, r.paths).ok
                 assert r.lower_bound <= opt and r.flowtime <= 1.3 * opt + 1e-9
         # w = inf is complete for every psi (bounded by nothing, but it must finish)
@@ -112,10 +118,10 @@ def test_a_stopped_search_reports_a_proven_lower_bound():
         root = independent_lower_bound(inst)
         if opt is None or opt == root:
             continue
-        for options in ({}, PAPER_CBS, {"wdg": True}):
+        for options in ({}, PAPER, {"wdg": True}):
             last = -1.0
             for limit in (1, 2, 4, 8, 16):
-                r = cbs(inst, time_limit=600, node_limit=limit, **options)
+                r = cbs(inst, time_limit=600, node_limit=limit, options="icbs", **options)
                 if r.status == "solved":
                     assert r.flowtime == opt
                     break
@@ -130,6 +136,7 @@ def test_a_stopped_search_reports_a_proven_lower_bound():
     assert cbs(unreachable, time_limit=600).lower_bound is None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypatch):
     """Disjoint and biclique splits mixed in one tree (a pair switches after one split here, so
@@ -141,16 +148,18 @@ def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypat
         opt = optimal_flowtime(inst)
         if opt is None or opt - independent_lower_bound(inst) > 5:
             continue
-        for options in ({"hybrid": True}, {**PAPER_CBS, "hybrid": True}, {"hybrid": True, "target": True}):
-            r = cbs(inst, time_limit=600, node_limit=20000, **options)
+        hybrid = {"split": "hybrid"}
+        for options in (hybrid, {**PAPER, **hybrid}, {**hybrid, "target": True}):
+            r = cbs(inst, time_limit=600, node_limit=20000, options="icbs", **options)
             assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
             assert validate(inst, r.paths).ok
-        r = focal_cbs(inst, w=1.2, hybrid=True, time_limit=600, node_limit=20000)
+        r = focal_cbs(inst, w=1.2, split="hybrid", time_limit=600, node_limit=20000)
         assert r.status == "solved" and r.flowtime <= 1.2 * opt and validate(inst, r.paths).ok
         solved += 1
     assert solved >= 6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_oracle(model, monkeypatch):
     """``adaptive`` (biclique splits for the pairs whose two-agent WDG search ran out of nodes;
@@ -164,8 +173,9 @@ def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_orac
         opt = optimal_flowtime(inst)
         if opt is None or opt - independent_lower_bound(inst) > 5:
             continue
-        for options in ({"adaptive": True}, {"adaptive": True, "target": True, "deeper": True}, {"deeper": True}):
-            s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, wdg=True, **options)
+        adaptive = {"split": "adaptive"}
+        for options in (adaptive, {**adaptive, "target": True, "deeper": True}, {"deeper": True}):
+            s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, options="icbs", wdg=True, **options)
             r = s.solve()
             assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
             assert validate(inst, r.paths).ok
@@ -176,12 +186,13 @@ def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_orac
         solved += 1
     assert solved >= 6 and marked >= 2 and bicliques >= 1
     with pytest.raises(ValueError, match="needs wdg"):
-        ConflictBasedSearch(tiny_cases(model, 1)[0], adaptive=True)
+        ConflictBasedSearch(tiny_cases(model, 1)[0], options="icbs", split="adaptive")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "model,seeds,option_sets",
-    [("swept", 100, [{}, {"biclique": True, "target": True}, {"hybrid": True}]), ("kinematic", 20, [{}])],
+    [("swept", 100, [{}, {"split": "biclique", "target": True}, {"split": "hybrid"}]), ("kinematic", 20, [{}])],
 )
 def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds, option_sets):
     """Overlapping disks on neighbouring vertices: plain CBS needs thousands of nodes on some of
@@ -196,7 +207,7 @@ def test_cbs_solves_dense_roadmaps_optimally_within_1000_nodes(model, seeds, opt
             continue
         feasible += 1
         for options in option_sets:
-            r = cbs(inst, node_limit=1000, time_limit=600, **options)
+            r = cbs(inst, node_limit=1000, time_limit=600, options="icbs", **options)
             assert r.status == "solved" and r.flowtime == opt, (seed, options, r.status, r.flowtime, opt)
             assert validate(inst, r.paths).ok
     assert feasible >= 0.9 * seeds
@@ -208,7 +219,7 @@ def test_focal_w_inf_completes_a_two_agent_swap():
         [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 1.0]], [0, 2], [2, 0], radius=0.2, edges=[(0, 1), (1, 2), (1, 3)]
     )
     opt = optimal_flowtime(inst)
-    for options in ({}, PAPER_CBS):
+    for options in ({}, PAPER):
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
             r = focal_cbs(inst, w=math.inf, psi=psi, node_limit=5000, time_limit=600, **options)
             assert r.status == "solved" and validate(inst, r.paths).ok, (options, psi.name)
@@ -746,14 +757,15 @@ def test_lru_keeps_the_most_recently_used():
         LRU(0)
 
 
-@pytest.mark.parametrize("options", [{}, {"biclique": True}])
+@pytest.mark.slow
+@pytest.mark.parametrize("options", [{}, {"split": "biclique"}])
 def test_cbs_caches_do_not_change_the_tree(monkeypatch, options):
     """MDDs and split children (disjoint or biclique) cached in one-entry LRUs (rebuilt nearly
     every time) give the same tree, node for node, as the default caches."""
     from search.splitting import DisjointSplitter
 
     inst = random_instance("box", 6, 0, num_vertices=300)  # solved in 93 nodes
-    opts = dict(time_limit=600, node_limit=300, **options)
+    opts = dict(time_limit=600, node_limit=300, options="icbs", **options)
     a = cbs(inst, **opts)
     monkeypatch.setattr(ConflictBasedSearch, "MDD_CACHE", 1)
     monkeypatch.setattr(DisjointSplitter, "CHILDREN_CACHE", 1)
@@ -909,7 +921,7 @@ def test_constraint_content_ignores_the_agent_and_keys_equal_tables():
 @pytest.mark.parametrize(
     "env, m, seed, options",
     [
-        ("maze", 10, 7, {"wdg": True, "target": True, "biclique": True}),
+        ("maze", 10, 7, {"wdg": True, "target": True, "split": "biclique"}),
         ("maze", 8, 2, {"wdg": True, "target": True}),
         ("box", 5, 0, {}),
     ],
@@ -924,7 +936,9 @@ def test_sipp_cache_changes_nothing_but_the_work(env, m, seed, options):
     inst = random_instance(env, m, seed, num_vertices=250)
     runs = []
     for cache in (False, True):
-        s = ConflictBasedSearch(inst, time_limit=600, node_limit=40, record_tree=True, sipp_cache=cache, **options)
+        s = ConflictBasedSearch(
+            inst, time_limit=600, node_limit=40, record_tree=True, options="icbs", sipp_cache=cache, **options
+        )
         r = s.solve()
         tree = [
             (n.parent and n.parent.id, n.cost, n.lb, n.num_conflicts, n.agent, [content_key(c) for c in n.constraints])

@@ -8,7 +8,7 @@ import pytest
 from jgt import pretrained
 from jgt.dataset import label_tree
 from jgt.heuristic import LearnedHeuristic
-from search.cbs import PAPER_CBS, ConflictBasedSearch
+from search.cbs import ConflictBasedSearch
 from search.conflicts import ConflictDetector
 from search.heuristics import Candidate
 from search.instance import random_instance
@@ -16,12 +16,12 @@ from search.instance import random_instance
 # model -> (environment and CBS it was trained on, agents of the fresh instances, the sibling
 # pairs they gave when shipped)
 SHIPPED = {
-    "maze": ("maze", {}, 6, "46 of 55"),
-    "maze-paper": ("maze-fixed", PAPER_CBS, 6, "58 of 81"),
-    "box-paper": ("box", PAPER_CBS, 4, "104 of 109"),
-    "maze-linear": ("maze", {}, 6, "41 of 55"),
-    "box": ("box", {}, 4, "121 of 132"),
-    "box-linear": ("box", {}, 4, "122 of 132"),
+    "maze": ("maze", "icbs", 6, "46 of 55"),
+    "maze-paper": ("maze-fixed", "paper", 6, "58 of 81"),
+    "box-paper": ("box", "paper", 4, "104 of 109"),
+    "maze-linear": ("maze", "icbs", 6, "41 of 55"),
+    "box": ("box", "icbs", 4, "121 of 132"),
+    "box-linear": ("box", "icbs", 4, "122 of 132"),
 }
 # CBS trees of the fresh instances, shared by the models that rank the same ones; a Box node of
 # the default CBS costs several times a Maze one, so its unsolved seeds stop sooner, and its
@@ -31,12 +31,12 @@ SEEDS = {"box": 11}
 
 
 @functools.cache
-def fresh_trees(env: str, options: tuple, agents: int) -> list:
+def fresh_trees(env: str, preset: str, agents: int) -> list:
     out = []
-    limit = NODE_LIMIT.get(env, 400) if options == () else 400
-    for seed in range(10_000, 10_000 + (SEEDS.get(env, 30) if options == () else 30)):
+    limit = NODE_LIMIT.get(env, 400) if preset == "icbs" else 400
+    for seed in range(10_000, 10_000 + (SEEDS.get(env, 30) if preset == "icbs" else 30)):
         inst = random_instance(env, agents, seed)
-        r = ConflictBasedSearch(inst, record_tree=True, node_limit=limit, **dict(options)).solve()
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=limit, options=preset).solve()
         if r.status == "solved":
             out.append((inst, r.tree))
     return out
@@ -53,6 +53,7 @@ def shipped(request):
     return request.param, LearnedHeuristic.from_checkpoint(request.param)
 
 
+@pytest.mark.slow
 def test_loads_by_name_and_is_invariant_to_agent_order(shipped):
     name, model = shipped
     inst = random_instance(SHIPPED[name][0], 4, 123)
@@ -62,6 +63,7 @@ def test_loads_by_name_and_is_invariant_to_agent_order(shipped):
     assert np.isfinite(a) and abs(a - b) < 1e-5
 
 
+@pytest.mark.slow
 def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     """Unseen instances (seeds apart from the training data's): on sibling pairs (a node on the
     chain to the solution and a sibling off it) the shipped phi orders the chain node first
@@ -69,7 +71,7 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     name, model = shipped
     env, options, agents, _ = SHIPPED[name]
     good = total = 0
-    for inst, tree in fresh_trees(env, tuple(sorted(options.items())), agents):
+    for inst, tree in fresh_trees(env, options, agents):
         recs = tree.records()
         pos, neg = label_tree([x["parent"] for x in recs], tree.solution_id)
         if not neg:

@@ -8,7 +8,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 def test_library_example_runs(capsys):
     text = open(os.path.join(ROOT, "README.md")).read()
-    section = text.split("## Using jgt as a library", 1)[1].split("\n## ", 1)[0]
+    section = text.split("## Use it as a library", 1)[1].split("\n## ", 1)[0]
     blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     assert len(blocks) == 1
     exec(compile(blocks[0], "README.md", "exec"), {"__name__": "readme_example"})

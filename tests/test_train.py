@@ -9,7 +9,8 @@ import jax
 import numpy as np
 import pytest
 
-from jgt.model import ModelConfig, build_model, init_params
+from jgt.architectures import build_model, init_params
+from jgt.model import ModelConfig
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, evaluate, load_model, make_eval_step, restore_checkpoint, train
 from search.errors import InputError
@@ -18,6 +19,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SMALL = ModelConfig(d_model=32, mp_layers=2, encoder_layers=2)
 
 
+@pytest.mark.slow
 def test_learns_synthetic_ranking_above_85_percent(tmp_path):
     """Chance is 0.5; the task plateaus near 0.9 (0.83-0.91 over the run), so 0.85 leaves room
     for the rounding-level differences that change a training trajectory."""
@@ -32,6 +34,7 @@ def test_learns_synthetic_ranking_above_85_percent(tmp_path):
     assert conf["model"] == SMALL.to_json()
 
 
+@pytest.mark.slow
 def test_resume_continues_from_latest(tmp_path):
     tr, va = synthetic_shards(8, 1), synthetic_shards(4, 2)
     ck = str(tmp_path / "ck")
@@ -40,6 +43,7 @@ def test_resume_continues_from_latest(tmp_path):
     assert [h["step"] for h in res["history"]] == [2, 4, 6]  # the first run's history is kept
 
 
+@pytest.mark.slow
 def test_early_stopping_history_and_schedule(tmp_path):
     """With a learning rate of 0 the validation loss cannot improve after the first evaluation,
     so patience 2 stops training at the third; the history survives in the checkpoint, a resumed
@@ -58,6 +62,7 @@ def test_early_stopping_history_and_schedule(tmp_path):
     assert conf["train"]["lr_schedule"] == "cosine" and conf["best"]["step"] == 2
 
 
+@pytest.mark.slow
 def test_init_from_starts_at_the_checkpoints_parameters(tmp_path):
     """Fine-tuning starts from the source checkpoint's parameters (a learning rate of 0 keeps
     them), records where it started, and refuses a checkpoint of another model configuration."""
@@ -82,6 +87,7 @@ def test_init_from_starts_at_the_checkpoints_parameters(tmp_path):
         train(tr, va, str(tmp_path / "bad"), other, frozen, progress=False, init_from=src)
 
 
+@pytest.mark.slow
 def test_checkpoint_errors_are_clear(tmp_path):
     with pytest.raises(InputError, match="no such checkpoint"):
         load_model(str(tmp_path / "missing"))
@@ -92,7 +98,7 @@ def test_checkpoint_errors_are_clear(tmp_path):
     ck = tmp_path / "ck"
     train(tr, va, str(ck), SMALL, TrainConfig(steps=2, eval_every=2, checkpoint_every=2), progress=False)
     # mismatched: restoring with another model size fails with a message naming the checkpoint
-    from jgt.model import init_params
+    from jgt.architectures import init_params
 
     other = init_params(ModelConfig(d_model=16, mp_layers=2, encoder_layers=2), jax.random.PRNGKey(0))
     with pytest.raises(InputError, match="mismatched"):
@@ -112,7 +118,8 @@ DP_SCRIPT = r"""
 import os, sys, json
 sys.path.insert(0, {root!r})
 import jax, numpy as np
-from jgt.model import ModelConfig, init_params, GraphTransformer
+from jgt.architectures import init_params
+from jgt.model import ModelConfig, GraphTransformer
 from jgt.synthetic import synthetic_shards
 from jgt.dataset import batches
 from jgt.train import TrainConfig, make_optimizer, make_train_step, data_parallel, device_mesh, replicate
@@ -148,6 +155,7 @@ def run_dp(parallel: bool):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_data_parallel_step_equals_single_device():
     a, b = run_dp(False), run_dp(True)
     assert b["devices"] == 2 and b["sharded"] and not a["sharded"]
@@ -156,6 +164,7 @@ def test_data_parallel_step_equals_single_device():
         np.testing.assert_allclose(x, y, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_train_cli_bad_input(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "experiments.train", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "ck")],
@@ -197,6 +206,7 @@ def test_checkpoint_error_groups_are_translated():
     assert not _unreadable(ZeroDivisionError())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arch", ["paper", "fast"])
 def test_evaluation_in_sample_chunks_equals_one_pass(arch):
     """Evaluation scores an instance's samples a chunk at a time (memory), then ranks them

@@ -2,6 +2,10 @@
 
 Anywhere a checkpoint directory is asked for (``--checkpoint``), the name of a shipped model may
 be given instead. ``README.md`` in this folder says how each was trained and how well it ranks.
+
+A checkpoint may also be kept as one archive, ``DIR.tar.gz`` (the side studies' models under
+``experiments/results`` are): giving ``DIR`` (or the archive itself) unpacks it once into
+``$JGT_CACHE`` (default ``~/.cache/jgt``), keyed by the archive's content, and uses that copy.
 """
 
 from __future__ import annotations
@@ -15,8 +19,48 @@ def names() -> list[str]:
     return sorted(d for d in os.listdir(HERE) if os.path.isdir(os.path.join(HERE, d)) and not d.startswith("_"))
 
 
+def unpacked(archive: str) -> str:
+    """The folder a checkpoint archive (``.tar.gz`` holding one folder) unpacks to, unpacking it
+    on first use (into a temporary folder, then renamed: a crash leaves no half copy)."""
+    import hashlib
+    import tarfile
+    import tempfile
+
+    from search.errors import InputError
+
+    with open(archive, "rb") as f:
+        digest = hashlib.sha256(f.read()).hexdigest()[:16]
+    name = os.path.basename(archive)[: -len(".tar.gz")]
+    root = os.path.join(os.environ.get("JGT_CACHE") or os.path.expanduser("~/.cache/jgt"), "checkpoints")
+    dest = os.path.join(root, f"{name}-{digest}")
+    if not os.path.isdir(dest):
+        os.makedirs(root, exist_ok=True)
+        tmp = tempfile.mkdtemp(dir=root, prefix=".unpack-")
+        try:
+            with tarfile.open(archive) as tar:
+                tar.extractall(tmp, filter="data")
+        except (tarfile.TarError, OSError, EOFError) as exc:
+            raise InputError("--checkpoint", f"{archive}: not a readable checkpoint archive ({exc})") from None
+        inner = os.path.join(tmp, name)
+        if not os.path.isdir(inner):
+            raise InputError("--checkpoint", f"{archive}: holds no folder {name}/")
+        try:
+            os.rename(inner, dest)
+        except OSError:  # another process unpacked it first
+            pass
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+    return dest
+
+
 def resolve(name_or_dir: str) -> str:
-    """An existing directory as given, else the shipped model of that name, else as given."""
+    """An existing directory as given, else its archive ``DIR.tar.gz`` unpacked (``unpacked``),
+    else the shipped model of that name, else as given."""
+    if name_or_dir.endswith(".tar.gz") and os.path.isfile(name_or_dir):
+        return unpacked(name_or_dir)
+    if not os.path.isdir(name_or_dir) and os.path.isfile(name_or_dir.rstrip(os.sep) + ".tar.gz"):
+        return unpacked(name_or_dir.rstrip(os.sep) + ".tar.gz")
     if os.path.isdir(name_or_dir) or os.sep in name_or_dir:
         if os.sep not in name_or_dir and os.path.isdir(os.path.join(HERE, name_or_dir)):
             import sys

@@ -1,0 +1,642 @@
+"""Render the tables of ``docs/`` (and the README's headline table) from committed results.
+
+    python -m benchmarks.report           # rewrite every marked table in place
+    python -m benchmarks.report --check   # exit 1, naming the tables, where a file differs
+
+A doc marks each table it holds with ``<!-- table: NAME -->`` ... ``<!-- /table -->``; this
+command replaces what lies between with the table ``NAME`` rendered from its data (``TABLES``),
+followed by one line naming the data file, the command that produced it and the machine it
+ran on. Prose around the markers is the author's; numbers in tables always come from the data,
+so a table can be traced to its file and regenerated. ``--figures`` also redraws the README's
+headline figure (``docs/figures/headline.png``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import statistics
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DOCS = ("README.md", "docs/planners.md", "docs/speed.md", "docs/learned.md", "docs/reproduction.md")
+MARK = re.compile(r"(<!-- table: ([\w.-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
+
+
+@dataclass(frozen=True)
+class Table:
+    source: str  # a file (or a sweep folder) under ROOT
+    command: str  # what produced it
+    render: Callable[[object], list[list[str]]]  # data -> header row + rows
+
+
+def _load(source: str):
+    path = os.path.join(ROOT, source)
+    if os.path.isdir(path):  # a sweep folder: its summary, computed from the packed runs
+        from experiments.summary import summarize
+
+        return summarize(path)
+    with open(path) as f:
+        return json.load(f)
+
+
+def machine_line(data) -> str:
+    m = data.get("machine") if isinstance(data, dict) else None
+    if not m:
+        return "machine: not recorded in the data"
+    return f"machine: {m['cpus']} CPUs ({m['processor']}), Python {m['python']}, JAX {m['jax']} on {m['device']}"
+
+
+def markdown(rows: list[list[str]]) -> str:
+    head, *body = rows
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in body]
+    return "\n".join(out)
+
+
+def sweep_command(folder: str, cfg: dict) -> str:
+    """The command that continues the sweep in ``folder`` (from its ``sweep.json``)."""
+    parts = ["python -m experiments.sweep", f"--env {cfg['env']}", "--agents " + " ".join(map(str, cfg["agents"]))]
+    parts += [f"--instances {cfg['instances']}"]
+    for key in ("first_pass", "second_pass"):
+        if cfg.get(key):
+            parts.append(f"--{key.replace('_', '-')} {cfg[key]}")
+    parts += [f"--time-limit {cfg['time_limit']:g}", "--planners " + " ".join(cfg["planners"])]
+    parts += [f"--checkpoint {k}={v}" for k, v in cfg.get("checkpoints", {}).items()]
+    if cfg.get("seed"):
+        parts.append(f"--seed {cfg['seed']}")
+    parts += [f"--out {folder}", "--resume"]
+    return " ".join(parts)
+
+
+def render(name: str) -> str:
+    t = TABLES[name]
+    data = _load(t.source)
+    command = t.command
+    if os.path.isdir(os.path.join(ROOT, t.source)):
+        command = sweep_command(t.source, data["config"])
+        probes = [p["seconds"] for p in data.get("speed_probes", []) if p.get("seconds")]
+        where = "machine: not recorded in the runs" + (
+            f" (speed probe {min(probes):.3f}-{max(probes):.3f} s, see the sweep's table.md)" if probes else ""
+        )
+    else:
+        where = machine_line(data)
+    return f"{markdown(t.render(data))}\n\n*Data: `{t.source}`, from `{command}`; {where}.*\n"
+
+
+# ---- formatting helpers --------------------------------------------------------------------
+def f2(x) -> str:
+    return "-" if x is None else f"{x:.2f}"
+
+
+def f1(x) -> str:
+    return "-" if x is None else f"{x:.1f}"
+
+
+def f0(x) -> str:
+    return "-" if x is None else f"{x:.0f}"
+
+
+def pct(x) -> str:
+    return "-" if x is None else f"{100 * x:.0f}%"
+
+
+def ms(x) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
+# ---- speed: conflicts, roadmaps, start-up, the learned heuristic -----------------------------
+def t_conflict_rates(d):
+    return [
+        ["swept pair checks", f"pairs/s ({d['pairs']} pairs)"],
+        ["vectorised (JAX, jit + vmap)", f"{d['vectorised_pairs_per_s']:.3g}"],
+        ["NumPy", f"{d['numpy_pairs_per_s']:.3g}"],
+        ["shapely buffer + intersect, per pair", f"{d['shapely_pairs_per_s']:.3g}"],
+        ["speed-up vectorised / shapely", f"{d['speedup_vs_shapely']:.0f}x"],
+    ]
+
+
+def t_conflict_latency(d):
+    rows = [
+        ["agents (60 steps)", "first conflict ms (JAX)", "first conflict ms (NumPy)", "all-pairs table ms", "row ms"]
+    ]
+    for m in d["first_conflict_ms"]:
+        rows.append(
+            [
+                m,
+                ms(d["first_conflict_ms"][m]),
+                ms(d["first_conflict_numpy_ms"][m]),
+                ms(d["pair_table_ms"][m]),
+                ms(d["incremental_ms_by_agents"][m]),
+            ]
+        )
+    return rows
+
+
+def t_conflict_tiny(d):
+    rows = [["agents", "steps", "pair-steps", "JAX ms", "NumPy ms"]]
+    rows += [
+        [r["agents"], r["steps"], r["pair_steps"], ms(r["jax_ms"]), ms(r["numpy_ms"])] for r in d["tiny_first_conflict"]
+    ]
+    return rows
+
+
+def t_conflict_rows(d):
+    rows = [["agents (CBS root)", "steps", "row ms (screened NumPy)", "row ms (full NumPy)", "row ms (JAX)"]]
+    rows += [
+        [r["agents"], r["steps"], ms(r["pruned_numpy_ms"]), ms(r["full_numpy_ms"]), ms(r["jax_ms"])]
+        for r in d["cbs_rows"]
+    ]
+    return rows
+
+
+def t_roadmaps(d):
+    rows = [["env", "roadmap s (median)", "roadmap s (max)", "whole instance s (median)", "directed edges (mean)"]]
+    for env in ("maze", "box"):
+        r = d[env]
+        rows.append(
+            [
+                env,
+                ms(r["roadmap_s_median"]),
+                ms(r["roadmap_s_max"]),
+                ms(r["instance_s_median"]),
+                f0(r["directed_edges_mean"]),
+            ]
+        )
+    return rows
+
+
+def t_startup(d):
+    rows = [["what", f"seconds (median of {d['repeat']} fresh processes)"]]
+    rows += [[k, f2(v)] for k, v in d["seconds"].items()]
+    rows.append(["a classical solve imports JAX", "yes" if d["classical_solve_imports_jax"] else "no"])
+    return rows
+
+
+def t_heuristic_cost(d):
+    rows = [
+        [
+            "arch",
+            "agents",
+            "expansions",
+            "psi ms / expansion",
+            "rest ms / expansion",
+            "psi share",
+            "compilations in search",
+        ]
+    ]
+    for arch, by in d["in_search"].items():
+        for m, r in by.items():
+            if m == "arch":
+                continue
+            rows.append(
+                [
+                    arch,
+                    m,
+                    r["nodes_expanded"],
+                    f1(r["heuristic_ms_per_expansion"]),
+                    f1(r["expansion_ms_without_psi"]),
+                    pct(r["heuristic_share_of_search"]),
+                    r["compilations_in_search"],
+                ]
+            )
+    return rows
+
+
+def t_heuristic_per_node(d):
+    p = d["paper_arch_per_node"]
+    rows = [["agents", "nodes", "paper-arch ms / node", "MFLOP / node", "GFLOP/s", "vectorised count ms / node"]]
+    rows[0].append("shapely count ms / node")
+    for m in p["nodes"]:
+        rows.append(
+            [
+                m,
+                p["nodes"][m],
+                f1(p["learned_ms_per_node"][m]),
+                f0(p["learned_mflop_per_node"][m]),
+                f1(p["learned_gflop_per_s"][m]),
+                f2(p["conflict_count_ms_per_node"][m]),
+                f0(p["shapely_count_ms_per_node"][m]),
+            ]
+        )
+    return rows
+
+
+def t_tokenize(d):
+    rows = [["model", "env", "edges", "concatenated ms", "factored ms", "speed-up", "max abs diff"]]
+    rows += [
+        [r["checkpoint"], r["env"], r["edges"], f1(r["concatenated_ms"]), f1(r["factored_ms"]), f"{r['speedup']:.1f}x"]
+        + [f"{r['max_abs_diff']:.1e}"]
+        for r in d["results"]
+    ]
+    return rows
+
+
+def t_padding(d):
+    rows = [
+        [
+            "model",
+            "edges (mean)",
+            "padded, power of two",
+            "padded, quarter octave",
+            "ms, power of two",
+            "ms, quarter octave",
+        ]
+    ]
+    rows += [
+        [r["checkpoint"], f0(r["mean_edges"]), f0(r["mean_pow2_edges"]), f0(r["mean_quarter_edges"]), f1(r["pow2_ms"])]
+        + [f1(r["quarter_ms"])]
+        for r in d["padding"]
+    ]
+    return rows
+
+
+def t_train_step(d):
+    rows = [["edge padding", f"time for {d['batches']} steps, s", "mean padded edges"]]
+    rows += [[k, f1(v["time_s"]), f0(v["mean_padded_edges"])] for k, v in d["results"].items()]
+    rows.append(["power of two / quarter octave", f"{d['ratio_power_of_two_to_quarter']:.2f}x", "-"])
+    return rows
+
+
+def t_data_generation(d):
+    return [
+        ["instances", "solved", "samples", "workers", "limit s", "wall s", "instances/s", "samples/s", "bytes/sample"],
+        [
+            d["instances"],
+            d["solved"],
+            d["samples"],
+            d["workers"],
+            f0(d["time_limit_s"]),
+            f0(d["wall_s"]),
+            f2(d["instances_per_s"]),
+            f1(d["samples_per_s"]),
+            f0(d["bytes_per_sample"]),
+        ],
+    ]
+
+
+# ---- planners: the planner benchmark's summaries and runs --------------------------------------
+def _setting(r) -> str:
+    return f"{r['env']} {r['agents']}"
+
+
+def _planner(r) -> str:
+    w = r.get("w")
+    return r["planner"] + ("" if w is None else f" w={'inf' if w in ('inf', math.inf) else f'{w:g}'}")
+
+
+def bench_summary(section: str, with_planner: bool = True, label_title: str = "CBS parts"):
+    def fn(d):
+        head = ["setting"] + (["planner"] if with_planner else []) + [label_title]
+        head += ["success", "CT nodes (mean)", "CT nodes (median)", "time s (mean)", "conflict share", "flowtime"]
+        rows = [head]
+        for r in d["summary"][section]:
+            row = [_setting(r)] + ([_planner(r)] if with_planner else []) + [r["label"]]
+            row += [f2(r["success"]), f0(r["nodes_mean"]), f0(r["nodes_median"]), f2(r["time_s_mean"])]
+            row += [pct(r.get("conflict_share")), f1(r.get("flowtime_mean"))]
+            rows.append(row)
+        return rows
+
+    return fn
+
+
+def t_planners_overview(d):
+    by: dict[str, dict[str, dict]] = {}
+    cols: list[str] = []
+    for r in d["summary"]["planners"]:
+        p = _planner(r)
+        if p not in cols:
+            cols.append(p)
+        by.setdefault(_setting(r), {})[p] = r
+    rows = [["setting: success / mean s"] + cols]
+    for setting, rs in by.items():
+        rows.append(
+            [setting] + [f"{f2(rs[c]['success'])} / {f2(rs[c]['time_s_mean'])}" if c in rs else "-" for c in cols]
+        )
+    return rows
+
+
+def bench_by_label(group_keys=("env", "agents")):
+    """From the raw runs of a benchmark JSON: per label, runs, solved, mean CT nodes where
+    solved, total search time, and the median time ratio to the first label where both solved."""
+
+    def fn(d):
+        runs = d["results"]
+        labels: list[str] = []
+        for r in runs:
+            if r["label"] not in labels:
+                labels.append(r["label"])
+        key = lambda r: (*(r[k] for k in group_keys), r.get("instance_seed", r.get("seed")))
+        ref = {key(r): r for r in runs if r["label"] == labels[0]}
+        rows = [
+            [
+                "CBS",
+                "setting",
+                "solved",
+                "mean CT nodes (solved)",
+                "search time s (all)",
+                f"median time / {labels[0]}'s",
+            ]
+        ]
+        for lab in labels:
+            mine = [r for r in runs if r["label"] == lab]
+            solved = [r for r in mine if r["status"] == "solved"]
+            both = [
+                r["stats"]["time_s"] / max(ref[key(r)]["stats"]["time_s"], 1e-3)
+                for r in solved
+                if key(r) in ref and ref[key(r)]["status"] == "solved"
+            ]
+            settings = sorted({f"{r['env']} {r['agents']}" for r in mine})
+            rows.append(
+                [
+                    lab,
+                    ", ".join(settings),
+                    f"{len(solved)} of {len(mine)}",
+                    f0(statistics.mean(r["stats"]["nodes_expanded"] for r in solved) if solved else None),
+                    f0(sum(r["stats"]["time_s"] for r in mine)),
+                    f2(statistics.median(both)) if both else "-",
+                ]
+            )
+        return rows
+
+    return fn
+
+
+def t_memory(d):
+    from benchmarks.common import legacy_options
+
+    rows = [["CBS tree", "CBS options", "nodes", "bytes per node", "mean replanned path steps"]]
+    for r in d["node_memory"]:
+        rows.append(
+            [
+                f"{r['env']} {r['agents']} seed {r['seed']}",
+                legacy_options("cbs", r["options"]).label(),
+                r["nodes"],
+                f0(r["bytes_per_node"]),
+                f1(r["mean_replanned_path_steps"]),
+            ]
+        )
+    return rows
+
+
+# ---- sweeps: success against agents, from the packed runs ---------------------------------------
+def sweep_success(specs: list[str] | None = None, names: dict[str, str] | None = None, min_agents: int = 0):
+    def fn(s):
+        table = s["table"]
+        cols = [c for c in (specs or list(table)) if c in table]
+        agents = sorted({int(m) for c in cols for m in table[c] if int(m) >= min_agents})
+        rows = [["agents"] + [(names or {}).get(c, c) for c in cols]]
+        for m in agents:
+            row = [str(m)]
+            for c in cols:
+                r = table[c].get(str(m))
+                if r is None:
+                    row.append("-")
+                    continue
+                lo, hi = r["success_wilson95"]
+                row.append(f"{r['solved']}/{r['runs']} ({lo:.2f}-{hi:.2f})")
+            rows.append(row)
+        return rows
+
+    return fn
+
+
+def sweep_times(specs: list[str] | None = None):
+    def fn(s):
+        table = s["table"]
+        cols = [c for c in (specs or list(table)) if c in table]
+        agents = sorted({int(m) for c in cols for m in table[c]})
+        rows = [["agents: median s / flowtime over CBS's"] + cols]
+        for m in agents:
+            row = [str(m)]
+            for c in cols:
+                r = table[c].get(str(m))
+                ratio = None if r is None else r.get("flowtime_ratio_to_cbs")
+                row.append(
+                    "-" if r is None else f"{f2(r['median_time_s'])} / {'-' if ratio is None else f'{ratio:.3f}'}"
+                )
+            rows.append(row)
+        return rows
+
+    return fn
+
+
+SWEEP = "python -m experiments.sweep"  # the full command comes from the folder's sweep.json
+HEADLINE = {
+    "cbs:icbs": "CBS (icbs)",
+    "ecbs@1.1": "ECBS w=1.1",
+    "depth-conflicts@inf": "focal (-depth, conflicts) w=inf",
+    "gt:fast@inf": "focal, learned psi w=inf",
+    "pp": "PP",
+    "orca": "ORCA",
+}
+BENCH = "python -m benchmarks.planners"
+TABLES: dict[str, Table] = {
+    "conflict-rates": Table(
+        "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
+    ),
+    "conflict-latency": Table(
+        "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_latency
+    ),
+    "conflict-tiny": Table(
+        "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_tiny
+    ),
+    "conflict-rows": Table(
+        "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rows
+    ),
+    "roadmaps": Table("benchmarks/results/roadmaps.json", "python -m benchmarks.roadmaps --json FILE", t_roadmaps),
+    "startup": Table("benchmarks/results/startup.json", "python -m benchmarks.startup --json FILE", t_startup),
+    "heuristic-cost": Table(
+        "benchmarks/results/heuristic.json",
+        "python -m benchmarks.heuristic_vs_collision --checkpoint fast=maze --checkpoint linear=maze-linear "
+        "--checkpoint paper=maze-paper --json FILE",
+        t_heuristic_cost,
+    ),
+    "heuristic-per-node": Table(
+        "benchmarks/results/heuristic.json",
+        "python -m benchmarks.heuristic_vs_collision ... --json FILE",
+        t_heuristic_per_node,
+    ),
+    "tokenize": Table(
+        "benchmarks/results/tokenize.json",
+        "python -m benchmarks.tokenize --repeat 5 --instances 12 --json FILE",
+        t_tokenize,
+    ),
+    "padding": Table(
+        "benchmarks/results/tokenize.json",
+        "python -m benchmarks.tokenize --repeat 5 --instances 12 --json FILE",
+        t_padding,
+    ),
+    "train-step": Table(
+        "benchmarks/results/train_step.json", "python -m benchmarks.train_step --json FILE", t_train_step
+    ),
+    "data-generation": Table(
+        "benchmarks/results/data_generation.json",
+        "python -m benchmarks.data_generation --instances 300 --workers 2 --time-limit 5",
+        t_data_generation,
+    ),
+    "parts": Table("benchmarks/results/planners.json", f"{BENCH} --json FILE", bench_summary("parts")),
+    "planners": Table("benchmarks/results/planners.json", f"{BENCH} --json FILE", t_planners_overview),
+    "movingai": Table(
+        "benchmarks/results/planners.json", f"{BENCH} --json FILE", bench_summary("movingai", label_title="label")
+    ),
+    "ecbs-splits": Table(
+        "benchmarks/results/ecbs.json",
+        f"{BENCH} --sections ecbs --workers 2 --json FILE",
+        bench_summary("ecbs", label_title="split"),
+    ),
+    "low-level": Table(
+        "benchmarks/results/lowlevel.json",
+        f"{BENCH} --sections lowlevel --workers 1 --json FILE",
+        bench_summary("lowlevel", with_planner=False, label_title="low level"),
+    ),
+    "splits": Table(
+        "benchmarks/results/splits.json",
+        f"{BENCH} --sections splits --time-limit 30 --workers 1 --json FILE",
+        bench_summary("splits", with_planner=False, label_title="split"),
+    ),
+    "maze12": Table(
+        "benchmarks/results/maze12_final.json",
+        f"{BENCH} --sections maze12 --maze12-variants cbs+wdg+target cbs+wdg+target-nocache cbs+wdg+target+biclique "
+        "cbs+wdg+target+biclique-nocache cbs+wdg+target+adaptive cbs+wdg+target+deeper cbs+wdg+target+adaptive+deeper "
+        "--workers 2 --json FILE",
+        bench_summary("maze12", label_title="variant"),
+    ),
+    "maze12-sweep": Table(
+        "benchmarks/results/timeouts_adaptive.json",
+        f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
+        "--variants wdg+target+adaptive wdg+target+deeper wdg+target+adaptive+deeper --workers 2 --json FILE",
+        bench_by_label(),
+    ),
+    "box6": Table(
+        "benchmarks/results/box6_strong.json",
+        f"{BENCH} --sections timeouts --sweep experiments/results/paper-box --sweep-agents 6 --sweep-runs all "
+        "--variants default wdg+target+adaptive+deeper --workers 2 --json FILE",
+        bench_by_label(),
+    ),
+    "memory": Table("benchmarks/results/memory.json", f"{BENCH} --sections memory --json FILE", t_memory),
+    "maze-success": Table("experiments/results/paper-maze", SWEEP, sweep_success()),
+    "maze-times": Table("experiments/results/paper-maze", SWEEP, sweep_times()),
+    "box-success": Table("experiments/results/paper-box", SWEEP, sweep_success()),
+    "box-times": Table("experiments/results/paper-box", SWEEP, sweep_times()),
+    "headline-maze": Table("experiments/results/paper-maze", SWEEP, sweep_success(list(HEADLINE), HEADLINE, 12)),
+    "headline-box": Table("experiments/results/paper-box", SWEEP, sweep_success(list(HEADLINE), HEADLINE, 4)),
+    "ablation-a": Table("experiments/results/ablation-a", SWEEP, sweep_success()),
+    "ablation-b": Table("experiments/results/ablation-b", SWEEP, sweep_success()),
+    "box-retrain": Table("experiments/results/box-retrain", SWEEP, sweep_success()),
+    "label-maze-linfocal": Table("experiments/results/label-study/maze-linfocal", SWEEP, sweep_success()),
+    "label-maze-linfocal2": Table("experiments/results/label-study/maze-linfocal2", SWEEP, sweep_success()),
+    "label-maze-skipfocal": Table("experiments/results/label-study/maze-skipfocal", SWEEP, sweep_success()),
+    "label-box-linfocal-full": Table("experiments/results/label-study/box-linfocal-full", SWEEP, sweep_success()),
+    "label-box-skipfocal": Table("experiments/results/label-study/box-skipfocal", SWEEP, sweep_success()),
+}
+
+
+# ---- the documents ------------------------------------------------------------------------------
+def rendered(text: str, cache: dict[str, str]) -> str:
+    """``text`` with every marked table replaced by its rendering; an unknown name is an error."""
+
+    def sub(m):
+        name = m.group(2)
+        if name not in TABLES:
+            raise KeyError(f"unknown table {name!r}; known: {', '.join(sorted(TABLES))}")
+        if name not in cache:
+            cache[name] = render(name)
+        return m.group(1) + cache[name] + m.group(4)
+
+    return MARK.sub(sub, text)
+
+
+def differing(files=DOCS, root: str = ROOT) -> list[str]:
+    """``path: table NAME`` (or the whole file) for every marked table that differs from its
+    rendering."""
+    out, cache = [], {}
+    for rel in files:
+        path = os.path.join(root, rel)
+        text = open(path).read()
+        new = rendered(text, cache)
+        if new == text:
+            continue
+        old_t = {m.group(2): m.group(3) for m in MARK.finditer(text)}
+        new_t = {m.group(2): m.group(3) for m in MARK.finditer(new)}
+        out += [f"{rel}: table {n}" for n in old_t if old_t[n] != new_t.get(n)] or [rel]
+    return out
+
+
+def headline_figure(path: str) -> None:
+    """Success against agents on Maze and Box for the planners of ``HEADLINE``, the Wilson 95%
+    interval as a shaded band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from experiments.style import planner_style
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
+    for ax, (env, folder, start) in zip(axes, (("Maze", "paper-maze", 10), ("Box", "paper-box", 3))):
+        table = _load(f"experiments/results/{folder}")["table"]
+        for spec, label in HEADLINE.items():
+            rows = table.get(spec)
+            if not rows:
+                continue
+            ms_ = sorted(int(m) for m in rows if int(m) >= start)
+            rate = [rows[str(m)]["success_rate"] for m in ms_]
+            lo = [rows[str(m)]["success_wilson95"][0] for m in ms_]
+            hi = [rows[str(m)]["success_wilson95"][1] for m in ms_]
+            st = planner_style(spec)
+            ax.plot(
+                ms_, rate, label=label, color=st["color"], marker=st["marker"], markersize=3, linestyle=st["linestyle"]
+            )
+            ax.fill_between(ms_, lo, hi, color=st["color"], alpha=0.15, linewidth=0)
+        ax.set_title(f"{env} (60 s per run)", fontsize=10)
+        ax.set_xlabel("agents")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("success rate (Wilson 95% band)")
+    axes[0].set_ylim(-0.02, 1.02)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, bbox_to_anchor=(0.5, -0.08))
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    from experiments.cli import Parser, main_guard
+
+    @main_guard
+    def run(argv):
+        p = Parser(prog="python -m benchmarks.report", description=__doc__.splitlines()[0])
+        p.add_argument("--check", action="store_true", help="only compare; exit 1 where a doc differs")
+        p.add_argument("--figures", action="store_true", help="also redraw docs/figures/headline.png")
+        a = p.parse_args(argv)
+        if a.check:
+            bad = differing()
+            for line in bad:
+                print(f"differs from its data: {line} (run python -m benchmarks.report)", file=sys.stderr)
+            return 1 if bad else 0
+        cache: dict[str, str] = {}
+        for rel in DOCS:
+            path = os.path.join(ROOT, rel)
+            text = open(path).read()
+            new = rendered(text, cache)
+            if new != text:
+                from search.instance import write_text_atomic
+
+                write_text_atomic(path, new)
+                print(f"wrote {rel}")
+        if a.figures:
+            headline_figure(os.path.join(ROOT, "docs", "figures", "headline.png"))
+            print("wrote docs/figures/headline.png")
+        return 0
+
+    return run(argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,240 @@
+"""Run files and instance recipes: what sweeps write and what figures, comparisons, rechecks and
+benchmarks read back. A library module (no command line of its own).
+
+A sweep folder holds ``sweep.json`` (its configuration) and ``runs.jsonl.gz``: every run as one
+JSON line, gzip-compressed. Runs are appended as gzip members (one per write, flushed and synced
+before the next), so a run killed mid-write leaves at most a torn last member: readers drop it
+(``RunFile.read`` reports it), and the next append cuts it off first. Records with the wrong
+shape are reported and treated as not done (a resumed sweep runs them again).
+
+Sweeps written before runs were packed kept one JSON file per run under ``runs/SPEC/``;
+``pack_folder`` turns such a folder into the packed form (``python -m experiments.pack_runs``).
+"""
+
+from __future__ import annotations
+
+import glob
+import gzip
+import json
+import math
+import os
+import shutil
+import sys
+import zlib
+
+import numpy as np
+
+from search.errors import InputError
+
+RUNS_FILE = "runs.jsonl.gz"
+SWEEP_FILE = "sweep.json"
+RUN_KEYS = frozenset({"spec", "agents", "k", "status", "flowtime", "time_s", "stats"})
+
+
+class RunFile:
+    """The packed runs of one sweep folder."""
+
+    def __init__(self, folder: str):
+        self.folder = folder
+        self.path = os.path.join(folder, RUNS_FILE)
+
+    def read(self) -> tuple[list[dict], list[str]]:
+        """Every readable run record (in the order written), and one line per problem met: a
+        torn last write, a line that is not JSON, a record missing keys."""
+        if not os.path.exists(self.path):
+            return [], []
+        with open(self.path, "rb") as f:
+            data = f.read()
+        runs: list[dict] = []
+        problems: list[str] = []
+        text, good = _complete_members(data)
+        if good < len(data):
+            problems.append(f"{self.path}: a torn last write ({len(data) - good} bytes) dropped")
+        for n, line in enumerate(text.splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                problems.append(f"{self.path}: line {n} is not JSON; treated as not done")
+                continue
+            missing = RUN_KEYS - set(rec) if isinstance(rec, dict) else RUN_KEYS
+            if missing:
+                problems.append(f"{self.path}: line {n} lacks {', '.join(sorted(missing))}; treated as not done")
+                continue
+            runs.append(rec)
+        return runs, problems
+
+    def append(self, records: list[dict]) -> None:
+        """Append ``records`` as one gzip member, synced to disk; a torn member left by an
+        earlier write is cut off first."""
+        if not records:
+            return
+        if os.path.exists(self.path):
+            with open(self.path, "rb") as f:
+                data = f.read()
+            good = _complete_members(data)[1]
+            if good < len(data):
+                with open(self.path, "r+b") as f:
+                    f.truncate(good)
+        payload = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records).encode()
+        with open(self.path, "ab") as f:
+            f.write(gzip.compress(payload, compresslevel=9, mtime=0))
+            f.flush()
+            os.fsync(f.fileno())
+
+    def write_all(self, records: list[dict]) -> None:
+        """Replace the file with ``records`` in one member (atomically: a temporary file, then
+        a rename)."""
+        payload = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records).encode()
+        tmp = self.path + ".tmp"
+        with open(tmp, "wb") as f:
+            f.write(gzip.compress(payload, compresslevel=9, mtime=0))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.path)
+
+
+def _complete_members(data: bytes) -> tuple[str, int]:
+    """The text of the complete gzip members at the start of ``data`` and their length in bytes."""
+    parts, pos = [], 0
+    while pos < len(data):
+        d = zlib.decompressobj(31)
+        try:
+            out = d.decompress(data[pos:])
+        except zlib.error:
+            break
+        if not d.eof:
+            break
+        parts.append(out)
+        pos = len(data) - len(d.unused_data)
+    return b"".join(parts).decode("utf-8", errors="replace"), pos
+
+
+def read_config(folder: str) -> dict:
+    from search.instance import read_json
+
+    path = os.path.join(folder, SWEEP_FILE)
+    if not os.path.exists(path):
+        raise InputError("OUT", f"{folder}: no {SWEEP_FILE} (not a sweep folder)")
+    cfg = read_json(path)
+    if not isinstance(cfg, dict) or not {"env", "agents", "planners"} <= set(cfg):
+        raise InputError("OUT", f"{path}: not a sweep configuration")
+    return cfg
+
+
+def load_runs(folder: str) -> tuple[dict, list[dict]]:
+    """``(sweep configuration, runs)`` of a sweep folder; a run recorded twice counts once (the
+    last). Problems with the run file are printed to stderr, one line each, and skipped; a
+    folder with none readable is an InputError naming the first problem."""
+    cfg, runs, problems = read_runs(folder)
+    if problems and not runs:
+        raise InputError("OUT", f"{folder}: no readable runs ({problems[0]})")
+    for p in problems:
+        print(f"warning: {p}", file=sys.stderr)
+    return cfg, runs
+
+
+def read_runs(folder: str) -> tuple[dict, list[dict], list[str]]:
+    """``(sweep configuration, runs, problems)`` (see ``load_runs``)."""
+    cfg = read_config(folder)
+    if os.path.isdir(os.path.join(folder, "runs")) and not os.path.exists(os.path.join(folder, RUNS_FILE)):
+        raise InputError(
+            "OUT", f"{folder}: per-run files of an older sweep; pack them: python -m experiments.pack_runs {folder}"
+        )
+    runs, problems = RunFile(folder).read()
+    last = {(r["spec"], r["agents"], r["k"]): r for r in runs}
+    return cfg, list(last.values()), problems
+
+
+def optimal_spec(spec: str) -> bool:
+    """Whether a sweep spec names optimal CBS (``cbs`` or ``cbs:PRESET``): the optimum the other
+    planners' flowtimes and bounds are measured against."""
+    return spec.partition("@")[0].partition(":")[0] == "cbs"
+
+
+def instance_recipe(run: dict, cfg: dict) -> tuple[str, int, int, int]:
+    """``(env, agents, seed, vertices)``: what rebuilds a sweep run's instance with
+    ``search.instance.random_instance`` (the run's own record first, the sweep's settings for
+    runs written before runs kept one)."""
+    meta = run.get("instance") or {}
+    return (
+        meta.get("env", cfg["env"]),
+        int(meta.get("agents", run["agents"])),
+        int(meta.get("seed", run["instance_seed"])),
+        int(meta.get("vertices", cfg.get("vertices", 1000))),
+    )
+
+
+def instance_seed(seed: int, agents: int, k: int) -> int:
+    """The seed of a sweep's test instance k at ``agents`` agents ("test" in the entropy keeps
+    these apart from the training data's ``task_seed``)."""
+    return int(np.random.SeedSequence([seed, agents, k, 0x7E57]).generate_state(1)[0])
+
+
+def task_seed(seed: int, index: int) -> int:
+    """The seed of training instance ``index`` of a dataset generated with ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95% by default) of a success rate k / n."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    # at 0 or n of n the interval ends at the rate itself (exactly, not up to rounding)
+    return (0.0 if k == 0 else max(0.0, c - h)), (1.0 if k == n else min(1.0, c + h))
+
+
+def pack_folder(folder: str, relabel: dict[str, str] | None = None, options: dict[str, dict] | None = None) -> int:
+    """Turn a sweep folder's per-run files (``runs/SPEC/AGENTS-K.json``) into ``runs.jsonl.gz``
+    and remove them; returns the runs packed. ``relabel``: old spec -> new spec (in the runs
+    and in ``sweep.json``), for a spec whose meaning a changed default would otherwise alter;
+    ``options``: old spec -> the options record its runs ran with. Unreadable files are
+    reported and left in place."""
+    from search.instance import read_json, write_json_atomic
+
+    relabel = relabel or {}
+    options = options or {}
+    cfg_path = os.path.join(folder, SWEEP_FILE)
+    cfg = read_json(cfg_path)
+    runs, bad = [], []
+    for path in sorted(glob.glob(os.path.join(folder, "runs", "*", "*.json"))):
+        try:
+            rec = read_json(path)
+        except (OSError, ValueError, InputError):
+            bad.append(path)
+            continue
+        if not isinstance(rec, dict) or RUN_KEYS - set(rec):
+            bad.append(path)
+            continue
+        old = rec["spec"]
+        if old in options and "options" not in rec:
+            rec["options"] = options[old]
+        rec["spec"] = relabel.get(old, old)
+        runs.append(rec)
+    runs.sort(key=lambda r: (r["spec"], r["agents"], r["k"]))
+    existing, _ = RunFile(folder).read()
+    RunFile(folder).write_all(existing + runs)
+    if relabel:
+        cfg["planners"] = [relabel.get(s, s) for s in cfg["planners"]]
+        for key in ("not_run", "settled"):
+            if isinstance(cfg.get(key), dict):
+                cfg[key] = {relabel.get(s, s): v for s, v in cfg[key].items()}
+        if isinstance(cfg.get("leaders"), dict):
+            cfg["leaders"] = {m: [relabel.get(s, s) for s in specs] for m, specs in cfg["leaders"].items()}
+        cfg["relabelled"] = {**cfg.get("relabelled", {}), **relabel}
+        write_json_atomic(cfg_path, cfg)
+    for path in bad:
+        print(f"warning: {path}: unreadable run file, not packed", file=sys.stderr)
+    if not bad:
+        shutil.rmtree(os.path.join(folder, "runs"))
+    else:
+        for rec_dir in glob.glob(os.path.join(folder, "runs", "*")):
+            for p in glob.glob(os.path.join(rec_dir, "*.json")):
+                if p not in bad:
+                    os.remove(p)
+    return len(runs)

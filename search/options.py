@@ -1,0 +1,271 @@
+"""Every option of the CBS family of planners, declared once.
+
+``CBSOptions`` holds each option with its default, its help line and the planners it applies
+to; the presets name the configurations an experiment reports, and ``DEFAULT_PRESET`` says which
+one each planner runs when nothing is given:
+
+- ``paper``: the paper's CBS (no conflict-avoidance tie-break, no prioritisation, no bypass,
+  standard splitting);
+- ``icbs``: CBS with conflict-avoidance tie-breaking, ICBS prioritisation, bypass and disjoint
+  splitting (the default of optimal CBS before ``strongest``; the default of focal CBS);
+- ``strongest``: ``icbs`` with the WDG heuristic, target reasoning, adaptive splitting and
+  deeper ties: the strongest optimal CBS measured (``docs/planners.md``), the default of
+  ``plan(instance, "cbs")``;
+- ``ecbs``: what ECBS and EECBS run (their focal low level avoids conflicts itself; MDD
+  prioritisation, bypass and target reasoning assume an optimal low level).
+
+Command-line flags, the checks of what applies to which planner and the record written beside
+every result all come from the dataclass's fields (``resolve``, ``flags``, ``to_json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Literal, get_args
+
+from search.errors import InputError
+
+PlannerName = Literal["cbs", "focal", "ecbs", "eecbs", "pp", "orca"]
+PLANNERS: tuple[str, ...] = get_args(PlannerName)
+SplitMode = Literal["standard", "disjoint", "biclique", "hybrid", "adaptive"]
+SPLITS: tuple[str, ...] = get_args(SplitMode)
+LowLevel = Literal["sipp", "astar"]
+DetectorBackend = Literal["numpy", "jax", "auto"]
+
+_TREE = ("cbs", "focal", "ecbs", "eecbs")  # planners with a constraint tree
+_OPTIMAL_LOW_LEVEL = ("cbs", "focal")  # planners whose low level is cost-optimal
+
+
+def _opt(default, help: str, planners: tuple[str, ...] = _OPTIMAL_LOW_LEVEL, choices=None):
+    return field(default=default, metadata={"help": help, "planners": planners, "choices": choices})
+
+
+@dataclass(frozen=True)
+class CBSOptions:
+    """The options of CBS, focal CBS, ECBS and EECBS (``search.cbs.ConflictBasedSearch``)."""
+
+    cat: bool = _opt(True, "low level: among cost-optimal paths, the fewest conflicts with the other agents' paths")
+    prioritize: bool = _opt(True, "split on a cardinal conflict first, then a semi-cardinal one (ICBS, by MDDs)")
+    bypass: bool = _opt(True, "adopt a child's path when it keeps the cost and has fewer conflicts (ICBS)")
+    split: SplitMode = _opt(
+        "disjoint",
+        "how a conflict is split: standard (two negative constraints), disjoint (a positive and a negative "
+        "constraint), biclique (sets of places on both sides), hybrid (disjoint; biclique for a pair split "
+        "on often), adaptive (disjoint; biclique for a pair whose WDG two-agent search ran out of nodes; "
+        "needs wdg)",
+        _TREE,
+        SPLITS,
+    )
+    target: bool = _opt(False, "target reasoning: split a conflict with an agent at its goal on its arrival time")
+    wdg: bool = _opt(False, "the weighted-dependency-graph heuristic at the high level (optimal CBS)", ("cbs",))
+    deeper: bool = _opt(False, "ties in OPEN (equal f, equal conflicts) to the deeper node (optimal CBS)", ("cbs",))
+    wdg_reuse: bool = _opt(True, "WDG: answer a pair from an ancestor's pair of paths where they still fit", ("cbs",))
+    wdg_pair_cat: bool = _opt(False, "WDG: the conflict-avoidance tie-break inside two-agent searches", ("cbs",))
+    sipp_cache: bool = _opt(True, "keep SIPP's answers and MDDs by the constraints' content (same tree)")
+    low_level: LowLevel = _opt(
+        "sipp", "the optimal low level: sipp, or space-time A* (the reference)", choices=get_args(LowLevel)
+    )
+    detector_backend: DetectorBackend = _opt(
+        "numpy", "conflict rows computed by numpy, jax (vmapped kernels) or auto", _TREE, get_args(DetectorBackend)
+    )
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            choices = f.metadata["choices"]
+            if choices is not None and v not in choices:
+                raise InputError(f.name, f"{v!r} is not one of {', '.join(choices)}")
+            if choices is None and not isinstance(v, bool):
+                raise InputError(f.name, f"must be true or false, got {v!r}")
+        if self.split == "adaptive" and not self.wdg:
+            raise InputError("split", "adaptive splitting reads WDG's two-agent searches: it needs wdg")
+
+    def replace(self, **changes) -> CBSOptions:
+        unknown = set(changes) - set(FIELDS)
+        if unknown:
+            raise InputError("options", f"unknown {sorted(unknown)}; choose from {list(FIELDS)}")
+        return dataclasses.replace(self, **changes)
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, d: dict, base: CBSOptions | None = None) -> CBSOptions:
+        """The options a record names: ``base`` (default ``icbs``) with the record's fields.
+        Records written before ``split`` was one field name it by four booleans (``disjoint``,
+        ``biclique``, ``hybrid``, ``adaptive``; the first of biclique, adaptive, hybrid that is
+        set won, else disjoint, else standard; ``disjoint`` was on unless switched off)."""
+        if not isinstance(d, dict):
+            raise InputError("options", f"not a mapping: {d!r}")
+        d = {k: v for k, v in d.items() if k != "preset"}
+        legacy = {k: bool(d.pop(k)) for k in _LEGACY_SPLITS if k in d}
+        if legacy:
+            on = [k for k in ("biclique", "adaptive", "hybrid") if legacy.get(k)]
+            d["split"] = on[0] if on else ("disjoint" if legacy.get("disjoint", True) else "standard")
+        return (base or cls()).replace(**d)
+
+    @property
+    def preset(self) -> str | None:
+        """The name of the preset these options equal, or None."""
+        return next((name for name, p in PRESETS.items() if p == self), None)
+
+    def label(self) -> str:
+        """The preset's name, or the fields that differ from the closest preset, ``icbs+wdg``."""
+        if self.preset is not None:
+            return self.preset
+        best = min(PRESETS, key=lambda n: len(_diff(PRESETS[n], self)))
+        return best + "".join(f"+{k}={v}" for k, v in _diff(PRESETS[best], self).items())
+
+
+_LEGACY_SPLITS = ("disjoint", "biclique", "hybrid", "adaptive")
+FIELDS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(CBSOptions))
+
+
+def _diff(a: CBSOptions, b: CBSOptions) -> dict:
+    return {k: getattr(b, k) for k in FIELDS if getattr(a, k) != getattr(b, k)}
+
+
+PRESETS: dict[str, CBSOptions] = {
+    "paper": CBSOptions(cat=False, prioritize=False, bypass=False, split="standard"),
+    "icbs": CBSOptions(),
+    "strongest": CBSOptions(wdg=True, target=True, split="adaptive", deeper=True),
+    "ecbs": CBSOptions(cat=False, prioritize=False, bypass=False, split="disjoint"),
+}
+PresetName = Literal["paper", "icbs", "strongest", "ecbs"]
+DEFAULT_PRESET: dict[str, str] = {"cbs": "strongest", "focal": "icbs", "ecbs": "ecbs", "eecbs": "ecbs"}
+# what each planner accepts of the fields the dataclass says apply to it, beyond its default
+_ECBS_SPLITS = ("standard", "disjoint")
+
+
+def applies(name: str, planner: str) -> bool:
+    """Whether option ``name`` may differ from the planner's default for ``planner``."""
+    return planner in CBSOptions.__dataclass_fields__[name].metadata["planners"]
+
+
+def check(options: CBSOptions, planner: str) -> CBSOptions:
+    """``options`` if ``planner`` can run them, else InputError naming the first field that does
+    not apply (pp and orca take none)."""
+    if planner not in PLANNERS:
+        raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
+    if planner not in DEFAULT_PRESET:
+        if options != PRESETS["icbs"]:
+            raise InputError("options", f"{planner} has no constraint tree: it takes no CBS option")
+        return options
+    base = PRESETS[DEFAULT_PRESET[planner]]
+    for k in _diff(base, options):
+        if not applies(k, planner):
+            raise InputError(k, f"does not apply to {planner} (only to {', '.join(_planners(k))})")
+    if planner in ("ecbs", "eecbs") and options.split not in _ECBS_SPLITS:
+        raise InputError("split", f"{planner} splits standard or disjoint, not {options.split}")
+    if planner == "focal" and options.split == "adaptive":
+        raise InputError("split", "adaptive needs wdg, which is for optimal CBS only")
+    return options
+
+
+def _planners(name: str) -> tuple[str, ...]:
+    return CBSOptions.__dataclass_fields__[name].metadata["planners"]
+
+
+def resolve(planner: str, options: CBSOptions | str | None = None, **changes) -> CBSOptions:
+    """The options ``planner`` runs: ``options`` (a preset's name, a ``CBSOptions``, or None for
+    the planner's default preset) with ``changes`` applied, checked against what applies."""
+    if planner not in PLANNERS:
+        raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
+    if planner not in DEFAULT_PRESET and (changes or options is not None):
+        field_ = next(iter(changes), "options")
+        raise InputError(field_, f"does not apply to {planner}: it has no constraint tree, so it takes no CBS option")
+    if options is None:
+        if planner not in DEFAULT_PRESET:
+            return PRESETS["icbs"]
+        options = DEFAULT_PRESET[planner]
+    if isinstance(options, str):
+        if options not in PRESETS:
+            raise InputError("preset", f"unknown {options!r}; choose from {', '.join(PRESETS)}")
+        options = PRESETS[options]
+    if not isinstance(options, CBSOptions):
+        raise InputError("options", f"a preset's name or a CBSOptions, not {type(options).__name__}")
+    for k in changes:  # asked for by name: refused where it does not apply, even at its default
+        if k in FIELDS and not applies(k, planner):
+            raise InputError(k, f"does not apply to {planner} (only to {', '.join(_planners(k))})")
+    return check(options.replace(**changes) if changes else options, planner)
+
+
+def record(options: CBSOptions, planner: str) -> dict | None:
+    """What a result records of its options: None for planners without a constraint tree."""
+    if planner not in DEFAULT_PRESET:
+        return None
+    return {"preset": options.preset, **options.to_json()}
+
+
+# ---- command-line flags ------------------------------------------------------------------
+def add_flags(p, planners: tuple[str, ...] = _TREE, preset: bool = True) -> None:
+    """``--preset`` (with ``preset``) and one flag per option (``--split MODE``, ``--cat/--no-cat``,
+    ...), each defaulting to None ("as the preset says"), for the options that apply to any of
+    ``planners``."""
+    import argparse
+
+    g = p.add_argument_group(
+        "CBS options (default: each planner's preset, " + ", ".join(f"{k} {v}" for k, v in DEFAULT_PRESET.items()) + ")"
+    )
+    if preset:
+        g.add_argument("--preset", choices=list(PRESETS), help="the named configuration to start from")
+    for f in dataclasses.fields(CBSOptions):
+        if not set(f.metadata["planners"]) & set(planners):
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        preset_says = ", ".join(f"{n} {getattr(o, f.name)}" for n, o in PRESETS.items() if n != "ecbs")
+        help_ = f"{f.metadata['help']} [{preset_says}]"
+        if f.metadata["choices"] is None:
+            g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=help_)
+        else:
+            g.add_argument(flag, choices=list(f.metadata["choices"]), default=None, help=help_)
+    if preset:
+        g.add_argument(
+            "--paper-cbs",
+            action="store_true",
+            help="the paper's CBS (the same as --preset paper; kept for old scripts)",
+        )
+
+
+def changes(a) -> dict:
+    """The option fields the flags of ``add_flags`` set (those left at None are not)."""
+    return {k: getattr(a, k) for k in FIELDS if getattr(a, k, None) is not None}
+
+
+def from_flags(a, planner: str, default: str | None = None) -> CBSOptions | None:
+    """The options the flags of ``add_flags`` give ``planner`` (``default``: the preset without
+    ``--preset``, else the planner's own); InputError naming the flag that does not apply."""
+    preset = getattr(a, "preset", None)
+    if getattr(a, "paper_cbs", False):
+        if preset not in (None, "paper"):
+            raise InputError("--paper-cbs", f"contradicts --preset {preset}")
+        preset = "paper"
+    preset = preset or default
+    if planner in PLANNERS and planner not in DEFAULT_PRESET and preset is None and not changes(a):
+        return None  # PP and ORCA: nothing given, nothing to pass on
+    try:
+        return resolve(planner, preset, **changes(a))
+    except InputError as exc:
+        flag = "--" + exc.field.replace("_", "-") if exc.field in FIELDS else "--preset"
+        raise InputError(flag, exc.message) from None
+
+
+__all__ = [
+    "CBSOptions",
+    "DEFAULT_PRESET",
+    "FIELDS",
+    "PLANNERS",
+    "PRESETS",
+    "SPLITS",
+    "PlannerName",
+    "PresetName",
+    "SplitMode",
+    "add_flags",
+    "applies",
+    "changes",
+    "check",
+    "from_flags",
+    "record",
+    "resolve",
+]
