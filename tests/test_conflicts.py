@@ -147,6 +147,7 @@ def test_compiles_once_per_bucket():
     assert after - before <= 4  # two kernels x two step buckets
 
 
+@pytest.mark.slow
 def test_padding_agents_and_steps_do_not_change_results():
     rng = np.random.default_rng(9)
     inst = random_instance("box", 5, 1, num_vertices=300)

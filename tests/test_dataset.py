@@ -351,6 +351,7 @@ def test_focal_trees_keep_the_search_with_the_fewest_expansions(tmp_path):
     assert e.value.code == 2
 
 
+@pytest.mark.slow
 def test_focal_checkpoint_adds_the_learned_search_and_fails_early_on_a_bad_checkpoint(tmp_path, capsys):
     """--focal-checkpoint: one more search per instance, guided by the learned (-depth, phi); the
     shard is the fewest-expansion solved one of the hand-made and the learned searches. A missing

@@ -122,6 +122,7 @@ def test_sweep_records_summary_resume_and_figures(tmp_path, checkpoint, swept):
         assert (out / name).stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixed(tmp_path, checkpoint, swept):
     import shutil
 
@@ -156,6 +157,7 @@ def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixe
     assert (out / "first-2" / "overall.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
     import shutil
 

@@ -122,6 +122,7 @@ def test_fast_model_invariances_and_padding(fast):
     assert abs(a - d) < 1e-4
 
 
+@pytest.mark.slow
 def test_no_compilation_inside_searches_after_warm_up(fast):
     inst = random_instance("maze", 8, 4, num_vertices=300)
     for m in (3, 5, 8):

@@ -52,6 +52,7 @@ def test_no_recompilation_across_agent_counts_and_lengths(learned):
     assert after - before <= 3
 
 
+@pytest.mark.slow
 def test_agent_order_invariance_of_score(learned):
     inst = random_instance("box", 3, 1, num_vertices=200)
     learned.reset(inst)

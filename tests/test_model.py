@@ -49,6 +49,7 @@ def test_invariant_to_agent_order_and_padding(setup):
     assert np.isfinite(base)
 
 
+@pytest.mark.slow
 def test_roadmap_graph_pads_to_the_heuristics_buckets_without_changing_phi(setup):
     inst, params, paths = setup
     pos, e = inst.roadmap.positions, inst.roadmap.edges
@@ -213,6 +214,7 @@ def test_last_layer_global_token_only_is_exact(setup):
     np.testing.assert_allclose(np.asarray(fast), np.asarray(full), rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_token_conflicts_match_the_validator():
     import dataclasses
 
