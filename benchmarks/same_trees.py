@@ -57,7 +57,13 @@ env, m, seed, planner, w, heuristic, node_limit = json.loads(sys.argv[1])
 inst = random_instance(env, m, seed, 1000)
 kw = {} if heuristic is None else {"heuristic": heuristic}
 w = math.inf if w == "inf" else w
-res = plan(inst, planner, w=w, time_limit=600.0, node_limit=node_limit, seed=seed % 2**31, **kw)
+kw.update(w=w, time_limit=600.0, node_limit=node_limit, seed=seed % 2**31)
+try:  # the options every commit ran by default before presets (a commit without them: TypeError/InputError)
+    res = plan(inst, planner, **kw, **({"options": "icbs"} if planner in ("cbs", "focal") else {}))
+except Exception as exc:
+    if "options" not in str(exc):
+        raise
+    res = plan(inst, planner, **kw)
 s = res.stats.to_json()
 print(json.dumps({"status": res.status, "flowtime": res.flowtime, "lower_bound": res.lower_bound,
     **{k: s[k] for k in ("nodes_expanded", "nodes_generated", "low_level_calls", "low_level_expansions",

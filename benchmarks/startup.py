@@ -4,8 +4,11 @@
 
 Wall time of fresh processes (median of ``--repeat``): ``import search``, ``import jgt``, every
 command's ``--help``, a classical ``solve`` of a small Maze instance (CBS, 4 agents, 200
-vertices) and whether that solve imported JAX. Targets (the hygiene issue): ``--help`` under 1 s,
-the classical solve under 3 s.
+vertices) and whether that solve imported JAX; then (``--learned``) a learned ``solve --planner
+gt --checkpoint maze`` on a 10-agent Maze instance with an empty compilation cache, and a second
+one on a new instance of the same size with the cache the first one filled (JAX's persistent
+cache, ``jgt.heuristic.enable_compilation_cache``). Targets (the hygiene issue): ``--help`` under
+1 s, the classical solve under 3 s.
 """
 
 from __future__ import annotations
@@ -22,6 +25,9 @@ from benchmarks.common import table, write_json
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 COMMANDS = [
     "solve",
+    "compare",
+    "recheck",
+    "pack_runs",
     "instances",
     "generate_data",
     "dataset_stats",
@@ -48,6 +54,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.startup")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--json")
+    ap.add_argument("--learned", action="store_true", help="also time learned solves, cold and warm cache")
     a = ap.parse_args(argv)
     res = {"python": sys.version.split()[0], "repeat": a.repeat, "seconds": {}}
     cases = {
@@ -67,6 +74,20 @@ def main(argv=None) -> int:
     )
     out = subprocess.run([sys.executable, "-c", probe, *SOLVE[2:]], cwd=ROOT, capture_output=True, text=True)
     res["classical_solve_imports_jax"] = out.stdout.strip().splitlines()[-1] == "True"
+    if a.learned:
+        import tempfile
+
+        gt = ["-m", "experiments.solve", "--env", "maze", "--agents", "10", "--planner", "gt", "--checkpoint", "maze"]
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "JGT_CACHE": cache}
+            env.pop("JAX_COMPILATION_CACHE_DIR", None)
+            for name, seed in (("solve --planner gt, empty cache", "1"), ("solve --planner gt, warm cache", "2")):
+                t = time.perf_counter()
+                subprocess.run(
+                    [sys.executable, *gt, "--seed", seed], cwd=ROOT, capture_output=True, check=True, env=env
+                )
+                res["seconds"][name] = time.perf_counter() - t
+                print(f"{name}: {res['seconds'][name]:.2f} s", flush=True)
     print(table([[k, f"{v:.2f}"] for k, v in res["seconds"].items()], ["process", "wall s (median)"]))
     print(f"classical solve imports JAX: {res['classical_solve_imports_jax']}")
     write_json(a.json, res)

@@ -12,17 +12,46 @@ EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130  # the shell's code for a run stopped by Ctrl-C
 
 
+class _Help(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default where it has one (not for None, "not given", nor a plain switch)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or (action.nargs == 0 and action.default is False):
+            return action.help or ""
+        return super()._get_help_string(action)
+
+
 class Parser(argparse.ArgumentParser):
+    """Every command's parser: ``--help`` shows each option's default; an error is one line."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", _Help)
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # argparse already exits 2; keep the message to one line
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
-def main_guard(fn):
+def main_guard(fn=None, *, resumable: bool = False):
     """Run ``fn`` and turn InputError and OSError into ``error: ...`` and exit code 2, and an
-    interruption (Ctrl-C, SIGTERM during ``map_tasks``) into one line and exit code 130."""
+    interruption (Ctrl-C, or SIGTERM anywhere in the command) into one line and exit code 130.
+    ``resumable``: the command has ``--resume``, and the line says so."""
+    if fn is None:
+        return functools.partial(main_guard, resumable=resumable)
+    after = "what finished is kept" + ("; rerun with --resume to continue" if resumable else "")
 
     @functools.wraps(fn)
     def wrapper(argv=None):
+        import signal
+        import threading
+
+        from experiments.runner import Interrupted
+
+        def on_term(signum, frame):
+            raise Interrupted("SIGTERM")
+
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGTERM, on_term) if main else None
         try:
             return fn(argv)
         except InputError as exc:
@@ -32,15 +61,14 @@ def main_guard(fn):
             print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except KeyboardInterrupt:
-            print("interrupted: what finished is kept; rerun with --resume to continue", file=sys.stderr)
+            print(f"interrupted: {after}", file=sys.stderr)
             return EXIT_INTERRUPTED
-        except Exception as exc:
-            from experiments.runner import Interrupted
-
-            if not isinstance(exc, Interrupted):
-                raise
-            print(f"interrupted ({exc}): what finished is kept; rerun with --resume to continue", file=sys.stderr)
+        except Interrupted as exc:
+            print(f"interrupted ({exc}): {after}", file=sys.stderr)
             return EXIT_INTERRUPTED
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, old)
 
     return wrapper
 
@@ -74,10 +102,10 @@ def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None =
 
     if path is None:
         return
-    if suffixes is not None and not path.lower().endswith(suffixes):
-        raise InputError(flag, f"{path}: unsupported file type; use {', '.join(suffixes)}")
     if os.path.isdir(path):
         raise InputError(flag, f"{path} is a folder; give a file name")
+    if suffixes is not None and not path.lower().endswith(suffixes):
+        raise InputError(flag, f"{path}: unsupported file type; use {', '.join(suffixes)}")
     d = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(d):
         raise InputError(flag, f"{d}: no such folder")
@@ -106,23 +134,30 @@ def add_dataclass_args(p: argparse.ArgumentParser, cls, title: str, skip: tuple[
     import typing
 
     hints = typing.get_type_hints(cls)
+    helps = getattr(sys.modules[cls.__module__], "FIELD_HELP", {})
     g = p.add_argument_group(title)
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
         flag = "--" + f.name.replace("_", "-")
         kind = hints[f.name]
+        help_ = helps.get(f.name, "") + " (default %(default)s)"
         if kind is bool:
-            g.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default)
+            g.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=help_)
             continue
         if typing.get_origin(kind) is typing.Literal:  # a choice among names
-            g.add_argument(flag, choices=typing.get_args(kind), default=f.default)
+            g.add_argument(flag, choices=typing.get_args(kind), default=f.default, help=help_)
             continue
         args = [a for a in typing.get_args(kind) if a is not type(None)]  # X | None -> X
-        g.add_argument(flag, type=args[0] if args else kind, default=f.default, metavar=f.name.upper())
+        g.add_argument(flag, type=args[0] if args else kind, default=f.default, metavar=f.name.upper(), help=help_)
 
 
 def dataclass_from_args(cls, a, **extra):
+    """``cls`` from the options of ``add_dataclass_args``; a field out of range is an InputError
+    naming its flag."""
     import dataclasses
 
-    return cls(**{f.name: getattr(a, f.name) for f in dataclasses.fields(cls) if hasattr(a, f.name)}, **extra)
+    try:
+        return cls(**{f.name: getattr(a, f.name) for f in dataclasses.fields(cls) if hasattr(a, f.name)}, **extra)
+    except InputError as exc:
+        raise InputError("--" + exc.field.replace("_", "-"), exc.message) from None

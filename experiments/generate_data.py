@@ -215,7 +215,7 @@ def _comparable(cfg: dict) -> dict:
     return out
 
 
-@main_guard
+@main_guard(resumable=True)
 def main(argv=None) -> int:
     a = parse(argv)
     cfg = config_of(a)
@@ -227,19 +227,24 @@ def main(argv=None) -> int:
     old_limits: dict = {}  # the limits of the run being resumed
     if existing:
         man_path = os.path.join(out, "manifest.json")
-        if os.path.exists(man_path):
-            old = read_json(man_path)
-            old = old.get("config", {}) if isinstance(old, dict) else None
-            if not isinstance(old, dict):
-                raise InputError("--resume", f"{man_path}: not a dataset manifest")
-            if old and _comparable(old) != _comparable(cfg):
-                raise InputError("--resume", f"configuration differs from the one in {man_path}")
-            for k in ("time_limit", "node_limit"):
-                if old and limit_value(cfg[k]) < limit_value(old.get(k)):
-                    raise InputError(
-                        "--resume", f"--{k.replace('_', '-')} below the {old.get(k)} of {man_path}; only a larger one"
-                    )
-            old_limits = old
+        if not os.path.exists(man_path):
+            raise InputError("--resume", f"{out} holds no manifest.json: not a dataset folder (give another --out)")
+        old = read_json(man_path)
+        old = old.get("config", {}) if isinstance(old, dict) else None
+        if not isinstance(old, dict):
+            raise InputError("--resume", f"{man_path}: not a dataset manifest")
+        if old and _comparable(old) != _comparable(cfg):
+            was, now = _comparable(old), _comparable(cfg)
+            differ = [
+                f"{k} {was.get(k)!r} -> {now.get(k)!r}" for k in sorted(set(was) | set(now)) if was.get(k) != now.get(k)
+            ]
+            raise InputError("--resume", f"{man_path} was made with other settings: {'; '.join(differ)}")
+        for k in ("time_limit", "node_limit"):
+            if old and limit_value(cfg[k]) < limit_value(old.get(k)):
+                raise InputError(
+                    "--resume", f"--{k.replace('_', '-')} below the {old.get(k)} of {man_path}; only a larger one"
+                )
+        old_limits = old
     os.makedirs(out, exist_ok=True)
     retry = retry_indices(out, cfg["time_limit"], cfg["node_limit"], old_limits) if existing else set()
     write_manifest(out, cfg)  # the configuration is on disk before any work starts

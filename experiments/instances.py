@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import sys
 
-from experiments.cli import Parser, main_guard, seed_int
+from experiments.cli import IMAGE_SUFFIXES, Parser, check_output, check_output_dir, main_guard, seed_int
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import CONFLICT_MODELS, random_instance
@@ -17,11 +17,11 @@ from search.instance import CONFLICT_MODELS, random_instance
 
 def parse(argv):
     p = Parser(prog="python -m experiments.instances", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=ENV_NAMES, required=True)
-    p.add_argument("--agents", type=int, required=True)
-    p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--vertices", type=int, default=1000)
-    p.add_argument("--conflicts", choices=CONFLICT_MODELS, default="swept")
+    p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
+    p.add_argument("--agents", type=int, required=True, help="agents")
+    p.add_argument("--seed", type=seed_int, default=0, help="seed (the first one, with --count)")
+    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--conflicts", choices=CONFLICT_MODELS, default="swept", help="conflict model")
     p.add_argument("--out", help="one instance: JSON file to write")
     p.add_argument("--png", help="one instance: picture to write")
     p.add_argument("--count", type=int, help="write this many instances, seeds seed..seed+count-1")
@@ -34,8 +34,17 @@ def parse(argv):
     if a.count is None:
         if not a.out:
             p.error("give --out FILE (or --count N --out-dir DIR)")
-    elif a.count < 1 or not a.out_dir:
-        p.error("--count needs N >= 1 and --out-dir DIR")
+        if a.out_dir:
+            p.error("--out-dir: only with --count N")
+        check_output(a.out, "--out", (".json",))  # before any work: the picture too
+        check_output(a.png, "--png", IMAGE_SUFFIXES)
+    else:
+        if a.count < 1 or not a.out_dir:
+            p.error("--count needs N >= 1 and --out-dir DIR")
+        for flag in ("out", "png"):
+            if getattr(a, flag):
+                p.error(f"--{flag}: one instance's file; with --count the instances go to --out-dir")
+        check_output_dir(a.out_dir, "--out-dir")
     return a
 
 

@@ -43,10 +43,10 @@ def parse_w(s: str) -> float:
 
 
 def add_instance_args(p):
-    p.add_argument("--env", choices=ENV_NAMES)
-    p.add_argument("--agents", type=int)
-    p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--vertices", type=int, default=1000)
+    p.add_argument("--env", choices=ENV_NAMES, help="environment of a generated instance")
+    p.add_argument("--agents", type=int, help="agents (of a generated instance, or the first N of a file's)")
+    p.add_argument("--seed", type=seed_int, default=0, help="instance seed, and the search's tie-breaking seed")
+    p.add_argument("--vertices", type=int, help="roadmap vertices of a generated instance (default 1000)")
     p.add_argument("--instance", help="jgt-instance JSON, libMultiRobotPlanning YAML, or MovingAI .map")
     p.add_argument("--scen", help="MovingAI scenario for a .map instance")
     p.add_argument("--conflicts", choices=CONFLICT_MODELS, help="override the instance's conflict model")
@@ -66,9 +66,10 @@ def load_from_args(p, a):
             p.error("give --env and --agents, or --instance FILE")
         if a.agents < 1:
             p.error("--agents must be at least 1")
-        if a.vertices < 2:
+        vertices = 1000 if a.vertices is None else a.vertices
+        if vertices < 2:
             p.error("--vertices must be at least 2")
-        inst = random_instance(a.env, a.agents, a.seed, a.vertices)
+        inst = random_instance(a.env, a.agents, a.seed, vertices)
     if a.conflicts:
         inst = inst.with_conflict_model(a.conflicts)
     return inst
@@ -77,22 +78,38 @@ def load_from_args(p, a):
 def parse(argv):
     p = Parser(prog="python -m experiments.solve", description=__doc__.splitlines()[0])
     add_instance_args(p)
-    p.add_argument("--planner", default="cbs", choices=list(PLANNERS) + ["gt"])
+    p.add_argument("--planner", default="cbs", choices=list(PLANNERS) + ["gt"], help="gt: focal CBS with a learned psi")
     p.add_argument("--w", type=str, help="suboptimality bound (focal default inf, ecbs 1.1)")
-    p.add_argument("--heuristic", default="depth-conflicts", choices=sorted(HEURISTICS))
-    p.add_argument("--checkpoint", help="trained model for --planner gt")
-    p.add_argument("--psi", default="depth-phi", choices=["depth-phi", "phi"], help="learned psi (--planner gt)")
-    p.add_argument("--time-limit", type=time_limit, default=60.0)
-    p.add_argument("--node-limit", type=int)
+    p.add_argument(
+        "--heuristic", choices=sorted(HEURISTICS), help="focal CBS's psi (--planner focal; default depth-conflicts)"
+    )
+    p.add_argument("--checkpoint", help="trained model for --planner gt (a shipped model's name or a folder)")
+    p.add_argument("--psi", choices=["depth-phi", "phi"], help="learned psi (--planner gt; default depth-phi)")
+    p.add_argument("--time-limit", type=time_limit, default=60.0, help="seconds of search")
+    p.add_argument("--node-limit", type=int, help="constraint-tree nodes to expand at most (default: no limit)")
     add_flags(p)
-    p.add_argument("--out")
-    p.add_argument("--png")
-    p.add_argument("--gif")
+    p.add_argument("--out", help="result JSON (status, paths, statistics, options, the instance)")
+    p.add_argument("--png", help="picture of the solution")
+    p.add_argument("--gif", help="animation of the solution")
     a = p.parse_args(argv)
     if a.node_limit is not None and a.node_limit < 1:
         p.error("--node-limit must be at least 1")
     if a.w is not None and a.planner in NO_W:
         p.error(f"--w: {a.planner} has no suboptimality bound (it takes none)")
+    # flags that do not apply are refused, not ignored (a result must say what ran)
+    if a.heuristic is not None and a.planner != "focal":
+        p.error(f"--heuristic: only --planner focal takes a hand-made psi, not {a.planner}")
+    for flag in ("checkpoint", "psi"):
+        if getattr(a, flag) is not None and a.planner != "gt":
+            p.error(f"--{flag}: only --planner gt takes it, not {a.planner}")
+    if a.instance is not None:
+        for flag in ("env", "vertices"):
+            if getattr(a, flag) is not None:
+                p.error(f"--{flag}: describes a generated instance; --instance gives one already")
+    if a.scen is not None and not (a.instance or "").lower().endswith(".map"):
+        p.error("--scen: only a MovingAI .map --instance takes a scenario")
+    a.heuristic = a.heuristic or "depth-conflicts"
+    a.psi = a.psi or "depth-phi"
     check_output(a.out, "--out", (".json",))
     check_output(a.png, "--png", IMAGE_SUFFIXES)
     check_output(a.gif, "--gif", (".gif",))
@@ -107,6 +124,12 @@ def run(inst, a):
         from jgt.heuristic import LearnedHeuristic
 
         psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
+        if getattr(psi, "warm_steps", 0) and type(psi).__name__ != "LinearHeuristic":
+            print(
+                f"compiling the learned heuristic for {inst.num_agents} agents and up to {psi.warm_steps} steps "
+                "(before the search's clock; cached on disk for the next run)",
+                file=sys.stderr,
+            )
         env = inst.meta.get("env") if isinstance(inst.meta, dict) else None
         trained = getattr(psi, "trained_on", None)
         if env and trained and env.split("-")[0] != trained.split("-")[0]:

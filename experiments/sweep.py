@@ -184,7 +184,16 @@ def parse(argv):
     p.add_argument("--env", choices=ENV_NAMES, required=True)
     p.add_argument("--agents", type=int, nargs="+", required=True)
     p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
-    p.add_argument("--planners", nargs="+", required=True, metavar="SPEC")
+    p.add_argument(
+        "--planners",
+        nargs="+",
+        required=True,
+        metavar="SPEC",
+        help="NAME[:MODEL][@W]: NAME one of cbs, ecbs, eecbs, pp, orca, gt (focal CBS with psi = (-depth, phi)), "
+        "gt-phi (psi = phi) or a hand-made psi (depth-conflicts, depth-random, conflicts); MODEL a --checkpoint "
+        "NAME for gt and gt-phi, a preset for cbs (cbs:icbs; plain cbs is the default, strongest); W the bound "
+        "(a number >= 1, or inf), for the focal searches, ecbs and eecbs",
+    )
     p.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
     p.add_argument("--time-limit", type=time_limit, default=300.0)
     p.add_argument("--vertices", type=int, default=1000)
@@ -283,7 +292,7 @@ def checkpoints_from(args: list[str]) -> dict:
     return out
 
 
-@main_guard
+@main_guard(resumable=True)
 def main(argv=None) -> int:
     from experiments.runner import map_tasks
     from search.instance import write_json_atomic
@@ -333,6 +342,14 @@ def main(argv=None) -> int:
         unset = {"cbs_options": {}}  # what a configuration without the key ran with
         was, now = ({k: c.get(k, unset.get(k)) for k in RESUME_SAME} for c in (old, config))
         differ = [f"{k} {was[k]!r} -> {now[k]!r}" for k in RESUME_SAME if was[k] != now[k]]
+        lost = [f"{k} {x!r}" for k in ("planners", "agents") for x in old.get(k, []) if x not in config[k]]
+        if lost:
+            differ.append("missing " + ", ".join(lost) + " (a resumed sweep may add, not drop)")
+        if a.instances < old.get("instances", 0):
+            differ.append(f"instances {old['instances']} -> {a.instances} (may grow, not shrink)")
+        for name, path in old.get("checkpoints", {}).items():
+            if name in config["checkpoints"] and config["checkpoints"][name] != path:
+                differ.append(f"checkpoint {name} {path!r} -> {config['checkpoints'][name]!r}")
         if differ:
             raise InputError("--resume", f"{cfg_path} was run with other settings: {'; '.join(differ)}")
     os.makedirs(a.out, exist_ok=True)

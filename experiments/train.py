@@ -132,7 +132,7 @@ def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
-@main_guard
+@main_guard(resumable=True)
 def main(argv=None) -> int:
     a = parse(argv)
     from jgt.config import ADDED_ON_FINE_TUNE
@@ -140,6 +140,9 @@ def main(argv=None) -> int:
     from jgt.model import ModelConfig
     from jgt.train import TrainConfig, latest_step, train
 
+    # every number is checked before any data is read (the model's conflict model comes later)
+    dataclass_from_args(TrainConfig, a)
+    dataclass_from_args(ModelConfig, a)
     man = read_manifest(a.data)
     check_output_dir(a.out, "--out")
     if os.path.isdir(a.out) and os.listdir(a.out) and not a.resume:

@@ -4,6 +4,7 @@ from them without importing JAX) and the optimizer a training configuration buil
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal, get_args
 
 from search.errors import InputError
@@ -48,6 +49,15 @@ class ModelConfig:
     # at the linear model and the network enters only as far as it lowers the loss.
     network_gate: bool = False
 
+    def __post_init__(self):
+        check_fields(self, MODEL_RANGES)
+        if self.conflict_model not in ("swept", "kinematic", "graph"):
+            raise InputError("conflict_model", f"unknown {self.conflict_model!r}; choose from swept, kinematic, graph")
+        if self.arch not in get_args(Arch):
+            raise InputError("arch", f"unknown {self.arch!r}; choose from {', '.join(get_args(Arch))}")
+        if self.d_model % self.heads:
+            raise InputError("heads", f"must divide d_model ({self.d_model}), got {self.heads}")
+
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
 
@@ -79,6 +89,11 @@ class TrainConfig:
     lr_schedule: str = "constant"  # or "cosine": linear warm-up, then cosine decay to 0 at ``steps``
     warmup_steps: int = 0
 
+    def __post_init__(self):
+        check_fields(self, TRAIN_RANGES)
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise InputError("lr_schedule", f"unknown {self.lr_schedule!r}; choose from {', '.join(LR_SCHEDULES)}")
+
     @classmethod
     def from_json(cls, d: dict | None) -> TrainConfig:
         """From a checkpoint's ``train`` entry (fields added later take their defaults)."""
@@ -90,6 +105,75 @@ class TrainConfig:
 
 
 LR_SCHEDULES = ("constant", "cosine")
+
+# the allowed range of every numeric field, (lowest, highest), both included; a float must also be
+# finite. The highest values keep a model and a batch inside what one machine can hold.
+MODEL_RANGES = {
+    "d_model": (1, 4096),
+    "mp_layers": (0, 64),
+    "encoder_layers": (1, 64),
+    "heads": (1, 64),
+    "ff_width": (1, 65536),
+    "path_layers": (0, 64),
+}
+TRAIN_RANGES = {
+    "learning_rate": (1e-12, 10.0),
+    "weight_decay": (0.0, 10.0),
+    "gamma": (0.0, 100.0),
+    "steps": (1, 10**9),
+    "instances_per_batch": (1, 4096),
+    "max_samples": (1, 10**6),
+    "eval_every": (1, 10**9),
+    "checkpoint_every": (1, 10**9),
+    "seed": (0, 2**32 - 1),
+    "patience": (0, 10**6),
+    "warmup_steps": (0, 10**9),
+}
+# one line per field for --help (experiments.train)
+FIELD_HELP = {
+    "d_model": "embedding width D",
+    "mp_layers": "message-passing layers on the roadmap",
+    "encoder_layers": "Transformer encoder layers",
+    "heads": "attention heads (must divide d_model)",
+    "ff_width": "feed-forward width (default 2 x d_model)",
+    "temporal_encoding": "add the sinusoidal temporal encoding to each token",
+    "agent_identifier": "concatenate the agent identifier (a max over each agent's tokens)",
+    "conflict_features": "not in the paper: a per-token count of conflicting agents",
+    "conflict_model": "conflict model of conflict_features",
+    "arrival_features": "not in the paper: a per-token flag of having arrived for good",
+    "arch": "architecture: paper, fast (cached per path) or linear",
+    "path_layers": "message-passing layers along each agent's path",
+    "node_features": "fast arch: add the hand-made node features to the global token",
+    "linear_skip": "fast arch: add a linear term of the node features to phi",
+    "network_gate": "with linear_skip: scale the network's part of phi by a learned scalar from 0",
+    "learning_rate": "AdamW learning rate",
+    "weight_decay": "AdamW weight decay",
+    "gamma": "margin of the hinge contrastive loss",
+    "steps": "training steps",
+    "instances_per_batch": "instances per batch",
+    "max_samples": "samples (tree nodes) per instance in a batch",
+    "eval_every": "validate every this many steps",
+    "checkpoint_every": "save a checkpoint every this many steps",
+    "seed": "seed of initialisation and batching",
+    "equal_depth_pairs": "train on sibling (equal-depth) pairs only",
+    "patience": "stop after this many evaluations without a better validation loss (0: never)",
+    "lr_schedule": "constant, or cosine (linear warm-up, then cosine decay)",
+    "warmup_steps": "warm-up steps of the cosine schedule",
+}
+
+
+def check_fields(obj, ranges: dict) -> None:
+    """InputError naming the first field of ``obj`` outside its range, not a number, or not finite."""
+    for name, (lo, hi) in ranges.items():
+        v = getattr(obj, name)
+        if v is None:
+            continue
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise InputError(name, f"must be a number, got {v!r}")
+        if isinstance(v, float) and not math.isfinite(v):
+            raise InputError(name, f"must be a finite number, got {v}")
+        if not lo <= v <= hi:
+            raise InputError(name, f"must be in [{lo:g}, {hi:g}], got {v:g}")
 
 
 def make_optimizer(cfg: TrainConfig):

@@ -98,9 +98,31 @@ class LearnedHeuristic(LearnedPsi):
         return float(cost.get("flops", float("nan"))) if cost else float("nan")
 
 
+def enable_compilation_cache() -> str | None:
+    """JAX's persistent compilation cache, so that a second process compiling the same shapes
+    reads them from disk: ``$JAX_COMPILATION_CACHE_DIR`` if set, else ``$JGT_CACHE/jax``
+    (``~/.cache/jgt/jax``). Returns the folder (None where it cannot be made)."""
+    import os
+
+    if jax.config.jax_compilation_cache_dir:  # the user's (or an earlier call's) choice stands
+        return jax.config.jax_compilation_cache_dir
+    root = os.environ.get("JGT_CACHE") or os.path.expanduser("~/.cache/jgt")
+    path = os.path.join(root, "jax")
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError:
+        return None
+    jax.config.update("jax_compilation_cache_dir", path)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    return path
+
+
 def load_heuristic(directory: str, psi: str = "depth-phi"):
-    """The focal heuristic of a checkpoint directory or shipped model name, by its architecture."""
+    """The focal heuristic of a checkpoint directory or shipped model name, by its architecture
+    (with JAX's persistent compilation cache on, ``enable_compilation_cache``)."""
     from jgt.checkpoints import load_model
+
+    enable_compilation_cache()
 
     model, params, config = load_model(directory)
     arch = config["model"].get("arch", "paper")

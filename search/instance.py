@@ -59,8 +59,15 @@ class Instance:
         return dataclasses.replace(self, starts=self.starts[idx], goals=self.goals[idx], radii=self.radii[idx])
 
     # ---- checks -------------------------------------------------------------------------
-    def check(self) -> Instance:
-        """Raise InputError naming the field when the instance cannot be planned on."""
+    def check(self, reachable: bool = False) -> Instance:
+        """Raise InputError naming the field when the instance cannot be planned on (with
+        ``reachable``, also when an agent's goal cannot be reached from its start)."""
+        for name in ("starts", "goals", "radii"):
+            arr = getattr(self, name)
+            if not isinstance(arr, np.ndarray) or arr.ndim != 1:
+                raise InputError(name, f"must be a one-dimensional NumPy array, got {type(arr).__name__}")
+            if name != "radii" and not np.issubdtype(arr.dtype, np.integer):
+                raise InputError(name, f"vertex ids must be integers, got {arr.dtype}")
         m, n = self.num_agents, self.roadmap.num_vertices
         if m == 0:
             raise InputError("starts", "zero agents")
@@ -86,6 +93,14 @@ class Instance:
             i, j = _first_overlap(pos[arr], self.radii, arr, self.conflict_model)
             if i >= 0:
                 raise InputError(f"{name}[{j}]", f"agents {i} and {j} overlap at their {name[:-1]}s")
+        if reachable:
+            cut = self.unreachable_agents()
+            if cut:
+                i = cut[0]
+                raise InputError(
+                    f"goals[{i}]",
+                    f"agent {i}'s goal {int(self.goals[i])} cannot be reached from its start {int(self.starts[i])}",
+                )
         return self
 
     def unreachable_agents(self) -> list[int]:

@@ -24,13 +24,21 @@ def plan(
     options: CBSOptions | PresetName | None = None,
     **changes,
 ) -> PlanResult:
-    """Solve ``instance`` with ``planner``. ``options``: a ``search.options.CBSOptions`` or a
+    """Solve ``instance`` with ``planner``. The instance is checked first (``Instance.check``:
+    vertex ids in range, finite positions, positive radii, free and non-overlapping starts and
+    goals, every goal reachable); what fails raises ``InputError`` naming the field.
+    ``options``: a ``search.options.CBSOptions`` or a
     preset's name (``paper``, ``icbs``, ``strongest``; default: the planner's own,
     ``search.options.DEFAULT_PRESET``); ``changes``: its fields to replace (``wdg=False``,
     ``split="biclique"``). An option that does not apply to the planner raises ``InputError``;
     the result records the options it ran with (``PlanResult.options``)."""
     if planner not in PLANNERS:
         raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
+    from search.instance import Instance
+
+    if not isinstance(instance, Instance):
+        raise InputError("instance", f"a search.Instance, not {type(instance).__name__}")
+    instance.check(reachable=True)  # the one door: no planner sees an instance it cannot plan on
     opts = resolve(planner, options, **changes)
     if w is not None and not (w >= 1):
         raise InputError("w", f"must be >= 1 (or inf), got {w}")

@@ -28,6 +28,13 @@ def files(tmp_path_factory):
     (d / "sw2" / "runs.jsonl.gz").write_bytes(gzip.compress(b'{"spec": "cbs", "agents": 2}\n'))
     (d / "sw3" / "runs" / "cbs").mkdir(parents=True)
     (d / "sw3" / "sweep.json").write_text(json.dumps({"env": "maze", "agents": [2], "planners": ["cbs"]}))
+    d4 = d / "sw4"  # a sweep folder to resume with other settings
+    d4.mkdir()
+    cfg = {"env": "maze", "agents": [2], "instances": 1, "planners": ["cbs", "pp"], "time_limit": 60.0}
+    (d4 / "sweep.json").write_text(json.dumps({**cfg, "vertices": 1000, "seed": 0, "checkpoints": {}}))
+    cut = inst.to_json()
+    cut["edges"] = []  # every goal cut off from its start
+    (d / "unreach.json").write_text(json.dumps(cut))
     res = {"instance": inst.to_json()}
     (d / "oor.json").write_text(json.dumps({**res, "paths": [[0, 99999], [1]]}))
     (d / "str.json").write_text(json.dumps({**res, "paths": [["a", "b"], [1]]}))
@@ -119,6 +126,74 @@ CASES = [
     ("train", ["--data", "nowhere", "--out", "ck", "--lr-schedule", "wavy"], "--lr-schedule"),
     ("train", ["--data", "nowhere", "--out", "ck", "--arch", "huge"], "--arch"),
     ("dataset_stats", ["nowhere"], "manifest"),
+    # flags that do not apply are refused, not ignored
+    ("solve", ["--instance", "{files}/i.json", "--planner", "cbs", "--heuristic", "conflicts"], "--heuristic"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--checkpoint", "maze"], "--checkpoint"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "focal", "--psi", "phi"], "--psi"),
+    ("solve", ["--instance", "{files}/i.json", "--scen", "{files}/i.json"], "--scen"),
+    ("solve", ["--instance", "{files}/i.json", "--env", "box"], "--env"),
+    ("solve", ["--instance", "{files}/i.json", "--vertices", "300"], "--vertices"),
+    ("solve", ["--instance", "{files}/i.json", "--split", "sideways"], "--split"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "pp", "--split", "disjoint"], "--split"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "eecbs", "--target"], "--target"),
+    ("solve", ["--instance", "{files}/i.json", "--planner", "focal", "--wdg"], "--wdg"),
+    ("solve", ["--instance", "{files}/unreach.json"], "cannot be reached"),
+    ("instances", M2 + ["--count", "2", "--out-dir", "od", "--out", "o.json"], "--out"),
+    ("instances", M2 + ["--count", "2", "--out-dir", "od", "--png", "o.png"], "--png"),
+    ("instances", M2 + ["--out", "o.json", "--out-dir", "od"], "--out-dir"),
+    ("instances", M2 + ["--out", "o.json", "--png", "o.txt"], "--png"),
+    ("instances", M2 + ["--out", "nodir/o.json"], "no such folder"),
+    ("instances", M2 + ["--count", "2", "--out-dir", "{files}/afile"], "--out-dir"),
+    # numbers checked before any work
+    ("train", ["--data", "nowhere", "--out", "ck", "--learning-rate", "nan"], "--learning-rate"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--gamma", "nan"], "--gamma"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--gamma", "inf"], "--gamma"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--ff-width", "-1"], "--ff-width"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--mp-layers", "-2"], "--mp-layers"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--weight-decay", "-1"], "--weight-decay"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--max-samples", "100000000"], "--max-samples"),
+    ("train", ["--data", "nowhere", "--out", "ck", "--seed", "-1"], "--seed"),
+    ("demo", ["--png", "nodir/d.png"], "no such folder"),
+    ("demo", ["--png", "{files}/ds"], "is a folder"),
+    ("demo", ["--png", "d.txt"], "--png"),
+    ("demo", ["--agents", "0"], "--agents"),
+    ("demo", ["--time-limit", "nan"], "--time-limit"),
+    ("demo", ["--seed", "-2"], "--seed"),
+    # --resume continues exactly what it finds
+    (
+        "generate_data",
+        ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "{files}/sw4", "--resume"],
+        "no manifest.json",
+    ),
+    (
+        "sweep",
+        M2 + ["--instances", "1", "--out", "{files}/sw4", "--resume", "--planners", "cbs", "pp", "--time-limit", "30"],
+        "time_limit 60.0 -> 30.0",
+    ),
+    (
+        "sweep",
+        M2 + ["--instances", "1", "--out", "{files}/sw4", "--resume", "--planners", "cbs", "--time-limit", "60"],
+        "missing planners 'pp'",
+    ),
+    (
+        "sweep",
+        M2
+        + [
+            "--instances",
+            "1",
+            "--out",
+            "{files}/sw4",
+            "--resume",
+            "--planners",
+            "cbs",
+            "pp",
+            "--time-limit",
+            "60",
+            "--no-wdg",
+        ],
+        "needs wdg",
+    ),
+    ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "cbs:fastest"], "no preset"),
     ("dataset_stats", ["{files}/ds"], "malformed"),
 ]
 
@@ -152,7 +227,7 @@ def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path
 
 
 def test_there_are_at_least_thirty_cases():
-    assert len(CASES) >= 30 and len({c for c, _, _ in CASES}) == 9
+    assert len(CASES) >= 90 and len({c for c, _, _ in CASES}) == 10
 
 
 @pytest.mark.parametrize(
@@ -226,3 +301,58 @@ def test_planner_benchmark_maze12_variants_and_long_section(capsys):
         main(["--sections", "maze12", "--maze12-variants", "nope"])
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and len(err.splitlines()) == 1 and "nope" in err, err
+
+
+def _broken(**changes):
+    import dataclasses
+
+    import numpy as np
+
+    inst = random_instance("maze", 3, 1, 200)
+    return dataclasses.replace(inst, **{k: (np.array(v) if isinstance(v, list) else v) for k, v in changes.items()})
+
+
+LIBRARY = [
+    # (instance changes, plan's keyword arguments, the field the message must name)
+    ({"starts": [5, 5, 7]}, {}, "starts[1]"),
+    ({"starts": [0, 1, 100000]}, {}, "starts[2]"),
+    ({"goals": [-1, 1, 2]}, {}, "goals[0]"),
+    ({"starts": [0.0, 1.0, 2.0]}, {}, "starts"),
+    ({"radii": [0.02, float("nan"), 0.02]}, {}, "radius"),
+    ({"conflict_model": "sideways"}, {}, "conflict_model"),
+    ({}, {"planner": "magic"}, "planner"),
+    ({}, {"planner": "ecbs", "wdg": True}, "wdg"),
+    ({}, {"planner": "focal", "deeper": True}, "deeper"),
+    ({}, {"planner": "pp", "cat": False}, "cat"),
+    ({}, {"planner": "cbs", "split": "adaptive", "wdg": False}, "split"),
+    ({}, {"planner": "cbs", "options": "fastest"}, "preset"),
+    ({}, {"planner": "cbs", "w": 1.5}, "w"),
+    ({}, {"planner": "focal", "w": 0.5}, "w"),
+    ({}, {"planner": "cbs", "time_limit": float("nan")}, "time_limit"),
+    ({}, {"planner": "cbs", "node_limit": 0}, "node_limit"),
+    ({}, {"planner": "cbs", "heuristic": "conflicts"}, "heuristic"),
+    ({}, {"planner": "cbs", "nonsense": 1}, "options"),
+]
+
+
+@pytest.mark.parametrize("changes,kwargs,field", LIBRARY)
+def test_the_library_refuses_what_it_cannot_plan_naming_the_field(changes, kwargs, field):
+    from search.errors import InputError
+    from search.planners import plan
+
+    with pytest.raises(InputError) as exc:
+        plan(_broken(**changes), **kwargs)
+    assert exc.value.field == field, str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_a_user_built_instance_that_is_not_an_instance_is_refused():
+    from search.errors import InputError
+    from search.planners import plan
+
+    with pytest.raises(InputError, match="instance"):
+        plan({"starts": [0]}, "cbs")
+
+
+def test_there_are_at_least_eighty_bad_inputs():
+    assert len(CASES) + len(LIBRARY) >= 80

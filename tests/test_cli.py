@@ -97,12 +97,12 @@ def test_solve_reads_instance_files_and_reports_unsolved(tmp_path):
         "--instance", str(tmp_path / "i.json"), "--planner", "cbs", "--node-limit", "1", "--conflicts", "kinematic"
     )
     assert r.returncode in (0, 3)
-    # unreachable goal: exit 3, infeasible
+    # unreachable goal: bad input, exit 2, one line naming the agent
     d = inst.to_json()
     d["edges"] = []
     (tmp_path / "u.json").write_text(json.dumps(d))
     r = solve("--instance", str(tmp_path / "u.json"))
-    assert r.returncode == 3 and "infeasible" in r.stdout
+    assert r.returncode == 2 and "goals[0]: agent 0's goal" in r.stderr and len(r.stderr.splitlines()) == 1
 
 
 @pytest.mark.slow

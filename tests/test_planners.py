@@ -14,11 +14,13 @@ from search.astar import space_time_astar
 from search.cbs import ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ClearFrom, ConstraintTable, LengthConstraint, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs, eecbs
+from search.errors import InputError
 from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
 from search.lru import LRU
 from search.options import PRESETS, SPLITS
+from search.planners import PLANNERS, plan
 from search.pp import prioritized_planning
 from search.roadmap import Roadmap
 from search.sipp import safe_intervals, sipp
@@ -721,6 +723,10 @@ def test_unreachable_goal_is_infeasible_at_once():
         r = f(inst, time_limit=600)
         # proved before any search: no node expanded, no low-level call
         assert r.status == "infeasible" and r.stats.nodes_expanded == 0 and r.stats.low_level_calls == 0
+    # the library's door refuses it before any planner runs, naming the agent
+    for planner in PLANNERS:
+        with pytest.raises(InputError, match=r"goals\[0\]: agent 0's goal 3 cannot be reached"):
+            plan(inst, planner)
 
 
 def test_time_and_node_limits():
