@@ -104,8 +104,9 @@ def enable_compilation_cache() -> str | None:
     (``~/.cache/jgt/jax``). Returns the folder (None where it cannot be made)."""
     import os
 
-    if jax.config.jax_compilation_cache_dir:  # the user's (or an earlier call's) choice stands
-        return jax.config.jax_compilation_cache_dir
+    chosen = getattr(jax.config, "jax_compilation_cache_dir", None)
+    if chosen:  # the user's (or an earlier call's) choice stands
+        return chosen
     root = os.environ.get("JGT_CACHE") or os.path.expanduser("~/.cache/jgt")
     path = os.path.join(root, "jax")
     try:
