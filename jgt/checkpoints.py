@@ -119,7 +119,9 @@ def load_model(directory: str):
         mcfg = ModelConfig.from_json(config["model"])
     except TypeError as exc:
         raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
-    like = init_params(mcfg, jax.random.PRNGKey(0))
-    opt_like = make_optimizer(TrainConfig.from_json(config.get("train"))).init(like)
+    # the parameters' shapes only (jax.eval_shape): initialising for real runs the model op by op,
+    # which cost 10-15 s per load of a fast model on this CPU
+    like = jax.eval_shape(lambda: init_params(mcfg, jax.random.PRNGKey(0)))
+    opt_like = jax.eval_shape(make_optimizer(TrainConfig.from_json(config.get("train"))).init, like)
     params, _, _, _ = restore_checkpoint(src, like, opt_like, step)
     return build_model(mcfg), params, config
