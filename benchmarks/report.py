@@ -449,7 +449,9 @@ TABLES: dict[str, Table] = {
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rows
     ),
     "roadmaps": Table("benchmarks/results/roadmaps.json", "python -m benchmarks.roadmaps --json FILE", t_roadmaps),
-    "startup": Table("benchmarks/results/startup.json", "python -m benchmarks.startup --json FILE", t_startup),
+    "startup": Table(
+        "benchmarks/results/startup.json", "python -m benchmarks.startup --repeat 3 --learned --json FILE", t_startup
+    ),
     "heuristic-cost": Table(
         "benchmarks/results/heuristic.json",
         "python -m benchmarks.heuristic_vs_collision --checkpoint fast=maze --checkpoint linear=maze-linear "
