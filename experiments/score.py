@@ -33,6 +33,11 @@ def main(argv=None) -> int:
         bad = next((v for v in q if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v < n), None)
         if bad is not None:
             raise InputError("paths", f"agent {i}: {bad!r} is not a vertex id of this roadmap (0..{n - 1})")
+    from search.validate import validate
+
+    rep = validate(inst, paths)  # phi of a solution that is not one would mean nothing
+    if not rep.ok:
+        raise InputError("paths", f"{a.result}: not a valid solution of its instance ({rep.errors[0]})")
     from jgt.heuristic import load_heuristic
 
     h = load_heuristic(a.checkpoint)

@@ -40,6 +40,8 @@ def files(tmp_path_factory):
     (d / "str.json").write_text(json.dumps({**res, "paths": [["a", "b"], [1]]}))
     (d / "nopaths.json").write_text(json.dumps({**res, "paths": None}))
     (d / "oneagent.json").write_text(json.dumps({**res, "paths": [[0]]}))
+    starts = [[int(v)] for v in inst.starts]  # each agent stays at its start: cut short
+    (d / "cut.json").write_text(json.dumps({**res, "paths": starts}))
     return d
 
 
@@ -119,6 +121,8 @@ CASES = [
     ("score", ["--result", "{files}/str.json", "--checkpoint", "maze-linear"], "vertex id"),
     ("score", ["--result", "{files}/nopaths.json", "--checkpoint", "maze-linear"], "no solution"),
     ("score", ["--result", "{files}/oneagent.json", "--checkpoint", "maze-linear"], "per agent"),
+    ("score", ["--result", "{files}/cut.json", "--checkpoint", "maze-linear"], "not a valid solution"),
+    ("solve", M2 + ["--out", "{files}/ds"], "is a folder"),
     ("score", ["--result", "missing.json", "--checkpoint", "maze-linear"], "no such file"),
     ("train", ["--data", "{files}/ds", "--out", "ck"], "malformed"),
     ("train", ["--data", "nowhere", "--out", "ck"], "manifest"),
