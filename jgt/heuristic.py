@@ -22,7 +22,7 @@ import numpy as np
 
 from jgt.linear import FEATURES, LinearHeuristic, candidate_features
 from jgt.model import GraphTransformer, make_solutions, roadmap_graph
-from jgt.psi import LearnedPsi, as_candidates
+from jgt.psi import LearnedPsi, as_candidates, warm_horizon
 from search.conflicts import NO_CONFLICT, round_up
 from search.conflicts import bucket as _bucket
 
@@ -82,7 +82,7 @@ class LearnedHeuristic(LearnedPsi):
         time bucket up to ``max_steps`` (default ``self.warm_steps``). The search's own ``reset``
         then tokenises again, on the clock."""
         self.reset(instance)
-        self.warm(instance.num_agents, self.warm_steps if max_steps is None else max_steps)
+        self.warm(instance.num_agents, warm_horizon(instance, self.warm_steps if max_steps is None else max_steps))
 
     def warm(self, num_agents: int, max_steps: int) -> None:
         """Compile the score call for ``num_agents`` and every time bucket up to ``max_steps``
@@ -201,7 +201,7 @@ class FastHeuristic(LearnedPsi):
         and the interaction (batches 2, 4) for every time bucket up to ``max_steps``."""
         self.reset(instance)
         m = instance.num_agents
-        top = round_up(self.warm_steps if max_steps is None else max_steps, 16)
+        top = round_up(warm_horizon(instance, self.warm_steps if max_steps is None else max_steps), 16)
         for t in range(16, top + 1, 16):
             for k in sorted({2, 4, _bucket(m, 2)}):  # a child's new paths (and a bypass's); the root's m
                 self._encode(self.params, self.tokens, np.zeros((k, t), np.int32), np.zeros(k, np.int32))

@@ -56,3 +56,18 @@ def as_candidates(items, instance_or_detector) -> list:
             Candidate(-1, 0, cost, tab.num_conflicting_pairs, x, float(cost), -1, -1, tab.earliest, tab.endpoint)
         )
     return out
+
+
+def warm_horizon(instance, steps: int) -> int:
+    """The time steps a warm-up compiles for: at least ``steps``, and twice the longest of the
+    agents' shortest paths plus 32 (rounded up to the 16-step buckets), which covers the detours
+    of a long search: compiling inside a search's clock is what the warm-up is for avoiding."""
+    from search.roadmap import UNREACHABLE
+
+    longest = 0
+    for s, g in zip(instance.starts, instance.goals):
+        d = int(instance.roadmap.hop_distances_to(int(g))[int(s)])
+        if d < UNREACHABLE:
+            longest = max(longest, d)
+    need = 2 * longest + 32
+    return max(steps, -(-need // 16) * 16)

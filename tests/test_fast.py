@@ -136,6 +136,20 @@ def test_no_compilation_inside_searches_after_warm_up(fast):
             assert validate(sub, r.paths).ok
 
 
+@pytest.mark.slow
+def test_warm_up_covers_the_long_paths_of_a_long_search(fast):
+    """Maze 20 seed 7 grows paths to 112-128 steps within 60 nodes, past the default 96 warm
+    steps: the warm-up's horizon (twice the longest shortest path plus 32) covers them."""
+    from jgt.psi import warm_horizon
+
+    inst = random_instance("maze", 20, 7)
+    assert warm_horizon(inst, 96) >= 128
+    fast.warm_up(inst)
+    before = sum(H.TRACE_COUNTS.values())
+    focal_cbs(inst, w=math.inf, psi=fast, time_limit=600, node_limit=60)
+    assert sum(H.TRACE_COUNTS.values()) == before
+
+
 def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_path):
     cfg = ModelConfig(arch="linear")
     res = train(
