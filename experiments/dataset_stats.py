@@ -15,7 +15,7 @@ from jgt.dataset import read_manifest, stats
 @main_guard
 def main(argv=None) -> int:
     p = Parser(prog="python -m experiments.dataset_stats", description=__doc__.splitlines()[0])
-    p.add_argument("dir")
+    p.add_argument("dir", help="dataset folder (experiments.generate_data --out)")
     a = p.parse_args(argv)
     read_manifest(a.dir)
     print(json.dumps(stats(a.dir), indent=1))

@@ -128,9 +128,14 @@ def main(argv=None) -> int:
     from search.instance import write_json_atomic, write_text_atomic
 
     p = Parser(prog="python -m experiments.figures", description=__doc__.splitlines()[0])
-    p.add_argument("out")
-    p.add_argument("--runtime-agents", type=int)
-    p.add_argument("--limits", type=float, nargs="+")
+    p.add_argument("out", help="sweep folder")
+    p.add_argument("--runtime-agents", type=int, help="agent count of runtime.png (default: the largest)")
+    p.add_argument(
+        "--limits",
+        type=float,
+        nargs="+",
+        help="runtime limits of runtime.png in seconds (default: fractions of the sweep's limit)",
+    )
     p.add_argument(
         "--first",
         type=int,

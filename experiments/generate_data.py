@@ -126,19 +126,32 @@ def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = Non
 
 def parse(argv):
     p = Parser(prog="python -m experiments.generate_data", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=ENV_NAMES, required=True)
-    p.add_argument("--instances", type=int, required=True)
-    p.add_argument("--agents", type=int, nargs=2, metavar=("MIN", "MAX"), required=True)
-    p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--time-limit", type=time_limit, default=60.0)
-    p.add_argument("--node-limit", type=int)
-    p.add_argument("--vertices", type=int, default=1000)
-    p.add_argument("--out", required=True)
+    p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
+    p.add_argument("--instances", type=int, required=True, help="instances to generate (indices 0..N-1)")
+    p.add_argument(
+        "--agents",
+        type=int,
+        nargs=2,
+        metavar=("MIN", "MAX"),
+        required=True,
+        help="agent count drawn uniformly from [MIN, MAX] per instance",
+    )
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the instances")
+    p.add_argument("--time-limit", type=time_limit, default=60.0, help="seconds of CBS per instance")
+    p.add_argument(
+        "--node-limit", type=int, help="CT nodes per instance at most (default: no limit; reproducible bit for bit)"
+    )
+    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--out", required=True, help="dataset folder")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=1)
-    g.add_argument("--scheduler")
-    p.add_argument("--resume", action="store_true")
-    p.add_argument("--quiet", action="store_true")
+    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    g.add_argument("--scheduler", help="a Dask scheduler address (tcp://HOST:PORT) instead of local workers")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the dataset in --out (the same settings; larger limits retry the unsolved)",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     from search.options import add_flags
 
     add_flags(p, ("cbs", "focal"))  # the trees' CBS; default preset: DATA_PRESET

@@ -171,14 +171,14 @@ def unpack(path: str, directory: str, workers: int = 1) -> dict:
 
 def parse(argv):
     p = Parser(prog="python -m experiments.pack_data", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, help="pack or unpack")
     a = sub.add_parser("pack", help="DATA_DIR -> OUT.npz")
-    a.add_argument("directory")
-    a.add_argument("out")
+    a.add_argument("directory", help="dataset folder")
+    a.add_argument("out", help="the packed file to write (.npz)")
     b = sub.add_parser("unpack", help="PACKED.npz -> DATA_DIR")
-    b.add_argument("packed")
-    b.add_argument("directory")
-    b.add_argument("--workers", type=int, default=1)
+    b.add_argument("packed", help="a packed dataset (.npz)")
+    b.add_argument("directory", help="dataset folder")
+    b.add_argument("--workers", type=int, default=1, help="worker processes rebuilding roadmaps")
     args = p.parse_args(argv)
     if args.command == "unpack" and args.workers < 1:
         p.error("--workers must be at least 1")

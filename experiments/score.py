@@ -16,8 +16,8 @@ from search.instance import Instance, read_json
 @main_guard
 def main(argv=None) -> int:
     p = Parser(prog="python -m experiments.score", description=__doc__.splitlines()[0])
-    p.add_argument("--checkpoint", required=True)
-    p.add_argument("--result", required=True)
+    p.add_argument("--checkpoint", required=True, help="trained model (a shipped model's name or a folder)")
+    p.add_argument("--result", required=True, help="a result file of experiments.solve --out")
     a = p.parse_args(argv)
     res = read_json(a.result)
     if not isinstance(res, dict) or "instance" not in res:

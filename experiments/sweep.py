@@ -181,8 +181,8 @@ def code_version() -> str | None:
 
 def parse(argv):
     p = Parser(prog="python -m experiments.sweep", description=__doc__.splitlines()[0])
-    p.add_argument("--env", choices=ENV_NAMES, required=True)
-    p.add_argument("--agents", type=int, nargs="+", required=True)
+    p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
+    p.add_argument("--agents", type=int, nargs="+", required=True, help="agent counts")
     p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
     p.add_argument(
         "--planners",
@@ -194,12 +194,22 @@ def parse(argv):
         "NAME for gt and gt-phi, a preset for cbs (cbs:icbs; plain cbs is the default, strongest); W the bound "
         "(a number >= 1, or inf), for the focal searches, ecbs and eecbs",
     )
-    p.add_argument("--checkpoint", action="append", default=[], metavar="[NAME=]DIR")
-    p.add_argument("--time-limit", type=time_limit, default=300.0)
-    p.add_argument("--vertices", type=int, default=1000)
-    p.add_argument("--seed", type=seed_int, default=0)
-    p.add_argument("--out", required=True)
-    p.add_argument("--resume", action="store_true")
+    p.add_argument(
+        "--checkpoint",
+        action="append",
+        default=[],
+        metavar="[NAME=]DIR",
+        help="a trained model for gt specs (NAME=DIR for several; a shipped model's name works)",
+    )
+    p.add_argument("--time-limit", type=time_limit, default=300.0, help="seconds per run")
+    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the test instances")
+    p.add_argument("--out", required=True, help="sweep folder (sweep.json, runs.jsonl.gz, summaries, figures)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the sweep in --out (the same settings; planners, counts and instances may grow)",
+    )
     p.add_argument(
         "--first-pass",
         type=int,
@@ -233,9 +243,9 @@ def parse(argv):
         "times from invocations whose probes differ are not comparable",
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=1)
-    g.add_argument("--scheduler")
-    p.add_argument("--quiet", action="store_true")
+    g.add_argument("--workers", type=int, default=1, help="local worker processes (one run per core)")
+    g.add_argument("--scheduler", help="a Dask scheduler address (tcp://HOST:PORT) instead of local workers")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
     if a.instances < 1 or a.time_limit <= 0 or a.workers < 1 or min(a.agents) < 1:
         p.error("--instances, --time-limit, --workers and --agents must be positive")

@@ -33,9 +33,9 @@ def parse(argv):
     from jgt.config import ADDED_ON_FINE_TUNE, ModelConfig, TrainConfig
 
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
-    p.add_argument("--data", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--resume", action="store_true")
+    p.add_argument("--data", required=True, help="dataset folder (experiments.generate_data --out)")
+    p.add_argument("--out", required=True, help="checkpoint folder")
+    p.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
     p.add_argument(
         "--init-from",
         metavar="CKPT",

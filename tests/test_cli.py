@@ -147,3 +147,49 @@ def test_solve_movingai_and_yaml(tmp_path):
     # prioritized planning is incomplete: agent 1 cannot get past agent 0 on the corridor
     r = solve("--instance", str(tmp_path / "r.yaml"), "--planner", "pp")
     assert r.returncode == 3 and "failed" in r.stdout
+
+
+COMMANDS = [
+    "solve",
+    "instances",
+    "generate_data",
+    "dataset_stats",
+    "pack_data",
+    "train",
+    "score",
+    "sweep",
+    "figures",
+    "demo",
+    "compare",
+    "recheck",
+    "pack_runs",
+]
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_option_of_every_command_has_a_help_line(command, monkeypatch, capsys):
+    """``--help`` of every command documents every option (its default shown where it has one);
+    the parser is caught as the command builds it, so nothing runs."""
+    import argparse
+    import importlib
+
+    caught = {}
+
+    class Built(Exception):
+        pass
+
+    def grab(self, *args, **kwargs):
+        caught["parser"] = self
+        raise Built
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", grab)
+    main = importlib.import_module(f"experiments.{command}").main
+    with pytest.raises(Built):
+        main(["--help"])
+    parser = caught["parser"]
+    actions = [a for a in parser._actions if a.dest != "help"]
+    for sub in parser._subparsers._group_actions if parser._subparsers else []:
+        for p in sub.choices.values():
+            actions += [a for a in p._actions if a.dest != "help"]
+    undocumented = [a.option_strings[-1] if a.option_strings else a.dest for a in actions if not a.help]
+    assert undocumented == [], undocumented
