@@ -21,23 +21,9 @@ import sys
 import time
 
 from benchmarks.common import table, write_json
+from experiments import COMMANDS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-COMMANDS = [
-    "solve",
-    "compare",
-    "recheck",
-    "pack_runs",
-    "instances",
-    "generate_data",
-    "dataset_stats",
-    "pack_data",
-    "train",
-    "score",
-    "sweep",
-    "figures",
-    "demo",
-]
 SOLVE = ["-m", "experiments.solve", "--env", "maze", "--agents", "4", "--seed", "1", "--vertices", "200"]
 
 

@@ -7,6 +7,7 @@ import sys
 
 import pytest
 
+from experiments import COMMANDS
 from search.instance import load_instance, random_instance
 from search.options import PRESETS
 from search.validate import validate
@@ -147,23 +148,6 @@ def test_solve_movingai_and_yaml(tmp_path):
     # prioritized planning is incomplete: agent 1 cannot get past agent 0 on the corridor
     r = solve("--instance", str(tmp_path / "r.yaml"), "--planner", "pp")
     assert r.returncode == 3 and "failed" in r.stdout
-
-
-COMMANDS = [
-    "solve",
-    "instances",
-    "generate_data",
-    "dataset_stats",
-    "pack_data",
-    "train",
-    "score",
-    "sweep",
-    "figures",
-    "demo",
-    "compare",
-    "recheck",
-    "pack_runs",
-]
 
 
 @pytest.mark.parametrize("command", COMMANDS)
