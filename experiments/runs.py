@@ -37,6 +37,7 @@ class RunFile:
     def __init__(self, folder: str):
         self.folder = folder
         self.path = os.path.join(folder, RUNS_FILE)
+        self._checked = False  # the file's end checked for a torn write (once per RunFile)
 
     def read(self) -> tuple[list[dict], list[str]]:
         """Every readable run record (in the order written), and one line per problem met: a
@@ -70,7 +71,7 @@ class RunFile:
         earlier write is cut off first."""
         if not records:
             return
-        if os.path.exists(self.path):
+        if not self._checked and os.path.exists(self.path):
             with open(self.path, "rb") as f:
                 data = f.read()
             good = _complete_members(data)[1]
@@ -82,6 +83,7 @@ class RunFile:
             f.write(gzip.compress(payload, compresslevel=9, mtime=0))
             f.flush()
             os.fsync(f.fileno())
+        self._checked = True  # from here on this RunFile's own writes are whole
 
     def write_all(self, records: list[dict]) -> None:
         """Replace the file with ``records`` in one member (atomically: a temporary file, then

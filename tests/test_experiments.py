@@ -576,3 +576,26 @@ def test_hard_core_rejects_bad_arguments(capsys):
     with pytest.raises(SystemExit) as e:
         main(["--agents", "1", "--seed", "0"])
     assert e.value.code == 2 and "at least 2" in capsys.readouterr().err
+
+
+def test_run_file_drops_a_torn_write_reports_bad_lines_and_appends_after_them(tmp_path):
+    """Runs appended as gzip members: a member cut short by a kill is dropped on read and cut
+    off before the next append; a line that is not a run record is reported and skipped."""
+    f = RunFile(str(tmp_path))
+    f.append([_record("a", 2, 0, "solved"), _record("a", 2, 1, "timeout")])
+    good = open(f.path, "rb").read()
+    with open(f.path, "ab") as out:  # a run killed mid-write
+        out.write(gzip.compress(json.dumps(_record("a", 2, 2, "solved")).encode() + b"\n")[:-7])
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert [r["k"] for r in runs] == [0, 1] and len(problems) == 1 and "torn" in problems[0]
+    RunFile(str(tmp_path)).append([_record("a", 2, 2, "solved")])
+    member = gzip.compress(
+        (json.dumps(_record("a", 2, 2, "solved"), separators=(",", ":")) + "\n").encode(), 9, mtime=0
+    )
+    assert open(f.path, "rb").read() == good + member  # the torn bytes cut off, the rest kept
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert [r["k"] for r in runs] == [0, 1, 2] and problems == []
+    with open(f.path, "ab") as out:  # a line that is JSON but not a run, and one that is not JSON
+        out.write(gzip.compress(b'{"spec": "a"}\nnot json\n'))
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert len(runs) == 3 and len(problems) == 2 and all("not done" in p for p in problems)
