@@ -48,10 +48,8 @@ from search.splitting import DisjointSplitter, standard_constraints
 from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
-# the options (``search.options.CBSOptions``) and their presets are declared in search.options
-
-# Both are cost-optimal under the same constraints; SIPP expands one state per safe interval.
-LOW_LEVELS = ("astar", "sipp")
+# the options (``search.options.CBSOptions``; the low levels, SIPP and space-time A*, both
+# cost-optimal under the same constraints) and their presets are declared in search.options
 
 
 class CTNode:
