@@ -331,6 +331,9 @@ def main(argv=None) -> int:
     from search.options import changes, resolve
 
     cbs_changes = changes(a)
+    if cbs_changes and not any(p["name"] == "cbs" for p in planners):
+        flag = "--" + next(iter(cbs_changes)).replace("_", "-")
+        raise InputError(flag, "CBS options apply to the sweep's cbs specs, and it has none")
     for p in planners:  # an option that does not fit a spec's preset fails now, in one line
         if p["name"] == "cbs":
             try:

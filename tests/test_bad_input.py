@@ -198,6 +198,14 @@ CASES = [
         "needs wdg",
     ),
     ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "cbs:fastest"], "no preset"),
+    ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "pp", "--no-cat"], "has none"),
+    ("pack_data", ["pack", "nowhere", "o.npz"], "manifest"),
+    ("pack_data", ["unpack", "nowhere.npz", "d"], "no such file"),
+    ("pack_data", ["unpack", "{files}/i.json", "d", "--workers", "0"], "--workers"),
+    ("compare", ["--run", "nowhere", "x", "--run", "nowhere", "y"], "sweep.json"),
+    ("compare", ["--run", "{files}/sw4", "cbs"], "at least two"),
+    ("pack_runs", ["nowhere"], "no runs/ folder"),
+    ("pack_runs", ["{files}/sw4", "--relabel-cbs", "fastest"], "--relabel-cbs"),
     ("dataset_stats", ["{files}/ds"], "malformed"),
 ]
 
@@ -231,7 +239,7 @@ def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path
 
 
 def test_there_are_at_least_thirty_cases():
-    assert len(CASES) >= 90 and len({c for c, _, _ in CASES}) == 10
+    assert len(CASES) >= 90 and len({c for c, _, _ in CASES}) == 13
 
 
 @pytest.mark.parametrize(
