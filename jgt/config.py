@@ -117,7 +117,7 @@ MODEL_RANGES = {
     "path_layers": (0, 64),
 }
 TRAIN_RANGES = {
-    "learning_rate": (1e-12, 10.0),
+    "learning_rate": (0.0, 10.0),  # 0: a frozen run (the tests start from a checkpoint so)
     "weight_decay": (0.0, 10.0),
     "gamma": (0.0, 100.0),
     "steps": (1, 10**9),
