@@ -84,6 +84,28 @@ def seed_int(s: str) -> int:
     return v
 
 
+def count(lo: int, hi: int, what: str = "a count"):
+    """argparse type of an integer in [lo, hi]: the upper end keeps a run inside what one machine
+    can hold (a roadmap of 10^9 vertices fails late and badly, not at the door)."""
+
+    def parse(s: str) -> int:
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {s!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{what} must be in [{lo}, {hi}], got {v}")
+        return v
+
+    parse.__name__ = what  # argparse names the type in its messages
+    return parse
+
+
+AGENTS = count(1, 1000, "agents")
+VERTICES = count(2, 100_000, "vertices")
+WORKERS = count(1, 256, "workers")
+
+
 def time_limit(s: str) -> float:
     """argparse type of a time limit in seconds: a positive number (``inf``: none); not NaN."""
     try:

@@ -19,7 +19,7 @@ import sys
 
 import numpy as np
 
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, check_output, main_guard
 from experiments.runs import load_runs
 from experiments.summary import PROBE_TOLERANCE, probe_seconds
 from search.errors import InputError
@@ -138,6 +138,7 @@ def main(argv=None) -> int:
     )
     p.add_argument("--json", help="also write the comparison here")
     a = p.parse_args(argv)
+    check_output(a.json, "--json", (".json",))  # before any work
     result = compare([tuple(r) for r in a.run])
     print(markdown(result))
     if a.json:

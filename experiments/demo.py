@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import sys
 
-from experiments.cli import IMAGE_SUFFIXES, Parser, check_output, main_guard, seed_int, time_limit
+from experiments.cli import AGENTS, IMAGE_SUFFIXES, Parser, check_output, main_guard, seed_int, time_limit
 from search.environments import ENV_NAMES
 from search.instance import random_instance
 from search.planners import plan
@@ -37,7 +37,7 @@ RUNS = [
 def main(argv=None) -> int:
     p = Parser(prog="python -m experiments.demo", description=__doc__.splitlines()[0])
     p.add_argument("--env", default="maze", choices=ENV_NAMES, help="environment (default %(default)s)")
-    p.add_argument("--agents", type=int, default=DEFAULT_AGENTS, help="agents (default %(default)s)")
+    p.add_argument("--agents", type=AGENTS, default=DEFAULT_AGENTS, help="agents (default %(default)s)")
     p.add_argument("--seed", type=seed_int, default=DEFAULT_SEED, help="instance seed (default %(default)s)")
     p.add_argument("--time-limit", type=time_limit, default=20.0, help="seconds per planner (default %(default)s)")
     p.add_argument("--png", default="demo.png", help="picture of the best solution (default %(default)s)")

@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
+from experiments.cli import AGENTS, VERTICES, WORKERS, Parser, check_output_dir, main_guard, seed_int, time_limit
 from experiments.runner import map_tasks
 from experiments.runs import task_seed
 from jgt.dataset import (
@@ -130,7 +130,7 @@ def parse(argv):
     p.add_argument("--instances", type=int, required=True, help="instances to generate (indices 0..N-1)")
     p.add_argument(
         "--agents",
-        type=int,
+        type=AGENTS,
         nargs=2,
         metavar=("MIN", "MAX"),
         required=True,
@@ -141,10 +141,10 @@ def parse(argv):
     p.add_argument(
         "--node-limit", type=int, help="CT nodes per instance at most (default: no limit; reproducible bit for bit)"
     )
-    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--vertices", type=VERTICES, default=1000, help="roadmap vertices")
     p.add_argument("--out", required=True, help="dataset folder")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    g.add_argument("--workers", type=WORKERS, default=1, help="local worker processes")
     g.add_argument("--scheduler", help="a Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     p.add_argument(
         "--resume",

@@ -9,7 +9,16 @@ from __future__ import annotations
 import os
 import sys
 
-from experiments.cli import IMAGE_SUFFIXES, Parser, check_output, check_output_dir, main_guard, seed_int
+from experiments.cli import (
+    AGENTS,
+    IMAGE_SUFFIXES,
+    VERTICES,
+    Parser,
+    check_output,
+    check_output_dir,
+    main_guard,
+    seed_int,
+)
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.instance import CONFLICT_MODELS, random_instance
@@ -18,9 +27,9 @@ from search.instance import CONFLICT_MODELS, random_instance
 def parse(argv):
     p = Parser(prog="python -m experiments.instances", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
-    p.add_argument("--agents", type=int, required=True, help="agents")
+    p.add_argument("--agents", type=AGENTS, required=True, help="agents")
     p.add_argument("--seed", type=seed_int, default=0, help="seed (the first one, with --count)")
-    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--vertices", type=VERTICES, default=1000, help="roadmap vertices")
     p.add_argument("--conflicts", choices=CONFLICT_MODELS, default="swept", help="conflict model")
     p.add_argument("--out", help="one instance: JSON file to write")
     p.add_argument("--png", help="one instance: picture to write")

@@ -27,7 +27,7 @@ import zipfile
 
 import numpy as np
 
-from experiments.cli import Parser, main_guard
+from experiments.cli import Parser, check_output, main_guard
 from search.errors import InputError
 
 FORMAT = "jgt-packed-dataset/1"
@@ -188,6 +188,8 @@ def parse(argv):
 @main_guard
 def main(argv=None) -> int:
     a = parse(argv)
+    if a.command == "pack":
+        check_output(a.out, "out", (".npz",))  # before any work
     if a.command == "pack":
         r = pack(a.directory, a.out)
         print(f"{r['shards']} shards and {r['skips']} skip markers in {a.out} ({r['bytes'] / 1e6:.1f} MB)")

@@ -13,7 +13,9 @@ import math
 import sys
 
 from experiments.cli import (
+    AGENTS,
     IMAGE_SUFFIXES,
+    VERTICES,
     Parser,
     check_output,
     main_guard,
@@ -44,9 +46,9 @@ def parse_w(s: str) -> float:
 
 def add_instance_args(p):
     p.add_argument("--env", choices=ENV_NAMES, help="environment of a generated instance")
-    p.add_argument("--agents", type=int, help="agents (of a generated instance, or the first N of a file's)")
+    p.add_argument("--agents", type=AGENTS, help="agents (of a generated instance, or the first N of a file's)")
     p.add_argument("--seed", type=seed_int, default=0, help="instance seed, and the search's tie-breaking seed")
-    p.add_argument("--vertices", type=int, help="roadmap vertices of a generated instance (default 1000)")
+    p.add_argument("--vertices", type=VERTICES, help="roadmap vertices of a generated instance (default 1000)")
     p.add_argument("--instance", help="jgt-instance JSON, libMultiRobotPlanning YAML, or MovingAI .map")
     p.add_argument("--scen", help="MovingAI scenario for a .map instance")
     p.add_argument("--conflicts", choices=CONFLICT_MODELS, help="override the instance's conflict model")

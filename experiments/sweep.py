@@ -53,7 +53,7 @@ import time
 
 import numpy as np
 
-from experiments.cli import Parser, check_output_dir, main_guard, seed_int, time_limit
+from experiments.cli import AGENTS, VERTICES, WORKERS, Parser, check_output_dir, main_guard, seed_int, time_limit
 from experiments.runs import RunFile, instance_seed
 from search.environments import ENV_NAMES
 from search.errors import InputError
@@ -182,7 +182,7 @@ def code_version() -> str | None:
 def parse(argv):
     p = Parser(prog="python -m experiments.sweep", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
-    p.add_argument("--agents", type=int, nargs="+", required=True, help="agent counts")
+    p.add_argument("--agents", type=AGENTS, nargs="+", required=True, help="agent counts")
     p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
     p.add_argument(
         "--planners",
@@ -202,7 +202,7 @@ def parse(argv):
         help="a trained model for gt specs (NAME=DIR for several; a shipped model's name works)",
     )
     p.add_argument("--time-limit", type=time_limit, default=300.0, help="seconds per run")
-    p.add_argument("--vertices", type=int, default=1000, help="roadmap vertices")
+    p.add_argument("--vertices", type=VERTICES, default=1000, help="roadmap vertices")
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the test instances")
     p.add_argument("--out", required=True, help="sweep folder (sweep.json, runs.jsonl.gz, summaries, figures)")
     p.add_argument(
@@ -243,7 +243,7 @@ def parse(argv):
         "times from invocations whose probes differ are not comparable",
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=int, default=1, help="local worker processes (one run per core)")
+    g.add_argument("--workers", type=WORKERS, default=1, help="local worker processes (one run per core)")
     g.add_argument("--scheduler", help="a Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)

@@ -205,6 +205,16 @@ CASES = [
     ("compare", ["--run", "nowhere", "x", "--run", "nowhere", "y"], "sweep.json"),
     ("compare", ["--run", "{files}/sw4", "cbs"], "at least two"),
     ("pack_runs", ["nowhere"], "no runs/ folder"),
+    ("pack_data", ["pack", "{files}/ds", "o.txt"], ".npz"),
+    (
+        "compare",
+        ["--run", "{files}/sw4", "cbs", "--run", "{files}/sw4", "pp", "--json", "nodir/c.json"],
+        "no such folder",
+    ),
+    ("solve", M2 + ["--vertices", "1000000000"], "--vertices"),
+    ("solve", ["--env", "maze", "--agents", "100000"], "--agents"),
+    ("sweep", M2 + ["--instances", "1", "--out", "s", "--planners", "pp", "--workers", "100000"], "--workers"),
+    ("instances", ["--env", "maze", "--agents", "-4", "--out", "o.json"], "--agents"),
     ("pack_runs", ["{files}/sw4", "--relabel-cbs", "fastest"], "--relabel-cbs"),
     ("dataset_stats", ["{files}/ds"], "malformed"),
 ]
