@@ -202,6 +202,7 @@ def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
     assert recheck.main([str(tmp_path / "nothing")]) == 2
 
 
+@pytest.mark.slow  # pays the module's trained checkpoint
 @pytest.mark.parametrize(
     "change, needle",
     [
@@ -220,6 +221,7 @@ def test_sweep_bad_specs_exit_2(tmp_path, checkpoint, change, needle, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_sweep_refuses_a_non_empty_directory_and_bad_checkpoints(tmp_path, checkpoint, capsys):
     out = tmp_path / "full"
     out.mkdir()

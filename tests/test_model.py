@@ -62,6 +62,7 @@ def test_roadmap_graph_pads_to_the_heuristics_buckets_without_changing_phi(setup
     assert roadmap_graph(pos, big).senders.shape == (quarter_bucket(4500, 1024),) == (5120,)
 
 
+@pytest.mark.slow
 def test_invariant_to_vertex_relabelling(setup):
     inst, params, paths = setup
     pos, e = inst.roadmap.positions, inst.roadmap.edges
