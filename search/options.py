@@ -154,8 +154,7 @@ def check(options: CBSOptions, planner: str) -> CBSOptions:
         return options
     base = PRESETS[DEFAULT_PRESET[planner]]
     for k in _diff(base, options):
-        if not applies(k, planner):
-            raise InputError(k, f"does not apply to {planner} (only to {', '.join(_planners(k))})")
+        _must_apply(k, planner)
     if planner in ("ecbs", "eecbs") and options.split not in _ECBS_SPLITS:
         raise InputError("split", f"{planner} splits standard or disjoint, not {options.split}")
     if planner == "focal" and options.split == "adaptive":
@@ -163,8 +162,10 @@ def check(options: CBSOptions, planner: str) -> CBSOptions:
     return options
 
 
-def _planners(name: str) -> tuple[str, ...]:
-    return CBSOptions.__dataclass_fields__[name].metadata["planners"]
+def _must_apply(name: str, planner: str) -> None:
+    if not applies(name, planner):
+        only = ", ".join(CBSOptions.__dataclass_fields__[name].metadata["planners"])
+        raise InputError(name, f"does not apply to {planner} (only to {only})")
 
 
 def resolve(planner: str, options: CBSOptions | str | None = None, **changes) -> CBSOptions:
@@ -186,8 +187,8 @@ def resolve(planner: str, options: CBSOptions | str | None = None, **changes) ->
     if not isinstance(options, CBSOptions):
         raise InputError("options", f"a preset's name or a CBSOptions, not {type(options).__name__}")
     for k in changes:  # asked for by name: refused where it does not apply, even at its default
-        if k in FIELDS and not applies(k, planner):
-            raise InputError(k, f"does not apply to {planner} (only to {', '.join(_planners(k))})")
+        if k in FIELDS:
+            _must_apply(k, planner)
     return check(options.replace(**changes) if changes else options, planner)
 
 
