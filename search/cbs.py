@@ -781,13 +781,15 @@ class ConflictBasedSearch:
 
 
 def cbs(instance, **kw) -> PlanResult:
-    """Optimal CBS."""
-    return ConflictBasedSearch(instance, w=None, **kw).solve()
+    """Optimal CBS (the instance checked first: ``Instance.check``; an unreachable goal is
+    reported as infeasible, where ``search.plan`` refuses it)."""
+    return ConflictBasedSearch(instance.check(), w=None, **kw).solve()
 
 
 def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw) -> PlanResult:
-    """Focal CBS (Algorithm 1) with suboptimality bound ``w`` and focal heuristic ``psi``."""
-    s = ConflictBasedSearch(instance, w=w, psi=psi or DepthConflicts(), **kw)
+    """Focal CBS (Algorithm 1) with suboptimality bound ``w`` and focal heuristic ``psi`` (the
+    instance checked first, as for ``cbs``)."""
+    s = ConflictBasedSearch(instance.check(), w=w, psi=psi or DepthConflicts(), **kw)
     s.name = "focal"
     return s.solve()
 

@@ -49,7 +49,7 @@ class ECBS(ConflictBasedSearch):
 
 
 def ecbs(instance, w: float = 1.1, **kw):
-    return ECBS(instance, w=w, **kw).solve()
+    return ECBS(instance.check(), w=w, **kw).solve()
 
 
 class EECBS(ECBS):
@@ -140,4 +140,4 @@ class EECBS(ECBS):
 
 
 def eecbs(instance, w: float = 1.1, **kw):
-    return EECBS(instance, w=w, **kw).solve()
+    return EECBS(instance.check(), w=w, **kw).solve()

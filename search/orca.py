@@ -45,6 +45,7 @@ def orca(
     ORCA's small overlaps in crowds from becoming collisions of the real disks."""
     import pyrvo
 
+    instance.check()  # bad input raises InputError here, before the clock
     t0 = time.perf_counter()
     stats = Stats()
     rm = instance.roadmap

@@ -68,6 +68,7 @@ def reserved_astar(adj, h, start, goal, res: ReservationTable, stats: SearchStat
 
 
 def prioritized_planning(instance, time_limit: float = 60.0, order=None, **_) -> PlanResult:
+    instance.check()  # bad input raises InputError here, before the clock
     t0 = time.perf_counter()
     stats, ll = Stats(), SearchStats()
     m = instance.num_agents
