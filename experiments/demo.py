@@ -41,9 +41,7 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=seed_int, default=DEFAULT_SEED, help="instance seed (default %(default)s)")
     p.add_argument("--time-limit", type=time_limit, default=20.0, help="seconds per planner (default %(default)s)")
     p.add_argument("--png", default="demo.png", help="picture of the best solution (default %(default)s)")
-    a = p.parse_args(argv)
-    if a.agents < 1:
-        p.error("--agents must be >= 1")
+    a = p.parse_args(argv)  # counts, seeds and limits are checked by their argparse types
     check_output(a.png, "--png", IMAGE_SUFFIXES)  # before any solving
     inst = random_instance(a.env, a.agents, a.seed)
     print(

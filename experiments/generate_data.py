@@ -176,10 +176,6 @@ def parse(argv):
         p.error("--agents needs 1 <= MIN <= MAX")
     if a.time_limit <= 0 or (a.node_limit is not None and a.node_limit < 1):
         p.error("--time-limit and --node-limit must be positive")
-    if a.workers < 1:
-        p.error("--workers must be at least 1")
-    if a.vertices < 2:
-        p.error("--vertices must be at least 2")
     if a.focal_runs < 1 or (a.focal_runs > 1 and a.focal is None):
         p.error("--focal-runs must be at least 1, and more than 1 only with --focal")
     if a.focal_checkpoint is not None and a.focal is None:

@@ -35,11 +35,7 @@ def parse(argv):
     p.add_argument("--png", help="one instance: picture to write")
     p.add_argument("--count", type=int, help="write this many instances, seeds seed..seed+count-1")
     p.add_argument("--out-dir", help="directory for --count instances")
-    a = p.parse_args(argv)
-    if a.agents < 1:
-        p.error("--agents must be at least 1")
-    if a.vertices < 2:
-        p.error("--vertices must be at least 2")
+    a = p.parse_args(argv)  # --agents and --vertices are checked by their argparse types
     if a.count is None:
         if not a.out:
             p.error("give --out FILE (or --count N --out-dir DIR)")

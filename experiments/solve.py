@@ -66,11 +66,7 @@ def load_from_args(p, a):
     else:
         if a.env is None or a.agents is None:
             p.error("give --env and --agents, or --instance FILE")
-        if a.agents < 1:
-            p.error("--agents must be at least 1")
-        vertices = 1000 if a.vertices is None else a.vertices
-        if vertices < 2:
-            p.error("--vertices must be at least 2")
+        vertices = 1000 if a.vertices is None else a.vertices  # both checked by their argparse types
         inst = random_instance(a.env, a.agents, a.seed, vertices)
     if a.conflicts:
         inst = inst.with_conflict_model(a.conflicts)

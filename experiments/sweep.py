@@ -247,10 +247,8 @@ def parse(argv):
     g.add_argument("--scheduler", help="a Dask scheduler address (tcp://HOST:PORT) instead of local workers")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     a = p.parse_args(argv)
-    if a.instances < 1 or a.time_limit <= 0 or a.workers < 1 or min(a.agents) < 1:
-        p.error("--instances, --time-limit, --workers and --agents must be positive")
-    if a.vertices < 2:
-        p.error("--vertices must be at least 2")
+    if a.instances < 1:  # --agents, --vertices, --workers and --time-limit: by their argparse types
+        p.error("--instances must be positive")
     if a.second_pass is not None and not (a.first_pass and a.first_pass < a.second_pass < a.instances):
         p.error("--second-pass N1 needs --first-pass N0 with N0 < N1 < --instances")
     return a
