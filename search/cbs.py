@@ -38,6 +38,7 @@ from search.astar import SearchStats, space_time_astar
 from search.cat import CATFactory, path_conflicts
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
+from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
@@ -199,6 +200,16 @@ def collect(node: CTNode, m: int):
     return paths, rows, cons, lbs, n, owners
 
 
+def _native_low_level(instance):
+    """The compiled low level for ``instance`` (``search.native``), or InputError when the
+    extension was never built."""
+    from search import native
+
+    if not native.available():
+        raise InputError("core", "the compiled low level (search._core) is not built: run pip install -e . again")
+    return native.LowLevel(instance)
+
+
 def arrival(path) -> int:
     return len(path) - 1  # low-level paths never end with a wait at the goal
 
@@ -295,6 +306,7 @@ class ConflictBasedSearch:
         self._hard: set[tuple[int, int]] = set()  # the pairs split on bicliques (adaptive)
         self.deeper = opts.deeper
         self.detector_backend, self.low_level_name = opts.detector_backend, opts.low_level
+        self._native = _native_low_level(instance) if opts.core == "compiled" else None
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
@@ -335,6 +347,8 @@ class ConflictBasedSearch:
         """(path, lower bound) for ``agent`` under ``table``, or None. ``paths``: the other
         agents' current paths (for the conflict-avoidance table)."""
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
+        if self._native is not None:
+            return self._native_low_level(agent, s, g, table, paths)
         cat = self._cat_factory(paths, agent) if self._cat_factory is not None and self.m > 1 else None
         h = self.h(agent)
         if self.low_level_name == "astar":
@@ -363,17 +377,51 @@ class ConflictBasedSearch:
                     self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
         return None if path is None else (path, float(arrival(path)))
 
+    def _native_low_level(self, agent: int, s: int, g: int, table: ConstraintTable, paths: Sequence):
+        """``low_level`` on the compiled core (``search.native``): the same path, call for call."""
+        ll = self._native
+        assert ll is not None
+        cat = ll.cat(paths, agent) if self._cat_factory is not None and self.m > 1 else None
+        if self.low_level_name == "astar":
+            if cat is None and not table.landmarks:  # plain space-time A*: the reference's own loop
+                path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, dist_to=self.dist_to)
+            else:
+                path = ll.fewest_conflicts(s, g, table, cat, self.ll_stats)
+        else:
+            path = self._sipp(s, g, None, table)
+            if path is not None and cat is not None:
+                have = path_conflicts(cat, path)
+                if have > 0:  # look for fewer among the paths of SIPP's cost
+                    cut = self.ll_stats.cutoffs
+                    fewer = ll.fewest_conflicts(
+                        s, g, table, cat, self.ll_stats, self.CAT_BUDGET, known_cost=arrival(path), below=have
+                    )
+                    if fewer is not None:
+                        path = fewer
+                    self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
+        return None if path is None else (path, float(arrival(path)))
+
     def _sipp(self, s: int, g: int, h, table: ConstraintTable):
         """SIPP's path from ``s`` to ``g`` under ``table``, or None: a pure function of the
         endpoints and of the constraints' content, so it is kept (``SIPP_CACHE`` entries, least
         recently used dropped) and shared with the two-agent searches of ``wdg``, which meet the
         same constraint sets again and again. The search is the same with or without it."""
+        if self._native is not None:
+            ll = self._native
+
+            def search():
+                return ll.sipp(s, g, table, self.ll_stats)
+        else:
+
+            def search():
+                return sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+
         if self._sipp_cache is None:
-            return sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+            return search()
         key = (s, g, table.content())
         cache = self._sipp_cache
         hits = cache.hits
-        path = cache.get(key, lambda: sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to))
+        path = cache.get(key, search)
         self.stats.low_level_reuses += cache.hits - hits
         return path
 

@@ -32,6 +32,7 @@ SplitMode = Literal["standard", "disjoint", "biclique", "hybrid", "adaptive"]
 SPLITS: tuple[str, ...] = get_args(SplitMode)
 LowLevel = Literal["sipp", "astar"]
 DetectorBackend = Literal["numpy", "jax", "auto"]
+Core = Literal["compiled", "python"]
 
 _TREE = ("cbs", "focal", "ecbs", "eecbs")  # planners with a constraint tree
 _OPTIMAL_LOW_LEVEL = ("cbs", "focal")  # planners whose low level is cost-optimal
@@ -66,6 +67,13 @@ class CBSOptions:
     low_level: LowLevel = _opt(
         "sipp", "the optimal low level: sipp, or space-time A* (the reference)", choices=get_args(LowLevel)
     )
+    core: Core = _opt(
+        "compiled",
+        "the low level's implementation: compiled (search._core) or python (the reference); the same "
+        "search either way, node for node",
+        _TREE,
+        get_args(Core),
+    )
     detector_backend: DetectorBackend = _opt(
         "numpy", "conflict rows computed by numpy, jax (vmapped kernels) or auto", _TREE, get_args(DetectorBackend)
     )
@@ -95,10 +103,12 @@ class CBSOptions:
         """The options a record names: ``base`` (default ``icbs``) with the record's fields.
         Records written before ``split`` was one field name it by four booleans (``disjoint``,
         ``biclique``, ``hybrid``, ``adaptive``; the first of biclique, adaptive, hybrid that is
-        set won, else disjoint, else standard; ``disjoint`` was on unless switched off)."""
+        set won, else disjoint, else standard; ``disjoint`` was on unless switched off). Records
+        written before ``core`` existed ran the Python low level: they read ``core="python"``."""
         if not isinstance(d, dict):
             raise InputError("options", f"not a mapping: {d!r}")
         d = {k: v for k, v in d.items() if k != "preset"}
+        d.setdefault("core", "python")
         legacy = {k: bool(d.pop(k)) for k in _LEGACY_SPLITS if k in d}
         if legacy:
             on = [k for k in ("biclique", "adaptive", "hybrid") if legacy.get(k)]

@@ -1,0 +1,55 @@
+"""Types of the compiled low level (``search/_core.pyx``)."""
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+class Graph:
+    n: int
+    def __init__(self, indptr, indices, positions: Sequence, reach: Sequence[float], half: Sequence[float]) -> None: ...
+
+class Cat:
+    K: int
+    horizon: int
+    def __init__(self, g: Graph, paths: Sequence, agent: int, radii: Sequence[float], model: int) -> None: ...
+    def move_conflicts(self, u: int, vs: Sequence[int], t: int) -> list[int]: ...
+    def rest_conflicts(self, v: int, t: int) -> int: ...
+
+class Table:
+    feasible: bool
+    clear: bool
+    def __init__(self, table, n: int, goal: int, h: np.ndarray, dist_to: Callable[[int], np.ndarray]) -> None: ...
+
+class Intervals:
+    def __init__(self, iv: dict, n: int) -> None: ...
+
+def lex_astar(
+    g: Graph,
+    tb: Table,
+    cat: Cat | None,
+    h: np.ndarray,
+    dist: np.ndarray,
+    start: int,
+    goal: int,
+    known_cost: int,
+    below: int,
+    max_expansions: int,
+    unreachable: int,
+) -> tuple[list[int] | None, int, bool]: ...
+def sipp_segment(
+    g: Graph,
+    tb: Table,
+    iv: Intervals,
+    h: np.ndarray,
+    dist: np.ndarray,
+    static: int,
+    start: int,
+    t0: int,
+    target_v: int,
+    target_t: int,
+    goal: int,
+    cap: int,
+    counter: int,
+    max_expansions: int,
+    unreachable: int,
+) -> tuple[list[int] | None, int, int]: ...

@@ -1,0 +1,786 @@
+# cython: boundscheck=False, wraparound=False, cdivision=True, language_level=3, initializedcheck=False
+# distutils: language = c++
+"""The compiled low level: the fewest-conflicts space-time A* of ``search.astar`` and the
+safe-interval segments of ``search.sipp``, over array data.
+
+Each kernel is a line-by-line translation of its Python reference and must return the same
+path with the same expansion count: the same heap order (the same keys, ties broken by the same
+insertion counter), the same pruning, the same floating-point formulas for the conflict tests
+(the scalar test of ``ReservationTable._scalar_hits`` for moves, the NumPy formulas of
+``search.conflict_math`` for resting, both in float64 with no contraction into fused
+multiply-adds). ``search.native`` builds the inputs; ``tests/test_native.py`` holds the two
+implementations to each other.
+
+State storage: a search state id is ``t * n + v`` (A*) or a safe-interval slot (SIPP); per-state
+records live in arrays reused across calls and marked valid by a per-call stamp, so a call never
+clears what the last one wrote.
+"""
+
+from libc.math cimport pow, sqrt
+from libc.stdint cimport int64_t
+from libcpp.algorithm cimport pop_heap, push_heap, sort
+from libcpp.unordered_map cimport unordered_map
+from libcpp.vector cimport vector
+
+cdef double EPS = 1e-6
+cdef int64_t BIG = 1LL << 60
+
+# --------------------------------------------------------------------------------------------
+# Heaps: entries compared as tuples, lexicographically, like Python's heapq on tuples.
+# --------------------------------------------------------------------------------------------
+cdef struct E5:
+    int64_t a
+    int64_t b
+    int64_t c
+    int64_t d  # the insertion counter: unique, so the payload is never compared
+    int64_t s
+
+
+cdef inline bint after5(const E5& x, const E5& y) noexcept nogil:
+    if x.a != y.a:
+        return x.a > y.a
+    if x.b != y.b:
+        return x.b > y.b
+    if x.c != y.c:
+        return x.c > y.c
+    return x.d > y.d
+
+
+cdef inline void push5(vector[E5]& heap, int64_t a, int64_t b, int64_t c, int64_t d, int64_t s) noexcept nogil:
+    cdef E5 e
+    e.a = a
+    e.b = b
+    e.c = c
+    e.d = d
+    e.s = s
+    heap.push_back(e)
+    push_heap(heap.begin(), heap.end(), after5)
+
+
+cdef inline E5 pop5(vector[E5]& heap) noexcept nogil:
+    pop_heap(heap.begin(), heap.end(), after5)
+    cdef E5 e = heap.back()
+    heap.pop_back()
+    return e
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry: the scalar test (``search.conflicts._scalar_motion_conflict``) and the NumPy
+# formulas (``search.conflict_math.motion_conflicts``), operation for operation.
+# --------------------------------------------------------------------------------------------
+cdef inline double psd2_scalar(double px, double py, double ax, double ay, double bx, double by) noexcept nogil:
+    cdef double dx = bx - ax, dy = by - ay, qx = px - ax, qy = py - ay
+    cdef double den = dx * dx + dy * dy
+    cdef double s, r
+    if den <= 0:
+        s = 0.0
+    else:
+        r = (qx * dx + qy * dy) / den
+        s = r if r > 0.0 else 0.0  # Python's max(0.0, r)
+        s = s if s < 1.0 else 1.0  # min(1.0, s)
+    cdef double ex = qx - s * dx, ey = qy - s * dy
+    return ex * ex + ey * ey
+
+
+cdef inline double cross3(double ox, double oy, double px, double py, double qx, double qy) noexcept nogil:
+    return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
+
+
+cdef inline bint scalar_conflict(int model, double a0x, double a0y, double a1x, double a1y, double b0x, double b0y,
+                                 double b1x, double b1y, double rsum) noexcept nogil:
+    cdef double thr2 = pow(rsum + EPS, 2.0)
+    cdef double ex = a1x - b1x, ey = a1y - b1y
+    if ex * ex + ey * ey < thr2:
+        return True
+    if model == 1:  # kinematic
+        return psd2_scalar(0.0, 0.0, a0x - b0x, a0y - b0y, a1x - b1x, a1y - b1y) < thr2
+    cdef double d1 = cross3(b0x, b0y, b1x, b1y, a0x, a0y), d2 = cross3(b0x, b0y, b1x, b1y, a1x, a1y)
+    cdef double d3 = cross3(a0x, a0y, a1x, a1y, b0x, b0y), d4 = cross3(a0x, a0y, a1x, a1y, b1x, b1y)
+    if ((d1 > 0 > d2) or (d1 < 0 < d2)) and ((d3 > 0 > d4) or (d3 < 0 < d4)):
+        return True
+    cdef double m = psd2_scalar(a0x, a0y, b0x, b0y, b1x, b1y)
+    cdef double q = psd2_scalar(a1x, a1y, b0x, b0y, b1x, b1y)
+    if q < m:  # Python's min keeps the first of equals
+        m = q
+    q = psd2_scalar(b0x, b0y, a0x, a0y, a1x, a1y)
+    if q < m:
+        m = q
+    q = psd2_scalar(b1x, b1y, a0x, a0y, a1x, a1y)
+    if q < m:
+        m = q
+    return m < thr2
+
+
+cdef inline double psd2_np(double px, double py, double ax, double ay, double bx, double by) noexcept nogil:
+    cdef double abx = bx - ax, aby = by - ay, apx = px - ax, apy = py - ay
+    cdef double den = abx * abx + aby * aby
+    cdef double safe = den if den > 0 else 1.0
+    cdef double s = 0.0
+    if den > 0:
+        s = (apx * abx + apy * aby) / safe
+        s = s if s > 0.0 else 0.0  # np.clip(s, 0, 1)
+        s = s if s < 1.0 else 1.0
+    cdef double dx = apx - s * abx, dy = apy - s * aby
+    return dx * dx + dy * dy
+
+
+cdef inline double fmin_np(double x, double y) noexcept nogil:
+    return x if x <= y else y
+
+
+cdef inline bint np_conflict(int model, double a0x, double a0y, double a1x, double a1y, double b0x, double b0y,
+                             double b1x, double b1y, double rsum) noexcept nogil:
+    cdef double thr = rsum + EPS
+    cdef double thr2 = thr * thr
+    cdef double rx = a1x - b1x, ry = a1y - b1y
+    if rx * rx + ry * ry < thr2:
+        return True
+    if model == 1:
+        return psd2_np(0.0, 0.0, a0x - b0x, a0y - b0y, a1x - b1x, a1y - b1y) < thr2
+    # swept: shifted so that a0 is the origin
+    cdef double x1 = a1x - a0x, y1 = a1y - a0y, c0x = b0x - a0x, c0y = b0y - a0y, c1x = b1x - a0x, c1y = b1y - a0y
+    cdef double ux = c1x - c0x, uy = c1y - c0y
+    cdef double d1 = ux * (0.0 - c0y) - uy * (0.0 - c0x)
+    cdef double d2 = ux * (y1 - c0y) - uy * (x1 - c0x)
+    cdef double d3 = x1 * c0y - y1 * c0x
+    cdef double d4 = x1 * c1y - y1 * c1x
+    cdef bint crossing = ((d1 > 0 and d2 < 0) or (d1 < 0 and d2 > 0)) and ((d3 > 0 and d4 < 0) or (d3 < 0 and d4 > 0))
+    if crossing:
+        return 0.0 < thr2
+    cdef double m = fmin_np(
+        fmin_np(psd2_np(0.0, 0.0, c0x, c0y, c1x, c1y), psd2_np(x1, y1, c0x, c0y, c1x, c1y)),
+        fmin_np(psd2_np(c0x, c0y, 0.0, 0.0, x1, y1), psd2_np(c1x, c1y, 0.0, 0.0, x1, y1)),
+    )
+    return m < thr2
+
+
+# --------------------------------------------------------------------------------------------
+# The roadmap, once per instance.
+# --------------------------------------------------------------------------------------------
+cdef class Graph:
+    """CSR adjacency with each vertex's wait appended (the successor order of the Python
+    searches: neighbours, then the vertex itself), positions, per-vertex reach (longest edge out),
+    per-move half length, and the reusable per-state records."""
+
+    cdef public int64_t n
+    cdef vector[int64_t] ptr  # successors of v: succ[ptr[v]:ptr[v + 1]], the wait last
+    cdef vector[int64_t] succ
+    cdef vector[double] half  # 0.5 * |v - u| per successor slot (as the reference computes it)
+    cdef vector[double] px, py, reach
+    # per-state records, valid where stamp == the current call's stamp
+    cdef vector[int64_t] stamp, cval, par
+    cdef vector[char] closed
+    cdef int64_t call
+
+    def __init__(self, indptr, indices, positions, reach, half):
+        cdef int64_t n = len(indptr) - 1
+        self.n = n
+        self.ptr.resize(n + 1)
+        cdef int64_t v, j, k = 0
+        ip = [int(x) for x in indptr]
+        ind = [int(x) for x in indices]
+        self.ptr[0] = 0
+        for v in range(n):
+            for j in range(ip[v], ip[v + 1]):
+                self.succ.push_back(ind[j])
+            self.succ.push_back(v)
+            self.ptr[v + 1] = self.succ.size()
+        for x in half:
+            self.half.push_back(x)
+        if self.half.size() != self.succ.size():
+            raise ValueError("half: one entry per successor slot")
+        for p in positions:
+            self.px.push_back(p[0])
+            self.py.push_back(p[1])
+        for r in reach:
+            self.reach.push_back(r)
+        self.call = 0
+
+    cdef inline void begin(self) noexcept:
+        self.call += 1
+
+    cdef inline int ensure(self, int64_t sid) except -1:
+        if <size_t>sid >= self.stamp.size():
+            self.grow(sid)
+        return 0
+
+    cdef int grow(self, int64_t sid) except -1:
+        cdef size_t m = max(<size_t>(sid + 1), 2 * self.stamp.size())
+        self.stamp.resize(m, 0)
+        self.cval.resize(m, 0)
+        self.par.resize(m, 0)
+        self.closed.resize(m, 0)
+        return 0
+
+
+# --------------------------------------------------------------------------------------------
+# The conflict-avoidance table: the other agents' current paths.
+# --------------------------------------------------------------------------------------------
+cdef class Cat:
+    """Other agents' paths, padded to the horizon (an agent stays at its goal): vertex ids
+    ``V[t * K + k]``, and for the geometric models per step the broad-phase disk of each motion
+    (midpoint and half length + radius sum + EPS) as ``search.conflicts.ReservationTable`` has it."""
+
+    cdef int model  # 0 swept, 1 kinematic, 2 graph
+    cdef public int64_t K, horizon
+    cdef vector[int64_t] V, ends, goals
+    cdef vector[double] rsum, mx, my, hb
+    cdef Graph g
+
+    def __init__(self, Graph g, paths, int64_t agent, radii, int model):
+        self.g = g
+        self.model = model
+        cdef int64_t k, t, T, K = 0, hz = 0
+        rows = []
+        for k in range(len(paths)):
+            p = paths[k]
+            if k == agent or p is None:
+                continue
+            rows.append([int(x) for x in p])
+            self.rsum.push_back(float(radii[k]) + float(radii[agent]))
+            K += 1
+        for r in rows:
+            hz = max(hz, len(r) - 1)
+            self.ends.push_back(len(r) - 1)
+            self.goals.push_back(r[len(r) - 1])
+        self.K, self.horizon = K, hz
+        self.V.resize((hz + 1) * K)
+        for k in range(K):
+            r = rows[k]
+            T = len(r) - 1
+            for t in range(hz + 1):
+                self.V[t * K + k] = r[t] if t <= T else r[T]
+        if model == 2 or K == 0:
+            return
+        cdef int64_t a, b
+        cdef double dx, dy
+        self.mx.resize((hz + 1) * K)
+        self.my.resize((hz + 1) * K)
+        self.hb.resize((hz + 1) * K)
+        for t in range(hz + 1):
+            for k in range(K):
+                b = self.V[t * K + k]
+                a = self.V[(t - 1) * K + k] if t > 0 else b
+                self.mx[t * K + k] = 0.5 * (g.px[a] + g.px[b])
+                self.my[t * K + k] = 0.5 * (g.py[a] + g.py[b])
+                dx = g.px[b] - g.px[a]
+                dy = g.py[b] - g.py[a]
+                self.hb[t * K + k] = 0.5 * sqrt(dx * dx + dy * dy) + self.rsum[k] + EPS
+
+    cdef int64_t move_count(self, int64_t u, int64_t slot, int64_t v, int64_t t, vector[int64_t]& near) noexcept:
+        """Agents the move u -> v (successor ``slot`` of u) during step t conflicts with;
+        ``near``: the agents that pass the broad phase at (u, t) (``near_agents``)."""
+        cdef int64_t K = self.K, hz = self.horizon, t0, t1, k, c = 0, i
+        if K == 0:
+            return 0
+        t0 = hz if t - 1 > hz else (t - 1 if t - 1 > 0 else 0)
+        t1 = hz if t > hz else (t if t > 0 else 0)
+        if self.model == 2:
+            for k in range(K):
+                if self.V[t1 * K + k] == v or (u != v and self.V[t1 * K + k] == u and self.V[t0 * K + k] == v):
+                    c += 1
+            return c
+        cdef Graph g = self.g
+        cdef double ux = g.px[u], uy = g.py[u], vx = g.px[v], vy = g.py[v], dx, dy, reach, hbk
+        cdef int64_t a, b
+        for i in range(<int64_t>near.size()):
+            k = near[i]
+            hbk = self.hb[t1 * K + k]
+            dx = 0.5 * (ux + vx) - self.mx[t1 * K + k]
+            dy = 0.5 * (uy + vy) - self.my[t1 * K + k]
+            reach = g.half[slot] + hbk
+            if dx * dx + dy * dy < reach * reach:
+                a = self.V[t0 * K + k]
+                b = self.V[t1 * K + k]
+                if scalar_conflict(self.model, ux, uy, vx, vy, g.px[a], g.py[a], g.px[b], g.py[b], self.rsum[k]):
+                    c += 1
+        return c
+
+    cdef void near_agents(self, int64_t u, int64_t t, vector[int64_t]& near) noexcept:
+        """The broad phase of ``ReservationTable._near``: agents whose step-t motion disk comes
+        within u's reach of u."""
+        near.clear()
+        cdef int64_t K = self.K, hz = self.horizon, t1, k
+        if K == 0 or self.model == 2:
+            return
+        t1 = hz if t > hz else (t if t > 0 else 0)
+        cdef Graph g = self.g
+        cdef double px = g.px[u], py = g.py[u], r = g.reach[u], mx, my, h
+        for k in range(K):
+            mx = self.mx[t1 * K + k]
+            my = self.my[t1 * K + k]
+            h = self.hb[t1 * K + k]
+            if (mx - px) * (mx - px) + (my - py) * (my - py) < (r + h) * (r + h):
+                near.push_back(k)
+
+    cdef int64_t rest_count(self, int64_t v, int64_t t, int64_t wait_slot) noexcept:
+        """(agent, step) conflicts of resting at v from time t on (``rest_conflicts``)."""
+        cdef int64_t K = self.K, hz = self.horizon, k, s, c = 0, a, b
+        cdef vector[int64_t] near
+        if K == 0:
+            return 0
+        if self.model == 2:  # GraphCAT: later visits of v, plus every agent resting at v
+            for k in range(K):
+                for s in range(t + 1, self.ends[k] + 1):
+                    if self.V[s * K + k] == v:
+                        c += 1
+                if self.goals[k] == v:
+                    c += 1
+            return c
+        cdef Graph g = self.g
+        cdef double x = g.px[v], y = g.py[v]
+        if t < hz:
+            for s in range(t + 1, hz + 1):
+                for k in range(K):
+                    a = self.V[(s - 1) * K + k]
+                    b = self.V[s * K + k]
+                    if np_conflict(self.model, x, y, x, y, g.px[a], g.py[a], g.px[b], g.py[b], self.rsum[k]):
+                        c += 1
+        self.near_agents(v, hz + 1, near)
+        return c + self.move_count(v, wait_slot, v, hz + 1, near)
+
+    def move_conflicts(self, int64_t u, vs, int64_t t):
+        """The reference's interface (for tests): conflicts of each move u -> vs[c] in step t."""
+        cdef vector[int64_t] near
+        self.near_agents(u, t, near)
+        out = []
+        for v in vs:
+            out.append(self.move_count(u, self._slot(u, v), v, t, near))
+        return out
+
+    def rest_conflicts(self, int64_t v, int64_t t):
+        return self.rest_count(v, t, self.g.ptr[v + 1] - 1)
+
+    cdef int64_t _slot(self, int64_t u, int64_t v):
+        cdef int64_t j
+        for j in range(self.g.ptr[u], self.g.ptr[u + 1]):
+            if self.g.succ[j] == v:
+                return j
+        raise ValueError(f"{v} is not a move out of {u}")
+
+
+# --------------------------------------------------------------------------------------------
+# One agent's constraints as arrays.
+# --------------------------------------------------------------------------------------------
+cdef class Table:
+    """A ``ConstraintTable`` as sorted keys: vertex (t * n + v) and motion ((t * n + u) * n + v)
+    constraints, the times that carry any, the clear constraints, the goal test's times, and the
+    landmarks with their distance rows."""
+
+    cdef vector[int64_t] vkeys, mkeys, cmkeys, cmfrom
+    cdef vector[char] at_time  # at_time[t]: some vertex or motion constraint has time t
+    cdef vector[int64_t] cvfrom  # per vertex: the time from which it is forbidden for good (BIG: never)
+    cdef public bint feasible, clear
+    cdef int64_t n, gvl, gwl, lofl, fa, static, latest
+    cdef vector[int64_t] mtimes, mverts, suffix
+    cdef vector[const int64_t*] ldist
+    cdef list _keep  # the landmark rows' arrays, alive while the table is
+
+    def __init__(self, table, int64_t n, int64_t goal, h, dist_to):
+        self.n = n
+        self.feasible = table.feasible
+        self.gvl, self.gwl = table.goal_vertex_latest, table.goal_wait_latest
+        self.lofl, self.fa = table.last_off_goal_landmark, table.finish_after
+        self.latest = table.latest
+        cdef int64_t v, u, t, tmax = -1
+        for v, t in table.vertex:
+            self.vkeys.push_back(t * n + v)
+            tmax = max(tmax, t)
+        for u, v, t in table.motion:
+            self.mkeys.push_back((t * n + u) * n + v)
+            tmax = max(tmax, t)
+        sort(self.vkeys.begin(), self.vkeys.end())
+        sort(self.mkeys.begin(), self.mkeys.end())
+        self.at_time.resize(tmax + 2, 0)
+        for v, t in table.vertex:
+            self.at_time[t] = 1
+        for u, v, t in table.motion:
+            self.at_time[t] = 1
+        self.clear = table.has_clear
+        self.static = table.static_from
+        if self.clear:
+            self.cvfrom.resize(n, BIG)
+            for v, t in table.clear_vertex.items():
+                self.cvfrom[v] = t
+            pairs = sorted((u * n + v, t) for (u, v), t in table.clear_move.items())
+            for key, t in pairs:
+                self.cmkeys.push_back(key)
+                self.cmfrom.push_back(t)
+        marks = sorted(table.landmarks.items())
+        self._keep = []
+        cdef const int64_t[::1] row
+        best = 0
+        suffix = [0] * len(marks)
+        for k in range(len(marks) - 1, -1, -1):
+            tl, lv = marks[k]
+            if lv != goal:
+                best = max(best, tl + h[lv])
+            suffix[k] = best
+        for k in range(len(marks)):
+            tl, lv = marks[k]
+            self.mtimes.push_back(tl)
+            self.mverts.push_back(lv)
+            self.suffix.push_back(suffix[k])
+            arr = dist_to(lv)
+            self._keep.append(arr)
+            row = arr
+            self.ldist.push_back(&row[0])
+
+    cdef inline bint has_vertex(self, int64_t v, int64_t t) noexcept:
+        if t >= <int64_t>self.at_time.size() or not self.at_time[t]:
+            return False
+        return binary_has(self.vkeys, t * self.n + v)
+
+    cdef inline bint has_motion(self, int64_t u, int64_t v, int64_t t) noexcept:
+        if t >= <int64_t>self.at_time.size() or not self.at_time[t]:
+            return False
+        return binary_has(self.mkeys, (t * self.n + u) * self.n + v)
+
+    cdef inline int64_t clear_move_from(self, int64_t u, int64_t v) noexcept:
+        """The step from which u -> v is forbidden for good, BIG when never."""
+        if self.cmkeys.size() == 0:
+            return BIG
+        cdef int64_t key = u * self.n + v
+        cdef size_t lo = 0, hi = self.cmkeys.size(), mid
+        while lo < hi:
+            mid = (lo + hi) >> 1
+            if self.cmkeys[mid] < key:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo < self.cmkeys.size() and self.cmkeys[lo] == key:
+            return self.cmfrom[lo]
+        return BIG
+
+    cdef inline bint blocked(self, int64_t u, int64_t v, int64_t t) noexcept:
+        return t >= self.cvfrom[v] or t >= self.clear_move_from(u, v)
+
+    cdef inline bint may_finish_at(self, int64_t t) noexcept:
+        return t > self.gvl and t >= self.gwl and t > self.lofl and t > self.fa
+
+
+cdef inline bint binary_has(const vector[int64_t]& keys, int64_t k) noexcept:
+    cdef size_t lo = 0, hi = keys.size(), mid
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < k:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo < keys.size() and keys[lo] == k
+
+
+cdef inline int64_t f_at(Table tb, const int64_t[::1] h, const int64_t[::1] dist, int64_t v, int64_t t,
+                         int64_t unreachable) noexcept:
+    """``search.astar.arrival_bounds``'s f_of(v, t): a lower bound on the arrival through (v, t)
+    that meets every landmark, or -1."""
+    cdef int64_t hv = dist[v] if (tb.clear and t >= tb.static) else h[v]
+    cdef int64_t L = tb.mtimes.size(), k, tl
+    cdef size_t lo, hi, mid
+    if hv >= unreachable:
+        return -1
+    if L == 0 or t > tb.mtimes[L - 1]:
+        return t + hv
+    lo = 0
+    hi = L
+    while lo < hi:  # bisect_left(times, t)
+        mid = (lo + hi) >> 1
+        if tb.mtimes[mid] < t:
+            lo = mid + 1
+        else:
+            hi = mid
+    k = lo
+    tl = tb.mtimes[k]
+    if tl == t:
+        if v != tb.mverts[k]:
+            return -1
+    elif tb.ldist[k][v] > tl - t:
+        return -1
+    return t + hv if t + hv > tb.suffix[k] else tb.suffix[k]
+
+
+# --------------------------------------------------------------------------------------------
+# The fewest-conflicts space-time A* (``search.astar._lexicographic_astar``).
+# --------------------------------------------------------------------------------------------
+def lex_astar(Graph g, Table tb, Cat cat, const int64_t[::1] h, const int64_t[::1] dist, int64_t start, int64_t goal,
+              int64_t known_cost, int64_t below, int64_t max_expansions, int64_t unreachable):
+    """(path or None, expansions, cut off). ``cat``: None for no conflict avoidance;
+    ``known_cost``, ``below``, ``max_expansions``: -1 for none; ``dist``: the reduced distances
+    when the table has clear constraints (else ``h``)."""
+    cdef int64_t n = g.n
+    if not tb.feasible or h[start] >= unreachable or tb.has_vertex(start, 0):
+        return None, 0, False
+    cdef int64_t f0 = f_at(tb, h, dist, start, 0, unreachable)
+    if f0 < 0:
+        return None, 0, False
+    cdef int64_t cap = known_cost if known_cost >= 0 else BIG
+    if f0 > cap:
+        return None, 0, False
+    cdef bint keyed = known_cost < 0
+    cdef int64_t c_cap = below if below >= 0 else BIG
+    if c_cap <= 0:
+        return None, 0, False
+    cdef bint use_cat = cat is not None and cat.K > 0
+    cdef bint marked = tb.mtimes.size() > 0
+    cdef int64_t last_mark = tb.mtimes[tb.mtimes.size() - 1] if marked else -1
+    g.begin()
+    cdef int64_t stamp = g.call
+    g.ensure(start)
+    g.stamp[start] = stamp
+    g.cval[start] = 0
+    g.par[start] = -1
+    g.closed[start] = 0
+    cdef vector[E5] heap
+    cdef vector[int64_t] near
+    push5(heap, f0 if keyed else 0, 0, 0, 0, start)
+    cdef int64_t counter = 1, expansions = 0, sid, c, t, u, nt, j, v, fv, nc, nid, cf, end = -1
+    cdef bint cutoff = False
+    cdef E5 e
+    while heap.size() > 0:
+        e = pop5(heap)
+        sid = e.s
+        c = e.b
+        if sid < 0:
+            end = -1 - sid
+            break
+        if g.closed[sid] or c != g.cval[sid]:
+            continue
+        g.closed[sid] = 1
+        expansions += 1
+        t = sid // n
+        u = sid - t * n
+        if u == goal and tb.may_finish_at(t):
+            cf = c + (cat.rest_count(u, t, g.ptr[u + 1] - 1) if use_cat else 0)
+            if cf < c_cap:
+                push5(heap, t if keyed else 0, cf, -t, counter, -1 - sid)
+                counter += 1
+        if max_expansions >= 0 and expansions > max_expansions:
+            cutoff = True
+            break
+        nt = t + 1
+        if use_cat:
+            cat.near_agents(u, nt, near)
+        for j in range(g.ptr[u], g.ptr[u + 1]):
+            v = g.succ[j]
+            if tb.has_vertex(v, nt) or tb.has_motion(u, v, nt):
+                continue
+            if tb.clear and tb.blocked(u, v, nt):
+                continue
+            if (marked and nt <= last_mark) or tb.clear:
+                fv = f_at(tb, h, dist, v, nt, unreachable)
+            else:
+                fv = nt + h[v]
+            if fv < 0 or fv > cap:
+                continue
+            nc = c + (cat.move_count(u, j, v, nt, near) if use_cat else 0)
+            if nc >= c_cap:
+                continue
+            nid = nt * n + v
+            g.ensure(nid)
+            if g.stamp[nid] != stamp:
+                g.stamp[nid] = stamp
+                g.cval[nid] = nc
+                g.par[nid] = sid
+                g.closed[nid] = 0
+            elif not g.closed[nid] and nc < g.cval[nid]:
+                g.cval[nid] = nc
+                g.par[nid] = sid
+            else:
+                continue
+            push5(heap, fv if keyed else 0, nc, -nt, counter, nid)
+            counter += 1
+    if end < 0:
+        return None, expansions, cutoff
+    return _trace(g, end), expansions, False
+
+
+cdef list _trace(Graph g, int64_t sid):
+    cdef int64_t n = g.n
+    out = []
+    while sid != -1:
+        out.append(sid % n)
+        sid = g.par[sid]
+    out.reverse()
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# SIPP segments (``search.sipp._segment``).
+# --------------------------------------------------------------------------------------------
+cdef class Intervals:
+    """``search.sipp.safe_intervals`` as arrays: vertex v's intervals are
+    ``(lo[off[v] + i], hi[off[v] + i])`` for i < cnt[v]; cnt 0 means the single interval
+    [0, INF). State slot of (v, i): v for an unconstrained vertex, n + off[v] + i otherwise."""
+
+    cdef vector[int64_t] off, cnt, lo, hi, owner
+    cdef int64_t n
+
+    def __init__(self, dict iv, int64_t n):
+        self.n = n
+        self.off.resize(n, 0)
+        self.cnt.resize(n, 0)
+        for v, lst in iv.items():
+            self.off[v] = self.lo.size()
+            self.cnt[v] = len(lst)
+            for c, d in lst:
+                self.lo.push_back(c)
+                self.hi.push_back(d)
+                self.owner.push_back(v)
+
+    cdef inline int64_t vertex(self, int64_t s) noexcept:
+        return s if s < self.n else self.owner[s - self.n]
+
+    cdef inline int64_t end_of(self, int64_t s) noexcept:
+        return BIG if s < self.n else self.hi[s - self.n]
+
+
+def sipp_segment(Graph g, Table tb, Intervals iv, const int64_t[::1] h, const int64_t[::1] dist, int64_t static,
+                 int64_t start, int64_t t0, int64_t target_v, int64_t target_t, int64_t goal, int64_t cap,
+                 int64_t counter, int64_t max_expansions, int64_t unreachable):
+    """One segment: to (target_v, target_t) when target_v >= 0, else to ``goal`` (arriving by
+    ``cap``; -1 for none). ``static``: -1, or the time from which ``dist`` is the exact cost to
+    go. ``counter``: expansions so far, over every segment. Returns (vertices from t0 on or
+    None, the vertex whose distance-table tail the caller appends or -1, the new counter)."""
+    cdef int64_t n = g.n, INF = BIG
+    cdef bint has_target = target_v >= 0
+    cdef int64_t target_cap = cap if cap >= 0 else (target_t if has_target else INF)
+    cdef int64_t s0 = -1, i, cnt = iv.cnt[start], off = iv.off[start]
+    if cnt == 0:
+        if t0 >= 0:
+            s0 = start
+    else:
+        for i in range(cnt):
+            if iv.lo[off + i] <= t0 <= iv.hi[off + i]:
+                s0 = n + off + i
+                break
+    if s0 < 0 or h[start] >= unreachable:
+        return None, -1, counter
+    if t0 + h[start] > target_cap:
+        return None, -1, counter
+    cdef int64_t latest = tb.latest if not has_target else INF
+    g.begin()
+    cdef int64_t stamp = g.call
+    # per state slot: cval = arrival time, par = parent slot, closed
+    g.ensure(s0)
+    g.stamp[s0] = stamp
+    g.cval[s0] = t0
+    g.par[s0] = -1
+    g.closed[s0] = 0
+    cdef vector[E5] heap
+    # (f, -t, pushed, finished, slot)
+    push5(heap, t0 + h[start], -t0, 0, 0, s0)
+    cdef int64_t pushed = 1, t, u, key, end, wait, last_leave, j, v, hv, cm, a, idx, c, d, hi_, ha
+    cdef int64_t done = -1, tail_from = -1, final_t = -1, jlo, cntv, offv
+    cdef E5 e
+    while heap.size() > 0:
+        e = pop5(heap)
+        key = e.s
+        t = -e.b
+        if e.d == 1:  # a finished path: waits at the goal until the length constraint allows
+            done = key
+            final_t = t
+            break
+        if g.closed[key] or g.cval[key] != t:
+            continue
+        g.closed[key] = 1
+        counter += 1
+        u = iv.vertex(key)
+        end = iv.end_of(key)
+        if has_target:
+            if u == target_v and end >= target_t:
+                done = key
+                final_t = target_t
+                break
+        else:
+            if t >= latest:
+                done = key
+                final_t = t
+                tail_from = u
+                break
+            if u == goal and end == INF:
+                if tb.may_finish_at(t):
+                    done = key
+                    final_t = t
+                    break
+                wait = t if t > tb.fa + 1 else tb.fa + 1
+                if wait > t and tb.may_finish_at(wait) and wait <= target_cap:
+                    push5(heap, wait, -wait, pushed, 1, key)
+                    pushed += 1
+        if max_expansions >= 0 and counter > max_expansions:
+            return None, -1, counter
+        last_leave = end + 1 if end < INF else INF
+        for j in range(g.ptr[u], g.ptr[u + 1] - 1):  # neighbours only: waiting is in the interval
+            v = g.succ[j]
+            hv = h[v]
+            if hv >= unreachable:
+                continue
+            cm = tb.clear_move_from(u, v)  # BIG: never
+            cntv = iv.cnt[v]
+            if cntv == 0:
+                a = t + 1
+                while tb.has_motion(u, v, a):
+                    a += 1
+                if a >= cm:
+                    continue
+                if static >= 0 and a >= static:
+                    hv = dist[v]
+                if a > last_leave or hv >= unreachable or a + hv > target_cap:
+                    continue
+                _spush(g, heap, stamp, v, a, key, hv, pushed)
+                pushed += 1
+                continue
+            offv = iv.off[v]
+            # bisect_right(ivs, (t + 1, INF)) - 1: the last interval starting at or before t + 1
+            jlo = 0
+            while jlo < cntv and iv.lo[offv + jlo] <= t + 1:
+                jlo += 1
+            jlo = jlo - 1 if jlo > 0 else 0
+            for idx in range(jlo, cntv):
+                c = iv.lo[offv + idx]
+                d = iv.hi[offv + idx]
+                if c > last_leave:
+                    break
+                if d < t + 1:
+                    continue
+                a = t + 1 if t + 1 > c else c
+                hi_ = last_leave if last_leave < d else d
+                while a <= hi_ and tb.has_motion(u, v, a):
+                    a += 1
+                if a >= cm:
+                    break  # later intervals arrive later still
+                ha = dist[v] if static >= 0 and a >= static else hv
+                if a <= hi_ and ha < unreachable and a + ha <= target_cap:
+                    _spush(g, heap, stamp, n + offv + idx, a, key, ha, pushed)
+                    pushed += 1
+    if done < 0:
+        return None, -1, counter
+    # the vertices per time step from t0, the waits between arrivals filled in
+    stops = []
+    key = done
+    while key != -1:
+        stops.append((iv.vertex(key), g.cval[key]))
+        key = g.par[key]
+    stops.reverse()
+    path = [stops[0][0]]
+    for i in range(len(stops) - 1):
+        u, a = stops[i]
+        v, d = stops[i + 1]
+        path.extend([u] * (d - a - 1))
+        path.append(v)
+    path.extend([path[len(path) - 1]] * (final_t - g.cval[done]))
+    return path, tail_from, counter
+
+
+cdef inline int _spush(Graph g, vector[E5]& heap, int64_t stamp, int64_t nkey, int64_t a, int64_t parent,
+                        int64_t hv, int64_t pushed) except -1:
+    g.ensure(nkey)
+    if g.stamp[nkey] == stamp:
+        if g.closed[nkey] or g.cval[nkey] <= a:
+            return 0
+    else:
+        g.stamp[nkey] = stamp
+        g.closed[nkey] = 0
+    g.cval[nkey] = a
+    g.par[nkey] = parent
+    push5(heap, a + hv, -a, pushed, 0, nkey)
+    return 0

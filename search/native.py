@@ -1,0 +1,196 @@
+"""The compiled low level (``search._core``, built by ``pip install``) behind the interfaces of
+``search.astar`` and ``search.sipp``.
+
+``LowLevel(instance)`` holds one roadmap's arrays; its ``sipp`` and ``fewest_conflicts`` return
+what ``search.sipp.sipp`` and ``search.astar.space_time_astar`` (with a conflict-avoidance table)
+return, path for path and expansion for expansion (``tests/test_native.py``). The Python
+implementations stay the reference: ``CBSOptions(core="python")`` runs them.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from search.astar import SearchStats, tail
+from search.constraints import ConstraintTable
+from search.roadmap import UNREACHABLE
+from search.sipp import safe_intervals
+
+_core: Any
+try:
+    import search._core as _core
+except ImportError:  # a source tree that was never built: only the reference runs
+    _core = None
+
+MODEL_CODES = {"swept": 0, "kinematic": 1, "graph": 2}
+_U = int(UNREACHABLE)
+# per roadmap: its compiled graph and its hop-distance arrays, shared by every search on it (the
+# two-agent searches of WDG run on sub-instances of the same roadmap)
+_SHARED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def available() -> bool:
+    """Whether the compiled extension was built (``pip install -e .`` builds it)."""
+    return _core is not None
+
+
+class LowLevel:
+    """The compiled searches on one instance's roadmap."""
+
+    def __init__(self, instance):
+        if _core is None:
+            raise RuntimeError("search._core is not built: reinstall with 'pip install -e .'")
+        rm = instance.roadmap
+        shared = _SHARED.get(rm)
+        if shared is None:
+            shared = _SHARED[rm] = (_graph(rm), {})
+        self.graph, self._dist = shared
+        self.n = rm.num_vertices
+        self.adj = rm.adjacency
+        self.model = MODEL_CODES[instance.conflict_model]
+        self.radii = [float(r) for r in instance.radii]
+        self._roadmap = rm
+
+    def dist(self, v: int) -> np.ndarray:
+        """`[N]` int64 hop distances to ``v`` (cached)."""
+        d = self._dist.get(v)
+        if d is None:
+            d = self._dist[v] = self._roadmap.hop_distances_to(v).astype(np.int64)
+        return d
+
+    def cat(self, paths: Sequence, agent: int):
+        """The other agents' paths as the compiled conflict-avoidance table."""
+        return _core.Cat(self.graph, paths, agent, self.radii, self.model)
+
+    def _table(self, table: ConstraintTable, goal: int, h: np.ndarray):
+        return _core.Table(table, self.n, goal, h, self.dist)
+
+    def fewest_conflicts(
+        self,
+        start: int,
+        goal: int,
+        table: ConstraintTable,
+        cat,
+        stats: SearchStats | None = None,
+        max_expansions: int | None = None,
+        known_cost: int | None = None,
+        below: int | None = None,
+    ) -> list[int] | None:
+        """``space_time_astar(..., cat=...)``: among the cost-optimal paths (of ``known_cost``
+        when given), one with the fewest conflicts (fewer than ``below`` when given)."""
+        h = self.dist(goal)
+        if stats is not None:
+            stats.calls += 1
+        dist = np.asarray(table.reduced_distances(self.adj, goal), np.int64) if table.has_clear else h
+        path, expansions, cut = _core.lex_astar(
+            self.graph,
+            self._table(table, goal, h),
+            cat,
+            h,
+            dist,
+            start,
+            goal,
+            -1 if known_cost is None else known_cost,
+            -1 if below is None else below,
+            -1 if max_expansions is None else max_expansions,
+            _U,
+        )
+        if stats is not None:
+            stats.expansions += expansions
+            stats.cutoffs += int(cut)
+        return path
+
+    def sipp(
+        self,
+        start: int,
+        goal: int,
+        table: ConstraintTable,
+        stats: SearchStats | None = None,
+        max_expansions: int | None = None,
+    ) -> list[int] | None:
+        """``search.sipp.sipp``: a cost-optimal path obeying ``table``, or None."""
+        if stats is not None:
+            stats.calls += 1
+        h = self.dist(goal)
+        if not table.feasible or h[start] >= _U:
+            return None
+        iv = _core.Intervals(safe_intervals(table), self.n)
+        tb = self._table(table, goal, h)
+        g = self.graph
+        mx = -1 if max_expansions is None else max_expansions
+        counter = 0
+        marks = sorted(table.landmarks.items())
+        k = len(marks)
+        while k and marks[k - 1][1] == goal:
+            k -= 1
+        lead, trail = marks[:k], marks[k:]
+        path, t0 = [start], 0
+        hl: list[int] | None = None
+
+        def segment(to_v, to_t, hh, cap=-1, last=False):
+            nonlocal counter, hl
+            static, dist = -1, hh
+            if last and table.has_clear:
+                static = table.static_from
+                dist = np.asarray(table.reduced_distances(self.adj, goal), np.int64)
+            seg, tail_from, counter = _core.sipp_segment(
+                g, tb, iv, hh, dist, static, path[-1], t0, to_v, to_t, goal if to_v < 0 else -1, cap, counter, mx, _U
+            )
+            if seg is not None and tail_from >= 0:
+                if hl is None:
+                    hl = h.tolist()
+                dl = table.reduced_distances(self.adj, goal) if table.has_clear else hl
+                seg = seg + tail(self.adj, table, hl, dl, tail_from)
+            return seg
+
+        def to(tl, vl):  # extend ``path`` to be at vl at exactly tl
+            nonlocal t0
+            if tl == t0:
+                ok = vl == path[-1]
+            else:
+                seg = segment(vl, tl, self.dist(vl))
+                ok = seg is not None
+                if ok:
+                    path.extend(seg[1:])
+            t0 = tl
+            return ok
+
+        try:
+            for tl, vl in lead:
+                if not to(tl, vl):
+                    return None
+            for tl, _ in trail:
+                seg = segment(-1, -1, h, cap=tl, last=True)
+                if seg is not None:
+                    return path + seg[1:]
+                if not to(tl, goal):
+                    return None
+            seg = segment(-1, -1, h, last=True)
+            if seg is None:
+                return None
+            return path + seg[1:]
+        finally:
+            if stats is not None:
+                stats.expansions += counter
+
+
+def _graph(rm):
+    from search.conflicts import vertex_reach
+
+    pos = rm.positions.tolist()
+    # per successor slot (the neighbours, then the wait): half the move's length, computed as
+    # the reference's bounding-disk test computes it
+    half = []
+    for u, nb in enumerate(rm.adjacency):
+        ux, uy = pos[u]
+        half.extend(0.5 * math.hypot(pos[v][0] - ux, pos[v][1] - uy) for v in nb)
+        half.append(0.0)
+    return _core.Graph(rm.indptr, rm.indices, pos, vertex_reach(rm).tolist(), half)
+
+
+__all__ = ["LowLevel", "available"]

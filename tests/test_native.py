@@ -1,0 +1,224 @@
+"""The compiled low level (``search._core`` through ``search.native``) against its Python
+reference: the same paths and expansion counts call for call, and whole constraint trees node for
+node, under all three conflict models."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import search.cbs as cbs_module
+from search import native
+from search.astar import SearchStats, space_time_astar
+from search.cat import CATFactory, path_conflicts
+from search.cbs import ConflictBasedSearch
+from search.constraints import (
+    ClearFrom,
+    ConstraintTable,
+    LengthConstraint,
+    MotionConstraint,
+    VertexConstraint,
+)
+from search.instance import random_instance
+from search.sipp import sipp
+
+pytestmark = pytest.mark.skipif(not native.available(), reason="search._core is not built")
+
+MODELS = ("swept", "kinematic", "graph")
+
+
+def _ints(path):
+    return None if path is None else [int(v) for v in path]
+
+
+def _tree(inst, core: str, **kw):
+    s = ConflictBasedSearch(inst, record_tree=True, core=core, **kw)
+    r = s.solve()
+    nodes = [
+        (n.id, -1 if n.parent is None else n.parent.id, n.agent, _ints(n.path), n.cost, n.lb, n.num_conflicts)
+        for n in s.nodes
+    ]
+    st = r.stats
+    paths = None if r.paths is None else [_ints(p) for p in r.paths]
+    return r.status, r.flowtime, paths, nodes, (st.nodes_expanded, st.low_level_calls, st.low_level_expansions)
+
+
+_KW = [{}, {}, {"options": "icbs"}, {"options": "icbs", "low_level": "astar"}, {"w": float("inf")}]
+# (env, agents, seed, vertices) per case of _KW: geometric models on dense roadmaps, point agents
+# (graph) on sparse ones, where their searches meet conflicts
+_GEOMETRIC = [("maze", 10, 3, 300), ("box", 6, 2, 300), ("box", 6, 5, 300), ("maze", 12, 4, 300), ("box", 5, 7, 300)]
+_GRAPH = [("maze", 10, 4, 100), ("maze", 10, 7, 60), ("maze", 10, 5, 100), ("maze", 10, 3, 100), ("maze", 10, 6, 60)]
+CASES = [(model, *case, kw) for model in MODELS for case, kw in zip(_GRAPH if model == "graph" else _GEOMETRIC, _KW)]
+
+
+@pytest.mark.parametrize("model, env, agents, seed, vertices, kw", CASES)
+def test_same_tree(model, env, agents, seed, vertices, kw):
+    inst = random_instance(env, agents, seed, vertices, conflict_model=model)
+    py = _tree(inst, "python", node_limit=25, time_limit=600, **kw)
+    co = _tree(inst, "compiled", node_limit=25, time_limit=600, **kw)
+    assert py[4][1] > agents  # the low level ran past the root
+    assert co == py
+
+
+class _Recorder:
+    """Every call of the reference low level during a search, replayed on the compiled one."""
+
+    def __init__(self, inst):
+        self.ll = native.LowLevel(inst)
+        self.cat_factory = CATFactory(inst)
+        self.adj = inst.roadmap.adjacency
+        self.sipp_calls = self.lex_calls = self.cutoffs = 0
+        self.paths = self.agent = None
+
+    def sipp(self, adj, h, s, g, table, stats=None, max_expansions=None, dist_to=None):
+        for limit in (max_expansions, 3):  # also where the expansion budget runs out
+            a, b = SearchStats(), SearchStats()
+            p = sipp(adj, h, s, g, table, a, limit, dist_to)
+            assert self.ll.sipp(s, g, table, b, limit) == p
+            assert (a.calls, a.expansions) == (b.calls, b.expansions)
+        self.sipp_calls += 1
+        return sipp(adj, h, s, g, table, stats, max_expansions, dist_to)
+
+    def astar(self, adj, h, s, g, table, stats=None, max_expansions=None, cat=None, dist_to=None, **kw):
+        if cat is not None or table.landmarks:
+            for limit in (max_expansions, 5):
+                a, b = SearchStats(), SearchStats()
+                p = space_time_astar(adj, h, s, g, table, a, limit, cat, dist_to, **kw)
+                ncat = None if cat is None else self.ll.cat(self.paths, self.agent)
+                q = self.ll.fewest_conflicts(s, g, table, ncat, b, limit, kw.get("known_cost"), kw.get("below"))
+                assert q == p
+                assert (a.expansions, a.cutoffs) == (b.expansions, b.cutoffs)
+                self.cutoffs += b.cutoffs
+            self.lex_calls += 1
+        return space_time_astar(adj, h, s, g, table, stats, max_expansions, cat, dist_to, **kw)
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("options", ["strongest", "icbs"])
+def test_same_calls(monkeypatch, model, options):
+    """Each low-level call of a reference search, on the compiled core with its budget and
+    with a small one: the same path (or None), the same expansions and cut-offs."""
+    inst = (
+        random_instance("maze", 10, 4, 100, conflict_model=model)
+        if model == "graph"
+        else random_instance("box", 7, 11, 300, conflict_model=model)
+    )
+    rec = _Recorder(inst)
+    monkeypatch.setattr(cbs_module, "sipp", rec.sipp)
+    monkeypatch.setattr(cbs_module, "space_time_astar", rec.astar)
+    low = ConflictBasedSearch.low_level
+
+    def spy(self, agent, table, paths):
+        rec.paths, rec.agent = paths, agent
+        return low(self, agent, table, paths)
+
+    monkeypatch.setattr(ConflictBasedSearch, "low_level", spy)
+    ConflictBasedSearch(inst, node_limit=12, time_limit=600, options=options, core="python").solve()
+    assert rec.sipp_calls > 20 and rec.lex_calls > 0 and rec.cutoffs > 0
+
+
+def _random_paths(inst, rng, m, length):
+    adj = inst.roadmap.adjacency
+    paths = []
+    for _ in range(m):
+        v = int(rng.integers(inst.roadmap.num_vertices))
+        p = [v]
+        for _ in range(int(rng.integers(1, length))):
+            p.append(int(rng.choice(adj[p[-1]] + [p[-1]])))
+        paths.append(p)
+    return paths
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_cat_counts(model):
+    """The compiled conflict-avoidance table counts what the reference tables count, for every
+    move out of sampled vertices at times before, at and past the horizon, and for resting."""
+    inst = random_instance("box", 8, 3, 100 if model == "graph" else 300, conflict_model=model)
+    rng = np.random.default_rng(0)
+    ll = native.LowLevel(inst)
+    factory = CATFactory(inst)
+    adj = inst.roadmap.adjacency
+    checked = hits = 0
+    for trial in range(6):
+        paths = _random_paths(inst, rng, 8, 25)
+        paths[trial % 8] = None if trial % 3 == 0 else paths[trial % 8]
+        agent = int(rng.integers(8))
+        ref, mine = factory(paths, agent), ll.cat(paths, agent)
+        for _ in range(40):
+            u = int(rng.integers(inst.roadmap.num_vertices))
+            t = int(rng.integers(0, 30))
+            moves = adj[u] + [u]
+            want = ref.move_conflicts(u, moves, t)
+            assert mine.move_conflicts(u, moves, t) == want
+            assert mine.rest_conflicts(u, t) == ref.rest_conflicts(u, t)
+            checked += len(moves)
+            hits += sum(want)
+        for p in paths:
+            if p is not None:
+                assert path_conflicts(mine, p) == path_conflicts(ref, p)
+    assert checked > 500 and hits > 20
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_random_tables(model):
+    """Random constraint tables (vertex, motion and wait constraints, landmarks, a length
+    constraint, clear constraints) on random endpoints: SIPP and the fewest-conflicts A* agree
+    with the reference, feasible or not."""
+    inst = random_instance("maze", 6, 9, 300, conflict_model=model)
+    rng = np.random.default_rng(1)
+    rm = inst.roadmap
+    adj = rm.adjacency
+    ll = native.LowLevel(inst)
+    factory = CATFactory(inst)
+    dist: dict[int, list] = {}
+
+    def dist_to(v):
+        if v not in dist:
+            dist[v] = rm.hop_distances_to(v).tolist()
+        return dist[v]
+
+    solved = 0
+    for trial in range(60):
+        s, g = (int(x) for x in rng.integers(rm.num_vertices, size=2))
+        h = dist_to(g)
+        if h[s] > 200:
+            continue
+        ref_path = space_time_astar(adj, h, s, g, ConstraintTable([], g))
+        cons: list = []
+        for _ in range(int(rng.integers(0, 12))):
+            t = int(rng.integers(1, len(ref_path) + 4))
+            v = ref_path[min(t, len(ref_path) - 1)]
+            kind = rng.integers(4)
+            if kind == 0:
+                cons.append(VertexConstraint(0, v, t))
+            elif kind == 1:
+                u = ref_path[min(t - 1, len(ref_path) - 1)]
+                cons.append(MotionConstraint(0, u, v, t))
+            elif kind == 2:
+                cons.append(MotionConstraint(0, v, v, t))
+            else:
+                nb = adj[v]
+                cons.append(VertexConstraint(0, int(nb[rng.integers(len(nb))]), t))
+        if trial % 4 == 1 and len(ref_path) > 3:  # a landmark on the way
+            t = int(rng.integers(1, len(ref_path) - 1))
+            cons.append(VertexConstraint(0, ref_path[t], t, positive=True))
+        if trial % 5 == 2:
+            cons.append(LengthConstraint(0, len(ref_path) + int(rng.integers(0, 4))))
+        if trial % 6 == 3 and len(ref_path) > 4:
+            w = ref_path[len(ref_path) // 2]
+            cons.append(ClearFrom(0, (w,), (), len(ref_path) + 2, len(ref_path) + 2))
+        table = ConstraintTable(cons, g)
+        a, b = SearchStats(), SearchStats()
+        p = sipp(adj, h, s, g, table, a, dist_to=dist_to)
+        assert ll.sipp(s, g, table, b) == p
+        assert a.expansions == b.expansions
+        others = _random_paths(inst, rng, 4, 20) + [None]
+        cat = factory(others, 4)
+        for kw in ({}, {"known_cost": None if p is None else len(p) - 1, "below": 3}):
+            a, b = SearchStats(), SearchStats()
+            q = space_time_astar(adj, h, s, g, table, a, 2000, cat, dist_to, **kw)
+            r = ll.fewest_conflicts(s, g, table, ll.cat(others, 4), b, 2000, **kw)
+            assert r == q
+            assert (a.expansions, a.cutoffs) == (b.expansions, b.cutoffs)
+        solved += p is not None
+    assert solved > 15
