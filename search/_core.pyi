@@ -53,3 +53,14 @@ def sipp_segment(
     max_expansions: int,
     unreachable: int,
 ) -> tuple[list[int] | None, int, int]: ...
+def focal_astar(
+    g: Graph,
+    tb: Table,
+    cat: Cat,
+    h: np.ndarray,
+    start: int,
+    goal: int,
+    w: float,
+    max_expansions: int,
+    unreachable: int,
+) -> tuple[tuple[list[int], int, int] | None, int]: ...

@@ -784,3 +784,126 @@ cdef inline int _spush(Graph g, vector[E5]& heap, int64_t stamp, int64_t nkey, i
     g.par[nkey] = parent
     push5(heap, a + hv, -a, pushed, 0, nkey)
     return 0
+
+
+# --------------------------------------------------------------------------------------------
+# A*-epsilon, ECBS's focal low level (``search.astar_epsilon.focal_astar``).
+# --------------------------------------------------------------------------------------------
+def focal_astar(Graph g, Table tb, Cat cat, const int64_t[::1] h, int64_t start, int64_t goal, double w,
+                int64_t max_expansions, int64_t unreachable):
+    """(path, f_min, conflicts) or None, and the expansions. OPEN by (f, state id), FOCAL by
+    (conflicts, f, -t, insertion), the states with f above the bound waiting by (f, state id)."""
+    cdef int64_t n = g.n
+    if not tb.feasible or h[start] >= unreachable or tb.has_vertex(start, 0):
+        return None, 0
+    cdef bint marked_any = tb.mtimes.size() > 0
+    cdef int64_t last_mark = tb.mtimes[tb.mtimes.size() - 1] if marked_any else -1
+    cdef int64_t f0 = f_at(tb, h, h, start, 0, unreachable) if marked_any else h[start]
+    if f0 < 0:
+        return None, 0
+    cdef int64_t settle = tb.latest if tb.latest > cat.horizon else cat.horizon
+    g.begin()
+    cdef int64_t stamp = g.call
+    g.ensure(start)
+    g.stamp[start] = stamp
+    g.cval[start] = 0
+    g.par[start] = -1
+    g.closed[start] = 0
+    cdef vector[E5] open_heap, pending, focal
+    cdef vector[int64_t] near
+    push5(open_heap, f0, start, 0, 0, start)
+    push5(focal, 0, f0, 0, 0, start)
+    cdef int64_t counter = 1, f_min = f0, expansions = 0, new_min, sid, c, t, u, nt, j, v, k, nf, nid, nc, extra
+    cdef int64_t prev, d, best, i, tt
+    cdef double bound
+    cdef bint fresh
+    cdef E5 e
+    while focal.size() > 0 or pending.size() > 0:
+        while open_heap.size() > 0 and g.closed[open_heap[0].s]:
+            pop5(open_heap)
+        if open_heap.size() == 0:
+            return None, expansions
+        new_min = open_heap[0].a
+        if new_min > f_min:
+            f_min = new_min
+            bound = w * f_min
+            while pending.size() > 0 and pending[0].a <= bound:
+                e = pop5(pending)
+                if not g.closed[e.s]:
+                    push5(focal, g.cval[e.s], e.a, -(e.s // n), counter, e.s)
+                    counter += 1
+        if focal.size() == 0:
+            continue
+        e = pop5(focal)
+        sid = e.s
+        c = e.a
+        if g.closed[sid] or c != g.cval[sid]:
+            continue
+        g.closed[sid] = 1
+        expansions += 1
+        t = sid // n
+        u = sid - t * n
+        if t >= settle:  # nothing changes any more: the rest is a shortest path
+            path = _trace(g, sid)
+            extra = 0
+            prev = u
+            tt = t
+            while h[prev] > 0:
+                d = h[prev] - 1
+                best = -1
+                for j in range(g.ptr[prev], g.ptr[prev + 1] - 1):
+                    if h[g.succ[j]] == d and (best < 0 or g.succ[j] < best):
+                        best = g.succ[j]
+                tt += 1
+                cat.near_agents(prev, tt, near)
+                extra += cat.move_count(prev, _slot_of(g, prev, best), best, tt, near)
+                path.append(best)
+                prev = best
+            return (path, f_min, c + extra), expansions
+        if u == goal and tb.may_finish_at(t):
+            return (_trace(g, sid), f_min, c + cat.rest_count(u, t, g.ptr[u + 1] - 1)), expansions
+        if max_expansions >= 0 and expansions > max_expansions:
+            return None, expansions
+        nt = t + 1
+        bound = w * f_min
+        cat.near_agents(u, nt, near)
+        for j in range(g.ptr[u], g.ptr[u + 1]):
+            v = g.succ[j]
+            if h[v] >= unreachable or tb.has_vertex(v, nt) or tb.has_motion(u, v, nt):
+                continue
+            k = cat.move_count(u, j, v, nt, near)
+            if marked_any and nt <= last_mark:
+                nf = f_at(tb, h, h, v, nt, unreachable)
+                if nf < 0:
+                    continue
+            else:
+                nf = nt + h[v]
+            nid = nt * n + v
+            nc = c + k
+            g.ensure(nid)
+            fresh = g.stamp[nid] != stamp
+            if fresh:
+                g.stamp[nid] = stamp
+                g.cval[nid] = nc
+                g.par[nid] = sid
+                g.closed[nid] = 0
+                push5(open_heap, nf, nid, 0, 0, nid)
+            elif not g.closed[nid] and nc < g.cval[nid]:
+                g.cval[nid] = nc
+                g.par[nid] = sid
+            else:
+                continue
+            if nf <= bound:
+                push5(focal, nc, nf, -nt, counter, nid)
+                counter += 1
+            elif fresh:
+                push5(pending, nf, nid, 0, 0, nid)
+    return None, expansions
+
+
+cdef int64_t _slot_of(Graph g, int64_t u, int64_t v):
+    cdef int64_t j
+    for j in range(g.ptr[u], g.ptr[u + 1]):
+        if g.succ[j] == v:
+            return j
+    return g.ptr[u + 1] - 1

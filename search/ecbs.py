@@ -30,6 +30,11 @@ class ECBS(ConflictBasedSearch):
         self._reservations = CATFactory(instance)
 
     def low_level(self, agent, table, paths):
+        s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
+        if self._native is not None:
+            ll = self._native
+            r = ll.focal(s, g, table, self.w, ll.cat(paths, agent), self.ll_stats)
+            return None if r is None else (r[0], float(r[1]))
         res = self._reservations(paths, agent)
         r = focal_astar(
             self.adj,

@@ -105,6 +105,35 @@ class LowLevel:
             stats.cutoffs += int(cut)
         return path
 
+    def focal(
+        self,
+        start: int,
+        goal: int,
+        table: ConstraintTable,
+        w: float,
+        cat,
+        stats: SearchStats | None = None,
+        max_expansions: int | None = None,
+    ):
+        """``search.astar_epsilon.focal_astar``: ``(path, f_min, conflicts)`` or None."""
+        if stats is not None:
+            stats.calls += 1
+        h = self.dist(goal)
+        r, expansions = _core.focal_astar(
+            self.graph,
+            self._table(table, goal, h),
+            cat,
+            h,
+            start,
+            goal,
+            float(w),
+            -1 if max_expansions is None else max_expansions,
+            _U,
+        )
+        if stats is not None:
+            stats.expansions += expansions
+        return r
+
     def sipp(
         self,
         start: int,

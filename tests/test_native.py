@@ -10,6 +10,7 @@ import pytest
 import search.cbs as cbs_module
 from search import native
 from search.astar import SearchStats, space_time_astar
+from search.astar_epsilon import focal_astar
 from search.cat import CATFactory, path_conflicts
 from search.cbs import ConflictBasedSearch
 from search.constraints import (
@@ -58,6 +59,26 @@ def test_same_tree(model, env, agents, seed, vertices, kw):
     co = _tree(inst, "compiled", node_limit=25, time_limit=600, **kw)
     assert py[4][1] > agents  # the low level ran past the root
     assert co == py
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
+def test_same_tree_ecbs(model, planner):
+    """ECBS's and EECBS's focal low level, compiled: the same tree node for node."""
+    from search.planners import plan
+
+    env, agents, seed, vertices = ("maze", 14, 4, 100) if model == "graph" else ("maze", 16, 5, 300)
+    inst = random_instance(env, agents, seed, vertices, conflict_model=model)
+    out = []
+    for core in ("python", "compiled"):
+        r = plan(inst, planner, w=1.1, node_limit=40, time_limit=600, core=core, split="disjoint")
+        st = r.stats
+        paths = None if r.paths is None else [_ints(p) for p in r.paths]
+        out.append(
+            (r.status, r.flowtime, r.lower_bound, paths, st.nodes_expanded, st.low_level_calls, st.low_level_expansions)
+        )
+    assert out[0][5] > agents
+    assert out[1] == out[0]
 
 
 class _Recorder:
@@ -220,5 +241,10 @@ def test_random_tables(model):
             r = ll.fewest_conflicts(s, g, table, ll.cat(others, 4), b, 2000, **kw)
             assert r == q
             assert (a.expansions, a.cutoffs) == (b.expansions, b.cutoffs)
+        for w in (1.0, 1.3, float("inf")):
+            a, b = SearchStats(), SearchStats()
+            q = focal_astar(adj, h, s, g, table, w, cat, a, 3000, dist_to)
+            assert ll.focal(s, g, table, w, ll.cat(others, 4), b, 3000) == q
+            assert a.expansions == b.expansions
         solved += p is not None
     assert solved > 15
