@@ -17,7 +17,7 @@ import math
 import statistics
 import sys
 
-from benchmarks.common import table, write_json
+from benchmarks.common import machine, table, write_json
 from benchmarks.same_trees import CASES
 from experiments.cli import main_guard
 from search.errors import InputError
@@ -104,10 +104,10 @@ def main(argv=None) -> int:
     print(
         table(
             rows,
-            ["case", "CT nodes", "same", "LL exp/s py", "LL exp/s compiled", "x", "nodes/s py", "nodes/s compiled", "x"],
+            ["case", "CT nodes", "same", "LL exp/s py", "LL exp/s compiled", "x", "nodes/s py", "nodes/s comp.", "x"],
         )
     )
-    write_json(a.json, {"repeats": a.repeats, "results": results})
+    write_json(a.json, {"machine": machine(), "repeats": a.repeats, "results": results})
     if not all(r["same_search"] for r in results):
         print("error: the two cores search differently", file=sys.stderr)
         return 1

@@ -177,6 +177,59 @@ def t_startup(d):
     return rows
 
 
+def t_core(d):
+    rows = [
+        [
+            "case (default preset)",
+            "CT nodes",
+            "same tree",
+            "low-level exp/s, python",
+            "compiled",
+            "low level x",
+            "CT nodes/s, python",
+            "compiled",
+            "search x",
+        ]
+    ]
+    for r in d["results"]:
+        env, m, k, planner, w, heuristic, _ = r["spec"]
+        name = f"{env} {m} (instance {k}), {planner}" + ("" if w is None else f" w={w}")
+        name += "" if heuristic is None else f" {heuristic}"
+        py, co = r["python"], r["compiled"]
+        rows.append(
+            [
+                name,
+                r["runs"]["python"][0]["nodes_expanded"],
+                "yes" if r["same_search"] else "NO",
+                f"{py['low_level_expansions_per_s'] / 1e3:.0f}k",
+                f"{co['low_level_expansions_per_s'] / 1e3:.0f}k",
+                f"{r['low_level_speedup']:.1f}",
+                f"{py['ct_nodes_per_s']:.1f}",
+                f"{co['ct_nodes_per_s']:.1f}",
+                f"{r['search_speedup']:.2f}",
+            ]
+        )
+    return rows
+
+
+def t_grid(d):
+    rows = [["agents", "python solved", "median s", "compiled solved", "median s", "median speed-up (both solved)"]]
+    for m in sorted({r["agents"] for r in d["results"]}):
+        rs = [r for r in d["results"] if r["agents"] == m]
+        row = [str(m)]
+        for c in ("python", "compiled"):
+            t = [r[c]["time_s"] for r in rs if r[c]["status"] == "solved"]
+            row += [f"{len(t)}/{len(rs)}", f2(statistics.median(t)) if t else "-"]
+        ratios = [
+            r["python"]["time_s"] / r["compiled"]["time_s"]
+            for r in rs
+            if r["python"]["status"] == r["compiled"]["status"] == "solved"
+        ]
+        row.append(f"{statistics.median(ratios):.1f}" if ratios else "-")
+        rows.append(row)
+    return rows
+
+
 def t_heuristic_cost(d):
     rows = [
         [
@@ -451,6 +504,12 @@ TABLES: dict[str, Table] = {
     "roadmaps": Table("benchmarks/results/roadmaps.json", "python -m benchmarks.roadmaps --json FILE", t_roadmaps),
     "startup": Table(
         "benchmarks/results/startup.json", "python -m benchmarks.startup --repeat 3 --learned --json FILE", t_startup
+    ),
+    "core": Table("benchmarks/results/core.json", "python -m benchmarks.core --repeats 3 --json FILE", t_core),
+    "grid-eecbs": Table(
+        "benchmarks/results/grid_eecbs.json",
+        "python -m benchmarks.grid --agents 100 150 --seeds 0 1 2 3 4 --w 1.2 --time-limit 30 --json FILE",
+        t_grid,
     ),
     "heuristic-cost": Table(
         "benchmarks/results/heuristic.json",
