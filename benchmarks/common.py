@@ -65,3 +65,16 @@ def table(rows: list[list], header: list[str]) -> str:
     w = [max(len(r[k]) for r in cols) for k in range(len(header))]
     line = lambda r: "| " + " | ".join(c.ljust(w[k]) for k, c in enumerate(r)) + " |"
     return "\n".join([line(header), "|" + "|".join("-" * (x + 2) for x in w) + "|"] + [line(r) for r in cols[1:]])
+
+
+# the searches that compare two implementations on identical trees (benchmarks.same_trees, benchmarks.core)
+# name -> (env, agents, instance index k, planner, w, heuristic, node limit)
+CASES = {
+    "maze12": ("maze", 12, 0, "cbs", None, None, 300),
+    "maze12b": ("maze", 12, 13, "cbs", None, None, 300),
+    "maze16": ("maze", 16, 1, "cbs", None, None, 300),
+    "maze20-focal": ("maze", 20, 0, "focal", "inf", "depth-conflicts", 300),
+    "box6": ("box", 6, 2, "cbs", None, None, 150),
+    "box8-focal": ("box", 8, 0, "focal", "inf", "depth-conflicts", 150),
+    "box8-ecbs": ("box", 8, 0, "ecbs", 1.1, None, 150),
+}

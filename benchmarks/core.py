@@ -17,8 +17,7 @@ import math
 import statistics
 import sys
 
-from benchmarks.common import machine, table, write_json
-from benchmarks.same_trees import CASES
+from benchmarks.common import CASES, machine, table, write_json
 from experiments.cli import main_guard
 from search.errors import InputError
 

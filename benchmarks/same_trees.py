@@ -23,20 +23,10 @@ import subprocess
 import sys
 import tempfile
 
-from benchmarks.common import table, write_json
+from benchmarks.common import CASES, table, write_json
 from experiments.cli import main_guard
 from search.errors import InputError
 
-# name -> (env, agents, instance index k, planner, w, heuristic, node limit)
-CASES = {
-    "maze12": ("maze", 12, 0, "cbs", None, None, 300),
-    "maze12b": ("maze", 12, 13, "cbs", None, None, 300),
-    "maze16": ("maze", 16, 1, "cbs", None, None, 300),
-    "maze20-focal": ("maze", 20, 0, "focal", "inf", "depth-conflicts", 300),
-    "box6": ("box", 6, 2, "cbs", None, None, 150),
-    "box8-focal": ("box", 8, 0, "focal", "inf", "depth-conflicts", 150),
-    "box8-ecbs": ("box", 8, 0, "ecbs", 1.1, None, 150),
-}
 # what must be identical between the commits
 SAME = (
     "status",

@@ -19,7 +19,7 @@ import numpy as np
 from search.astar import SearchStats, tail
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
-from search.sipp import safe_intervals
+from search.sipp import join_segments, safe_intervals
 
 _core: Any
 try:
@@ -153,22 +153,20 @@ class LowLevel:
         g = self.graph
         mx = -1 if max_expansions is None else max_expansions
         counter = 0
-        marks = sorted(table.landmarks.items())
-        k = len(marks)
-        while k and marks[k - 1][1] == goal:
-            k -= 1
-        lead, trail = marks[:k], marks[k:]
-        path, t0 = [start], 0
         hl: list[int] | None = None
 
-        def segment(to_v, to_t, hh, cap=-1, last=False):
+        def segment(v0, t0, target, cap):
             nonlocal counter, hl
-            static, dist = -1, hh
-            if last and table.has_clear:
+            static, dist, hh = -1, h, h
+            if target is not None:
+                hh = dist = self.dist(target[0])
+            elif table.has_clear:
                 static = table.static_from
                 dist = np.asarray(table.reduced_distances(self.adj, goal), np.int64)
+            to_v, to_t = target if target is not None else (-1, -1)
+            cap = -1 if cap is None else cap
             seg, tail_from, counter = _core.sipp_segment(
-                g, tb, iv, hh, dist, static, path[-1], t0, to_v, to_t, goal if to_v < 0 else -1, cap, counter, mx, _U
+                g, tb, iv, hh, dist, static, v0, t0, to_v, to_t, goal if to_v < 0 else -1, cap, counter, mx, _U
             )
             if seg is not None and tail_from >= 0:
                 if hl is None:
@@ -177,32 +175,8 @@ class LowLevel:
                 seg = seg + tail(self.adj, table, hl, dl, tail_from)
             return seg
 
-        def to(tl, vl):  # extend ``path`` to be at vl at exactly tl
-            nonlocal t0
-            if tl == t0:
-                ok = vl == path[-1]
-            else:
-                seg = segment(vl, tl, self.dist(vl))
-                ok = seg is not None
-                if ok:
-                    path.extend(seg[1:])
-            t0 = tl
-            return ok
-
         try:
-            for tl, vl in lead:
-                if not to(tl, vl):
-                    return None
-            for tl, _ in trail:
-                seg = segment(-1, -1, h, cap=tl, last=True)
-                if seg is not None:
-                    return path + seg[1:]
-                if not to(tl, goal):
-                    return None
-            seg = segment(-1, -1, h, last=True)
-            if seg is None:
-                return None
-            return path + seg[1:]
+            return join_segments(start, goal, table, segment)
         finally:
             if stats is not None:
                 stats.expansions += counter

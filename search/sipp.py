@@ -80,6 +80,26 @@ def sipp(
         return None
     iv = safe_intervals(table)
     counter = [0]  # expansions, over all segments
+
+    def segment(v0, t0, target, cap):
+        if target is None:
+            return _segment(adj, h, v0, t0, iv, table, None, counter, max_expansions, goal, cap=cap)
+        if dist_to is None:
+            raise ValueError("sipp needs dist_to when the table has landmarks")
+        return _segment(adj, dist_to(target[0]), v0, t0, iv, table, target, counter, max_expansions)
+
+    try:
+        return join_segments(start, goal, table, segment)
+    finally:
+        if stats is not None:
+            stats.expansions += counter[0]
+
+
+def join_segments(start: int, goal: int, table: ConstraintTable, segment) -> list[int] | None:
+    """The landmark plan of ``sipp``, for any implementation of its segments:
+    ``segment(v0, t0, target, cap)`` searches from v0 at time t0 to ``target = (v, t)`` (there at
+    exactly t) or, when None, to the goal for good (arriving by ``cap`` unless None), and returns
+    the vertices from t0 on, or None."""
     marks = sorted(table.landmarks.items())
     # landmarks on the goal after the last one elsewhere: an agent resting there meets them
     k = len(marks)
@@ -93,34 +113,26 @@ def sipp(
         if tl == t0:
             ok = vl == path[-1]
         else:
-            if dist_to is None:
-                raise ValueError("sipp needs dist_to when the table has landmarks")
-            seg = _segment(adj, dist_to(vl), path[-1], t0, iv, table, (vl, tl), counter, max_expansions)
+            seg = segment(path[-1], t0, (vl, tl), None)
             ok = seg is not None
             if ok:
                 path.extend(seg[1:])
         t0 = tl
         return ok
 
-    try:
-        for tl, vl in lead:
-            if not to(tl, vl):
-                return None
-        for tl, _ in trail:
-            # arriving by tl and resting meets this landmark and the later ones, and beats any
-            # path that is still travelling at tl; failing that, the path passes the goal at tl
-            seg = _segment(adj, h, path[-1], t0, iv, table, None, counter, max_expansions, goal, cap=tl)
-            if seg is not None:
-                return path + seg[1:]
-            if not to(tl, goal):
-                return None
-        seg = _segment(adj, h, path[-1], t0, iv, table, None, counter, max_expansions, goal)
-        if seg is None:
+    for tl, vl in lead:
+        if not to(tl, vl):
             return None
-        return path + seg[1:]
-    finally:
-        if stats is not None:
-            stats.expansions += counter[0]
+    for tl, _ in trail:
+        # arriving by tl and resting meets this landmark and the later ones, and beats any path
+        # that is still travelling at tl; failing that, the path passes the goal at tl
+        seg = segment(path[-1], t0, None, tl)
+        if seg is not None:
+            return path + seg[1:]
+        if not to(tl, goal):
+            return None
+    seg = segment(path[-1], t0, None, None)
+    return None if seg is None else path + seg[1:]
 
 
 def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal=-1, cap=None):
