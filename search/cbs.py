@@ -354,27 +354,23 @@ class ConflictBasedSearch:
         if self.low_level_name == "astar":
             path = space_time_astar(self.adj, h, s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
         else:
-            path = self._sipp(s, g, h, table)
-            if path is not None and cat is not None:
-                have = path_conflicts(cat, path)
-                if have > 0:  # look for fewer among the paths of SIPP's cost
-                    cut = self.ll_stats.cutoffs
-                    fewer = space_time_astar(
-                        self.adj,
-                        h,
-                        s,
-                        g,
-                        table,
-                        self.ll_stats,
-                        self.CAT_BUDGET,
-                        cat,
-                        self.dist_to,
-                        known_cost=arrival(path),
-                        below=have,
-                    )
-                    if fewer is not None:
-                        path = fewer
-                    self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
+            path = self._fewer_conflicts(
+                self._sipp(s, g, h, table),
+                cat,
+                lambda cost, have: space_time_astar(
+                    self.adj,
+                    h,
+                    s,
+                    g,
+                    table,
+                    self.ll_stats,
+                    self.CAT_BUDGET,
+                    cat,
+                    self.dist_to,
+                    known_cost=cost,
+                    below=have,
+                ),
+            )
         return None if path is None else (path, float(arrival(path)))
 
     def _native_low_level(self, agent: int, s: int, g: int, table: ConstraintTable, paths: Sequence):
@@ -388,18 +384,27 @@ class ConflictBasedSearch:
             else:
                 path = ll.fewest_conflicts(s, g, table, cat, self.ll_stats)
         else:
-            path = self._sipp(s, g, None, table)
-            if path is not None and cat is not None:
-                have = path_conflicts(cat, path)
-                if have > 0:  # look for fewer among the paths of SIPP's cost
-                    cut = self.ll_stats.cutoffs
-                    fewer = ll.fewest_conflicts(
-                        s, g, table, cat, self.ll_stats, self.CAT_BUDGET, known_cost=arrival(path), below=have
-                    )
-                    if fewer is not None:
-                        path = fewer
-                    self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
+            path = self._fewer_conflicts(
+                self._sipp(s, g, None, table),
+                cat,
+                lambda cost, have: ll.fewest_conflicts(s, g, table, cat, self.ll_stats, self.CAT_BUDGET, cost, have),
+            )
         return None if path is None else (path, float(arrival(path)))
+
+    def _fewer_conflicts(self, path, cat, search):
+        """SIPP's ``path``, or one of its cost with fewer conflicts with the other agents' paths:
+        ``search(cost, have)`` looks for one below ``have`` conflicts (None when it finds none or
+        runs out of its budget)."""
+        if path is None or cat is None:
+            return path
+        have = path_conflicts(cat, path)
+        if have > 0:
+            cut = self.ll_stats.cutoffs
+            fewer = search(arrival(path), have)
+            if fewer is not None:
+                path = fewer
+            self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
+        return path
 
     def _sipp(self, s: int, g: int, h, table: ConstraintTable):
         """SIPP's path from ``s`` to ``g`` under ``table``, or None: a pure function of the
