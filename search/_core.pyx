@@ -17,10 +17,12 @@ clears what the last one wrote.
 """
 
 from libc.math cimport pow, sqrt
-from libc.stdint cimport int64_t
+from libc.stdint cimport int32_t, int64_t, uint8_t
 from libcpp.algorithm cimport pop_heap, push_heap, sort
 from libcpp.unordered_map cimport unordered_map
 from libcpp.vector cimport vector
+
+import numpy as np
 
 cdef double EPS = 1e-6
 cdef int64_t BIG = 1LL << 60
@@ -171,6 +173,8 @@ cdef class Graph:
     cdef vector[int64_t] stamp, cval, par
     cdef vector[char] closed
     cdef int64_t call
+    cdef vector[int64_t] vmark  # per vertex, for the MDD's levels: == mcount where in the current one
+    cdef int64_t mcount
 
     def __init__(self, indptr, indices, positions, reach, half):
         cdef int64_t n = len(indptr) - 1
@@ -907,3 +911,364 @@ cdef int64_t _slot_of(Graph g, int64_t u, int64_t v):
         if g.succ[j] == v:
             return j
     return g.ptr[u + 1] - 1
+
+
+# --------------------------------------------------------------------------------------------
+# Paths as arrays: every agent's path padded with its last vertex.
+# --------------------------------------------------------------------------------------------
+cdef int read_path(object p, vector[int64_t]& out) except -1:
+    """``out`` = the vertices of ``p`` (a list, or an int32 / int64 array)."""
+    cdef const int32_t[::1] a32
+    cdef const int64_t[::1] a64
+    cdef Py_ssize_t i
+    out.clear()
+    if isinstance(p, np.ndarray) and p.ndim == 1 and p.flags.c_contiguous:
+        if p.dtype == np.int32:
+            a32 = p
+            for i in range(a32.shape[0]):
+                out.push_back(a32[i])
+            return 0
+        if p.dtype == np.int64:
+            a64 = p
+            for i in range(a64.shape[0]):
+                out.push_back(a64[i])
+            return 0
+    for x in p:
+        out.push_back(x)
+    return 0
+
+
+cdef int pad_all(paths, vector[int64_t]& V, int64_t& S) except -1:
+    """``V[j * (S + 1) + s]``: agent j's vertex at time s, S the longest path's steps."""
+    cdef int64_t m = len(paths), j, s, L
+    cdef vector[vector[int64_t]] rows
+    rows.resize(m)
+    S = 0
+    for j in range(m):
+        read_path(paths[j], rows[j])
+        L = rows[j].size()
+        if L == 0:
+            raise ValueError("an empty path")
+        if L - 1 > S:
+            S = L - 1
+    V.resize(m * (S + 1))
+    for j in range(m):
+        L = rows[j].size()
+        for s in range(S + 1):
+            V[j * (S + 1) + s] = rows[j][s if s < L else L - 1]
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Conflict rows and tables (``search.conflicts.ConflictDetector`` with the NumPy backend).
+# --------------------------------------------------------------------------------------------
+cdef int64_t NO_CONFLICT = 1 << 30
+cdef int ROW_SCALAR_MAX = 48  # ConflictDetector.ROW_SCALAR_MAX
+
+
+cdef class Detector:
+    """One instance's conflict queries: ``row`` is ``ConflictDetector.row`` (its midpoint screen,
+    then the scalar test when at most ``ROW_SCALAR_MAX`` (agent, step) pairs survive, else the
+    NumPy formulas), ``table`` its all-pairs table, ``summary`` the table's first conflicting pair
+    and count."""
+
+    cdef Graph g
+    cdef vector[double] radii
+    cdef int model
+    cdef public int64_t m
+
+    def __init__(self, Graph g, radii, int model):
+        self.g = g
+        for r in radii:
+            self.radii.push_back(r)
+        self.model = model
+        self.m = self.radii.size()
+
+    def row(self, paths, int64_t k):
+        cdef int64_t m = self.m, S = 0
+        if len(paths) != m:
+            raise ValueError(f"expected {m} paths, got {len(paths)}")
+        earliest = np.full(m, NO_CONFLICT, dtype=np.int32)
+        endpoint = np.zeros(m, dtype=np.bool_)
+        cdef int32_t[::1] e = earliest
+        cdef uint8_t[::1] ep = endpoint.view(np.uint8)
+        cdef vector[int64_t] V
+        pad_all(paths, V, S)
+        if m < 2 or S < 1:
+            return earliest, endpoint
+        if self.model == 2:
+            self._graph_row(V, S, k, e, ep)
+        else:
+            self._pruned_row(V, S, k, e, ep)
+        return earliest, endpoint
+
+    cdef void _graph_row(self, const vector[int64_t]& V, int64_t S, int64_t k, int32_t[::1] e, uint8_t[::1] ep) noexcept:
+        cdef int64_t j, s, ua, va, ub, vb, W = S + 1
+        for j in range(self.m):
+            if j == k:
+                continue
+            for s in range(S):
+                ua = V[k * W + s]
+                va = V[k * W + s + 1]
+                ub = V[j * W + s]
+                vb = V[j * W + s + 1]
+                if va == vb or (ua == vb and ub == va and ua != va):
+                    e[j] = s + 1
+                    ep[j] = va == vb
+                    break
+
+    cdef void _pruned_row(self, const vector[int64_t]& V, int64_t S, int64_t k, int32_t[::1] e, uint8_t[::1] ep) noexcept:
+        cdef int64_t m = self.m, W = S + 1, j, s, a0, a1, b0, b1, survivors = 0
+        cdef Graph g = self.g
+        cdef vector[double] mx, my, hf
+        mx.resize(m * S)
+        my.resize(m * S)
+        hf.resize(m * S)
+        cdef double dx, dy, lim, rs, thr
+        for j in range(m):
+            for s in range(S):
+                a0 = V[j * W + s]
+                a1 = V[j * W + s + 1]
+                mx[j * S + s] = 0.5 * (g.px[a0] + g.px[a1])
+                my[j * S + s] = 0.5 * (g.py[a0] + g.py[a1])
+                dx = g.px[a1] - g.px[a0]
+                dy = g.py[a1] - g.py[a0]
+                hf[j * S + s] = 0.5 * sqrt(dx * dx + dy * dy)
+        cdef vector[char] cand
+        cand.resize(m * S, 0)
+        for j in range(m):
+            if j == k:
+                continue
+            rs = self.radii[j] + self.radii[k]
+            for s in range(S):
+                dx = mx[j * S + s] - mx[k * S + s]
+                dy = my[j * S + s] - my[k * S + s]
+                lim = hf[j * S + s] + hf[k * S + s] + (rs + EPS)
+                if dx * dx + dy * dy < lim * lim:
+                    cand[j * S + s] = 1
+                    survivors += 1
+        if survivors == 0:
+            return
+        cdef bint scalar = survivors <= ROW_SCALAR_MAX
+        cdef bint hit
+        for j in range(m):
+            if j == k:
+                continue
+            rs = self.radii[j] + self.radii[k]
+            for s in range(S):
+                if not cand[j * S + s]:
+                    continue
+                a0 = V[k * W + s]
+                a1 = V[k * W + s + 1]
+                b0 = V[j * W + s]
+                b1 = V[j * W + s + 1]
+                if scalar:
+                    hit = scalar_conflict(self.model, g.px[a0], g.py[a0], g.px[a1], g.py[a1], g.px[b0], g.py[b0],
+                                          g.px[b1], g.py[b1], rs)
+                    thr = pow(rs + EPS, 2.0)
+                else:
+                    hit = np_conflict(self.model, g.px[a0], g.py[a0], g.px[a1], g.py[a1], g.px[b0], g.py[b0],
+                                      g.px[b1], g.py[b1], rs)
+                    thr = (rs + EPS) * (rs + EPS)
+                if hit:
+                    dx = g.px[a1] - g.px[b1]
+                    dy = g.py[a1] - g.py[b1]
+                    e[j] = s + 1
+                    ep[j] = dx * dx + dy * dy < thr
+                    break
+
+    def table(self, paths):
+        """``(earliest, endpoint)``, `[M, M]` each: every pair's first conflicting step, the
+        NumPy formulas throughout (``ConflictDetector.table``)."""
+        cdef int64_t m = self.m, S = 0, i, j, s, ua, va, ub, vb, W
+        if len(paths) != m:
+            raise ValueError(f"expected {m} paths, got {len(paths)}")
+        earliest = np.full((m, m), NO_CONFLICT, dtype=np.int32)
+        endpoint = np.zeros((m, m), dtype=np.bool_)
+        cdef int32_t[:, ::1] e = earliest
+        cdef uint8_t[:, ::1] ep = endpoint.view(np.uint8)
+        cdef vector[int64_t] V
+        pad_all(paths, V, S)
+        if m < 2 or S < 1:
+            return earliest, endpoint
+        W = S + 1
+        cdef Graph g = self.g
+        cdef double rs, dx, dy
+        cdef bint hit, end
+        for i in range(m):
+            for j in range(i + 1, m):
+                rs = self.radii[i] + self.radii[j]
+                for s in range(S):
+                    ua = V[i * W + s]
+                    va = V[i * W + s + 1]
+                    ub = V[j * W + s]
+                    vb = V[j * W + s + 1]
+                    if self.model == 2:
+                        end = va == vb
+                        hit = end or (ua == vb and ub == va and ua != va)
+                    else:
+                        hit = np_conflict(self.model, g.px[ua], g.py[ua], g.px[va], g.py[va], g.px[ub], g.py[ub],
+                                          g.px[vb], g.py[vb], rs)
+                        dx = g.px[va] - g.px[vb]
+                        dy = g.py[va] - g.py[vb]
+                        end = dx * dx + dy * dy < (rs + EPS) * (rs + EPS)
+                    if hit:
+                        e[i, j] = e[j, i] = s + 1
+                        ep[i, j] = ep[j, i] = end
+                        break
+        return earliest, endpoint
+
+
+def table_summary(const int32_t[:, ::1] e, endpoint):
+    """``(number of conflicting pairs, ConflictTable.first_pair())`` of a conflict table."""
+    cdef const uint8_t[:, ::1] ep = endpoint.view(np.uint8)
+    cdef int64_t m = e.shape[0], i, j, num = 0, bi = -1, bj = -1
+    cdef int32_t best = NO_CONFLICT
+    for i in range(m):
+        for j in range(i + 1, m):
+            if e[i, j] < NO_CONFLICT:
+                num += 1
+                if e[i, j] < best:
+                    best = e[i, j]
+                    bi = i
+                    bj = j
+    if bi < 0:
+        return num, None
+    return num, (bi, bj, int(best), bool(ep[bi, bj]))
+
+
+# --------------------------------------------------------------------------------------------
+# MDDs (``search.mdd.mdd_levels``, then ``singletons``) and the distances under clear
+# constraints (``ConstraintTable.reduced_distances``).
+# --------------------------------------------------------------------------------------------
+cdef inline bint mdd_ok(Table tb, const int64_t[::1] h, int64_t v, int64_t t, int64_t cost) noexcept:
+    if t + h[v] > cost:
+        return False
+    cdef size_t k
+    for k in range(tb.mtimes.size()):
+        if tb.mtimes[k] == t:
+            return tb.mverts[k] == v
+        if tb.mtimes[k] > t:  # the next landmark must stay within reach
+            return tb.ldist[k][v] <= tb.mtimes[k] - t
+    return True
+
+
+def mdd_singletons(Graph g, Table tb, const int64_t[::1] h, int64_t start, int64_t goal, int64_t cost,
+                   int64_t unreachable):
+    """``singletons(mdd_levels(...))``: per time step of the agent's MDD at arrival ``cost``, its
+    only vertex, or -1 where it has several; ``()`` when no path obeys the table at that cost."""
+    if (not tb.feasible or tb.has_vertex(start, 0) or (tb.mtimes.size() > 0 and tb.mtimes[0] == 0
+            and tb.mverts[0] != start) or not tb.may_finish_at(cost)):
+        return ()
+    if g.vmark.size() < <size_t>g.n:
+        g.vmark.resize(g.n, 0)
+    cdef vector[vector[int64_t]] fwd
+    fwd.resize(cost + 1)
+    fwd[0].push_back(start)
+    cdef int64_t t, j, u, v, mark
+    cdef size_t a
+    for t in range(1, cost + 1):
+        g.mcount += 1
+        mark = g.mcount
+        for a in range(fwd[t - 1].size()):
+            u = fwd[t - 1][a]
+            for j in range(g.ptr[u], g.ptr[u + 1]):
+                v = g.succ[j]
+                if g.vmark[v] == mark or h[v] >= unreachable or tb.has_vertex(v, t) or tb.has_motion(u, v, t):
+                    continue
+                if tb.clear and tb.blocked(u, v, t):
+                    continue
+                if not mdd_ok(tb, h, v, t, cost):
+                    continue
+                g.vmark[v] = mark
+                fwd[t].push_back(v)
+        if fwd[t].size() == 0:
+            return ()
+    cdef bint found = False
+    for a in range(fwd[cost].size()):
+        found = found or fwd[cost][a] == goal
+    if not found:
+        return ()
+    out = [-1] * (cost + 1)
+    out[cost] = goal
+    cdef vector[int64_t] below, level
+    below.push_back(goal)
+    cdef bint keep
+    for t in range(cost, 0, -1):
+        g.mcount += 1
+        mark = g.mcount
+        for a in range(below.size()):
+            g.vmark[below[a]] = mark
+        level.clear()
+        for a in range(fwd[t - 1].size()):
+            u = fwd[t - 1][a]
+            keep = False
+            for j in range(g.ptr[u], g.ptr[u + 1]):
+                v = g.succ[j]
+                if g.vmark[v] == mark and not tb.has_motion(u, v, t) and not (tb.clear and tb.blocked(u, v, t)):
+                    keep = True
+                    break
+            if keep:
+                level.push_back(u)
+        if level.size() == 1:
+            out[t - 1] = level[0]
+        below.swap(level)
+    return tuple(out)
+
+
+def reduced_distances(Graph g, Table tb, int64_t goal, int64_t unreachable):
+    """Hop distances to ``goal`` with ``tb``'s clear vertices and moves removed (`[N]` int64)."""
+    cdef int64_t n = g.n, v, u, j
+    out = np.full(n, unreachable, dtype=np.int64)
+    cdef int64_t[::1] d = out
+    cdef vector[int64_t] frontier, nxt
+    d[goal] = 0
+    frontier.push_back(goal)
+    cdef size_t a
+    while frontier.size() > 0:
+        nxt.clear()
+        for a in range(frontier.size()):
+            v = frontier[a]
+            for j in range(g.ptr[v], g.ptr[v + 1] - 1):  # the neighbours, not the wait
+                u = g.succ[j]
+                if d[u] != unreachable:
+                    continue
+                if tb.clear and (tb.cvfrom[u] != BIG or tb.clear_move_from(u, v) != BIG):
+                    continue
+                d[u] = d[v] + 1
+                nxt.push_back(u)
+        frontier.swap(nxt)
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Disjoint splitting's scans over every move (``search.splitting.DisjointSplitter``).
+# --------------------------------------------------------------------------------------------
+def moves_conflicting(Graph g, const int64_t[::1] mu, const int64_t[::1] mv, int64_t u, int64_t v, double rsum,
+                      int model):
+    """The moves ``mu[k] -> mv[k]`` that conflict with u -> v in the same step (the NumPy
+    formulas of ``motion_conflicts``), as ``(mu[k], mv[k])`` in order."""
+    out = []
+    cdef Py_ssize_t k
+    cdef int64_t a, b
+    for k in range(mu.shape[0]):
+        a = mu[k]
+        b = mv[k]
+        if np_conflict(model, g.px[u], g.py[u], g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b], rsum):
+            out.append((a, b))
+    return out
+
+
+def moves_near(Graph g, const int64_t[::1] mu, const int64_t[::1] mv, int64_t v, double rsum):
+    """The moves (not waits) ``mu[k] -> mv[k]`` whose segment passes within ``rsum`` of v (the
+    NumPy point-segment distance), as ``(mu[k], mv[k])`` in order."""
+    out = []
+    cdef Py_ssize_t k
+    cdef int64_t a, b
+    cdef double thr2 = pow(rsum + EPS, 2.0)
+    for k in range(mu.shape[0]):
+        a = mu[k]
+        b = mv[k]
+        if a != b and psd2_np(g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b]) < thr2:
+            out.append((a, b))
+    return out

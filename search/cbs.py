@@ -307,12 +307,15 @@ class ConflictBasedSearch:
         self.deeper = opts.deeper
         self.detector_backend, self.low_level_name = opts.detector_backend, opts.low_level
         self._native = _native_low_level(instance) if opts.core == "compiled" else None
+        # conflict rows and tables on the compiled core where they would run the NumPy formulas
+        self._rows = self._native if self._native is not None and opts.detector_backend == "numpy" else None
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self._cat_factory, self._splitter, self.detector, self._h = _parts
         else:
             self._cat_factory = CATFactory(instance) if opts.cat else None
-            self._splitter = DisjointSplitter(instance) if opts.split != "standard" or opts.target else None
+            splits = opts.split != "standard" or opts.target
+            self._splitter = DisjointSplitter(instance, self._native) if splits else None
             self.detector = ConflictDetector.for_instance(instance, backend=opts.detector_backend)
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
@@ -440,9 +443,11 @@ class ConflictBasedSearch:
     def _new_node(self, parent, agent, constraints, path, row, agent_lb, cost, lb, table: ConflictTable, paths):
         """A node, not yet part of the tree (``_commit`` gives it an id and records it)."""
         t = time.perf_counter()
-        fp = table.first_pair()
+        if self._rows is not None:
+            num, fp = self._rows.summary(table)
+        else:
+            fp, num = table.first_pair(), table.num_conflicting_pairs
         conflict = None if fp is None else self.detector._conflict(paths, *fp)
-        num = table.num_conflicting_pairs
         self.stats.time_conflicts_s += time.perf_counter() - t
         return CTNode(-1, parent, agent, constraints, path, row, agent_lb, cost, lb, num, conflict)
 
@@ -469,7 +474,7 @@ class ConflictBasedSearch:
             paths[a] = r[0]
             lbs.append(r[1])
         t = time.perf_counter()
-        table = self.detector.table(paths)
+        table = self.detector.table(paths) if self._rows is None else self._rows.table(paths)
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
         given = tuple(c for a in sorted(self._initial) for c in self._initial[a])
@@ -553,6 +558,8 @@ class ConflictBasedSearch:
             table = ConstraintTable(cons.get(agent, []), g)
 
             def levels():
+                if self._native is not None:
+                    return self._native.mdd(s, g, table, cost)
                 return singletons(mdd_levels(self.adj, self.h(agent), s, g, table, cost, self.dist_to))
 
             if self._mdd_cache is None:
@@ -636,7 +643,7 @@ class ConflictBasedSearch:
                 new_paths = list(paths)
                 new_paths[a] = path
                 t = time.perf_counter()
-                row = self.detector.row(new_paths, a)
+                row = self.detector.row(new_paths, a) if self._rows is None else self._rows.row(new_paths, a)
                 child_table = table.with_row(a, *row)
                 self.stats.time_conflicts_s += time.perf_counter() - t
                 cost = node.cost - arrival(paths[a]) + arrival(path)

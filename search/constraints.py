@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from collections.abc import Hashable, Iterable
+from typing import Any
 
 
 @dataclasses.dataclass(frozen=True)
@@ -179,6 +180,8 @@ class ConstraintTable:
         "_single_motion",
         "_by_time",
         "_reduced",
+        "_reduced_np",
+        "_compiled",
         "source",
     )
 
@@ -199,6 +202,8 @@ class ConstraintTable:
         self.clear_move: dict[tuple[int, int], int] = {}  # (u, v) -> the step from which it is forbidden
         self.static_from = 0  # from this time on nothing changes but the goal test
         self._reduced: list[int] | None = None
+        self._reduced_np: Any = None  # the compiled core's copy of it (search.native)
+        self._compiled: Any = None  # the compiled core's form of this table (search.native)
         self.waits: list[tuple[int, int]] = []  # (v, t) of each forbidden wait
         self._implied: list[ImpliedConstraints] = []
         self._single_vertex: list[tuple[int, int]] = []

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from search.astar import SearchStats, tail
+from search.conflicts import ConflictTable
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
 from search.sipp import join_segments, safe_intervals
@@ -55,6 +56,49 @@ class LowLevel:
         self.model = MODEL_CODES[instance.conflict_model]
         self.radii = [float(r) for r in instance.radii]
         self._roadmap = rm
+        self._detector = None
+
+    # ---- conflicts (``ConflictDetector`` with its NumPy backend) ------------------------------
+    @property
+    def detector(self):
+        if self._detector is None:
+            self._detector = _core.Detector(self.graph, self.radii, self.model)
+        return self._detector
+
+    def row(self, paths: Sequence, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``ConflictDetector.row``: agent ``k`` against all others."""
+        return self.detector.row(paths, k)
+
+    def table(self, paths: Sequence) -> ConflictTable:
+        """``ConflictDetector.table``: every pair's earliest conflict."""
+        return ConflictTable(*self.detector.table(paths))
+
+    @staticmethod
+    def summary(table: ConflictTable) -> tuple[int, tuple[int, int, int, bool] | None]:
+        """``(table.num_conflicting_pairs, table.first_pair())``."""
+        return _core.table_summary(table.earliest, table.endpoint)
+
+    # ---- MDDs and distances ---------------------------------------------------------------------
+    def mdd(self, start: int, goal: int, table: ConstraintTable, cost: int) -> tuple[int, ...]:
+        """``singletons(mdd_levels(...))`` of the agent's MDD at arrival ``cost``."""
+        h = self.dist(goal)
+        return _core.mdd_singletons(self.graph, self._table(table, goal, h), h, start, goal, cost, _U)
+
+    def moves_conflicting(self, u: int, v: int, rsum: float, mu: np.ndarray, mv: np.ndarray) -> list:
+        """The moves ``(mu[k], mv[k])`` that conflict with u -> v in one step (geometric models)."""
+        return _core.moves_conflicting(self.graph, mu, mv, u, v, rsum, self.model)
+
+    def moves_near(self, v: int, rsum: float, mu: np.ndarray, mv: np.ndarray) -> list:
+        """The moves ``(mu[k], mv[k])``, not waits, passing within ``rsum`` of vertex ``v``."""
+        return _core.moves_near(self.graph, mu, mv, v, rsum)
+
+    def reduced(self, table: ConstraintTable, goal: int) -> np.ndarray:
+        """``table.reduced_distances`` as `[N]` int64 (kept on the table, as the list is)."""
+        r = table._reduced_np
+        if r is None:
+            tb = self._table(table, goal, self.dist(goal))
+            r = table._reduced_np = _core.reduced_distances(self.graph, tb, goal, _U)
+        return r
 
     def dist(self, v: int) -> np.ndarray:
         """`[N]` int64 hop distances to ``v`` (cached)."""
@@ -68,7 +112,13 @@ class LowLevel:
         return _core.Cat(self.graph, paths, agent, self.radii, self.model)
 
     def _table(self, table: ConstraintTable, goal: int, h: np.ndarray):
-        return _core.Table(table, self.n, goal, h, self.dist)
+        """The compiled form of ``table`` (built once per table and roadmap)."""
+        kept = table._compiled
+        if kept is not None and kept[0] is self.graph and kept[1] == goal:
+            return kept[2]
+        tb = _core.Table(table, self.n, goal, h, self.dist)
+        table._compiled = (self.graph, goal, tb)
+        return tb
 
     def fewest_conflicts(
         self,
@@ -86,7 +136,7 @@ class LowLevel:
         h = self.dist(goal)
         if stats is not None:
             stats.calls += 1
-        dist = np.asarray(table.reduced_distances(self.adj, goal), np.int64) if table.has_clear else h
+        dist = self.reduced(table, goal) if table.has_clear else h
         path, expansions, cut = _core.lex_astar(
             self.graph,
             self._table(table, goal, h),
@@ -162,7 +212,7 @@ class LowLevel:
                 hh = dist = self.dist(target[0])
             elif table.has_clear:
                 static = table.static_from
-                dist = np.asarray(table.reduced_distances(self.adj, goal), np.int64)
+                dist = self.reduced(table, goal)
             to_v, to_t = target if target is not None else (-1, -1)
             cap = -1 if cap is None else cap
             seg, tail_from, counter = _core.sipp_segment(
@@ -171,7 +221,7 @@ class LowLevel:
             if seg is not None and tail_from >= 0:
                 if hl is None:
                     hl = h.tolist()
-                dl = table.reduced_distances(self.adj, goal) if table.has_clear else hl
+                dl = self._reduced_list(table, goal) if table.has_clear else hl
                 seg = seg + tail(self.adj, table, hl, dl, tail_from)
             return seg
 
@@ -180,6 +230,11 @@ class LowLevel:
         finally:
             if stats is not None:
                 stats.expansions += counter
+
+    def _reduced_list(self, table: ConstraintTable, goal: int) -> list[int]:
+        if table._reduced is None:
+            table._reduced = self.reduced(table, goal).tolist()
+        return table._reduced
 
 
 def _graph(rm):

@@ -41,8 +41,11 @@ class DisjointSplitter:
 
     CHILDREN_CACHE = 2048
 
-    def __init__(self, instance):
+    def __init__(self, instance, native=None):
+        """``native``: a ``search.native.LowLevel`` on the instance, whose compiled scans over
+        every move replace the NumPy ones (the same moves, in the same order)."""
         rm = instance.roadmap
+        self._native = native if instance.conflict_model != "graph" else None
         self.model = instance.conflict_model
         self.pos = rm.positions
         self.radii = np.asarray(instance.radii, dtype=np.float64)
@@ -72,6 +75,8 @@ class DisjointSplitter:
     def _moves_near(self, v: int, rsum: float) -> list[tuple[int, int]]:
         """Moves (not waits) whose segment passes within ``rsum`` of vertex ``v`` (swept only)."""
         key = (v, rsum)
+        if key not in self._near_point_moves and self._native is not None:
+            self._near_point_moves[key] = self._native.moves_near(v, rsum, self.mu, self.mv)
         if key not in self._near_point_moves:
             p = self.pos[v][None]
             d2 = point_segment_dist2(np, p, self.pos[self.mu], self.pos[self.mv])
@@ -84,6 +89,8 @@ class DisjointSplitter:
         if key not in self._conflicting_moves:
             if self.model == "graph":
                 out = [(v, u)] if u != v else []
+            elif self._native is not None:
+                out = self._native.moves_conflicting(u, v, rsum, self.mu, self.mv)
             else:
                 m = len(self.mu)
                 a0 = np.broadcast_to(self.pos[u], (m, 2))

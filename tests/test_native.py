@@ -13,6 +13,7 @@ from search.astar import SearchStats, space_time_astar
 from search.astar_epsilon import focal_astar
 from search.cat import CATFactory, path_conflicts
 from search.cbs import ConflictBasedSearch
+from search.conflicts import ConflictDetector
 from search.constraints import (
     ClearFrom,
     ConstraintTable,
@@ -21,6 +22,7 @@ from search.constraints import (
     VertexConstraint,
 )
 from search.instance import random_instance
+from search.mdd import mdd_levels, singletons
 from search.sipp import sipp
 
 pytestmark = pytest.mark.skipif(not native.available(), reason="search._core is not built")
@@ -198,7 +200,7 @@ def test_random_tables(model):
             dist[v] = rm.hop_distances_to(v).tolist()
         return dist[v]
 
-    solved = 0
+    solved = mdds = 0
     for trial in range(60):
         s, g = (int(x) for x in rng.integers(rm.num_vertices, size=2))
         h = dist_to(g)
@@ -246,5 +248,78 @@ def test_random_tables(model):
             q = focal_astar(adj, h, s, g, table, w, cat, a, 3000, dist_to)
             assert ll.focal(s, g, table, w, ll.cat(others, 4), b, 3000) == q
             assert a.expansions == b.expansions
+        cost = len(ref_path) - 1 if p is None else len(p) - 1
+        for c in (cost - 1, cost, cost + 1, cost + 3):  # MDDs below, at and above the optimum
+            want = singletons(mdd_levels(adj, h, s, g, table, c, dist_to))
+            assert ll.mdd(s, g, table, c) == want
+            mdds += bool(want) and -1 in want
+        assert ll.reduced(table, g).tolist() == ConstraintTable(cons, g).reduced_distances(adj, g)
         solved += p is not None
-    assert solved > 15
+    assert solved > 15 and mdds > 10
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_conflict_rows(monkeypatch, model):
+    """Conflict rows, tables and their summaries from the compiled core equal the NumPy
+    detector's, on random paths given as lists and as int32 arrays, with few and with many
+    (agent, step) pairs past the row's screen (the scalar and the vectorised narrow phase)."""
+    from search import conflicts as conflicts_module
+
+    inst = random_instance("box", 10, 4, 100 if model == "graph" else 300, conflict_model=model)
+    det = ConflictDetector.for_instance(inst, backend="numpy")
+    ll = native.LowLevel(inst)
+    rng = np.random.default_rng(3)
+    adj = inst.roadmap.adjacency
+    vectorised = [0]
+    real = conflicts_module.motion_conflicts
+
+    def spy(*a, **kw):
+        vectorised[0] += 1
+        return real(*a, **kw)
+
+    monkeypatch.setattr(conflicts_module, "motion_conflicts", spy)
+    conflicting = 0
+    for trial in range(30):
+        paths = _random_paths(inst, rng, 10, 30)
+        if trial % 3 == 0:  # crowded: every agent starts beside agent 0
+            for k in range(1, 10):
+                v = paths[0][0]
+                for _ in range(int(rng.integers(0, 3))):
+                    v = int(rng.choice(adj[v]))
+                paths[k] = [v] + paths[k][1:6]
+        paths = [np.asarray(p, dtype=np.int32) if k % 2 else p for k, p in enumerate(paths)]
+        table = det.table(paths)
+        mine = ll.table(paths)
+        assert np.array_equal(mine.earliest, table.earliest) and np.array_equal(mine.endpoint, table.endpoint)
+        assert ll.summary(table) == (table.num_conflicting_pairs, table.first_pair())
+        conflicting += table.num_conflicting_pairs
+        for k in range(10):
+            e, ep = det.row(paths, k)
+            f, fp = ll.row(paths, k)
+            assert e.dtype == f.dtype and ep.dtype == fp.dtype
+            assert np.array_equal(e, f) and np.array_equal(ep, fp)
+    assert conflicting > 30
+    if model != "graph":
+        assert vectorised[0] > 0  # some rows took the vectorised narrow phase
+
+
+@pytest.mark.parametrize("model", ["swept", "kinematic"])
+def test_splitter_scans(model):
+    """Disjoint splitting's scans over every move on the compiled core: the same moves, in the
+    same order, as the NumPy scans, for moves, waits and vertices at several radius sums."""
+    from search.splitting import DisjointSplitter
+
+    inst = random_instance("box", 6, 8, 300, conflict_model=model)
+    ref, mine = DisjointSplitter(inst), DisjointSplitter(inst, native.LowLevel(inst))
+    rng = np.random.default_rng(5)
+    adj = inst.roadmap.adjacency
+    found = 0
+    for _ in range(25):
+        u = int(rng.integers(inst.roadmap.num_vertices))
+        v = int(rng.choice(adj[u] + [u]))
+        rsum = float(rng.choice([0.2, 0.5, 1.0, 1.7]))
+        want = ref._moves_conflicting(u, v, rsum)
+        assert mine._moves_conflicting(u, v, rsum) == want
+        assert mine._moves_near(v, rsum) == ref._moves_near(v, rsum)
+        found += len(want)
+    assert found > 100
