@@ -614,7 +614,7 @@ cdef list _trace(Graph g, int64_t sid):
 cdef class Intervals:
     """``search.sipp.safe_intervals`` as arrays: vertex v's intervals are
     ``(lo[off[v] + i], hi[off[v] + i])`` for i < cnt[v]; cnt 0 means the single interval
-    [0, INF). State slot of (v, i): v for an unconstrained vertex, n + off[v] + i otherwise."""
+    [0, INF), -1 none (a vertex cleared for good from time 0). State slot of (v, i): v for an unconstrained vertex, n + off[v] + i otherwise."""
 
     cdef vector[int64_t] off, cnt, lo, hi, owner
     cdef int64_t n
@@ -625,11 +625,22 @@ cdef class Intervals:
         self.cnt.resize(n, 0)
         for v, lst in iv.items():
             self.off[v] = self.lo.size()
-            self.cnt[v] = len(lst)
+            self.cnt[v] = len(lst) if lst else -1  # -1: no safe interval at all
             for c, d in lst:
                 self.lo.push_back(c)
                 self.hi.push_back(d)
                 self.owner.push_back(v)
+
+    def as_lists(self):
+        """Per vertex: None (unconstrained) or its intervals ``[(lo, hi), ...]`` (for tests)."""
+        out = []
+        cdef int64_t v, i
+        for v in range(self.n):
+            if self.cnt[v] == 0:
+                out.append(None)
+            else:
+                out.append([(self.lo[self.off[v] + i], self.hi[self.off[v] + i]) for i in range(max(self.cnt[v], 0))])
+        return out
 
     cdef inline int64_t vertex(self, int64_t s) noexcept:
         return s if s < self.n else self.owner[s - self.n]
@@ -1271,4 +1282,134 @@ def moves_near(Graph g, const int64_t[::1] mu, const int64_t[::1] mv, int64_t v,
         b = mv[k]
         if a != b and psd2_np(g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b]) < thr2:
             out.append((a, b))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# SIPP's safe intervals from a compiled table, and the tail read off a distance table.
+# --------------------------------------------------------------------------------------------
+def intervals_of(Table tb):
+    """``Intervals(safe_intervals(table), n)`` computed from the compiled table: vertex
+    constraints remove their time, waits (motions v -> v) split the interval, clear vertices
+    end it for good."""
+    cdef int64_t n = tb.n, key, v, t, u, w
+    cdef vector[int64_t] items  # (v * 2^32 + t) * 2 + (0 blocked, 1 split)
+    cdef size_t a
+    for a in range(tb.vkeys.size()):
+        key = tb.vkeys[a]
+        t = key // n
+        v = key - t * n
+        items.push_back(((v << 32) + t) * 2)
+    for a in range(tb.mkeys.size()):
+        key = tb.mkeys[a]
+        w = key % n
+        u = (key // n) % n
+        if u == w:
+            t = key // (n * n)
+            items.push_back(((w << 32) + t) * 2 + 1)
+    sort(items.begin(), items.end())
+    cdef Intervals iv = Intervals.__new__(Intervals)
+    iv.n = n
+    iv.off.resize(n, 0)
+    iv.cnt.resize(n, 0)
+    cdef vector[int64_t] los, his
+    cdef size_t b = 0, c
+    cdef int64_t start, kind, prev
+    while b < items.size():
+        v = items[b] >> 33
+        los.clear()
+        his.clear()
+        start = 0
+        prev = -1
+        c = b
+        while c < items.size() and (items[c] >> 33) == v:
+            t = (items[c] >> 1) & 0xFFFFFFFF
+            kind = items[c] & 1
+            # a time both blocked and split acts as blocked (it sorts first); repeats do nothing
+            if t != prev:
+                if start <= t - 1:
+                    los.push_back(start)
+                    his.push_back(t - 1)
+                if kind == 0:
+                    start = start if start > t + 1 else t + 1
+                else:
+                    start = start if start > t else t
+                prev = t
+            c += 1
+        los.push_back(start)
+        his.push_back(BIG)
+        _set_intervals(iv, v, los, his, tb.cvfrom[v] if tb.clear else BIG)
+        b = c
+    if tb.clear:
+        for v in range(n):
+            if tb.cvfrom[v] != BIG and iv.cnt[v] == 0:
+                los.clear()
+                his.clear()
+                los.push_back(0)
+                his.push_back(BIG)
+                _set_intervals(iv, v, los, his, tb.cvfrom[v])
+    return iv
+
+
+cdef void _set_intervals(Intervals iv, int64_t v, const vector[int64_t]& los, const vector[int64_t]& his,
+                         int64_t tf) noexcept:
+    """Vertex v's intervals, cut at ``tf`` (forbidden for good from then; BIG: never)."""
+    iv.off[v] = iv.lo.size()
+    cdef size_t i
+    cdef int64_t k = 0
+    for i in range(los.size()):
+        if tf == BIG:
+            iv.lo.push_back(los[i])
+            iv.hi.push_back(his[i])
+            iv.owner.push_back(v)
+            k += 1
+        elif los[i] < tf:
+            iv.lo.push_back(los[i])
+            iv.hi.push_back(his[i] if his[i] < tf - 1 else tf - 1)
+            iv.owner.push_back(v)
+            k += 1
+    iv.cnt[v] = k if k > 0 else -1
+
+
+def tail_of(Graph g, Table tb, const int64_t[::1] d, int64_t v):
+    """``search.astar.tail``: the rest of a path from v down ``d`` (the lowest vertex id among
+    equal choices, avoiding the clear constraints' moves)."""
+    out = []
+    cdef int64_t j, w, best, want
+    while d[v] > 0:
+        want = d[v] - 1
+        best = -1
+        for j in range(g.ptr[v], g.ptr[v + 1] - 1):
+            w = g.succ[j]
+            if d[w] == want and (best < 0 or w < best):
+                if tb.clear and tb.clear_move_from(v, w) != BIG:
+                    continue
+                best = w
+        if best < 0:
+            raise ValueError("no way down the distance table")
+        v = best
+        out.append(v)
+    return out
+
+
+def hop_distances(Graph g, int64_t goal, int64_t unreachable):
+    """`[N]` int64 hops from each vertex to ``goal`` (breadth-first from the goal: the roadmap
+    must be symmetric)."""
+    cdef int64_t n = g.n, v, u, j
+    out = np.full(n, unreachable, dtype=np.int64)
+    cdef int64_t[::1] d = out
+    cdef vector[int64_t] frontier, nxt
+    d[goal] = 0
+    frontier.push_back(goal)
+    cdef size_t a
+    while frontier.size() > 0:
+        nxt.clear()
+        for a in range(frontier.size()):
+            v = frontier[a]
+            for j in range(g.ptr[v], g.ptr[v + 1] - 1):
+                u = g.succ[j]
+                if d[u] == unreachable:
+                    d[u] = d[v] + 1
+                    nxt.push_back(u)
+        frontier.swap(nxt)
     return out

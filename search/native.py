@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from search.astar import SearchStats, tail
+from search.astar import SearchStats
 from search.conflicts import ConflictTable
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
-from search.sipp import join_segments, safe_intervals
+from search.sipp import join_segments
 
 _core: Any
 try:
@@ -49,8 +49,9 @@ class LowLevel:
         rm = instance.roadmap
         shared = _SHARED.get(rm)
         if shared is None:
-            shared = _SHARED[rm] = (_graph(rm), {})
-        self.graph, self._dist = shared
+            csr = rm.csr
+            shared = _SHARED[rm] = (_graph(rm), {}, (csr != csr.T).nnz == 0)
+        self.graph, self._dist, self._symmetric = shared
         self.n = rm.num_vertices
         self.adj = rm.adjacency
         self.model = MODEL_CODES[instance.conflict_model]
@@ -104,7 +105,11 @@ class LowLevel:
         """`[N]` int64 hop distances to ``v`` (cached)."""
         d = self._dist.get(v)
         if d is None:
-            d = self._dist[v] = self._roadmap.hop_distances_to(v).astype(np.int64)
+            if self._symmetric:
+                d = _core.hop_distances(self.graph, v, _U)
+            else:
+                d = self._roadmap.hop_distances_to(v).astype(np.int64)
+            self._dist[v] = d
         return d
 
     def cat(self, paths: Sequence, agent: int):
@@ -198,15 +203,14 @@ class LowLevel:
         h = self.dist(goal)
         if not table.feasible or h[start] >= _U:
             return None
-        iv = _core.Intervals(safe_intervals(table), self.n)
         tb = self._table(table, goal, h)
+        iv = _core.intervals_of(tb)
         g = self.graph
         mx = -1 if max_expansions is None else max_expansions
         counter = 0
-        hl: list[int] | None = None
 
         def segment(v0, t0, target, cap):
-            nonlocal counter, hl
+            nonlocal counter
             static, dist, hh = -1, h, h
             if target is not None:
                 hh = dist = self.dist(target[0])
@@ -219,10 +223,7 @@ class LowLevel:
                 g, tb, iv, hh, dist, static, v0, t0, to_v, to_t, goal if to_v < 0 else -1, cap, counter, mx, _U
             )
             if seg is not None and tail_from >= 0:
-                if hl is None:
-                    hl = h.tolist()
-                dl = self._reduced_list(table, goal) if table.has_clear else hl
-                seg = seg + tail(self.adj, table, hl, dl, tail_from)
+                seg = seg + _core.tail_of(g, tb, self.reduced(table, goal) if table.has_clear else h, tail_from)
             return seg
 
         try:
@@ -230,11 +231,6 @@ class LowLevel:
         finally:
             if stats is not None:
                 stats.expansions += counter
-
-    def _reduced_list(self, table: ConstraintTable, goal: int) -> list[int]:
-        if table._reduced is None:
-            table._reduced = self.reduced(table, goal).tolist()
-        return table._reduced
 
 
 def _graph(rm):

@@ -22,8 +22,9 @@ from search.constraints import (
     VertexConstraint,
 )
 from search.instance import random_instance
+from search.roadmap import UNREACHABLE
 from search.mdd import mdd_levels, singletons
-from search.sipp import sipp
+from search.sipp import safe_intervals, sipp
 
 pytestmark = pytest.mark.skipif(not native.available(), reason="search._core is not built")
 
@@ -182,6 +183,16 @@ def test_cat_counts(model):
     assert checked > 500 and hits > 20
 
 
+def _intervals_list(ll, iv, table=None, goal=None):
+    """Every vertex's safe intervals as the compiled core holds them (from ``safe_intervals``'s
+    dict, or computed from the compiled ``table``)."""
+    if iv is not None:
+        got = native._core.Intervals(iv, ll.n)
+    else:
+        got = native._core.intervals_of(ll._table(table, goal, ll.dist(goal)))
+    return got.as_lists()
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_random_tables(model):
     """Random constraint tables (vertex, motion and wait constraints, landmarks, a length
@@ -230,7 +241,12 @@ def test_random_tables(model):
         if trial % 6 == 3 and len(ref_path) > 4:
             w = ref_path[len(ref_path) // 2]
             cons.append(ClearFrom(0, (w,), (), len(ref_path) + 2, len(ref_path) + 2))
+        if trial % 6 == 5 and len(ref_path) > 4:  # a vertex on the way, never safe
+            w = ref_path[len(ref_path) // 3]
+            cons.append(ClearFrom(0, (w,), (), 0, 0))
         table = ConstraintTable(cons, g)
+        want_iv = _intervals_list(ll, safe_intervals(table))
+        assert _intervals_list(ll, None, table, g) == want_iv
         a, b = SearchStats(), SearchStats()
         p = sipp(adj, h, s, g, table, a, dist_to=dist_to)
         assert ll.sipp(s, g, table, b) == p
@@ -323,3 +339,17 @@ def test_splitter_scans(model):
         assert mine._moves_near(v, rsum) == ref._moves_near(v, rsum)
         found += len(want)
     assert found > 100
+
+
+def test_hop_distances():
+    """The compiled breadth-first search gives the roadmap's hop distances (unreachable ones too,
+    on a roadmap with walls that cut it)."""
+    inst = random_instance("maze", 4, 5, 100)
+    ll = native.LowLevel(inst)
+    rm = inst.roadmap
+    cut = 0
+    for v in range(0, rm.num_vertices, 3):
+        want = rm.hop_distances_to(v).tolist()
+        assert ll.dist(v).tolist() == want
+        cut += want.count(UNREACHABLE)
+    assert cut > 0
