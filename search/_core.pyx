@@ -18,7 +18,7 @@ clears what the last one wrote.
 
 from libc.math cimport pow, sqrt
 from libc.stdint cimport int32_t, int64_t, uint8_t
-from libcpp.algorithm cimport pop_heap, push_heap, sort
+from libcpp.algorithm cimport pop_heap, push_heap, sort, unique
 from libcpp.unordered_map cimport unordered_map
 from libcpp.vector cimport vector
 
@@ -387,19 +387,35 @@ cdef class Table:
         self.lofl, self.fa = table.last_off_goal_landmark, table.finish_after
         self.latest = table.latest
         cdef int64_t v, u, t, tmax = -1
-        for v, t in table.vertex:
+        cdef const int64_t[:, ::1] va
+        cdef const int64_t[:, ::1] ma
+        cdef Py_ssize_t i
+        # the constraints themselves (ConstraintTable's sets are built only when asked for)
+        for v, t in table._single_vertex:
             self.vkeys.push_back(t * n + v)
-            tmax = max(tmax, t)
-        for u, v, t in table.motion:
+        for u, v, t in table._single_motion:
             self.mkeys.push_back((t * n + u) * n + v)
-            tmax = max(tmax, t)
+        for c in table._implied:
+            arrays = c.arrays
+            va = arrays[0]
+            ma = arrays[1]
+            for i in range(va.shape[0]):
+                self.vkeys.push_back(va[i, 1] * n + va[i, 0])
+            for i in range(ma.shape[0]):
+                self.mkeys.push_back((ma[i, 2] * n + ma[i, 0]) * n + ma[i, 1])
         sort(self.vkeys.begin(), self.vkeys.end())
+        self.vkeys.erase(unique(self.vkeys.begin(), self.vkeys.end()), self.vkeys.end())
         sort(self.mkeys.begin(), self.mkeys.end())
+        self.mkeys.erase(unique(self.mkeys.begin(), self.mkeys.end()), self.mkeys.end())
+        if self.vkeys.size():
+            tmax = self.vkeys.back() // n
+        if self.mkeys.size():
+            tmax = max(tmax, self.mkeys.back() // (n * n))
         self.at_time.resize(tmax + 2, 0)
-        for v, t in table.vertex:
-            self.at_time[t] = 1
-        for u, v, t in table.motion:
-            self.at_time[t] = 1
+        for i in range(<Py_ssize_t>self.vkeys.size()):
+            self.at_time[self.vkeys[i] // n] = 1
+        for i in range(<Py_ssize_t>self.mkeys.size()):
+            self.at_time[self.mkeys[i] // (n * n)] = 1
         self.clear = table.has_clear
         self.static = table.static_from
         if self.clear:
@@ -1255,33 +1271,119 @@ def reduced_distances(Graph g, Table tb, int64_t goal, int64_t unreachable):
 # --------------------------------------------------------------------------------------------
 # Disjoint splitting's scans over every move (``search.splitting.DisjointSplitter``).
 # --------------------------------------------------------------------------------------------
-def moves_conflicting(Graph g, const int64_t[::1] mu, const int64_t[::1] mv, int64_t u, int64_t v, double rsum,
-                      int model):
-    """The moves ``mu[k] -> mv[k]`` that conflict with u -> v in the same step (the NumPy
-    formulas of ``motion_conflicts``), as ``(mu[k], mv[k])`` in order."""
+cdef class Grid:
+    """The roadmap's vertices bucketed in square cells as wide as its longest edge: the vertices
+    within a radius of a point, without a scan over all of them."""
+
+    cdef double x0, y0, cell
+    cdef int64_t w, h
+    cdef vector[int64_t] start, items
+    cdef public double longest
+
+    def __init__(self, Graph g):
+        cdef int64_t n = g.n, v, j, c, cx, cy
+        cdef double x1, y1, dx, dy, d
+        self.longest = 0.0
+        for v in range(n):
+            for j in range(g.ptr[v], g.ptr[v + 1] - 1):
+                dx = g.px[g.succ[j]] - g.px[v]
+                dy = g.py[g.succ[j]] - g.py[v]
+                d = sqrt(dx * dx + dy * dy)
+                if d > self.longest:
+                    self.longest = d
+        self.x0 = min(g.px) if n else 0.0
+        self.y0 = min(g.py) if n else 0.0
+        x1 = max(g.px) if n else 0.0
+        y1 = max(g.py) if n else 0.0
+        self.cell = self.longest if self.longest > 0 else 1.0
+        self.w = <int64_t>((x1 - self.x0) / self.cell) + 1
+        self.h = <int64_t>((y1 - self.y0) / self.cell) + 1
+        cdef vector[int64_t] count
+        count.resize(self.w * self.h + 1, 0)
+        cdef vector[int64_t] cell_of
+        cell_of.resize(n)
+        for v in range(n):
+            cx = min(<int64_t>((g.px[v] - self.x0) / self.cell), self.w - 1)
+            cy = min(<int64_t>((g.py[v] - self.y0) / self.cell), self.h - 1)
+            c = cy * self.w + cx
+            cell_of[v] = c
+            count[c + 1] += 1
+        for c in range(self.w * self.h):
+            count[c + 1] += count[c]
+        self.start = count
+        self.items.resize(n)
+        for v in range(n):  # ascending within each cell
+            c = cell_of[v]
+            self.items[count[c]] = v
+            count[c] += 1
+
+    cdef void near(self, Graph g, double x, double y, double r, vector[int64_t]& out) noexcept:
+        """The vertices within distance ``r`` of (x, y), ascending."""
+        out.clear()
+        cdef int64_t cx0 = <int64_t>((x - r - self.x0) / self.cell) - 1, cx1 = <int64_t>((x + r - self.x0) / self.cell) + 1
+        cdef int64_t cy0 = <int64_t>((y - r - self.y0) / self.cell) - 1, cy1 = <int64_t>((y + r - self.y0) / self.cell) + 1
+        cdef int64_t cx, cy, k, v
+        cdef double dx, dy
+        cx0 = max(cx0, 0)
+        cy0 = max(cy0, 0)
+        cx1 = min(cx1, self.w - 1)
+        cy1 = min(cy1, self.h - 1)
+        for cy in range(cy0, cy1 + 1):
+            for cx in range(cx0, cx1 + 1):
+                for k in range(self.start[cy * self.w + cx], self.start[cy * self.w + cx + 1]):
+                    v = self.items[k]
+                    dx = g.px[v] - x
+                    dy = g.py[v] - y
+                    if dx * dx + dy * dy <= r * r:
+                        out.push_back(v)
+        sort(out.begin(), out.end())
+
+
+# rounding slack of the screens below: far above float64 error at roadmap scales, far below any
+# distance that matters
+cdef double SLACK = 1e-7
+
+
+def moves_conflicting(Graph g, Grid grid, int64_t u, int64_t v, double rsum, int model):
+    """The moves that conflict with u -> v in the same step (the NumPy formulas of
+    ``motion_conflicts``), in ``DisjointSplitter``'s order (the roadmap's edges in CSR order,
+    then the waits by vertex). Only moves out of vertices within reach are tested: a move a -> b
+    that comes within rsum of u -> v starts within |u v| + the longest edge + rsum of u."""
+    cdef double dx = g.px[v] - g.px[u], dy = g.py[v] - g.py[u]
+    cdef double r = sqrt(dx * dx + dy * dy) + grid.longest + rsum + EPS + SLACK
+    cdef vector[int64_t] cand
+    grid.near(g, g.px[u], g.py[u], r, cand)
     out = []
-    cdef Py_ssize_t k
-    cdef int64_t a, b
-    for k in range(mu.shape[0]):
-        a = mu[k]
-        b = mv[k]
-        if np_conflict(model, g.px[u], g.py[u], g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b], rsum):
-            out.append((a, b))
+    cdef size_t i
+    cdef int64_t a, b, j
+    for i in range(cand.size()):
+        a = cand[i]
+        for j in range(g.ptr[a], g.ptr[a + 1] - 1):
+            b = g.succ[j]
+            if np_conflict(model, g.px[u], g.py[u], g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b], rsum):
+                out.append((a, b))
+    for i in range(cand.size()):
+        a = cand[i]
+        if np_conflict(model, g.px[u], g.py[u], g.px[v], g.py[v], g.px[a], g.py[a], g.px[a], g.py[a], rsum):
+            out.append((a, a))
     return out
 
 
-def moves_near(Graph g, const int64_t[::1] mu, const int64_t[::1] mv, int64_t v, double rsum):
-    """The moves (not waits) ``mu[k] -> mv[k]`` whose segment passes within ``rsum`` of v (the
-    NumPy point-segment distance), as ``(mu[k], mv[k])`` in order."""
-    out = []
-    cdef Py_ssize_t k
-    cdef int64_t a, b
+def moves_near(Graph g, Grid grid, int64_t v, double rsum):
+    """The moves (not waits) whose segment passes within ``rsum`` of v (the NumPy point-segment
+    distance), in CSR order; only moves out of vertices within the longest edge + rsum of v."""
     cdef double thr2 = pow(rsum + EPS, 2.0)
-    for k in range(mu.shape[0]):
-        a = mu[k]
-        b = mv[k]
-        if a != b and psd2_np(g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b]) < thr2:
-            out.append((a, b))
+    cdef vector[int64_t] cand
+    grid.near(g, g.px[v], g.py[v], grid.longest + rsum + EPS + SLACK, cand)
+    out = []
+    cdef size_t i
+    cdef int64_t a, b, j
+    for i in range(cand.size()):
+        a = cand[i]
+        for j in range(g.ptr[a], g.ptr[a + 1] - 1):
+            b = g.succ[j]
+            if psd2_np(g.px[v], g.py[v], g.px[a], g.py[a], g.px[b], g.py[b]) < thr2:
+                out.append((a, b))
     return out
 
 

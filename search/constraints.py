@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 from collections.abc import Hashable, Iterable
 from typing import Any
+
+import numpy as np
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +57,15 @@ class ImpliedConstraints:
     @functools.cached_property
     def motion_set(self) -> frozenset[tuple[int, int, int]]:
         return frozenset(self.motion)
+
+    @functools.cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """``vertex`` as `[k, 2]` and ``motion`` as `[k, 3]` int64 (what the compiled core reads)."""
+        chain = itertools.chain.from_iterable
+        return (
+            np.fromiter(chain(self.vertex), np.int64, 2 * len(self.vertex)).reshape(-1, 2),
+            np.fromiter(chain(self.motion), np.int64, 3 * len(self.motion)).reshape(-1, 3),
+        )
 
     @functools.cached_property
     def waits(self) -> tuple[tuple[int, int], ...]:
@@ -162,8 +174,8 @@ class ConstraintTable:
 
     __slots__ = (
         "goal",
-        "vertex",
-        "motion",
+        "_vertex",
+        "_motion",
         "landmarks",
         "feasible",
         "latest",
@@ -174,7 +186,7 @@ class ConstraintTable:
         "clear_vertex",
         "clear_move",
         "static_from",
-        "waits",
+        "_waits",
         "_implied",
         "_single_vertex",
         "_single_motion",
@@ -188,8 +200,11 @@ class ConstraintTable:
     def __init__(self, constraints: Iterable[Constraint], goal: int):
         self.goal = goal
         self.source: tuple[Constraint, ...] = tuple(constraints)  # what the table was built from
-        self.vertex: set[tuple[int, int]] = set()
-        self.motion: set[tuple[int, int, int]] = set()
+        # the forbidden places, moves and waits as sets, built on first use (``vertex``,
+        # ``motion``, ``waits``): the compiled core reads the constraints themselves
+        self._vertex: set[tuple[int, int]] | None = None
+        self._motion: set[tuple[int, int, int]] | None = None
+        self._waits: list[tuple[int, int]] | None = None
         self.landmarks: dict[int, int] = {}
         self.feasible = True
         self.latest = 0  # latest constrained time step
@@ -204,7 +219,6 @@ class ConstraintTable:
         self._reduced: list[int] | None = None
         self._reduced_np: Any = None  # the compiled core's copy of it (search.native)
         self._compiled: Any = None  # the compiled core's form of this table (search.native)
-        self.waits: list[tuple[int, int]] = []  # (v, t) of each forbidden wait
         self._implied: list[ImpliedConstraints] = []
         self._single_vertex: list[tuple[int, int]] = []
         self._single_motion: list[tuple[int, int, int]] = []
@@ -220,9 +234,6 @@ class ConstraintTable:
                 self.static_from = max(self.static_from, c.vertex_from, c.move_from)
                 continue
             if isinstance(c, ImpliedConstraints):
-                self.vertex |= c.vertex_set
-                self.motion |= c.motion_set
-                self.waits += c.waits
                 self._implied.append(c)
                 vt, wt = c.latest_at
                 self.goal_vertex_latest = max(self.goal_vertex_latest, vt.get(goal, -1))
@@ -235,26 +246,58 @@ class ConstraintTable:
                     if v != goal:
                         self.last_off_goal_landmark = max(self.last_off_goal_landmark, t)
             elif isinstance(c, VertexConstraint):
-                self.vertex.add((c.v, c.t))
                 self._single_vertex.append((c.v, c.t))
                 if c.v == goal:
                     self.goal_vertex_latest = max(self.goal_vertex_latest, c.t)
             else:
-                self.motion.add((c.u, c.v, c.t))
                 self._single_motion.append((c.u, c.v, c.t))
-                if c.u == c.v:
-                    self.waits.append((c.v, c.t))
-                    if c.v == goal:
-                        self.goal_wait_latest = max(self.goal_wait_latest, c.t)
+                if c.u == c.v and c.v == goal:
+                    self.goal_wait_latest = max(self.goal_wait_latest, c.t)
             self.latest = max(self.latest, c.t)
         for t, v in self.landmarks.items():  # a landmark that is also forbidden
-            if (v, t) in self.vertex or self.clear_vertex.get(v, t + 1) <= t:
+            if self.clear_vertex.get(v, t + 1) <= t or self._forbids_vertex(v, t):
                 self.feasible = False
+                break
         if goal in self.clear_vertex:  # the agent could never rest at its goal
             self.feasible = False
         # past ``latest`` a path is read off a distance table: the goal test and the clear
         # constraints must be settled by then
         self.latest = max(self.latest, self.finish_after + 1, self.static_from)
+
+    def _forbids_vertex(self, v: int, t: int) -> bool:
+        if self._vertex is not None:
+            return (v, t) in self._vertex
+        return (v, t) in self._single_vertex or any((v, t) in c.vertex_set for c in self._implied)
+
+    @property
+    def vertex(self) -> set[tuple[int, int]]:
+        """Every forbidden (v, t)."""
+        if self._vertex is None:
+            out = set(self._single_vertex)
+            for c in self._implied:
+                out |= c.vertex_set
+            self._vertex = out
+        return self._vertex
+
+    @property
+    def motion(self) -> set[tuple[int, int, int]]:
+        """Every forbidden move (u, v, t) (waits are moves v -> v)."""
+        if self._motion is None:
+            out = set(self._single_motion)
+            for c in self._implied:
+                out |= c.motion_set
+            self._motion = out
+        return self._motion
+
+    @property
+    def waits(self) -> list[tuple[int, int]]:
+        """(v, t) of each forbidden wait."""
+        if self._waits is None:
+            out = [(v, t) for u, v, t in self._single_motion if u == v]
+            for c in self._implied:
+                out += c.waits
+            self._waits = out
+        return self._waits
 
     def blocked(self, u: int, v: int, t: int) -> bool:
         """The time-unbounded part (clear constraints): is being at v at t, arriving by u -> v

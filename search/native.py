@@ -50,8 +50,9 @@ class LowLevel:
         shared = _SHARED.get(rm)
         if shared is None:
             csr = rm.csr
-            shared = _SHARED[rm] = (_graph(rm), {}, (csr != csr.T).nnz == 0)
-        self.graph, self._dist, self._symmetric = shared
+            shared = _SHARED[rm] = [_graph(rm), {}, (csr != csr.T).nnz == 0, None]
+        self.graph, self._dist, self._symmetric = shared[:3]
+        self._shared = shared
         self.n = rm.num_vertices
         self.adj = rm.adjacency
         self.model = MODEL_CODES[instance.conflict_model]
@@ -85,13 +86,21 @@ class LowLevel:
         h = self.dist(goal)
         return _core.mdd_singletons(self.graph, self._table(table, goal, h), h, start, goal, cost, _U)
 
-    def moves_conflicting(self, u: int, v: int, rsum: float, mu: np.ndarray, mv: np.ndarray) -> list:
-        """The moves ``(mu[k], mv[k])`` that conflict with u -> v in one step (geometric models)."""
-        return _core.moves_conflicting(self.graph, mu, mv, u, v, rsum, self.model)
+    @property
+    def grid(self):
+        """The roadmap's vertices in cells (built on first use, shared like the graph)."""
+        if self._shared[3] is None:
+            self._shared[3] = _core.Grid(self.graph)
+        return self._shared[3]
 
-    def moves_near(self, v: int, rsum: float, mu: np.ndarray, mv: np.ndarray) -> list:
-        """The moves ``(mu[k], mv[k])``, not waits, passing within ``rsum`` of vertex ``v``."""
-        return _core.moves_near(self.graph, mu, mv, v, rsum)
+    def moves_conflicting(self, u: int, v: int, rsum: float) -> list:
+        """The moves (u', v'), waits included, that conflict with u -> v in one step, in the
+        order of ``DisjointSplitter``'s moves (geometric models)."""
+        return _core.moves_conflicting(self.graph, self.grid, u, v, rsum, self.model)
+
+    def moves_near(self, v: int, rsum: float) -> list:
+        """The moves (u', v'), not waits, passing within ``rsum`` of vertex ``v``, in order."""
+        return _core.moves_near(self.graph, self.grid, v, rsum)
 
     def reduced(self, table: ConstraintTable, goal: int) -> np.ndarray:
         """``table.reduced_distances`` as `[N]` int64 (kept on the table, as the list is)."""

@@ -76,7 +76,7 @@ class DisjointSplitter:
         """Moves (not waits) whose segment passes within ``rsum`` of vertex ``v`` (swept only)."""
         key = (v, rsum)
         if key not in self._near_point_moves and self._native is not None:
-            self._near_point_moves[key] = self._native.moves_near(v, rsum, self.mu, self.mv)
+            self._near_point_moves[key] = self._native.moves_near(v, rsum)
         if key not in self._near_point_moves:
             p = self.pos[v][None]
             d2 = point_segment_dist2(np, p, self.pos[self.mu], self.pos[self.mv])
@@ -90,7 +90,7 @@ class DisjointSplitter:
             if self.model == "graph":
                 out = [(v, u)] if u != v else []
             elif self._native is not None:
-                out = self._native.moves_conflicting(u, v, rsum, self.mu, self.mv)
+                out = self._native.moves_conflicting(u, v, rsum)
             else:
                 m = len(self.mu)
                 a0 = np.broadcast_to(self.pos[u], (m, 2))

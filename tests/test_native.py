@@ -22,8 +22,8 @@ from search.constraints import (
     VertexConstraint,
 )
 from search.instance import random_instance
-from search.roadmap import UNREACHABLE
 from search.mdd import mdd_levels, singletons
+from search.roadmap import UNREACHABLE
 from search.sipp import safe_intervals, sipp
 
 pytestmark = pytest.mark.skipif(not native.available(), reason="search._core is not built")
