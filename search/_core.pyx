@@ -26,6 +26,7 @@ import numpy as np
 
 cdef double EPS = 1e-6
 cdef int64_t BIG = 1LL << 60
+cdef int64_t DENSE_MAX = 1 << 22  # the graph model's occupancy table: at most this many (time, vertex) cells
 
 # --------------------------------------------------------------------------------------------
 # Heaps: entries compared as tuples, lexicographically, like Python's heapq on tuples.
@@ -230,30 +231,49 @@ cdef class Cat:
     cdef vector[int64_t] V, ends, goals
     cdef vector[double] rsum, mx, my, hb
     cdef Graph g
+    # graph model: head[t * n + v] the first agent at v at time t (-1: none), nxt[t * K + k] the
+    # next agent at the same place as agent k at time t
+    cdef bint dense
+    cdef vector[int64_t] head, nxt
 
-    def __init__(self, Graph g, paths, int64_t agent, radii, int model):
+    def __init__(self, Graph g, paths, int64_t agent, radii, int model, int64_t dense_max=-1):
         self.g = g
         self.model = model
-        cdef int64_t k, t, T, K = 0, hz = 0
-        rows = []
+        cdef int64_t k, t, T, K = 0, hz = 0, n = g.n
+        if dense_max < 0:
+            dense_max = DENSE_MAX
+        cdef vector[vector[int64_t]] rows
+        cdef vector[int64_t] row
         for k in range(len(paths)):
             p = paths[k]
             if k == agent or p is None:
                 continue
-            rows.append([int(x) for x in p])
+            read_path(p, row)
+            rows.push_back(row)
             self.rsum.push_back(float(radii[k]) + float(radii[agent]))
             K += 1
-        for r in rows:
-            hz = max(hz, len(r) - 1)
-            self.ends.push_back(len(r) - 1)
-            self.goals.push_back(r[len(r) - 1])
+        for k in range(K):
+            T = rows[k].size() - 1
+            hz = max(hz, T)
+            self.ends.push_back(T)
+            self.goals.push_back(rows[k][T])
         self.K, self.horizon = K, hz
         self.V.resize((hz + 1) * K)
         for k in range(K):
-            r = rows[k]
-            T = len(r) - 1
+            T = rows[k].size() - 1
             for t in range(hz + 1):
-                self.V[t * K + k] = r[t] if t <= T else r[T]
+                self.V[t * K + k] = rows[k][t] if t <= T else rows[k][T]
+        # graph model: who is where, as a dense (time, vertex) table of agent lists, when small
+        self.dense = model == 2 and K > 0 and (hz + 1) * n <= dense_max
+        cdef int64_t cell
+        if self.dense:
+            self.head.resize((hz + 1) * n, -1)
+            self.nxt.resize((hz + 1) * K, -1)
+            for t in range(hz + 1):
+                for k in range(K):
+                    cell = t * n + self.V[t * K + k]
+                    self.nxt[t * K + k] = self.head[cell]
+                    self.head[cell] = k
         if model == 2 or K == 0:
             return
         cdef int64_t a, b
@@ -280,6 +300,17 @@ cdef class Cat:
         t0 = hz if t - 1 > hz else (t - 1 if t - 1 > 0 else 0)
         t1 = hz if t > hz else (t if t > 0 else 0)
         if self.model == 2:
+            if self.dense:
+                k = self.head[t1 * self.g.n + v]
+                while k >= 0:
+                    c += 1
+                    k = self.nxt[t1 * K + k]
+                if u != v and t0 != t1:  # agents moving v -> u during the step: a swap
+                    k = self.head[t1 * self.g.n + u]
+                    while k >= 0:
+                        c += self.V[t0 * K + k] == v
+                        k = self.nxt[t1 * K + k]
+                return c
             for k in range(K):
                 if self.V[t1 * K + k] == v or (u != v and self.V[t1 * K + k] == u and self.V[t0 * K + k] == v):
                     c += 1
@@ -323,7 +354,16 @@ cdef class Cat:
         cdef vector[int64_t] near
         if K == 0:
             return 0
-        if self.model == 2:  # GraphCAT: later visits of v, plus every agent resting at v
+        if self.model == 2 and self.dense:  # GraphCAT: later visits of v, plus every agent resting at v
+            for s in range(t + 1, hz + 1):
+                k = self.head[s * self.g.n + v]
+                while k >= 0:
+                    c += s <= self.ends[k]
+                    k = self.nxt[s * K + k]
+            for k in range(K):
+                c += self.goals[k] == v
+            return c
+        if self.model == 2:
             for k in range(K):
                 for s in range(t + 1, self.ends[k] + 1):
                     if self.V[s * K + k] == v:

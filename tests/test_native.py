@@ -168,13 +168,15 @@ def test_cat_counts(model):
         paths[trial % 8] = None if trial % 3 == 0 else paths[trial % 8]
         agent = int(rng.integers(8))
         ref, mine = factory(paths, agent), ll.cat(paths, agent)
+        # the graph model's occupancy table, and the scan that replaces it on huge roadmaps
+        scan = native._core.Cat(ll.graph, paths, agent, ll.radii, ll.model, 0)
         for _ in range(40):
             u = int(rng.integers(inst.roadmap.num_vertices))
             t = int(rng.integers(0, 30))
             moves = adj[u] + [u]
             want = ref.move_conflicts(u, moves, t)
-            assert mine.move_conflicts(u, moves, t) == want
-            assert mine.rest_conflicts(u, t) == ref.rest_conflicts(u, t)
+            assert mine.move_conflicts(u, moves, t) == want == scan.move_conflicts(u, moves, t)
+            assert mine.rest_conflicts(u, t) == ref.rest_conflicts(u, t) == scan.rest_conflicts(u, t)
             checked += len(moves)
             hits += sum(want)
         for p in paths:
