@@ -274,6 +274,19 @@ TIMEOUT_VARIANTS = {
     # WDG whose two-agent searches break ties by conflicts (what leaving it out saves)
     "wdg-noreuse": {"wdg": True, "wdg_reuse": False},
     "wdg+paircat": {"wdg": True, "wdg_pair_cat": True},
+    # the strongest preset on the compiled core, without and with meta-agents merged after B splits
+    "strongest": {"wdg": True, "target": True, "adaptive": True, "deeper": True, "core": "compiled"},
+    **{
+        f"strongest+merge{b}": {
+            "wdg": True,
+            "target": True,
+            "adaptive": True,
+            "deeper": True,
+            "core": "compiled",
+            "merge": b,
+        }
+        for b in (1, 3, 5, 10)
+    },
 }
 
 

@@ -21,6 +21,8 @@ from libc.stdint cimport int32_t, int64_t, uint8_t
 from libcpp.algorithm cimport pop_heap, push_heap, sort, unique
 from libcpp.unordered_map cimport unordered_map
 from libcpp.vector cimport vector
+from libcpp.set cimport set as cset
+from libcpp.utility cimport pair
 
 import numpy as np
 
@@ -1555,3 +1557,202 @@ def hop_distances(Graph g, int64_t goal, int64_t unreachable):
                     nxt.push_back(u)
         frontier.swap(nxt)
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# A meta-agent's joint search (``search.joint.joint_search``), operator decomposition.
+# --------------------------------------------------------------------------------------------
+cdef struct JNode:
+    int64_t cfg0, cfg1, cfg2
+    int64_t bef0, bef1, bef2
+    int64_t arr0, arr1, arr2
+    int64_t done, t, k, g, conf, anc
+
+
+cdef inline int64_t jget(const int64_t* a, int64_t i) noexcept:
+    return a[i]
+
+
+cdef inline bint jallowed(Table tb, const int64_t[::1] h, int64_t u, int64_t v, int64_t t,
+                          int64_t unreachable) noexcept:
+    if h[v] >= unreachable or tb.has_vertex(v, t) or tb.has_motion(u, v, t):
+        return False
+    if tb.clear and tb.blocked(u, v, t):
+        return False
+    cdef size_t i
+    for i in range(tb.mtimes.size()):
+        if tb.mtimes[i] == t:
+            return tb.mverts[i] == v
+        if tb.mtimes[i] > t:
+            return tb.ldist[i][v] <= tb.mtimes[i] - t
+    return True
+
+
+def joint_astar(Graph g, list tables, list hs, list cats, starts, goals, rsum, list earliest, int64_t horizon,
+                int model, int64_t unreachable, check):
+    """``search.joint.joint_search`` over the compiled tables: (paths or None, expansions).
+    ``tables``, ``hs``, ``cats``: per member (``cats`` None for no tie-break); ``rsum``: the
+    members' radius sums as a list of lists; ``earliest``: each member's earliest arrival its
+    goal test allows; ``horizon``: past it nothing depends on time."""
+    cdef int64_t m = len(starts), a, b, k
+    if m < 1 or m > 3:
+        raise ValueError("a meta-agent has 1 to 3 members")
+    cdef Table tb0 = tables[0], tb1 = tables[1] if m > 1 else tables[0], tb2 = tables[2] if m > 2 else tables[0]
+    cdef Table tk
+    cdef const int64_t[::1] h0 = hs[0]
+    cdef const int64_t[::1] h1 = hs[1] if m > 1 else hs[0]
+    cdef const int64_t[::1] h2 = hs[2] if m > 2 else hs[0]
+    cdef bint use_cat = cats is not None
+    cdef Cat ct0 = cats[0] if use_cat else None
+    cdef Cat ct1 = (cats[1] if m > 1 else cats[0]) if use_cat else None
+    cdef Cat ct2 = (cats[2] if m > 2 else cats[0]) if use_cat else None
+    cdef Cat ck
+    cdef int64_t st[3]
+    cdef int64_t gl[3]
+    cdef int64_t ea[3]
+    cdef double rs[3][3]
+    for a in range(m):
+        st[a] = starts[a]
+        gl[a] = goals[a]
+        ea[a] = earliest[a]
+        for b in range(m):
+            rs[a][b] = rsum[a][b]
+    cdef vector[JNode] arena
+    cdef JNode nd, ch
+    nd.cfg0 = st[0]
+    nd.cfg1 = st[1] if m > 1 else 0
+    nd.cfg2 = st[2] if m > 2 else 0
+    nd.bef0, nd.bef1, nd.bef2 = nd.cfg0, nd.cfg1, nd.cfg2
+    nd.arr0 = nd.arr1 = nd.arr2 = 0
+    nd.done = nd.t = nd.k = nd.g = nd.conf = 0
+    nd.anc = -1
+    arena.push_back(nd)
+    cdef int64_t f0 = 0
+    for a in range(m):
+        f0 += _jbound(a, st[a], 0, h0, h1, h2, ea)
+    cdef vector[E5] heap
+    push5(heap, f0, 0, 0, 0, 0)
+    cdef int64_t counter = 1, expansions = 0, full = (1 << m) - 1
+    cdef cset[pair[int64_t, int64_t]] closed
+    cdef pair[int64_t, int64_t] key
+    cdef E5 e
+    cdef int64_t f, c, idx, t, nt, u, v, j, depth, extra, nf, tau, W = g.n + 1
+    cdef int64_t cfg[3]
+    cdef int64_t bef[3]
+    cdef vector[int64_t] near
+    cdef bint resting, last, bad
+    while heap.size() > 0:
+        e = pop5(heap)
+        f = e.a
+        c = e.b
+        idx = e.s
+        nd = arena[idx]
+        cfg[0], cfg[1], cfg[2] = nd.cfg0, nd.cfg1, nd.cfg2
+        bef[0], bef[1], bef[2] = nd.bef0, nd.bef1, nd.bef2
+        t = nd.t
+        k = nd.k
+        if k == 0:
+            tau = t if t < horizon else horizon
+            key.first = (cfg[0] * W + cfg[1]) * W + cfg[2]
+            key.second = nd.done * (horizon + 1) + tau
+            if closed.count(key):
+                continue
+            closed.insert(key)
+            if nd.done == full:
+                return _jpaths(arena, idx, m), expansions
+            nd.anc = idx  # the children's last full node is this one
+            expansions += 1
+            if check is not None and expansions % 2048 == 0:
+                check()
+            for a in range(m):
+                tk = tb0 if a == 0 else (tb1 if a == 1 else tb2)
+                if not (nd.done >> a) & 1 and cfg[a] == gl[a] and tk.may_finish_at(t):
+                    extra = 0
+                    if use_cat:
+                        ck = ct0 if a == 0 else (ct1 if a == 1 else ct2)
+                        extra = ck.rest_count(cfg[a], t, g.ptr[cfg[a] + 1] - 1)
+                    ch = nd
+                    ch.bef0, ch.bef1, ch.bef2 = cfg[0], cfg[1], cfg[2]
+                    ch.done = nd.done | (1 << a)
+                    if a == 0:
+                        ch.arr0 = t
+                    elif a == 1:
+                        ch.arr1 = t
+                    else:
+                        ch.arr2 = t
+                    ch.conf = nd.conf + extra
+                    ch.anc = idx
+                    arena.push_back(ch)
+                    push5(heap, f, c + extra, -t * (m + 1), counter, arena.size() - 1)
+                    counter += 1
+        nt = t + 1
+        u = cfg[k]
+        last = k == m - 1
+        resting = (nd.done >> k) & 1
+        depth = -(t * (m + 1) + k + 1)
+        tk = tb0 if k == 0 else (tb1 if k == 1 else tb2)
+        if use_cat:
+            ck = ct0 if k == 0 else (ct1 if k == 1 else ct2)
+            if not resting:
+                ck.near_agents(u, nt, near)
+        for j in range(g.ptr[u], g.ptr[u + 1]):
+            v = g.succ[j]
+            if resting and v != u:
+                continue
+            if not resting and not jallowed(tk, h0 if k == 0 else (h1 if k == 1 else h2), u, v, nt, unreachable):
+                continue
+            bad = False
+            for b in range(k):
+                if model == 2:
+                    bad = cfg[b] == v or (bef[b] == v and u == cfg[b] and bef[b] != cfg[b])
+                else:
+                    bad = scalar_conflict(model, g.px[bef[b]], g.py[bef[b]], g.px[cfg[b]], g.py[cfg[b]], g.px[u], g.py[u],
+                                          g.px[v], g.py[v], rs[b][k])
+                if bad:
+                    break
+            if bad:
+                continue
+            ch = nd
+            if k == 0:
+                ch.cfg0 = v
+            elif k == 1:
+                ch.cfg1 = v
+            else:
+                ch.cfg2 = v
+            nf = f
+            extra = 0
+            if not resting:
+                ch.g = nd.g + 1
+                nf = f - _jbound(k, u, t, h0, h1, h2, ea) + _jbound(k, v, nt, h0, h1, h2, ea)
+                if use_cat:
+                    extra = ck.move_count(u, j, v, nt, near)
+            ch.conf = nd.conf + extra
+            if last:
+                ch.bef0, ch.bef1, ch.bef2 = ch.cfg0, ch.cfg1, ch.cfg2
+                ch.t = nt
+                ch.k = 0
+            else:
+                ch.k = k + 1
+            arena.push_back(ch)
+            push5(heap, nf, c + extra, depth, counter, arena.size() - 1)
+            counter += 1
+    return None, expansions
+
+
+cdef inline int64_t _jbound(int64_t k, int64_t v, int64_t t, const int64_t[::1] h0, const int64_t[::1] h1,
+                            const int64_t[::1] h2, int64_t* ea) noexcept:
+    cdef int64_t b = t + (h0[v] if k == 0 else (h1[v] if k == 1 else h2[v]))
+    return b if b > ea[k] else ea[k]
+
+
+cdef list _jpaths(vector[JNode]& arena, int64_t idx, int64_t m):
+    cdef dict at = {}
+    cdef JNode nd = arena[idx]
+    cdef int64_t arr[3]
+    arr[0], arr[1], arr[2] = nd.arr0, nd.arr1, nd.arr2
+    while idx >= 0:
+        nd = arena[idx]
+        if nd.t not in at:
+            at[nd.t] = (nd.cfg0, nd.cfg1, nd.cfg2)
+        idx = nd.anc
+    return [[at[t][a] for t in range(arr[a] + 1)] for a in range(m)]

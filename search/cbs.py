@@ -40,6 +40,7 @@ from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTa
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
 from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
+from search.joint import JointStats, joint_search
 from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
 from search.options import CBSOptions, resolve
@@ -77,6 +78,7 @@ class CTNode:
         "root_table",
         "root_lbs",
         "pair",
+        "extra",
     )
 
     # set on the root only (``ConflictBasedSearch.root``): every agent's path, the full conflict
@@ -99,6 +101,8 @@ class CTNode:
         self.num_conflicts = num_conflicts
         self.conflict = conflict
         self.pair: tuple[int, int] | None = None  # the pair whose split made this node (hybrid)
+        # a meta-agent's other members replanned with ``agent``: (member, path, row, lower bound)
+        self.extra: tuple = ()
         self.closed = False
         self.h = None  # the high-level heuristic (WDG), computed when first popped
 
@@ -183,6 +187,13 @@ def collect(node: CTNode, m: int):
             rows.append((a, n.row[0], n.row[1]))
         if owners[a] is None:
             owners[a] = n
+        for b, path, row, lb in n.extra:  # the rest of a meta-agent, replanned with a
+            if paths[b] is None:
+                paths[b] = path
+                lbs[b] = lb
+                rows.append((b, row[0], row[1]))
+            if owners[b] is None:
+                owners[b] = n
         for c in n.constraints:
             cons.setdefault(c.agent, []).append(c)
             if owners[c.agent] is None:
@@ -216,6 +227,15 @@ def arrival(path) -> int:
 
 class _Deadline(Exception):
     pass
+
+
+class _Restart(Exception):
+    """Merge and restart (MA-CBS): the search starts again from a root where ``members`` are one
+    meta-agent."""
+
+    def __init__(self, members: tuple[int, ...]):
+        super().__init__(members)
+        self.members = members
 
 
 class ConflictBasedSearch:
@@ -323,7 +343,15 @@ class ConflictBasedSearch:
         self._initial_paths = initial_paths
         self._wdg = WeightedDependencyGraph(self._pair_search, reuse=opts.wdg_reuse) if opts.wdg else None
         self._pair_cat = opts.wdg_pair_cat
-        self._pairs: dict[tuple[int, int], tuple] = {}  # (i, j) -> (two-agent instance, its parts)
+        # meta-agents (``merge``): each agent's group (its members, sorted), and how often each pair
+        # of groups has been split on
+        self.merge_bound = opts.merge
+        self._group: list[tuple[int, ...]] = [(a,) for a in range(self.m)]
+        self._split_counts: dict[tuple, int] = {}
+        self.joint_stats = JointStats()
+        self._positions: list | None = None
+        # (i, j) or a meta-agent's members -> (their instance alone, its parts)
+        self._pairs: dict[tuple[int, ...], tuple] = {}
         self.ll_stats = SearchStats()
         self.stats = Stats()
         self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
@@ -459,12 +487,161 @@ class ConflictBasedSearch:
             self.nodes.append(node)
         return node
 
+    # ---- meta-agents (merge) --------------------------------------------------------------
+    MERGE_MAX = 3  # the most agents in one meta-agent (its joint search grows as degree^size)
+    # a meta-agent is planned by CBS on its members alone, at most this many nodes, first (cheap
+    # where they are easy together), then, if that runs out, by the joint search (complete)
+    MERGE_CBS_NODES = 128
+
+    def _masked(self, table: ConflictTable) -> ConflictTable:
+        """``table`` without the pairs inside a meta-agent (its joint search keeps them apart)."""
+        groups = [g for g in set(self._group) if len(g) > 1]
+        if not groups:
+            return table
+        e, p = table.earliest.copy(), table.endpoint.copy()
+        for g in groups:
+            idx = np.array(g)
+            e[np.ix_(idx, idx)] = NO_CONFLICT
+            p[np.ix_(idx, idx)] = False
+        return ConflictTable(e, p)
+
+    def _row(self, paths, a: int) -> tuple[np.ndarray, np.ndarray]:
+        """Agent ``a``'s conflict row, without the other members of its meta-agent."""
+        e, p = self.detector.row(paths, a) if self._rows is None else self._rows.row(paths, a)
+        group = self._group[a]
+        if len(group) > 1:
+            e, p = e.copy(), p.copy()
+            for b in group:
+                if b != a:
+                    e[b], p[b] = NO_CONFLICT, False
+        return e, p
+
+    def _group_low_level(self, group: tuple[int, ...], tables: dict[int, ConstraintTable], paths) -> dict | None:
+        """A meta-agent's optimal joint paths under its members' tables (``search.joint``), each
+        member's own optimum under its table as its lower bound: {member: (path, lower bound)},
+        or None when no joint plan exists."""
+        t, before = time.perf_counter(), self.stats.time_low_level_s
+        try:
+            inst = self.instance
+            lbs, alone = {}, {}
+            for b in group:
+                alone[b] = self._sipp(int(inst.starts[b]), int(inst.goals[b]), self.h(b), tables[b])
+                if alone[b] is None:
+                    return None
+                lbs[b] = float(arrival(alone[b]))
+            if self.MERGE_CBS_NODES:  # CBS on the members alone first
+                cons = {b: list(tables[b].source) for b in group}
+                first = [alone[b] for b in group]
+                solved, value, _, found = self._sub_search(group, cons, self.MERGE_CBS_NODES, first)
+                if solved:
+                    if value == INF:
+                        return None
+                    return {b: (found[k], lbs[b]) for k, b in enumerate(group)}
+            cats = None
+            if self._cat_factory is not None and self.m > len(group):
+                others = [None if k in group else p for k, p in enumerate(paths)]
+                make = self._native.cat if self._native is not None else self._cat_factory
+                cats = [make(others, b) for b in group]
+            radii = [float(r) for r in inst.radii]
+            if self._native is not None:
+                out = self._native.joint(
+                    [int(inst.starts[b]) for b in group],
+                    [int(inst.goals[b]) for b in group],
+                    [tables[b] for b in group],
+                    [radii[b] for b in group],
+                    cats,
+                    self.joint_stats,
+                    self._check_deadline,
+                )
+            else:
+                out = self._python_joint(group, tables, cats, radii)
+            if out is None:
+                return None
+            return {b: (out[k], lbs[b]) for k, b in enumerate(group)}
+        finally:  # the two-agent search's share included once
+            self.stats.time_low_level_s = before + time.perf_counter() - t
+
+    def _python_joint(self, group, tables, cats, radii):
+        inst = self.instance
+        if self._positions is None:
+            self._positions = inst.roadmap.positions.tolist()
+        k = len(group)
+        rsums = {(x, y): radii[group[x]] + radii[group[y]] for x in range(k) for y in range(x + 1, k)}
+        return joint_search(
+            self.adj,
+            self._positions,
+            inst.conflict_model,
+            [int(inst.starts[b]) for b in group],
+            [int(inst.goals[b]) for b in group],
+            [tables[b] for b in group],
+            [self.h(b) for b in group],
+            rsums,
+            self.dist_to,
+            cats,
+            self.joint_stats,
+            self._check_deadline,
+        )
+
+    def _group_child(self, node: CTNode, a: int, new_cons, cons, paths, lbs, table: ConflictTable):
+        """The child of ``node`` that replans ``a``'s meta-agent under its members' constraints
+        and ``new_cons``: (child, its paths, its conflict table), or None."""
+        group = self._group[a]
+        goals = self.instance.goals
+        tables = {
+            b: ConstraintTable(cons.get(b, []) + [c for c in new_cons if c.agent == b], int(goals[b])) for b in group
+        }
+        joint = self._group_low_level(group, tables, paths)
+        if joint is None:
+            return None
+        new_paths = list(paths)
+        for b in group:
+            new_paths[b] = np.asarray(joint[b][0], dtype=np.int32)
+        t = time.perf_counter()
+        rows = {b: self._row(new_paths, b) for b in group}
+        child_table = table
+        for b in group:
+            child_table = child_table.with_row(b, *rows[b])
+        self.stats.time_conflicts_s += time.perf_counter() - t
+        cost = node.cost + sum(arrival(new_paths[b]) - arrival(paths[b]) for b in group)
+        lb = node.lb + sum(joint[b][1] - lbs[b] for b in group)
+        child = self._new_node(node, a, new_cons, new_paths[a], rows[a], joint[a][1], cost, lb, child_table, new_paths)
+        child.extra = tuple((b, new_paths[b], rows[b], joint[b][1]) for b in group if b != a)
+        return child, new_paths, child_table
+
+    def _count_split(self, c: Conflict) -> None:
+        """Count a split between two meta-agents (single agents included); past ``merge`` splits,
+        when the two together stay within ``MERGE_MAX`` agents, merge them and restart."""
+        gi, gj = self._group[c.i], self._group[c.j]
+        key = (gi, gj) if gi < gj else (gj, gi)
+        n = self._split_counts.get(key, 0) + 1
+        self._split_counts[key] = n
+        if n > self.merge_bound and len(gi) + len(gj) <= self.MERGE_MAX:
+            raise _Restart(tuple(sorted(gi + gj)))
+
+    def _merge(self, members: tuple[int, ...]) -> None:
+        for b in members:
+            self._group[b] = members
+        self.stats.merges += 1
+        if self.record_tree:
+            self.nodes = []  # the tree recorded is the last restart's
+
     def root(self) -> CTNode | None:
         paths: list = [None] * self.m
-        lbs = []
+        lbs: list = [None] * self.m
         for a in range(self.m):
+            if paths[a] is not None:  # planned with its meta-agent
+                continue
+            group = self._group[a]
             if self._initial_paths is not None:
                 r = (self._initial_paths[a], float(arrival(self._initial_paths[a])))
+            elif len(group) > 1:
+                tables = {b: ConstraintTable(self._initial.get(b, ()), int(self.instance.goals[b])) for b in group}
+                joint = self._group_low_level(group, tables, paths)
+                if joint is None:
+                    return None
+                for b in group:
+                    paths[b], lbs[b] = joint[b]
+                continue
             else:
                 r = self._timed_low_level(
                     a, ConstraintTable(self._initial.get(a, ()), int(self.instance.goals[a])), paths
@@ -472,9 +649,9 @@ class ConflictBasedSearch:
             if r is None:
                 return None
             paths[a] = r[0]
-            lbs.append(r[1])
+            lbs[a] = r[1]
         t = time.perf_counter()
-        table = self.detector.table(paths) if self._rows is None else self._rows.table(paths)
+        table = self._masked(self.detector.table(paths) if self._rows is None else self._rows.table(paths))
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
         given = tuple(c for a in sorted(self._initial) for c in self._initial[a])
@@ -490,39 +667,53 @@ class ConflictBasedSearch:
         t = time.perf_counter()
         try:
             gathered = collect(node, self.m)
-            paths, rows, cons, _, root, owners = gathered
+            paths, rows, cons, lbs, root, owners = gathered
             table = root.root_table.with_rows(rows)
             ancestors, n = set(), node
             while n is not None:
                 ancestors.add(n.id)
                 n = n.parent
-            h = self._wdg(table.earliest, paths, cons, owners, ancestors)
+            h = self._wdg(table.earliest, paths, cons, owners, ancestors, lbs)
             self.stats.pair_reuses = self._wdg.stats.pair_reuses
             return h, (gathered, table)
         finally:
             self.stats.time_heuristic_s += time.perf_counter() - t
 
+    def _own_optima(self, i: int, j: int, paths):
+        """The two agents' paths as a two-agent search's root (each its own optimum), or None
+        (the search plans them): a meta-agent member's path is jointly optimal, not its own."""
+        return [paths[i], paths[j]] if len(self._group[i]) == len(self._group[j]) == 1 else None
+
     def _pair_search(self, i: int, j: int, cons: dict, paths, node_limit: int) -> tuple:
-        """Two-agent CBS for agents i and j under their constraints here: (solved, its optimum or
-        a proven lower bound (inf when no solution exists), nodes expanded, the optimal pair of
-        paths when solved)."""
-        ctx = self._pairs.get((i, j))
-        sub = ctx[0] if ctx is not None else self.instance.with_agent_subset([i, j])
+        """Two-agent CBS for agents i and j under their constraints here (WDG's weights): (solved,
+        its optimum or a proven lower bound (inf when no solution exists), nodes expanded, the
+        optimal pair of paths when solved)."""
+        return self._sub_search((i, j), cons, node_limit, self._own_optima(i, j, paths))
+
+    def _sub_search(self, agents: tuple[int, ...], cons: dict, node_limit: int, initial=None) -> tuple:
+        """CBS for ``agents`` alone under their constraints here, as ``_pair_search`` answers;
+        ``initial``: their own optimal paths, or None (the search plans them)."""
+        pair = len(agents) == 2
+        i, j = agents[0], agents[1]
+        ctx = self._pairs.get(agents)
+        sub = ctx[0] if ctx is not None else self.instance.with_agent_subset(list(agents))
         given = {
-            k: [dataclasses.replace(c, agent=k) for c in cons.get(a, [])] for k, a in enumerate((i, j)) if a in cons
+            k: [dataclasses.replace(c, agent=k) for c in cons.get(a, [])] for k, a in enumerate(agents) if a in cons
         }
-        pair_split = "biclique" if (i, j) in self._hard else ("disjoint" if self.adaptive else self.split_mode)
+        pair_split = "biclique" if pair and (i, j) in self._hard else ("disjoint" if self.adaptive else self.split_mode)
         s = ConflictBasedSearch(
             sub,
             time_limit=max(self._deadline - time.perf_counter(), 1e-6),
             node_limit=node_limit,
-            options=self.options.replace(cat=self.cat and self._pair_cat, wdg=False, deeper=False, split=pair_split),
+            options=self.options.replace(
+                cat=self.cat and self._pair_cat, wdg=False, deeper=False, split=pair_split, merge=0
+            ),
             initial_constraints=given,
-            initial_paths=[paths[i], paths[j]],
+            initial_paths=initial,
             _parts=None if ctx is None else ctx[1],
         )
         if ctx is None:
-            self._pairs[(i, j)] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
+            self._pairs[agents] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
             s._h = self._h
         # keyed by start and goal: one cache of each for every search
         s._sipp_cache, s._mdd_cache = self._sipp_cache, self._mdd_cache
@@ -536,7 +727,7 @@ class ConflictBasedSearch:
         self.ll_stats.expansions += s.ll_stats.expansions
         if r.status == TIMEOUT:
             raise _Deadline
-        if self.adaptive and r.status == NODE_LIMIT:
+        if self.adaptive and pair and r.status == NODE_LIMIT:
             self._hard.add((i, j))  # a plateau of equal-cost nodes, most likely
         if r.status == SOLVED:
             assert r.flowtime is not None
@@ -628,10 +819,20 @@ class ConflictBasedSearch:
                 table = root.root_table.with_rows(rows)
                 self.stats.time_conflicts_s += time.perf_counter() - t
             conflict, rank = self.choose_conflict(node, table, paths, cons, owners)
+            if self.merge_bound:
+                self._count_split(conflict)
             children, child_paths, child_tables = [], [], []
             pair = (min(conflict.i, conflict.j), max(conflict.i, conflict.j))
             for new_cons, a in self.split(conflict, paths, node):
                 self._check_deadline()
+                if len(self._group[a]) > 1:
+                    made = self._group_child(node, a, new_cons, cons, paths, lbs, table)
+                    if made is not None:
+                        made[0].pair = pair
+                        children.append(made[0])
+                        child_paths.append(made[1])
+                        child_tables.append(made[2])
+                    continue
                 ct = ConstraintTable(
                     cons.get(a, []) + [c for c in new_cons if c.agent == a], int(self.instance.goals[a])
                 )
@@ -643,7 +844,7 @@ class ConflictBasedSearch:
                 new_paths = list(paths)
                 new_paths[a] = path
                 t = time.perf_counter()
-                row = self.detector.row(new_paths, a) if self._rows is None else self._rows.row(new_paths, a)
+                row = self._row(new_paths, a)
                 child_table = table.with_row(a, *row)
                 self.stats.time_conflicts_s += time.perf_counter() - t
                 cost = node.cost - arrival(paths[a]) + arrival(path)
@@ -664,6 +865,7 @@ class ConflictBasedSearch:
                     by = self._new_node(
                         node, c.agent, (), c.path, c.row, c.agent_lb, c.cost, c.lb, child_tables[k], child_paths[k]
                     )
+                    by.extra = c.extra
                     node.closed = True
                     node = self._commit(by)
                     self.stats.bypasses += 1
@@ -718,16 +920,22 @@ class ConflictBasedSearch:
             if self._initial_paths is None and self.instance.unreachable_agents():
                 status = INFEASIBLE
             else:
-                root = self.root()
-                if root is not None:
-                    if self.psi is not None:
-                        self.psi.reset(self.instance, np.random.default_rng(self.seed))
-                    status, node = self._best_first(root) if self.w is None else self._focal(root)
+                while True:
+                    try:
+                        root = self.root()
+                        if root is not None:
+                            if self.psi is not None:
+                                self.psi.reset(self.instance, np.random.default_rng(self.seed))
+                            status, node = self._best_first(root) if self.w is None else self._focal(root)
+                        break
+                    except _Restart as r:  # merge and restart: a new root with the meta-agent
+                        self._merge(r.members)
         except _Deadline:
             status = TIMEOUT
         s = self.stats
         s.time_s = time.perf_counter() - t0
         s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
+        s.joint_calls, s.joint_expansions = self.joint_stats.calls, self.joint_stats.expansions
         s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
         tree = SearchTree(self.nodes, self.m) if self.record_tree else None
         # the focal heuristic, where FOCAL is ordered by psi (ECBS and EECBS order it themselves)
@@ -773,8 +981,11 @@ class ConflictBasedSearch:
                 node.h, gathered = self._node_h(node)
                 if node.h == INF:  # a pair of agents has no solution under these constraints
                     continue
-                if node.cost + node.h > f:
-                    heapq.heappush(heap, (node.cost + node.h, node.num_conflicts, -node.depth * deep, node.id, node))
+                # WDG's h adds to the sum of the agents' own optima (the node's cost, but for a
+                # meta-agent's members, whose joint paths may cost more)
+                fh = max(node.cost, node.lb + node.h)
+                if fh > f:
+                    heapq.heappush(heap, (fh, node.num_conflicts, -node.depth * deep, node.id, node))
                     continue
             self._final_lb = float(f)
             if node.conflict is None:

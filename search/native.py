@@ -19,6 +19,7 @@ import numpy as np
 from search.astar import SearchStats
 from search.conflicts import ConflictTable
 from search.constraints import ConstraintTable
+from search.joint import earliest_arrival, time_horizon
 from search.roadmap import UNREACHABLE
 from search.sipp import join_segments
 
@@ -197,6 +198,47 @@ class LowLevel:
         if stats is not None:
             stats.expansions += expansions
         return r
+
+    def joint(
+        self,
+        starts: Sequence[int],
+        goals: Sequence[int],
+        tables: Sequence[ConstraintTable],
+        radii: Sequence[float],
+        cats=None,
+        stats=None,
+        check=None,
+    ) -> list[list[int]] | None:
+        """``search.joint.joint_search`` for a meta-agent's members (their radii ``radii``)."""
+        if stats is not None:
+            stats.calls += 1
+        m = len(starts)
+        hs = [self.dist(g) for g in goals]
+        for k in range(m):
+            tb = tables[k]
+            if not tb.feasible or hs[k][starts[k]] >= _U or (starts[k], 0) in tb.vertex:
+                return None
+            if 0 in tb.landmarks and tb.landmarks[0] != starts[k]:
+                return None
+        compiled = [self._table(tb, g, h) for tb, g, h in zip(tables, goals, hs)]
+        rsum = [[float(radii[a]) + float(radii[b]) for b in range(m)] for a in range(m)]
+        paths, expansions = _core.joint_astar(
+            self.graph,
+            compiled,
+            hs,
+            None if cats is None else list(cats),
+            list(starts),
+            list(goals),
+            rsum,
+            [earliest_arrival(tb) for tb in tables],
+            time_horizon(tables),
+            self.model,
+            _U,
+            check,
+        )
+        if stats is not None:
+            stats.expansions += expansions
+        return paths
 
     def sipp(
         self,

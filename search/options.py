@@ -63,6 +63,12 @@ class CBSOptions:
     deeper: bool = _opt(False, "ties in OPEN (equal f, equal conflicts) to the deeper node (optimal CBS)", ("cbs",))
     wdg_reuse: bool = _opt(True, "WDG: answer a pair from an ancestor's pair of paths where they still fit", ("cbs",))
     wdg_pair_cat: bool = _opt(False, "WDG: the conflict-avoidance tie-break inside two-agent searches", ("cbs",))
+    merge: int = _opt(
+        0,
+        "meta-agents (MA-CBS, merge and restart): two agents (or an agent and a pair) that have been split "
+        "on more than this many times are planned jointly from then on, and the search restarts (0: never)",
+        ("cbs",),
+    )
     sipp_cache: bool = _opt(True, "keep SIPP's answers and MDDs by the constraints' content (same tree)")
     low_level: LowLevel = _opt(
         "sipp", "the optimal low level: sipp, or space-time A* (the reference)", choices=get_args(LowLevel)
@@ -84,7 +90,10 @@ class CBSOptions:
             choices = f.metadata["choices"]
             if choices is not None and v not in choices:
                 raise InputError(f.name, f"{v!r} is not one of {', '.join(choices)}")
-            if choices is None and not isinstance(v, bool):
+            if _is_count(f):
+                if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                    raise InputError(f.name, f"must be a whole number >= 0, got {v!r}")
+            elif choices is None and not isinstance(v, bool):
                 raise InputError(f.name, f"must be true or false, got {v!r}")
         if self.split == "adaptive" and not self.wdg:
             raise InputError("split", "adaptive splitting reads WDG's two-agent searches: it needs wdg")
@@ -126,6 +135,11 @@ class CBSOptions:
             return self.preset
         best = min(PRESETS, key=lambda n: len(_diff(PRESETS[n], self)))
         return best + "".join(f"+{k}={v}" for k, v in _diff(PRESETS[best], self).items())
+
+
+def _is_count(f) -> bool:
+    """A whole-number option (``merge``), not a switch or a choice."""
+    return type(f.default) is int
 
 
 _LEGACY_SPLITS = ("disjoint", "biclique", "hybrid", "adaptive")
@@ -227,7 +241,9 @@ def add_flags(p, planners: tuple[str, ...] = _TREE, preset: bool = True) -> None
         flag = "--" + f.name.replace("_", "-")
         preset_says = ", ".join(f"{n} {getattr(o, f.name)}" for n, o in PRESETS.items() if n != "ecbs")
         help_ = f"{f.metadata['help']} [{preset_says}]"
-        if f.metadata["choices"] is None:
+        if _is_count(f):
+            g.add_argument(flag, type=int, metavar="N", default=None, help=help_)
+        elif f.metadata["choices"] is None:
             g.add_argument(flag, action=argparse.BooleanOptionalAction, default=None, help=help_)
         else:
             g.add_argument(flag, choices=list(f.metadata["choices"]), default=None, help=help_)

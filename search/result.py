@@ -23,6 +23,9 @@ class Stats:
     eecbs_cleanup: int = 0
     pair_searches: int = 0  # CBS with wdg: two-agent searches run for the heuristic
     pair_reuses: int = 0  # CBS with wdg: pairs answered by an ancestor's optimal pair of paths instead
+    merges: int = 0  # CBS with merge: meta-agents formed (each one restarts the search)
+    joint_calls: int = 0  # their joint searches (search.joint) and the full states those expanded
+    joint_expansions: int = 0
     cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see CAT_BUDGET)
     low_level_calls: int = 0
     low_level_expansions: int = 0

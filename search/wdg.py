@@ -146,10 +146,12 @@ class WeightedDependencyGraph:
         self.solutions: dict[tuple[int, int], list[tuple[int, int, float, list, list]]] = {}
         self.stats = WDGStats()
 
-    def __call__(self, earliest: np.ndarray, paths, cons: dict, owners, ancestors=None) -> float:
+    def __call__(self, earliest: np.ndarray, paths, cons: dict, owners, ancestors=None, costs=None) -> float:
         """h for a node: its conflict table's ``earliest``, paths, per-agent constraints and
         per-agent constraint owners (``search.cbs.collect``); inf when some pair has no solution.
-        ``ancestors``: the ids of the node and of every node above it (what ``reuse`` needs)."""
+        ``ancestors``: the ids of the node and of every node above it (what ``reuse`` needs).
+        ``costs``: each agent's own optimum under its constraints (default: its path's cost; a
+        meta-agent's members differ), which the weights are measured from and h adds to."""
         self.stats.evaluations += 1
         iu, ju = np.nonzero(np.triu(earliest < NO_CONFLICT, 1))
         weights = {}
@@ -163,7 +165,10 @@ class WeightedDependencyGraph:
                     value = self._pair_optimum(i, j, paths, cons, key)
                 else:
                     self.stats.pair_reuses += 1
-                base = (len(paths[i]) - 1) + (len(paths[j]) - 1)
+                if costs is None:
+                    base = (len(paths[i]) - 1) + (len(paths[j]) - 1)
+                else:
+                    base = int(costs[i]) + int(costs[j])
                 d = math.inf if value == math.inf else max(0, math.floor(value + 1e-9) - base)
                 self.cache[key] = d
             if d == math.inf:

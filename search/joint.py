@@ -1,0 +1,191 @@
+"""The low level of a meta-agent (MA-CBS): two or three agents planned together, optimally.
+
+A* over joint states with operator decomposition: within a time step the members move one at a
+time (member k's move is tested against the moves members 0..k-1 already made in that step), so
+a state has at most one member's moves as successors instead of their product. A full state
+holds every member's vertex, which members have *finished* (committed to rest at their goal for
+good) and the time; an unfinished member pays 1 a step, a member at its goal may finish when its
+constraints allow it to stay there from then on (``ConstraintTable.may_finish_at``), at no cost.
+The cost of a joint plan is the sum of the members' arrival times, as in CBS.
+
+Each member obeys its own constraints (vertex, motion, clear, landmarks, length), and no two
+members' moves in a step conflict under the instance's conflict model (the scalar test of
+``search.conflicts``). The heuristic, the sum over unfinished members of a lower bound on each
+one's arrival (its hop distance, and the earliest time its constraints let it finish), is
+consistent, so the first expansion of a full state is its best. Past the latest constraint time
+of every member nothing depends on time, so full states are merged across times beyond it: the
+state space is finite and a joint plan that does not exist is reported as None.
+
+With conflict-avoidance tables (one per member: the other agents' paths), ties on cost are
+broken by the fewest conflicts with agents outside the group, as the single-agent low level does.
+"""
+
+from __future__ import annotations
+
+import bisect
+import heapq
+from collections.abc import Callable, Sequence
+
+from search.conflicts import _scalar_motion_conflict
+from search.constraints import ConstraintTable
+from search.roadmap import UNREACHABLE
+
+
+def time_horizon(tables: Sequence[ConstraintTable]) -> int:
+    """From this time on nothing in the members' constraints depends on time."""
+    return max(tb.latest for tb in tables) + 1
+
+
+def earliest_arrival(tb: ConstraintTable) -> int:
+    """The earliest arrival the goal test allows (``ConstraintTable.may_finish_at``)."""
+    return max(tb.goal_vertex_latest + 1, tb.goal_wait_latest, tb.last_off_goal_landmark + 1, tb.finish_after + 1)
+
+
+class JointStats:
+    __slots__ = ("calls", "expansions")
+
+    def __init__(self):
+        self.calls = 0
+        self.expansions = 0
+
+
+def joint_search(
+    adj: list[list[int]],
+    positions: Sequence,
+    model: str,
+    starts: Sequence[int],
+    goals: Sequence[int],
+    tables: Sequence[ConstraintTable],
+    hs: Sequence[Sequence[int]],
+    rsums: dict[tuple[int, int], float],
+    dist_to: Callable[[int], Sequence[int]],
+    cats: Sequence | None = None,
+    stats: JointStats | None = None,
+    check: Callable[[], None] | None = None,
+) -> list[list[int]] | None:
+    """Cost-optimal conflict-free paths for the members (``starts[k]`` to ``goals[k]`` under
+    ``tables[k]``, hop distances ``hs[k]`` to the goal), each ending at its arrival, or None when
+    none exist. ``rsums[(a, b)]`` (a < b): the two members' radius sum. ``cats``: per member an
+    object with ``move_conflicts(u, vs, t)`` and ``rest_conflicts(v, t)`` over the agents outside
+    the group (None: no tie-break). ``check()`` is called every few thousand expansions (a
+    deadline may raise there)."""
+    m = len(starts)
+    if stats is not None:
+        stats.calls += 1
+    for k in range(m):
+        tb = tables[k]
+        if not tb.feasible or hs[k][starts[k]] >= UNREACHABLE or (starts[k], 0) in tb.vertex:
+            return None
+        if 0 in tb.landmarks and tb.landmarks[0] != starts[k]:
+            return None
+    pos = [tuple(p) for p in positions]
+    horizon = max(tb.latest for tb in tables) + 1  # from here on, nothing depends on time
+    # the earliest arrival each member's goal test allows
+    earliest = [
+        max(tb.goal_vertex_latest + 1, tb.goal_wait_latest, tb.last_off_goal_landmark + 1, tb.finish_after + 1)
+        for tb in tables
+    ]
+    marks = [sorted(tb.landmarks) for tb in tables]
+    graph = model == "graph"
+
+    def arrival_bound(k: int, v: int, t: int) -> int:
+        b = t + hs[k][v]
+        return b if b > earliest[k] else earliest[k]
+
+    def allowed(k: int, u: int, v: int, t: int) -> bool:
+        """Member k moving u -> v during step t (there at time t)."""
+        tb = tables[k]
+        if hs[k][v] >= UNREACHABLE or (v, t) in tb.vertex or (u, v, t) in tb.motion:
+            return False
+        if tb.has_clear and tb.blocked(u, v, t):
+            return False
+        mk = marks[k]
+        if mk:
+            lm = tb.landmarks
+            if t in lm:
+                return lm[t] == v
+            i = bisect.bisect_right(mk, t)
+            if i < len(mk):
+                tl = mk[i]
+                return dist_to(lm[tl])[v] <= tl - t
+        return True
+
+    def clash(a: int, ua: int, va: int, b: int, ub: int, vb: int) -> bool:
+        if graph:
+            return va == vb or (ua == vb and ub == va and ua != va)
+        return _scalar_motion_conflict(model, pos[ua], pos[va], pos[ub], pos[vb], rsums[(a, b)])
+
+    # a node: (cfg, cfg at time t, done mask, t, k, g, conflicts, arrivals, the last full node);
+    # members < k have made their move of step t + 1 (cfg holds their new vertex)
+    first = tuple(starts)
+    root: tuple = (first, first, 0, 0, 0, 0, 0, (0,) * m, None)
+    f0 = sum(arrival_bound(k, starts[k], 0) for k in range(m))
+    heap: list[tuple] = [(f0, 0, 0, 0, root)]
+    counter = 1
+    closed: set = set()
+    expansions = 0
+    full = (1 << m) - 1
+    while heap:
+        f, c, _, _, node = heapq.heappop(heap)
+        cfg, before, done, t, k, g, conflicts, arr, anc = node
+        if k == 0:
+            key = (cfg, done, t if t < horizon else horizon)
+            if key in closed:
+                continue
+            closed.add(key)
+            if done == full:
+                if stats is not None:
+                    stats.expansions += expansions
+                return _paths(node, m)
+            anc = node
+            expansions += 1
+            if check is not None and expansions % 256 == 0:
+                check()
+            # finishing: one member at a time, at no cost
+            for a in range(m):
+                if not done >> a & 1 and cfg[a] == goals[a] and tables[a].may_finish_at(t):
+                    extra = cats[a].rest_conflicts(cfg[a], t) if cats is not None else 0
+                    na = arr[:a] + (t,) + arr[a + 1 :]
+                    fin = (cfg, cfg, done | 1 << a, t, 0, g, conflicts + extra, na, node)
+                    heapq.heappush(heap, (f, c + extra, -t * (m + 1), counter, fin))
+                    counter += 1
+        # member k's move of step t + 1 (a finished member rests at its goal)
+        nt = t + 1
+        u = cfg[k]
+        last = k == m - 1
+        resting = bool(done >> k & 1)
+        depth = -(t * (m + 1) + k + 1)
+        for v in (u,) if resting else adj[u] + [u]:
+            if not resting and not allowed(k, u, v, nt):
+                continue
+            if any(clash(b, before[b], cfg[b], k, u, v) for b in range(k)):
+                continue
+            ncfg = cfg[:k] + (v,) + cfg[k + 1 :]
+            ng, nf, extra = g, f, 0
+            if not resting:
+                ng = g + 1
+                nf = f - arrival_bound(k, u, t) + arrival_bound(k, v, nt)
+                if cats is not None:
+                    extra = cats[k].move_conflicts(u, [v], nt)[0]
+            if last:
+                child = (ncfg, ncfg, done, nt, 0, ng, conflicts + extra, arr, anc)
+            else:
+                child = (ncfg, before, done, t, k + 1, ng, conflicts + extra, arr, anc)
+            heapq.heappush(heap, (nf, c + extra, depth, counter, child))
+            counter += 1
+    if stats is not None:
+        stats.expansions += expansions
+    return None
+
+
+def _paths(node, m: int) -> list[list[int]]:
+    """Each member's path from time 0 to its arrival, read back along the full nodes."""
+    at: dict[int, tuple] = {}
+    arr = node[7]
+    while node is not None:
+        at.setdefault(node[3], node[0])
+        node = node[8]
+    return [[at[t][a] for t in range(arr[a] + 1)] for a in range(m)]
+
+
+__all__ = ["JointStats", "earliest_arrival", "joint_search", "time_horizon"]
