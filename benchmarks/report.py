@@ -579,6 +579,12 @@ TABLES: dict[str, Table] = {
         "--variants default wdg+target+adaptive+deeper --workers 2 --json FILE",
         bench_by_label(),
     ),
+    "box6-merge": Table(
+        "benchmarks/results/box6_merge.json",
+        f"{BENCH} --sections timeouts --sweep experiments/results/paper-box --sweep-agents 6 --sweep-runs all "
+        "--variants strongest strongest+merge1 strongest+merge5 --workers 2 --json FILE",
+        bench_by_label(),
+    ),
     "memory": Table("benchmarks/results/memory.json", f"{BENCH} --sections memory --json FILE", t_memory),
     "maze-success": Table("experiments/results/paper-maze", SWEEP, sweep_success()),
     "maze-times": Table("experiments/results/paper-maze", SWEEP, sweep_times()),

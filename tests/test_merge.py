@@ -112,10 +112,11 @@ def test_joint_search_under_constraints_equals_two_agent_cbs(model):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS)
 def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
-    """Optimal CBS that merges pairs after 1 or 2 splits (merge and restart) stays optimal under
+    """Optimal CBS that merges pairs after 1 or 2 splits (merge and restart; with 2, meta-agents
+    planned by the joint search alone, not by CBS on their members first) stays optimal under
     every preset: the oracle's flowtime, valid paths, infeasibility proved where the oracle finds
     no solution; both cores build the same trees."""
-    merged = 0
+    merged = joint = 0
     for inst in tiny_cases(model, 14):
         opt = optimal_flowtime(inst)
         for options in ("strongest", "icbs", "paper"):
@@ -125,6 +126,8 @@ def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
                     s = ConflictBasedSearch(
                         inst, time_limit=600, node_limit=20000, options=options, merge=bound, core=core, record_tree=True
                     )
+                    if bound == 2:  # meta-agents planned by the joint search alone
+                        s.MERGE_CBS_NODES = 0
                     r = s.solve()
                     if opt is None:
                         assert r.status == "infeasible", (options, bound)
@@ -133,9 +136,10 @@ def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
                         rep = validate(inst, r.paths)
                         assert rep.ok and rep.flowtime == opt
                     merged += r.stats.merges
+                    joint += r.stats.joint_calls
                     trees.append((r.paths, r.stats.merges, [(n.id, n.agent, n.cost, n.lb) for n in s.nodes]))
                 assert all(t == trees[0] for t in trees)
-    assert merged > 20
+    assert merged > 20 and joint > 10
 
 
 def test_merge_option_is_checked():
