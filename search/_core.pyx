@@ -1589,11 +1589,12 @@ cdef inline bint jallowed(Table tb, const int64_t[::1] h, int64_t u, int64_t v, 
 
 
 def joint_astar(Graph g, list tables, list hs, list cats, starts, goals, rsum, list earliest, int64_t horizon,
-                int model, int64_t unreachable, check):
+                int model, int64_t unreachable, check, int64_t max_nodes):
     """``search.joint.joint_search`` over the compiled tables: (paths or None, expansions).
     ``tables``, ``hs``, ``cats``: per member (``cats`` None for no tie-break); ``rsum``: the
     members' radius sums as a list of lists; ``earliest``: each member's earliest arrival its
-    goal test allows; ``horizon``: past it nothing depends on time."""
+    goal test allows; ``horizon``: past it nothing depends on time. Returns (None, -1) when
+    ``max_nodes`` nodes were generated without an answer."""
     cdef int64_t m = len(starts), a, b, k
     if m < 1 or m > 3:
         raise ValueError("a meta-agent has 1 to 3 members")
@@ -1685,6 +1686,8 @@ def joint_astar(Graph g, list tables, list hs, list cats, starts, goals, rsum, l
                     arena.push_back(ch)
                     push5(heap, f, c + extra, -t * (m + 1), counter, arena.size() - 1)
                     counter += 1
+                    if counter > max_nodes:
+                        return None, -1
         nt = t + 1
         u = cfg[k]
         last = k == m - 1
@@ -1736,6 +1739,8 @@ def joint_astar(Graph g, list tables, list hs, list cats, starts, goals, rsum, l
             arena.push_back(ch)
             push5(heap, nf, c + extra, depth, counter, arena.size() - 1)
             counter += 1
+            if counter > max_nodes:
+                return None, -1
     return None, expansions
 
 

@@ -40,7 +40,7 @@ from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTa
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
 from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
-from search.joint import JointStats, joint_search
+from search.joint import MAX_NODES, JointBudget, JointStats, joint_search
 from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
 from search.options import CBSOptions, resolve
@@ -348,6 +348,7 @@ class ConflictBasedSearch:
         self.merge_bound = opts.merge
         self._group: list[tuple[int, ...]] = [(a,) for a in range(self.m)]
         self._split_counts: dict[tuple, int] = {}
+        self._no_merge: set[tuple[int, ...]] = set()  # meta-agents whose joint search ran out
         self.joint_stats = JointStats()
         self._positions: list | None = None
         # (i, j) or a meta-agent's members -> (their instance alone, its parts)
@@ -492,6 +493,7 @@ class ConflictBasedSearch:
     # a meta-agent is planned by CBS on its members alone, at most this many nodes, first (cheap
     # where they are easy together), then, if that runs out, by the joint search (complete)
     MERGE_CBS_NODES = 128
+    JOINT_NODES = MAX_NODES  # a joint search past this many nodes splits its meta-agent again
 
     def _masked(self, table: ConflictTable) -> ConflictTable:
         """``table`` without the pairs inside a meta-agent (its joint search keeps them apart)."""
@@ -543,23 +545,30 @@ class ConflictBasedSearch:
                 make = self._native.cat if self._native is not None else self._cat_factory
                 cats = [make(others, b) for b in group]
             radii = [float(r) for r in inst.radii]
-            if self._native is not None:
-                out = self._native.joint(
-                    [int(inst.starts[b]) for b in group],
-                    [int(inst.goals[b]) for b in group],
-                    [tables[b] for b in group],
-                    [radii[b] for b in group],
-                    cats,
-                    self.joint_stats,
-                    self._check_deadline,
-                )
-            else:
-                out = self._python_joint(group, tables, cats, radii)
+            try:
+                out = self._joint(group, tables, cats, radii)
+            except JointBudget:
+                raise JointBudget(group) from None
             if out is None:
                 return None
             return {b: (out[k], lbs[b]) for k, b in enumerate(group)}
         finally:  # the two-agent search's share included once
             self.stats.time_low_level_s = before + time.perf_counter() - t
+
+    def _joint(self, group, tables, cats, radii):
+        inst = self.instance
+        if self._native is not None:
+            return self._native.joint(
+                [int(inst.starts[b]) for b in group],
+                [int(inst.goals[b]) for b in group],
+                [tables[b] for b in group],
+                [radii[b] for b in group],
+                cats,
+                self.joint_stats,
+                self._check_deadline,
+                self.JOINT_NODES,
+            )
+        return self._python_joint(group, tables, cats, radii)
 
     def _python_joint(self, group, tables, cats, radii):
         inst = self.instance
@@ -580,6 +589,7 @@ class ConflictBasedSearch:
             cats,
             self.joint_stats,
             self._check_deadline,
+            self.JOINT_NODES,
         )
 
     def _group_child(self, node: CTNode, a: int, new_cons, cons, paths, lbs, table: ConflictTable):
@@ -616,7 +626,19 @@ class ConflictBasedSearch:
         n = self._split_counts.get(key, 0) + 1
         self._split_counts[key] = n
         if n > self.merge_bound and len(gi) + len(gj) <= self.MERGE_MAX:
-            raise _Restart(tuple(sorted(gi + gj)))
+            members = tuple(sorted(gi + gj))
+            if not any(set(bad) <= set(members) for bad in self._no_merge):
+                raise _Restart(members)
+
+    def _unmerge(self, members: tuple[int, ...]) -> None:
+        """Back to single agents for ``members`` (a joint search ran out of nodes), never merged
+        again; the search restarts (plain CBS stays complete and optimal)."""
+        for b in members:
+            self._group[b] = (b,)
+        self._no_merge.add(members)
+        self.stats.unmerges += 1
+        if self.record_tree:
+            self.nodes = []
 
     def _merge(self, members: tuple[int, ...]) -> None:
         for b in members:
@@ -930,6 +952,8 @@ class ConflictBasedSearch:
                         break
                     except _Restart as r:  # merge and restart: a new root with the meta-agent
                         self._merge(r.members)
+                    except JointBudget as b:  # a meta-agent too hard to plan jointly: split it again
+                        self._unmerge(b.args[0])
         except _Deadline:
             status = TIMEOUT
         s = self.stats

@@ -41,6 +41,13 @@ def earliest_arrival(tb: ConstraintTable) -> int:
     return max(tb.goal_vertex_latest + 1, tb.goal_wait_latest, tb.last_off_goal_landmark + 1, tb.finish_after + 1)
 
 
+MAX_NODES = 2_000_000  # nodes a joint search may generate before it gives up (memory stays bounded)
+
+
+class JointBudget(Exception):
+    """The joint search generated ``MAX_NODES`` nodes without finishing: its answer is unknown."""
+
+
 class JointStats:
     __slots__ = ("calls", "expansions")
 
@@ -62,13 +69,14 @@ def joint_search(
     cats: Sequence | None = None,
     stats: JointStats | None = None,
     check: Callable[[], None] | None = None,
+    max_nodes: int = MAX_NODES,
 ) -> list[list[int]] | None:
     """Cost-optimal conflict-free paths for the members (``starts[k]`` to ``goals[k]`` under
     ``tables[k]``, hop distances ``hs[k]`` to the goal), each ending at its arrival, or None when
     none exist. ``rsums[(a, b)]`` (a < b): the two members' radius sum. ``cats``: per member an
     object with ``move_conflicts(u, vs, t)`` and ``rest_conflicts(v, t)`` over the agents outside
-    the group (None: no tie-break). ``check()`` is called every few thousand expansions (a
-    deadline may raise there)."""
+    the group (None: no tie-break). ``check()`` is called every few hundred expansions (a
+    deadline may raise there). Raises ``JointBudget`` past ``max_nodes`` generated nodes."""
     m = len(starts)
     if stats is not None:
         stats.calls += 1
@@ -149,6 +157,8 @@ def joint_search(
                     fin = (cfg, cfg, done | 1 << a, t, 0, g, conflicts + extra, na, node)
                     heapq.heappush(heap, (f, c + extra, -t * (m + 1), counter, fin))
                     counter += 1
+                    if counter > max_nodes:
+                        raise JointBudget
         # member k's move of step t + 1 (a finished member rests at its goal)
         nt = t + 1
         u = cfg[k]
@@ -173,6 +183,8 @@ def joint_search(
                 child = (ncfg, before, done, t, k + 1, ng, conflicts + extra, arr, anc)
             heapq.heappush(heap, (nf, c + extra, depth, counter, child))
             counter += 1
+            if counter > max_nodes:
+                raise JointBudget
     if stats is not None:
         stats.expansions += expansions
     return None
@@ -188,4 +200,4 @@ def _paths(node, m: int) -> list[list[int]]:
     return [[at[t][a] for t in range(arr[a] + 1)] for a in range(m)]
 
 
-__all__ = ["JointStats", "earliest_arrival", "joint_search", "time_horizon"]
+__all__ = ["MAX_NODES", "JointBudget", "JointStats", "earliest_arrival", "joint_search", "time_horizon"]

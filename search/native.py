@@ -19,7 +19,7 @@ import numpy as np
 from search.astar import SearchStats
 from search.conflicts import ConflictTable
 from search.constraints import ConstraintTable
-from search.joint import earliest_arrival, time_horizon
+from search.joint import MAX_NODES, JointBudget, earliest_arrival, time_horizon
 from search.roadmap import UNREACHABLE
 from search.sipp import join_segments
 
@@ -208,8 +208,10 @@ class LowLevel:
         cats=None,
         stats=None,
         check=None,
+        max_nodes: int = MAX_NODES,
     ) -> list[list[int]] | None:
-        """``search.joint.joint_search`` for a meta-agent's members (their radii ``radii``)."""
+        """``search.joint.joint_search`` for a meta-agent's members (their radii ``radii``);
+        ``JointBudget`` past ``max_nodes`` generated nodes."""
         if stats is not None:
             stats.calls += 1
         m = len(starts)
@@ -235,7 +237,10 @@ class LowLevel:
             self.model,
             _U,
             check,
+            max_nodes,
         )
+        if expansions < 0:
+            raise JointBudget
         if stats is not None:
             stats.expansions += expansions
         return paths

@@ -24,6 +24,7 @@ class Stats:
     pair_searches: int = 0  # CBS with wdg: two-agent searches run for the heuristic
     pair_reuses: int = 0  # CBS with wdg: pairs answered by an ancestor's optimal pair of paths instead
     merges: int = 0  # CBS with merge: meta-agents formed (each one restarts the search)
+    unmerges: int = 0  # and split again because their joint search ran out of nodes
     joint_calls: int = 0  # their joint searches (search.joint) and the full states those expanded
     joint_expansions: int = 0
     cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see CAT_BUDGET)

@@ -124,7 +124,13 @@ def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
                 trees = []
                 for core in ("python", "compiled") if native.available() else ("python",):
                     s = ConflictBasedSearch(
-                        inst, time_limit=600, node_limit=20000, options=options, merge=bound, core=core, record_tree=True
+                        inst,
+                        time_limit=600,
+                        node_limit=20000,
+                        options=options,
+                        merge=bound,
+                        core=core,
+                        record_tree=True,
                     )
                     if bound == 2:  # meta-agents planned by the joint search alone
                         s.MERGE_CBS_NODES = 0
@@ -140,6 +146,34 @@ def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
                     trees.append((r.paths, r.stats.merges, [(n.id, n.agent, n.cost, n.lb) for n in s.nodes]))
                 assert all(t == trees[0] for t in trees)
     assert merged > 20 and joint > 10
+
+
+@pytest.mark.parametrize("core", ["python", "compiled"])
+def test_a_joint_search_out_of_nodes_splits_its_meta_agent(core):
+    """A joint search that runs out of nodes raises JointBudget (both cores); CBS then splits
+    that meta-agent again, never merges it again, and still returns the optimum."""
+    from search.joint import JointBudget
+
+    if core == "compiled" and not native.available():
+        pytest.skip("search._core is not built")
+    inst = tiny_cases("swept", 19)[18]  # three agents, which plain CBS solves in a few hundred nodes
+    tables = [ConstraintTable([], int(g)) for g in inst.goals]
+    with pytest.raises(JointBudget):
+        if core == "compiled":
+            ll = native.LowLevel(inst)
+            ll.joint([int(s) for s in inst.starts], [int(g) for g in inst.goals], tables, list(inst.radii), max_nodes=3)
+        else:
+            rm = inst.roadmap
+            hs = [rm.hop_distances_to(int(g)).tolist() for g in inst.goals]
+            rs = {(a, b): float(inst.radii[a] + inst.radii[b]) for a in range(3) for b in range(a + 1, 3)}
+            starts, goals = [int(s) for s in inst.starts], [int(g) for g in inst.goals]
+            joint_search(rm.adjacency, rm.positions.tolist(), "swept", starts, goals, tables, hs, rs, None, max_nodes=3)
+    opt = optimal_flowtime(inst)
+    s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, merge=1, core=core)
+    s.MERGE_CBS_NODES, s.JOINT_NODES = 0, 3
+    r = s.solve()
+    assert r.status == "solved" and r.flowtime == opt and validate(inst, r.paths).ok
+    assert r.stats.merges >= 1 and r.stats.unmerges == r.stats.merges
 
 
 def test_merge_option_is_checked():
