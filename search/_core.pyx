@@ -1286,7 +1286,9 @@ def mdd_singletons(Graph g, Table tb, const int64_t[::1] h, int64_t start, int64
 
 
 def reduced_distances(Graph g, Table tb, int64_t goal, int64_t unreachable):
-    """Hop distances to ``goal`` with ``tb``'s clear vertices and moves removed (`[N]` int64)."""
+    """Hop distances to ``goal`` with ``tb``'s clear vertices and moves removed (`[N]` int64;
+    ``tb`` None: none removed)."""
+    cdef bint clear = tb is not None and tb.clear
     cdef int64_t n = g.n, v, u, j
     out = np.full(n, unreachable, dtype=np.int64)
     cdef int64_t[::1] d = out
@@ -1302,7 +1304,7 @@ def reduced_distances(Graph g, Table tb, int64_t goal, int64_t unreachable):
                 u = g.succ[j]
                 if d[u] != unreachable:
                     continue
-                if tb.clear and (tb.cvfrom[u] != BIG or tb.clear_move_from(u, v) != BIG):
+                if clear and (tb.cvfrom[u] != BIG or tb.clear_move_from(u, v) != BIG):
                     continue
                 d[u] = d[v] + 1
                 nxt.push_back(u)
@@ -1539,24 +1541,7 @@ def tail_of(Graph g, Table tb, const int64_t[::1] d, int64_t v):
 def hop_distances(Graph g, int64_t goal, int64_t unreachable):
     """`[N]` int64 hops from each vertex to ``goal`` (breadth-first from the goal: the roadmap
     must be symmetric)."""
-    cdef int64_t n = g.n, v, u, j
-    out = np.full(n, unreachable, dtype=np.int64)
-    cdef int64_t[::1] d = out
-    cdef vector[int64_t] frontier, nxt
-    d[goal] = 0
-    frontier.push_back(goal)
-    cdef size_t a
-    while frontier.size() > 0:
-        nxt.clear()
-        for a in range(frontier.size()):
-            v = frontier[a]
-            for j in range(g.ptr[v], g.ptr[v + 1] - 1):
-                u = g.succ[j]
-                if d[u] == unreachable:
-                    d[u] = d[v] + 1
-                    nxt.push_back(u)
-        frontier.swap(nxt)
-    return out
+    return reduced_distances(g, None, goal, unreachable)
 
 
 # --------------------------------------------------------------------------------------------

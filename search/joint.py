@@ -36,6 +36,17 @@ def time_horizon(tables: Sequence[ConstraintTable]) -> int:
     return max(tb.latest for tb in tables) + 1
 
 
+def stuck_at_start(starts: Sequence[int], tables: Sequence[ConstraintTable], hs) -> bool:
+    """Some member can never leave its start: its table contradicts itself, its goal is out of
+    reach, or its start is forbidden (or required elsewhere) at time 0."""
+    for s, tb, h in zip(starts, tables, hs):
+        if not tb.feasible or h[s] >= UNREACHABLE or (s, 0) in tb.vertex:
+            return True
+        if 0 in tb.landmarks and tb.landmarks[0] != s:
+            return True
+    return False
+
+
 def earliest_arrival(tb: ConstraintTable) -> int:
     """The earliest arrival the goal test allows (``ConstraintTable.may_finish_at``)."""
     return max(tb.goal_vertex_latest + 1, tb.goal_wait_latest, tb.last_off_goal_landmark + 1, tb.finish_after + 1)
@@ -80,19 +91,11 @@ def joint_search(
     m = len(starts)
     if stats is not None:
         stats.calls += 1
-    for k in range(m):
-        tb = tables[k]
-        if not tb.feasible or hs[k][starts[k]] >= UNREACHABLE or (starts[k], 0) in tb.vertex:
-            return None
-        if 0 in tb.landmarks and tb.landmarks[0] != starts[k]:
-            return None
+    if stuck_at_start(starts, tables, hs):
+        return None
     pos = [tuple(p) for p in positions]
-    horizon = max(tb.latest for tb in tables) + 1  # from here on, nothing depends on time
-    # the earliest arrival each member's goal test allows
-    earliest = [
-        max(tb.goal_vertex_latest + 1, tb.goal_wait_latest, tb.last_off_goal_landmark + 1, tb.finish_after + 1)
-        for tb in tables
-    ]
+    horizon = time_horizon(tables)
+    earliest = [earliest_arrival(tb) for tb in tables]
     marks = [sorted(tb.landmarks) for tb in tables]
     graph = model == "graph"
 
@@ -200,4 +203,12 @@ def _paths(node, m: int) -> list[list[int]]:
     return [[at[t][a] for t in range(arr[a] + 1)] for a in range(m)]
 
 
-__all__ = ["MAX_NODES", "JointBudget", "JointStats", "earliest_arrival", "joint_search", "time_horizon"]
+__all__ = [
+    "MAX_NODES",
+    "JointBudget",
+    "JointStats",
+    "earliest_arrival",
+    "joint_search",
+    "stuck_at_start",
+    "time_horizon",
+]

@@ -19,7 +19,7 @@ import numpy as np
 from search.astar import SearchStats
 from search.conflicts import ConflictTable
 from search.constraints import ConstraintTable
-from search.joint import MAX_NODES, JointBudget, earliest_arrival, time_horizon
+from search.joint import MAX_NODES, JointBudget, earliest_arrival, stuck_at_start, time_horizon
 from search.roadmap import UNREACHABLE
 from search.sipp import join_segments
 
@@ -216,12 +216,8 @@ class LowLevel:
             stats.calls += 1
         m = len(starts)
         hs = [self.dist(g) for g in goals]
-        for k in range(m):
-            tb = tables[k]
-            if not tb.feasible or hs[k][starts[k]] >= _U or (starts[k], 0) in tb.vertex:
-                return None
-            if 0 in tb.landmarks and tb.landmarks[0] != starts[k]:
-                return None
+        if stuck_at_start(starts, tables, hs):
+            return None
         compiled = [self._table(tb, g, h) for tb, g, h in zip(tables, goals, hs)]
         rsum = [[float(radii[a]) + float(radii[b]) for b in range(m)] for a in range(m)]
         paths, expansions = _core.joint_astar(
