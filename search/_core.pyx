@@ -206,6 +206,16 @@ cdef class Graph:
     cdef inline void begin(self) noexcept:
         self.call += 1
 
+    cdef int64_t open_start(self, int64_t sid, int64_t cval) except -1:
+        """A new call's stamp, with state ``sid`` its only record: value ``cval``, no parent, open."""
+        self.begin()
+        self.ensure(sid)
+        self.stamp[sid] = self.call
+        self.cval[sid] = cval
+        self.par[sid] = -1
+        self.closed[sid] = 0
+        return self.call
+
     cdef inline int ensure(self, int64_t sid) except -1:
         if <size_t>sid >= self.stamp.size():
             self.grow(sid)
@@ -585,13 +595,7 @@ def lex_astar(Graph g, Table tb, Cat cat, const int64_t[::1] h, const int64_t[::
     cdef bint use_cat = cat is not None and cat.K > 0
     cdef bint marked = tb.mtimes.size() > 0
     cdef int64_t last_mark = tb.mtimes[tb.mtimes.size() - 1] if marked else -1
-    g.begin()
-    cdef int64_t stamp = g.call
-    g.ensure(start)
-    g.stamp[start] = stamp
-    g.cval[start] = 0
-    g.par[start] = -1
-    g.closed[start] = 0
+    cdef int64_t stamp = g.open_start(start, 0)
     cdef vector[E5] heap
     cdef vector[int64_t] near
     push5(heap, f0 if keyed else 0, 0, 0, 0, start)
@@ -731,14 +735,8 @@ def sipp_segment(Graph g, Table tb, Intervals iv, const int64_t[::1] h, const in
     if t0 + h[start] > target_cap:
         return None, -1, counter
     cdef int64_t latest = tb.latest if not has_target else INF
-    g.begin()
-    cdef int64_t stamp = g.call
     # per state slot: cval = arrival time, par = parent slot, closed
-    g.ensure(s0)
-    g.stamp[s0] = stamp
-    g.cval[s0] = t0
-    g.par[s0] = -1
-    g.closed[s0] = 0
+    cdef int64_t stamp = g.open_start(s0, t0)
     cdef vector[E5] heap
     # (f, -t, pushed, finished, slot)
     push5(heap, t0 + h[start], -t0, 0, 0, s0)
@@ -875,13 +873,7 @@ def focal_astar(Graph g, Table tb, Cat cat, const int64_t[::1] h, int64_t start,
     if f0 < 0:
         return None, 0
     cdef int64_t settle = tb.latest if tb.latest > cat.horizon else cat.horizon
-    g.begin()
-    cdef int64_t stamp = g.call
-    g.ensure(start)
-    g.stamp[start] = stamp
-    g.cval[start] = 0
-    g.par[start] = -1
-    g.closed[start] = 0
+    cdef int64_t stamp = g.open_start(start, 0)
     cdef vector[E5] open_heap, pending, focal
     cdef vector[int64_t] near
     push5(open_heap, f0, start, 0, 0, start)
