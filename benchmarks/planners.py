@@ -292,10 +292,12 @@ TIMEOUT_VARIANTS = {
     # python -m experiments.conflict_ranker train --out experiments/results/conflict-ranker/ENV.json
     **{
         f"strongest+ranker-{env}": {**STRONGEST, "conflict_ranker": f"experiments/results/conflict-ranker/{env}.json"}
-        for env in ("maze", "box", "maze-dagger")
+        for env in ("maze", "box", "maze-dagger", "maze-f", "box-f", "both-f")
     },
-    # and the oracle the rankers imitate, as the selector itself (each conflict's children built)
+    # and the oracles the rankers imitate, as the selector itself (each conflict's children built;
+    # scored by their cost, or by their lower bound f with WDG's h)
     "strongest+oracle": {**STRONGEST, "conflict_ranker": "oracle"},
+    "strongest+oracle-f": {**STRONGEST, "conflict_ranker": "oracle-f"},
 }
 
 

@@ -2,22 +2,24 @@
 linear ranker that imitates it (``search.selection``).
 
     python -m experiments.conflict_ranker label --env maze --agents 8 10 12 --instances 60
-        --out DIR [--nodes 40] [--node-limit 400] [--ranker NAME] [--seed 0] [--workers 2]
-        [--resume]
+        --out DIR [--nodes 40] [--node-limit 400] [--oracle f] [--ranker NAME] [--seed 0]
+        [--workers 2] [--resume]
     python -m experiments.conflict_ranker train --data DIR [DIR ...] --out RANKER.json
         [--l2 0.001] [--validation 0.2]
 
 ``label`` runs CBS (the ``strongest`` preset) on training instances of the data distribution
 (seeds apart from the sweeps' test instances), and at each of its first ``--nodes`` splits with
 two or more conflicts records every conflict's features and the oracle's score (each conflict's
-children built, scored by their cost increase: ``ConflictBasedSearch.oracle_keys``). The search
+children built, scored by how much they raise the lower bound f that best-first search orders
+them by, or with ``--oracle cost`` their cost: ``ConflictBasedSearch.oracle_keys``). The search
 itself follows ICBS's rule, or with ``--ranker`` a ranker's choices (a DAgger round: the learned
 search's own nodes, labelled by the oracle). One record per instance is appended to
 ``DIR/labels.jsonl.gz`` as it finishes; ``--resume`` does the instances not there yet.
 
 ``train`` fits the ranker on the nodes of the first instances and reports, on the held-out
 last ``--validation`` share of instances, how often its pick is among the oracle's best, beside
-ICBS's rule. The ranker is written atomically.
+ICBS's rule. It uses the features every folder has (folders labelled before a feature was added
+lack it). The ranker is written atomically.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ def label_one(task: dict) -> dict:
         time_limit=task["time_limit"],
     )
     s.conflict_log, s.conflict_log_limit = [], task["nodes"]
+    s.conflict_oracle = task.get("oracle", "cost")
     r = s.solve()
     return {
         "env": task["env"],
@@ -77,16 +80,41 @@ def _finite(v: float):
     return None if v == float("inf") else v
 
 
-def read_groups(folders: list[str]) -> list[tuple[dict, list[tuple[np.ndarray, np.ndarray]]]]:
+def folder_features(folder: str) -> tuple[str, ...]:
+    """The feature names of a label folder's columns (from its labels.json; folders labelled
+    before the names were recorded have ``search.selection.FEATURES_V1``)."""
+    from search.instance import read_json
+    from search.selection import FEATURES, FEATURES_V1
+
+    path = os.path.join(folder, CONFIG)
+    cfg = read_json(path) if os.path.exists(path) else {}
+    names = cfg.get("features", list(FEATURES_V1)) if isinstance(cfg, dict) else None
+    if not isinstance(names, list) or not all(n in FEATURES for n in names):
+        raise InputError("--data", f"{path}: its features are not among {list(FEATURES)}")
+    return tuple(names)
+
+
+def read_groups(
+    folders: list[str], features: tuple[str, ...] | None = None
+) -> list[tuple[dict, list[tuple[np.ndarray, np.ndarray]]]]:
     """Per labelled instance, in the order written: its record and its nodes as (features
-    `[K, F]`, oracle keys `[K, 2]`, infinity where null)."""
+    `[K, F]`, oracle keys `[K, 2]`, infinity where null), over ``features`` (default: those
+    every folder has, in ``FEATURES`` order)."""
     from experiments.runs import RunFile
     from search.selection import FEATURES
 
-    out = []
     for folder in folders:
         if not os.path.exists(os.path.join(folder, LABELS)):
             raise InputError("--data", f"{folder}: no {LABELS} (run the label command first)")
+    names = {folder: folder_features(folder) for folder in folders}
+    if features is None:
+        features = tuple(f for f in FEATURES if all(f in n for n in names.values()))
+    out = []
+    for folder in folders:
+        have = names[folder]
+        if any(f not in have for f in features):
+            raise InputError("--data", f"{folder}: its labels lack some of {list(features)}")
+        cols = [have.index(f) for f in features]
         recs, problems = RunFile(folder, LABELS, LABEL_KEYS).read()
         for line in problems:
             print(f"warning: {line}", file=sys.stderr)
@@ -98,9 +126,9 @@ def read_groups(folders: list[str]) -> list[tuple[dict, list[tuple[np.ndarray, n
                     keys = np.array([[np.inf if v is None else v for v in k] for k in n["oracle"]], dtype=np.float64)
                 except (KeyError, TypeError, ValueError):
                     raise InputError("--data", f"{folder}: a node of instance {rec['k']} is malformed") from None
-                if x.ndim != 2 or x.shape[1] != len(FEATURES) or keys.shape != (len(x), 2):
+                if x.ndim != 2 or x.shape[1] != len(have) or keys.shape != (len(x), 2):
                     raise InputError("--data", f"{folder}: a node of instance {rec['k']} has features of another shape")
-                groups.append((x, keys))
+                groups.append((x[:, cols], keys))
             out.append((rec, groups))
     return out
 
@@ -109,7 +137,7 @@ def cmd_label(a) -> int:
     from experiments.runner import map_tasks
     from experiments.runs import RunFile, task_seed
     from search.instance import read_json, write_json_atomic
-    from search.selection import load_ranker
+    from search.selection import FEATURES, FEATURES_V1, load_ranker
 
     if a.instances < 1 or a.nodes < 1 or a.node_limit < 1:
         raise InputError("--instances", "--instances, --nodes and --node-limit must be at least 1")
@@ -125,13 +153,17 @@ def cmd_label(a) -> int:
         "vertices": a.vertices,
         "seed": a.seed,
         "ranker": a.ranker,
+        "oracle": a.oracle,
+        "features": list(FEATURES),
     }
     cfg_path = os.path.join(a.out, CONFIG)
     if os.path.isdir(a.out) and os.listdir(a.out):
         if not a.resume:
             raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
         old = read_json(cfg_path) if os.path.exists(cfg_path) else None
-        same = ("env", "nodes", "node_limit", "time_limit", "vertices", "seed", "ranker")
+        same = ("env", "nodes", "node_limit", "time_limit", "vertices", "seed", "ranker", "oracle", "features")
+        if isinstance(old, dict):  # folders from before the oracle and the features were recorded
+            old = {"oracle": "cost", "features": list(FEATURES_V1), **old}
         if not isinstance(old, dict) or any(old.get(k) != config[k] for k in same):
             raise InputError("--resume", f"{cfg_path} is missing or was made with other settings")
     os.makedirs(a.out, exist_ok=True)
@@ -149,6 +181,7 @@ def cmd_label(a) -> int:
             "node_limit": a.node_limit,
             "time_limit": a.time_limit,
             "ranker": a.ranker,
+            "oracle": a.oracle,
         }
         for k in range(a.instances)
         for m in a.agents
@@ -172,21 +205,22 @@ def cmd_label(a) -> int:
 
 
 def cmd_train(a) -> int:
-    from search.selection import agreement, fit_linear_ranker, icbs_ranker
+    from search.selection import FEATURES, agreement, fit_linear_ranker, icbs_ranker
 
-    data = read_groups(a.data)
+    common = tuple(f for f in FEATURES if all(f in folder_features(d) for d in a.data))
+    data = read_groups(a.data, common)
     if not 0 <= a.validation < 1:
         raise InputError("--validation", f"a share in [0, 1), got {a.validation}")
     cut = len(data) - int(round(a.validation * len(data)))
     train = [g for _, gs in data[:cut] for g in gs]
     held = [g for _, gs in data[cut:] for g in gs]
-    ranker = fit_linear_ranker(train, l2=a.l2, name=os.path.basename(a.out).removesuffix(".json"))
+    ranker = fit_linear_ranker(train, l2=a.l2, name=os.path.basename(a.out).removesuffix(".json"), features=common)
     report = {
         "instances": [cut, len(data) - cut],
         "nodes": [len(train), len(held)],
         "agreement_train": agreement(ranker, train),
         "agreement_held_out": agreement(ranker, held) if held else None,
-        "icbs_agreement_held_out": agreement(icbs_ranker(), held) if held else None,
+        "icbs_agreement_held_out": agreement(icbs_ranker(common), held) if held else None,
     }
     from search.instance import write_json_atomic
 
@@ -209,6 +243,12 @@ def parse(argv):
     lab.add_argument("--node-limit", type=int, default=400, help="CBS's node limit per instance (default 400)")
     lab.add_argument("--time-limit", type=float, default=120.0, help="seconds per instance (default 120)")
     lab.add_argument("--vertices", type=int, default=1000, help="roadmap vertices (default 1000)")
+    lab.add_argument(
+        "--oracle",
+        choices=("f", "cost"),
+        default="f",
+        help="score a conflict by its children's lower bound f (WDG's; the default) or their cost",
+    )
     lab.add_argument("--ranker", help="follow this ranker's choices (a DAgger round), not ICBS's rule")
     lab.add_argument("--seed", type=seed_int, default=0)
     lab.add_argument("--workers", type=WORKERS, default=1)
@@ -217,8 +257,8 @@ def parse(argv):
     tr = sub.add_parser("train", help="fit a linear ranker on labelled nodes")
     tr.add_argument("--data", nargs="+", required=True, help="label folders")
     tr.add_argument("--out", required=True, help="the ranker's JSON file")
-    tr.add_argument("--l2", type=float, default=1e-3, help="weight of the squared weights (default 0.001)")
-    tr.add_argument("--validation", type=float, default=0.2, help="share of instances held out (default 0.2)")
+    tr.add_argument("--l2", type=float, default=1e-3, help="weight of the squared weights")
+    tr.add_argument("--validation", type=float, default=0.2, help="share of instances held out")
     return p.parse_args(argv)
 
 

@@ -22,6 +22,12 @@ where cost is free, is not what reaches a solution soonest). ``--focal-checkpoin
 more search per instance, guided by the learned psi = (-depth, phi) of CKPT: labels on the
 learned heuristic's own trees where it is the fastest (one round of imitation on its own
 visits, as in DAgger), the hand-made searches' elsewhere.
+
+``--bounded ecbs|eecbs --w W``: the trees of ECBS or EECBS at bound W instead (their own FOCAL
+order, the ``ecbs`` preset unless a flag says otherwise), so that the positives are the chain
+their high level followed to its solution and the negatives the children it left beside it:
+labels for a learned order of their FOCAL list. ``--bounded-checkpoint CKPT`` adds one more
+search guided by CKPT's phi as that order, and the one with fewer expansions labels (DAgger).
 """
 
 from __future__ import annotations
@@ -72,7 +78,9 @@ def generate_one(task: dict) -> dict:
 
     options = CBSOptions.from_json(task["cbs_options"])
     kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], options=options)
-    if task.get("focal"):
+    if task.get("bounded"):
+        r = bounded_tree(inst, task["bounded"], task["w"], kw, task.get("bounded_checkpoint_path"))
+    elif task.get("focal"):
         r = focal_tree(inst, task["focal"], task.get("focal_runs", 1), kw, task.get("focal_checkpoint_path"))
     else:
         r = ConflictBasedSearch(inst, **kw).solve()
@@ -124,6 +132,26 @@ def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = Non
     return best or r
 
 
+def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None = None):
+    """The recorded tree of ECBS or EECBS at bound ``w``; with ``checkpoint`` also the tree of the
+    same search with the learned phi of CKPT ordering FOCAL, and of the two a solved one with
+    fewer expansions (the first on ties), else the last."""
+    from search.ecbs import ECBS, EECBS
+
+    cls = ECBS if planner == "ecbs" else EECBS
+    guides = [None]
+    if checkpoint is not None:
+        from jgt.heuristic import cached_heuristic
+
+        guides.append(cached_heuristic(checkpoint, "phi"))
+    best = r = None
+    for h in guides:
+        r = cls(inst, w=w, psi=h, **kw).solve()
+        if r.status == "solved" and (best is None or r.stats.nodes_expanded < best.stats.nodes_expanded):
+            best = r
+    return best or r
+
+
 def parse(argv):
     p = Parser(prog="python -m experiments.generate_data", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
@@ -169,7 +197,22 @@ def parse(argv):
         metavar="CKPT",
         help="one more focal search per instance, guided by this learned model's (-depth, phi)",
     )
+    g = p.add_argument_group("trees of ECBS or EECBS instead of optimal CBS")
+    g.add_argument("--bounded", choices=("ecbs", "eecbs"), help="label with the tree of this bounded search")
+    g.add_argument("--w", type=float, help="its suboptimality bound (a number >= 1)")
+    g.add_argument(
+        "--bounded-checkpoint",
+        metavar="CKPT",
+        help="one more search per instance, its FOCAL list ordered by this learned model's phi",
+    )
     a = p.parse_args(argv)
+    if a.bounded is not None:
+        if a.focal is not None:
+            p.error("--bounded and --focal are two kinds of tree: give one")
+        if a.w is None or not 1 <= a.w < float("inf"):
+            p.error("--bounded needs --w, a finite bound >= 1")
+    elif a.w is not None or a.bounded_checkpoint is not None:
+        p.error("--w and --bounded-checkpoint need --bounded")
     if a.instances < 1:
         p.error("--instances must be at least 1")
     if not 1 <= a.agents[0] <= a.agents[1]:
@@ -197,7 +240,10 @@ DATA_PRESET = "icbs"
 def config_of(a) -> dict:
     from search.options import from_flags
 
-    options = from_flags(a, "focal" if a.focal else "cbs", default=DATA_PRESET)
+    if a.bounded:
+        options = from_flags(a, a.bounded)
+    else:
+        options = from_flags(a, "focal" if a.focal else "cbs", default=DATA_PRESET)
     return {
         "env": a.env,
         "instances": a.instances,
@@ -210,6 +256,8 @@ def config_of(a) -> dict:
         # recorded only when used, so that manifests written before the option stay comparable
         **({"focal": a.focal, "focal_runs": a.focal_runs} if a.focal else {}),
         **({"focal_checkpoint": _checkpoint_ref(a.focal_checkpoint, a.out)} if a.focal_checkpoint else {}),
+        **({"bounded": a.bounded, "w": a.w} if a.bounded else {}),
+        **({"bounded_checkpoint": _checkpoint_ref(a.bounded_checkpoint, a.out)} if a.bounded_checkpoint else {}),
     }
 
 
@@ -258,12 +306,13 @@ def main(argv=None) -> int:
     retry = retry_indices(out, cfg["time_limit"], cfg["node_limit"], old_limits) if existing else set()
     write_manifest(out, cfg)  # the configuration is on disk before any work starts
     extra: dict = {"out": out}
-    if a.focal_checkpoint is not None:  # a missing or corrupt checkpoint fails here, before any work
-        from jgt.heuristic import load_heuristic
+    for flag in ("focal_checkpoint", "bounded_checkpoint"):
+        path = getattr(a, flag)
+        if path is not None:  # a missing or corrupt checkpoint fails here, before any work
+            from jgt.heuristic import load_heuristic
 
-        load_heuristic(a.focal_checkpoint)
-        path = a.focal_checkpoint
-        extra["focal_checkpoint_path"] = os.path.abspath(path) if os.path.isdir(path) else path
+            load_heuristic(path)
+            extra[flag + "_path"] = os.path.abspath(path) if os.path.isdir(path) else path
     tasks = make_tasks({**cfg, **extra}, done_indices(out) - retry)
     t0 = time.perf_counter()
     solved = samples = 0

@@ -14,7 +14,10 @@ BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
 
 
 def parse_spec(spec: str, checkpoints: dict) -> dict:
-    """``NAME[:MODEL][@W]`` -> {"spec", "name", "model", "w"}; InputError for a bad spec."""
+    """``NAME[:MODEL][@W]`` -> {"spec", "name", "model", "w", "changes"}; InputError for a bad
+    spec. For cbs, MODEL is ``PRESET[,OPTION=VALUE...]`` (``cbs:strongest,conflict_ranker=FILE``:
+    the preset with those options changed, for this spec alone); for ecbs and eecbs a
+    ``--checkpoint`` name, whose model orders their high-level FOCAL list."""
     body, _, w_txt = spec.partition("@")
     name, _, model = body.partition(":")
     if name not in BASE and name not in HEURISTICS:
@@ -31,7 +34,8 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
             raise InputError("--planners", f"bound must be >= 1 in {spec!r}")
         if name in ("cbs", "pp", "orca"):
             raise InputError("--planners", f"{name} takes no bound ({spec!r})")
-    learned = name in ("gt", "gt-phi")
+    learned = name in ("gt", "gt-phi") or (name in ("ecbs", "eecbs") and bool(model))
+    option_changes: dict = {}
     if learned:
         if not checkpoints:
             raise InputError("--checkpoint", f"{spec!r} needs --checkpoint [NAME=]DIR")
@@ -42,13 +46,30 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
         if model not in checkpoints:
             raise InputError("--planners", f"{spec!r}: no --checkpoint named {model!r}")
     elif name == "cbs" and model:
-        from search.options import PRESETS
+        from search.options import PRESETS, option_from_text, resolve
 
+        model, *items = model.split(",")
         if model not in PRESETS:
             raise InputError("--planners", f"{spec!r}: no preset {model!r}; choose from {', '.join(PRESETS)}")
+        for item in items:
+            key, eq, text = item.partition("=")
+            if not eq:
+                raise InputError("--planners", f"{spec!r}: OPTION=VALUE expected, got {item!r}")
+            try:
+                option_changes[key] = option_from_text(key, text)
+            except InputError as exc:
+                raise InputError("--planners", f"{spec!r}: {exc.field}: {exc.message}") from None
+        try:
+            ranker = resolve("cbs", model, **option_changes).conflict_ranker
+            if ranker:  # a missing or broken ranker fails now, in one line
+                from search.selection import load_ranker
+
+                load_ranker(ranker)
+        except InputError as exc:
+            raise InputError("--planners", f"{spec!r}: {exc.field}: {exc.message}") from None
     elif model:
-        raise InputError("--planners", f"{spec!r}: only gt and gt-phi take a model, cbs a preset")
-    return {"spec": spec, "name": name, "model": model or None, "w": w}
+        raise InputError("--planners", f"{spec!r}: only gt, gt-phi, ecbs and eecbs take a model, cbs a preset")
+    return {"spec": spec, "name": name, "model": model or None, "w": w, "changes": option_changes}
 
 
 def run_one(task: dict) -> dict:
@@ -72,7 +93,14 @@ def run_one(task: dict) -> dict:
     elif p["name"] in HEURISTICS:
         res = plan(inst, "focal", w=w, heuristic=p["name"], **kw, **core)
     elif p["name"] == "cbs":
-        res = plan(inst, "cbs", options=p["model"], **kw, **{**task.get("cbs_changes", {}), **core})
+        changes = {**task.get("cbs_changes", {}), **p.get("changes", {}), **core}
+        res = plan(inst, "cbs", options=p["model"], **kw, **changes)
+    elif p["name"] in ("ecbs", "eecbs") and p["model"]:
+        from jgt.heuristic import cached_heuristic
+
+        h = cached_heuristic(task["checkpoints"][p["model"]], "phi")
+        h.warm_steps = task["warm_steps"]
+        res = plan(inst, p["name"], w=w, heuristic=h, **kw, **core)
     else:
         res = plan(inst, p["name"], w=w, **kw, **core)
     rec = {

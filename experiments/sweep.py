@@ -97,8 +97,10 @@ def parse(argv):
         metavar="SPEC",
         help="NAME[:MODEL][@W]: NAME one of cbs, ecbs, eecbs, pp, orca, gt (focal CBS with psi = (-depth, phi)), "
         "gt-phi (psi = phi) or a hand-made psi (depth-conflicts, depth-random, conflicts); MODEL a --checkpoint "
-        "NAME for gt and gt-phi, a preset for cbs (cbs:icbs; plain cbs is the default, strongest); W the bound "
-        "(a number >= 1, or inf), for the focal searches, ecbs and eecbs",
+        "NAME for gt and gt-phi, and for ecbs and eecbs (a learned order of their FOCAL list), a preset for cbs "
+        "(cbs:icbs; plain cbs is the default, strongest), with options changed for that spec alone as "
+        "cbs:PRESET,OPTION=VALUE,... (cbs:strongest,conflict_ranker=FILE); W the bound (a number >= 1, or inf), "
+        "for the focal searches, ecbs and eecbs",
     )
     p.add_argument(
         "--checkpoint",
@@ -203,7 +205,7 @@ def main(argv=None) -> int:
     if len({p["spec"] for p in planners}) != len(planners):
         raise InputError("--planners", "a spec is repeated")
     for p in planners:  # load each model once here: a missing or corrupt checkpoint fails now
-        if p["name"] in ("gt", "gt-phi"):
+        if p["model"] and p["name"] != "cbs":
             from jgt.heuristic import cached_heuristic  # JAX loads only for a learned planner
 
             cached_heuristic(ckpts[p["model"]], "depth-phi")
@@ -226,7 +228,11 @@ def main(argv=None) -> int:
     for p in planners:  # an option that does not fit a spec's preset fails now, in one line
         if p["name"] == "cbs":
             try:
-                resolve("cbs", p["model"], **cbs_changes)
+                ranker = resolve("cbs", p["model"], **{**cbs_changes, **p["changes"]}).conflict_ranker
+                if ranker:
+                    from search.selection import load_ranker
+
+                    load_ranker(ranker)
             except InputError as exc:
                 raise InputError(f"--{exc.field.replace('_', '-')}", f"{exc.message} (spec {p['spec']})") from None
     if cbs_changes:  # recorded only when given, so that sweeps from before stay comparable

@@ -349,6 +349,8 @@ class ConflictBasedSearch:
         self.ranker = load_ranker(opts.conflict_ranker) if opts.conflict_ranker else None
         self.conflict_log: list | None = None
         self.conflict_log_limit = 0
+        self.conflict_oracle = "cost"  # the labels' oracle (``oracle_keys``'s mode)
+        self._phantom = -1  # ids of the children the "f" oracle builds to score, never committed
         # meta-agents (``merge``): each agent's group (its members, sorted), and how often each pair
         # of groups has been split on
         self.merge_bound = opts.merge
@@ -852,16 +854,35 @@ class ConflictBasedSearch:
             pair_splits,
             agent_splits,
             node.depth,
+            paths,
         )
         return conflicts, ranks, x
 
-    def oracle_keys(self, node: CTNode, conflicts, paths, cons, lbs, table: ConflictTable) -> np.ndarray:
+    def oracle_keys(self, node: CTNode, conflicts, paths, cons, lbs, table: ConflictTable, mode: str = "cost"):
         """`[K, 2]` the oracle's score of each conflict (``search.selection.oracle_key``): its
-        children built, and their cost increases over ``node``."""
+        children built, and their increases over ``node`` of the cost (``mode="cost"``) or, with
+        WDG, of the lower bound best-first search orders them by (``"f"``: each child's WDG h is
+        computed; its time and pair searches are not counted in the search's own stats)."""
+        f_mode = mode == "f" and self._wdg is not None and node.h is not None
+        if f_mode:
+            base = max(node.cost, node.lb + node.h)
+            saved = (self.stats.time_heuristic_s, self.stats.pair_searches)
         keys = []
         for c in conflicts:
             kids, _, _, tried = self._children(node, c, paths, cons, lbs, table)
-            keys.append(oracle_key([k.cost - node.cost for k in kids], tried))
+            if not f_mode:
+                keys.append(oracle_key([k.cost - node.cost for k in kids], tried))
+                continue
+            inc = []
+            for k in kids:
+                self._phantom -= 1  # an id no tree node has: WDG's cache is keyed by node ids
+                k.id = self._phantom
+                h = self._node_h(k)[0]
+                if h != INF:
+                    inc.append(max(base, k.cost, k.lb + h) - base)
+            keys.append(oracle_key(inc, tried))
+        if f_mode:
+            self.stats.time_heuristic_s, self.stats.pair_searches = saved
         return np.array(keys, dtype=np.float64)
 
     def _ranked_choice(self, node, table, paths, cons, owners, lbs):
@@ -872,7 +893,7 @@ class ConflictBasedSearch:
         if self.ranker is None:  # labelling under ICBS's rule: its choice
             k = next((n for n, r in enumerate(ranks) if r == max(ranks)), 0)
         elif getattr(self.ranker, "oracle", False):  # the oracle itself: the children's increases
-            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table).tolist()
+            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table, self.ranker.mode).tolist()
             k = max(range(len(conflicts)), key=lambda n: (keys[n][0], keys[n][1], ranks[n], -n))
             self.stats.time_ranker_s += time.perf_counter() - t
         else:
@@ -880,8 +901,10 @@ class ConflictBasedSearch:
             self.stats.time_ranker_s += time.perf_counter() - t
         if self.conflict_log is not None and len(self.conflict_log) < self.conflict_log_limit:
             t = time.perf_counter()
-            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table)
-            self.conflict_log.append({"node": node.id, "depth": node.depth, "features": x, "oracle": keys})
+            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table, self.conflict_oracle)
+            f = node.cost if node.h is None or self._wdg is None else max(node.cost, node.lb + node.h)
+            record = {"node": node.id, "depth": node.depth, "cost": node.cost, "f": f, "features": x}
+            self.conflict_log.append({**record, "oracle": keys})
             self.stats.time_oracle_s += time.perf_counter() - t
         return conflicts[k], ranks[k]
 

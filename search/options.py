@@ -274,6 +274,31 @@ def add_flags(p, planners: tuple[str, ...] = _TREE, preset: bool = True) -> None
         )
 
 
+def option_from_text(name: str, text: str):
+    """One option's value from text (``"merge", "3"`` -> 3; switches take true/false, on/off,
+    yes/no or 1/0); InputError for an unknown option or a value of the wrong kind."""
+    if name not in FIELDS:
+        raise InputError(name, f"no such CBS option; choose from {', '.join(FIELDS)}")
+    f = CBSOptions.__dataclass_fields__[name]
+    if _is_count(f):
+        try:
+            return int(text)
+        except ValueError:
+            raise InputError(name, f"a whole number expected, got {text!r}") from None
+    if _is_text(f):
+        return text
+    if f.metadata["choices"] is None:
+        low = text.lower()
+        if low in ("true", "on", "yes", "1"):
+            return True
+        if low in ("false", "off", "no", "0"):
+            return False
+        raise InputError(name, f"true or false expected, got {text!r}")
+    if text not in f.metadata["choices"]:
+        raise InputError(name, f"{text!r} is not one of {', '.join(f.metadata['choices'])}")
+    return text
+
+
 def changes(a) -> dict:
     """The option fields the flags of ``add_flags`` set (those left at None are not)."""
     return {k: getattr(a, k) for k in FIELDS if getattr(a, k, None) is not None}
@@ -312,6 +337,7 @@ __all__ = [
     "changes",
     "check",
     "from_flags",
+    "option_from_text",
     "record",
     "resolve",
 ]

@@ -22,11 +22,20 @@ Features of a conflict between agents i and j at step t (``FEATURES``; each symm
 - ``hard_pair``: the pair's two-agent search ran out of nodes (adaptive splitting splits it on
   bicliques);
 - ``pair_splits``, ``agent_splits``: on the node's branch, the splits on this pair, and the
-  replans of i or j, over the node's depth (1 at the root).
+  replans of i or j, over the node's depth (1 at the root);
+- ``remaining_min``, ``remaining_max``: the steps left to the two arrivals after t (0 once
+  arrived), over the agents' mean arrival;
+- ``crowd``: the other agents whose paths visit the conflict's vertex (i's end of the move),
+  over the agents.
 
-``oracle_scores`` labels a node's conflicts for imitation: each conflict's children are built
-(depth 1) and scored by how much they raise the cost (the smaller child's increase, then the
-larger's; a child that cannot exist counts as infinite).
+A ranker names the features it uses (any of these, in any order), so rankers fitted before a
+feature was added still load.
+
+``ConflictBasedSearch.oracle_keys`` labels a node's conflicts for imitation: each conflict's
+children are built (depth 1) and scored by how much they raise the cost (``"cost"``) or, with
+WDG, the lower bound f = max(cost, sum of the agents' bounds + h) that best-first search orders
+them by (``"f"``): the smaller child's increase, then the larger's; a child that cannot exist
+counts as infinite.
 """
 
 from __future__ import annotations
@@ -58,7 +67,12 @@ FEATURES: tuple[str, ...] = (
     "hard_pair",
     "pair_splits",
     "agent_splits",
+    "remaining_min",
+    "remaining_max",
+    "crowd",
 )
+FEATURES_V1 = FEATURES[:15]  # label files written before the last three were added
+ORACLES = ("cost", "f")
 RANKER_KIND = "jgt-conflict-ranker"
 SHIPPED = os.path.join(os.path.dirname(os.path.abspath(__file__)), "rankers")
 
@@ -73,10 +87,16 @@ class ConflictRanker(Protocol):
 
 
 class LinearConflictRanker:
-    """score = ((x - mean) / scale) . weights."""
+    """score = ((x[:, features] - mean) / scale) . weights, over the named ``features`` (all of
+    ``FEATURES`` unless given)."""
 
-    def __init__(self, weights, mean=None, scale=None, name: str = "linear"):
-        f = len(FEATURES)
+    def __init__(self, weights, mean=None, scale=None, name: str = "linear", features: Sequence[str] | None = None):
+        self.features = tuple(FEATURES if features is None else features)
+        unknown = [f for f in self.features if f not in FEATURES]
+        if unknown or len(set(self.features)) != len(self.features) or not self.features:
+            raise InputError("conflict_ranker", f"features: distinct names from {list(FEATURES)} expected")
+        self.columns = np.array([FEATURES.index(f) for f in self.features])
+        f = len(self.features)
         self.weights = np.asarray(weights, dtype=np.float64)
         self.mean = np.zeros(f) if mean is None else np.asarray(mean, dtype=np.float64)
         self.scale = np.ones(f) if scale is None else np.asarray(scale, dtype=np.float64)
@@ -88,12 +108,16 @@ class LinearConflictRanker:
         self.name = name
 
     def score(self, features: np.ndarray) -> np.ndarray:
-        return ((features - self.mean) / self.scale) @ self.weights
+        return self.score_own(features[:, self.columns])
+
+    def score_own(self, x: np.ndarray) -> np.ndarray:
+        """Scores from `[K, len(self.features)]` features: its own columns only."""
+        return ((x - self.mean) / self.scale) @ self.weights
 
     def to_json(self) -> dict:
         return {
             "kind": RANKER_KIND,
-            "features": list(FEATURES),
+            "features": list(self.features),
             "weights": self.weights.tolist(),
             "mean": self.mean.tolist(),
             "scale": self.scale.tolist(),
@@ -105,21 +129,27 @@ class LinearConflictRanker:
         write_json_atomic(path, self.to_json())
 
 
-def icbs_ranker() -> LinearConflictRanker:
+def icbs_ranker(features: Sequence[str] = FEATURES) -> LinearConflictRanker:
     """ICBS's rule as a ranker: cardinal over semi-cardinal over the rest (ties: the first in
-    time order, as ICBS takes them). It splits on the same conflicts as ``prioritize``."""
-    w = np.zeros(len(FEATURES))
-    w[FEATURES.index("cardinal")], w[FEATURES.index("semi_cardinal")] = 2.0, 1.0
-    return LinearConflictRanker(w, name="icbs")
+    time order, as ICBS takes them). It splits on the same conflicts as ``prioritize``.
+    ``features``: the columns of the features it will score (both classes among them)."""
+    names = tuple(features)
+    w = np.zeros(len(names))
+    w[names.index("cardinal")], w[names.index("semi_cardinal")] = 2.0, 1.0
+    return LinearConflictRanker(w, name="icbs", features=names)
 
 
 class OracleRanker:
-    """The oracle itself as the selector (``conflict_ranker="oracle"``): each conflict's children
-    are built and the conflict whose children raise the cost most is split on (ties: ICBS's
-    class, then time order). Slow; for studies of what imitating it could gain."""
+    """The oracle itself as the selector (``conflict_ranker="oracle"``, or ``"oracle-f"`` for the
+    lower-bound oracle): each conflict's children are built and the conflict whose children raise
+    the cost (the lower bound) most is split on (ties: ICBS's class, then time order). Slow; for
+    studies of what imitating it could gain."""
 
-    name = "oracle"
     oracle = True
+
+    def __init__(self, mode: str = "cost"):
+        self.mode = mode
+        self.name = "oracle" if mode == "cost" else "oracle-" + mode
 
     def score(self, features: np.ndarray) -> np.ndarray:
         raise TypeError("the oracle scores conflicts by their children (ConflictBasedSearch.oracle_keys)")
@@ -127,9 +157,11 @@ class OracleRanker:
 
 def load_ranker(spec: str) -> LinearConflictRanker | OracleRanker:
     """A ranker by a shipped name (``search/rankers/NAME.json``), a JSON file's path, or
-    ``oracle`` (``OracleRanker``)."""
+    ``oracle`` / ``oracle-f`` (``OracleRanker``)."""
     if spec == "oracle":
         return OracleRanker()
+    if spec == "oracle-f":
+        return OracleRanker("f")
     path = os.path.join(SHIPPED, spec + ".json") if os.sep not in spec and not spec.endswith(".json") else spec
     if not os.path.exists(path):
         shipped = sorted(f[:-5] for f in os.listdir(SHIPPED) if f.endswith(".json")) if os.path.isdir(SHIPPED) else []
@@ -141,9 +173,13 @@ def load_ranker(spec: str) -> LinearConflictRanker | OracleRanker:
         raise InputError("conflict_ranker", f"{path}: not readable JSON ({exc})") from None
     if not isinstance(d, dict) or d.get("kind") != RANKER_KIND:
         raise InputError("conflict_ranker", f"{path}: not a conflict ranker (kind {RANKER_KIND!r} expected)")
-    if d.get("features") != list(FEATURES):
-        raise InputError("conflict_ranker", f"{path}: its features {d.get('features')} are not {list(FEATURES)}")
-    return LinearConflictRanker(d["weights"], d["mean"], d["scale"], name=os.path.basename(path)[:-5])
+    names = d.get("features")
+    if not isinstance(names, list) or not all(isinstance(f, str) and f in FEATURES for f in names):
+        raise InputError("conflict_ranker", f"{path}: its features {names} are not among {list(FEATURES)}")
+    try:
+        return LinearConflictRanker(d["weights"], d["mean"], d["scale"], os.path.basename(path)[:-5], names)
+    except KeyError as exc:
+        raise InputError("conflict_ranker", f"{path}: no {exc.args[0]!r}") from None
 
 
 def conflict_features(
@@ -157,10 +193,12 @@ def conflict_features(
     pair_splits: dict,
     agent_splits: dict,
     depth: int,
+    paths: Sequence | None = None,
 ) -> np.ndarray:
     """`[K, len(FEATURES)]` float64 features of a node's conflicts (``conflicts`` in time order;
     ``ranks``: how many of the two agents each is cardinal for; ``singles``: the two agents'
-    MDD singletons; ``earliest``: the node's `[M, M]` first conflicting steps)."""
+    MDD singletons; ``earliest``: the node's `[M, M]` first conflicting steps; ``paths``: the
+    node's paths, for ``crowd``, which is 0 without them)."""
     k = len(conflicts)
     x = np.zeros((k, len(FEATURES)))
     conflicted = earliest < NO_CONFLICT
@@ -170,6 +208,10 @@ def conflict_features(
     mean_len = max(sum(arrivals) / m, 1.0)
     deg_scale = max(m - 1, 1)
     branch = max(depth, 1)
+    visits: dict[int, set[int]] = {}
+    for a, p in enumerate(paths or ()):
+        for v in np.unique(np.asarray(p)).tolist():
+            visits.setdefault(v, set()).add(a)
     for n, c in enumerate(conflicts):
         i, j, t = c.i, c.j, c.t
         ai, aj = arrivals[i], arrivals[j]
@@ -193,6 +235,9 @@ def conflict_features(
             (min(i, j), max(i, j)) in hard,
             pair_splits.get((min(i, j), max(i, j)), 0) / branch,
             (agent_splits.get(i, 0) + agent_splits.get(j, 0)) / branch,
+            max(min(ai, aj) - t, 0) / mean_len,
+            max(max(ai, aj) - t, 0) / mean_len,
+            len(visits.get(int(c.to_i), set()) - {i, j}) / m,
         )
     return x
 
@@ -223,16 +268,20 @@ def ranking_pairs(groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> tuple[np.n
             for b in bad:
                 diffs.append(x[a] - x[b])
                 owner.append(g)
-    f = len(FEATURES)
+    f = groups[0][0].shape[1] if groups else len(FEATURES)
     return (np.array(diffs).reshape(-1, f), np.array(owner, dtype=np.int64))
 
 
 def fit_linear_ranker(
-    groups: Sequence[tuple[np.ndarray, np.ndarray]], l2: float = 1e-3, name: str = "linear"
+    groups: Sequence[tuple[np.ndarray, np.ndarray]],
+    l2: float = 1e-3,
+    name: str = "linear",
+    features: Sequence[str] = FEATURES,
 ) -> LinearConflictRanker:
     """A linear ranker that imitates the oracle: features standardised over every labelled
     conflict, then the squared hinge loss of each pair (best minus worse, margin 1), each node
-    weighted equally, plus ``l2`` times the squared weights, minimised by L-BFGS."""
+    weighted equally, plus ``l2`` times the squared weights, minimised by L-BFGS. ``groups``'
+    columns are ``features``."""
     from scipy.optimize import minimize
 
     if not groups:
@@ -254,16 +303,17 @@ def fit_linear_ranker(
         grad = -2.0 * (wt * slack) @ z + 2 * l2 * w
         return float(wt @ slack**2 + l2 * w @ w), grad
 
-    res = minimize(loss, np.zeros(len(FEATURES)), jac=True, method="L-BFGS-B")
-    return LinearConflictRanker(res.x, mean, scale, name=name)
+    res = minimize(loss, np.zeros(allx.shape[1]), jac=True, method="L-BFGS-B")
+    return LinearConflictRanker(res.x, mean, scale, name=name, features=features)
 
 
-def agreement(ranker: ConflictRanker, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> float:
-    """The share of nodes where the ranker's pick is among the oracle's best."""
+def agreement(ranker: LinearConflictRanker, groups: Sequence[tuple[np.ndarray, np.ndarray]]) -> float:
+    """The share of nodes where the ranker's pick is among the oracle's best (``groups``'
+    columns: the ranker's own features)."""
     hits = 0
     for x, keys in groups:
         order = [tuple(k) for k in keys.tolist()]
-        hits += order[best(ranker.score(x))] == max(order)
+        hits += order[best(ranker.score_own(x))] == max(order)
     return hits / max(len(groups), 1)
 
 

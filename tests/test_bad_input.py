@@ -423,3 +423,32 @@ def test_sweep_cost_runs_the_sweeps_instances_on_both_cores_and_resumes(tmp_path
     capsys.readouterr()
     assert main(argv + ["--json", out, "--resume"]) == 0
     assert "0 runs to do (4 kept)" in capsys.readouterr().err
+
+
+def test_a_cbs_spec_may_change_options_and_ecbs_may_take_a_model(tmp_path):
+    """``cbs:PRESET,OPTION=VALUE``: that preset with those options, for that spec alone (each
+    value of its option's kind); ``ecbs:MODEL@W``: ECBS's FOCAL ordered by a checkpoint; bad
+    ones are one-line InputErrors."""
+    from experiments.specs import parse_spec
+    from search.errors import InputError
+
+    p = parse_spec("cbs:strongest,merge=3,cat=off,conflict_ranker=oracle", {})
+    assert p["model"] == "strongest" and p["changes"] == {"merge": 3, "cat": False, "conflict_ranker": "oracle"}
+    assert parse_spec("cbs:icbs", {})["changes"] == {}
+    assert parse_spec("ecbs:lin@1.1", {"lin": str(tmp_path)})["model"] == "lin"
+    assert parse_spec("ecbs@1.1", {})["model"] is None
+    bad = [
+        ("cbs:strongest,merge=x", {}),
+        ("cbs:strongest,cat=maybe", {}),
+        ("cbs:strongest,nope=1", {}),
+        ("cbs:strongest,merge", {}),
+        ("cbs:strongest,split=nonsense", {}),
+        ("cbs:strongest,conflict_ranker=" + str(tmp_path / "none.json"), {}),
+        ("cbs:icbs,wdg=on,split=adaptive,conflict_ranker=oracle,prioritize=off", {}),
+        ("ecbs:lin@1.1", {}),
+        ("ecbs:other@1.1", {"lin": str(tmp_path)}),
+        ("pp:lin", {"lin": str(tmp_path)}),
+    ]
+    for spec, ck in bad:
+        with pytest.raises(InputError):
+            parse_spec(spec, ck)

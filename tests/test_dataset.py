@@ -387,3 +387,37 @@ def test_focal_checkpoint_adds_the_learned_search_and_fails_early_on_a_bad_check
     with pytest.raises(SystemExit) as e:
         generate_data.main(ARGS + ["--instances", "2", "--out", str(tmp_path / "h"), "--focal-checkpoint", ck])
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
+def test_bounded_trees_label_the_chain_of_ecbs_and_eecbs(tmp_path, planner):
+    """--bounded ecbs|eecbs --w W: each shard is the recorded tree of that search at bound W (its
+    flowtime within W of the bound it proved), labelled along its chain to the solution: every
+    positive but the root has a positive parent, every negative's parent is positive."""
+    from search.ecbs import ECBS, EECBS
+    from search.instance import random_instance
+
+    out = tmp_path / planner
+    args = ARGS + ["--instances", "4", "--out", str(out), "--bounded", planner, "--w", "1.2"]
+    assert generate_data.main(args) == 0
+    cfg = read_manifest(str(out))["config"]
+    assert cfg["bounded"] == planner and cfg["w"] == 1.2 and cfg["cbs_options"]["split"] == "disjoint"
+    shards = sorted(out.glob("inst-*.npz"))
+    assert len(shards) >= 3
+    negatives = 0
+    for f in shards:
+        s = read_shard(str(f))
+        inst = random_instance("maze", s.num_agents, int(s.meta["seed"]), 200)
+        r = (ECBS if planner == "ecbs" else EECBS)(inst, w=1.2, node_limit=300, time_limit=600).solve()
+        assert s.meta["nodes_expanded"] == r.stats.nodes_expanded and s.meta["flowtime"] == r.flowtime
+        assert r.flowtime <= 1.2 * s.meta["lower_bound"] + 1e-9
+        ids = {int(k): bool(p) for k, p in zip(s.node_id, s.positive)}
+        for k, parent, pos in zip(s.node_id, s.parent_id, s.positive):
+            assert parent == -1 or ids[int(parent)], (f, k)
+            assert pos or parent != -1
+        negatives += int((~s.positive).sum())
+    assert negatives >= 1  # a tree with a choice in it
+    for bad in (["--bounded", planner], ["--w", "1.1"], ["--bounded", planner, "--w", "0.5"]):
+        with pytest.raises(SystemExit) as e:
+            generate_data.main(ARGS + ["--instances", "2", "--out", str(tmp_path / "g")] + bad)
+        assert e.value.code == 2

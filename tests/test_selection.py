@@ -65,7 +65,7 @@ def test_any_ranker_keeps_cbs_optimal_against_joint_state_oracle(tmp_path, model
         p = str(tmp_path / f"r{k}.json")
         LinearConflictRanker(w).save(p)
         paths.append(p)
-    paths.append("oracle")  # the oracle itself as the selector
+    paths += ["oracle", "oracle-f"]  # the oracles themselves as the selector
     solved = 0
     for inst in tiny_cases(model, 10):
         opt = optimal_flowtime(inst)
@@ -105,6 +105,62 @@ def test_oracle_scores_agree_with_cardinality_under_standard_splits():
                     assert lo == 0 and hi == 0
                 seen.add((card, semi))
     assert len(seen) >= 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", ["swept", "graph"])
+def test_lower_bound_oracle_never_claims_more_than_the_optimum(model):
+    """The "f" oracle scores a conflict by its children's f (cost, or the agents' bounds plus
+    WDG's h). Splitting keeps every solution in some child, so at the root, for every conflict,
+    the root's f plus the smaller child's increase is at most the optimal flowtime (the
+    joint-state oracle's); and it is never below the cost of the same children (the cost
+    oracle's view)."""
+    checked = 0
+    for inst in tiny_cases(model, 24, agents=(3,)):
+        opt = optimal_flowtime(inst)
+        if opt is None:
+            continue
+        logs = {}
+        for mode in ("f", "cost"):
+            s = ConflictBasedSearch(inst, options="strongest", node_limit=1, time_limit=600)
+            s.conflict_log, s.conflict_log_limit, s.conflict_oracle = [], 1, mode
+            s.solve()
+            logs[mode] = s.conflict_log
+        if not logs["f"]:
+            continue  # at most one conflict at the root: nothing chosen
+        rec_f, rec_c = logs["f"][0], logs["cost"][0]
+        assert rec_f["depth"] == 0 and np.array_equal(rec_f["features"], rec_c["features"])
+        for (lo, _), (clo, _) in zip(rec_f["oracle"], rec_c["oracle"]):
+            assert rec_f["f"] + lo <= opt, (model, rec_f["f"], lo, opt)
+            assert rec_f["f"] + lo >= rec_c["cost"] + clo or clo == math.inf
+        checked += 1
+    assert checked >= 3
+
+
+def test_a_ranker_names_its_features_and_older_ones_still_load(tmp_path):
+    """A ranker scores only the features it names, in its own order; a file of the first
+    fifteen features (rankers fitted before the last three were added) loads and scores as it
+    did."""
+    from search.selection import FEATURES_V1
+
+    x = np.random.default_rng(1).normal(size=(6, len(FEATURES)))
+    names = ("crowd", "cardinal")
+    r = LinearConflictRanker([1.0, -2.0], [0.5, 0.0], [2.0, 1.0], features=names)
+    p = str(tmp_path / "two.json")
+    r.save(p)
+    back = load_ranker(p)
+    want = (x[:, FEATURES.index("crowd")] - 0.5) / 2.0 - 2.0 * x[:, FEATURES.index("cardinal")]
+    assert back.features == names and np.allclose(back.score(x), want)
+    w = np.arange(len(FEATURES_V1), dtype=float)
+    old = {"kind": "jgt-conflict-ranker", "features": list(FEATURES_V1), "weights": w.tolist()}
+    old |= {"mean": [0.0] * len(w), "scale": [1.0] * len(w)}
+    p = str(tmp_path / "old.json")
+    with open(p, "w") as fh:
+        json.dump(old, fh)
+    assert np.allclose(load_ranker(p).score(x), x[:, : len(FEATURES_V1)] @ w)
+    for bad in (["cardinal", "cardinal"], ["no_such"], []):
+        with pytest.raises(InputError):
+            LinearConflictRanker(np.zeros(len(bad)), features=bad)
 
 
 def test_labelling_does_not_change_the_search():
