@@ -292,7 +292,7 @@ TIMEOUT_VARIANTS = {
     # python -m experiments.conflict_ranker train --out experiments/results/conflict-ranker/ENV.json
     **{
         f"strongest+ranker-{env}": {**STRONGEST, "conflict_ranker": f"experiments/results/conflict-ranker/{env}.json"}
-        for env in ("maze", "box", "maze-dagger", "maze-f", "box-f", "both-f")
+        for env in ("maze", "maze-dagger", "maze-f", "box-f", "both-f")
     },
     # and the oracles the rankers imitate, as the selector itself (each conflict's children built;
     # scored by their cost, or by their lower bound f with WDG's h)

@@ -377,18 +377,17 @@ def t_planners_overview(d):
 
 def t_compare(d):
     """A paired comparison (``python -m experiments.compare --json``): per agent count and pooled."""
+    from experiments.compare import row_cells
+
     ref = d["reference"]["spec"]
-    rows = [["B against A", "agents", "paired", "A solved", "B solved", "only A / only B", "McNemar p"]]
-    rows[0] += ["median s A / B", "median time B / A (both solved, n)"]
+    rows = [["B against A", "agents", "paired", "A solved (95% Wilson)", "B solved (95% Wilson)", "only A / only B"]]
+    rows[0] += ["McNemar p", "Bonferroni p", "median s A / B", "median time B / A (both solved, n)"]
+    rows[0] += ["median CT nodes B / A", "flowtime B higher / equal / lower", "bound violations A / B"]
+    rows[0] += ["B's share: ranker, heuristic"]
     for o in d["against"]:
+        name = f"{o['spec']} ({os.path.basename(o['dir'])}) / {ref} ({os.path.basename(d['reference']['dir'])})"
         for m, r in [*o["by_agents"].items(), ("all", o["pooled"])]:
-            ta, tb = r["median_time_s"]
-            ratio = "-" if r["median_time_ratio"] is None else f"{r['median_time_ratio']:.2f} ({r['both_solved']})"
-            rows.append(
-                [f"{o['spec']} ({os.path.basename(o['dir'])}) / {ref} ({os.path.basename(d['reference']['dir'])})", m]
-                + [str(r["paired"]), str(r["solved"][0]), str(r["solved"][1]), f"{r['only'][0]} / {r['only'][1]}"]
-                + [f"{r['mcnemar_p']:.3f}", f"{f2(ta)} / {f2(tb)}", ratio]
-            )
+            rows.append([name, m, *row_cells(r)])
     return rows
 
 
@@ -483,6 +482,16 @@ def t_ranker(d):
             pct(t["icbs_agreement_held_out"]),
         ],
     ]
+
+
+def t_focal_ranking(d):
+    """How often each order ranks a node on the solution's chain above another (held-out split of
+    a dataset of ECBS trees): every valid pair, and sibling pairs only."""
+    names = [k for k in d["all"] if k not in ("pairs", "positive against negative", "-depth")]
+    rows = [["order", f"all pairs ({d['all']['pairs']})", f"sibling pairs ({d['siblings']['pairs']})"]]
+    for k in sorted(names, key=lambda k: -d["siblings"][k]):
+        rows.append([k, f"{100 * d['all'][k]:.1f}%", f"{100 * d['siblings'][k]:.1f}%"])
+    return rows
 
 
 def bench_by_label(group_keys=("env", "agents")):
@@ -600,6 +609,7 @@ HEADLINE = {
     "orca": "ORCA",
 }
 BENCH = "python -m benchmarks.planners"
+CR = "experiments/results/conflict-ranker"
 TABLES: dict[str, Table] = {
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
@@ -729,6 +739,54 @@ TABLES: dict[str, Table] = {
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
         "--variants strongest strongest+oracle --workers 2 --json FILE",
         t_ranker_eval,
+    ),
+    "ranker-maze-f": Table(
+        f"{CR}/maze-f.json",
+        "python -m experiments.conflict_ranker label --env maze --agents 12 14 16 --instances 16 --nodes 40 "
+        f"--node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/maze-f0, then "
+        f"python -m experiments.conflict_ranker train --data {CR}/maze-f0 --out FILE",
+        t_ranker,
+    ),
+    "ranker-box-f": Table(
+        f"{CR}/box-f.json",
+        "python -m experiments.conflict_ranker label --env box --agents 5 6 --instances 24 --nodes 40 "
+        f"--node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/box-f0, then "
+        f"python -m experiments.conflict_ranker train --data {CR}/box-f0 --out FILE",
+        t_ranker,
+    ),
+    "conflict-eval-maze": Table(
+        "benchmarks/results/conflict_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
+        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
+        "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
+        f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
+        "--json FILE",
+        t_compare,
+    ),
+    "conflict-eval-box": Table(
+        "benchmarks/results/conflict_eval_box.json",
+        "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
+        f"cbs:strongest,conflict_ranker={CR}/box-f.json cbs:strongest,conflict_ranker={CR}/maze-f.json "
+        "--out experiments/results/conflict-eval-box --workers 2 --resume, then python -m experiments.compare "
+        "--run experiments/results/conflict-eval-box cbs:strongest --run experiments/results/conflict-eval-box "
+        f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
+        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
+        t_compare,
+    ),
+    "ecbs-focal-ranking": Table(
+        "experiments/results/ecbs-focal/ranking.json",
+        "python -m benchmarks.ranking_baselines data/maze-ecbs --split test [--equal-depth-pairs] --checkpoint "
+        "ecbs-trained=experiments/results/ecbs-focal/maze-ecbs-linear --checkpoint maze-linear",
+        t_focal_ranking,
+    ),
+    "ecbs-focal-eval-maze": Table(
+        "benchmarks/results/ecbs_focal_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
+        "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
+        "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
+        "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
+        "ecbs:lin@1.1 --json FILE",
+        t_compare,
     ),
     "maze12-sweep": Table(
         "benchmarks/results/timeouts_adaptive.json",

@@ -8,8 +8,13 @@ seed). For each agent count, and pooled over them: runs paired, solved by each, 
 pairs (solved by one only) and the exact two-sided McNemar p-value (a sign test on the
 discordant pairs: under "equally good" each is a fair coin), the median time of each over the
 paired runs (an unsolved run counts as the limit) and the median of time ratios where both
-solved. Two success rates whose Wilson intervals overlap can still differ clearly on paired
-instances, and the converse: this is the test to quote for "A solves more than B".
+solved. Also: 95% Wilson intervals of each success rate; the McNemar p-values times the number
+of per-count tests (Bonferroni); where both solved, the median ratio of CT nodes expanded, how
+B's flowtime compares with A's, the runs whose flowtime exceeds w (1 for optimal CBS) times the
+better of the two recorded lower bounds, and the share of B's search time spent choosing
+conflicts and in the high-level heuristic. Two success rates whose Wilson intervals overlap can
+still differ clearly on paired instances, and the converse: this is the test to quote for "A
+solves more than B".
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ import sys
 import numpy as np
 
 from experiments.cli import Parser, check_output, main_guard
-from experiments.runs import load_runs
+from experiments.runs import load_runs, wilson
 from experiments.summary import PROBE_TOLERANCE, probe_seconds
 from search.errors import InputError
 
@@ -54,17 +59,58 @@ def compare_pairs(pairs: list[tuple[dict, dict]], limit: float) -> dict:
     only_b = sum(y and not x for x, y in zip(sa, sb))
     ta = [min(a["time_s"], limit) if ok else limit for (a, _), ok in zip(pairs, sa)]
     tb = [min(b["time_s"], limit) if ok else limit for (_, b), ok in zip(pairs, sb)]
-    both = [(a["time_s"], b["time_s"]) for (a, b), x, y in zip(pairs, sa, sb) if x and y]
+    both = [(a, b) for (a, b), x, y in zip(pairs, sa, sb) if x and y]
+    n = len(pairs)
     return {
-        "paired": len(pairs),
+        "paired": n,
         "solved": [sum(sa), sum(sb)],
+        "wilson": [list(wilson(sum(sa), n)), list(wilson(sum(sb), n))],
         "only": [only_a, only_b],
         "mcnemar_p": mcnemar_exact(only_a, only_b),
         "median_time_s": [float(np.median(ta)), float(np.median(tb))] if pairs else [None, None],
         "both_solved": len(both),
         # B's time over A's where both solved (a few ms floor: a search solved at the root)
-        "median_time_ratio": float(np.median([max(y, 1e-3) / max(x, 1e-3) for x, y in both])) if both else None,
+        "median_time_ratio": _median_ratio([(a["time_s"], b["time_s"]) for a, b in both], 1e-3),
+        "median_nodes_ratio": _median_ratio([(_expanded(a), _expanded(b)) for a, b in both], 1),
+        # where both solved: B's flowtime against A's (higher, equal, lower), and the runs of
+        # either whose flowtime exceeds its bound w times the better of the two lower bounds
+        "flowtime": _flowtimes(both),
+        "bound_violations": [_violations(both, 0), _violations(both, 1)],
+        # B's share of its own search time spent choosing conflicts (a ranker) and in the high
+        # level's heuristic (WDG for optimal CBS, psi for the focal searches), over its solved runs
+        "share": {key: _share([b for _, b in both], key) for key in ("time_ranker_s", "time_heuristic_s")},
     }
+
+
+def _expanded(r: dict) -> float:
+    return float(r.get("stats", {}).get("nodes_expanded", 0))
+
+
+def _median_ratio(xy: list[tuple[float, float]], floor: float) -> float | None:
+    return float(np.median([max(y, floor) / max(x, floor) for x, y in xy])) if xy else None
+
+
+def _flowtimes(both: list[tuple[dict, dict]]) -> dict:
+    d = [b["flowtime"] - a["flowtime"] for a, b in both]
+    return {"higher": sum(x > 0 for x in d), "equal": sum(x == 0 for x in d), "lower": sum(x < 0 for x in d)}
+
+
+def _violations(both: list[tuple[dict, dict]], side: int) -> int:
+    bad = 0
+    for pair in both:
+        lbs = [r.get("lower_bound") for r in pair if r.get("lower_bound") is not None]
+        r = pair[side]
+        w = r.get("w") if r.get("w") not in (None, "inf", math.inf) else None
+        if lbs and w is not None and r["flowtime"] > float(w) * max(lbs) + 1e-9:
+            bad += 1
+        elif lbs and w is None and r.get("spec", "").startswith("cbs") and r["flowtime"] > max(lbs) + 1e-9:
+            bad += 1  # optimal CBS: its cost above a proven lower bound
+    return bad
+
+
+def _share(runs: list[dict], key: str) -> float | None:
+    total = sum(r.get("stats", {}).get("time_s", 0.0) for r in runs)
+    return sum(r.get("stats", {}).get(key, 0.0) for r in runs) / total if total > 0 else None
 
 
 def compare(runs: list[tuple[str, str]]) -> dict:
@@ -91,6 +137,12 @@ def compare(runs: list[tuple[str, str]]) -> dict:
         out["against"].append(
             {"dir": d, "spec": spec, "by_agents": rows, "pooled": pooled, "speed_note": speed_note(cfg0, cfg)}
         )
+    # Bonferroni over the per-count tests of every B (the pooled rows are not extra tests)
+    tests = sum(len(o["by_agents"]) for o in out["against"])
+    out["tests"] = tests
+    for o in out["against"]:
+        for r in [*o["by_agents"].values(), o["pooled"]]:
+            r["mcnemar_p_bonferroni"] = min(1.0, r["mcnemar_p"] * tests)
     return out
 
 
@@ -110,22 +162,50 @@ def speed_note(cfg_a: dict, cfg_b: dict) -> str | None:
 def markdown(result: dict) -> str:
     ref = result["reference"]["spec"]
     lines = [
-        f"reference A = {ref} ({result['reference']['dir']})",
+        f"reference A = {ref} ({result['reference']['dir']}); Bonferroni over {result['tests']} tests",
         "",
-        "| B | agents | paired | A solved | B solved | only A / only B | McNemar p | median s A / B "
-        "| median time B / A (both solved, n) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| B | agents | paired | A solved (95% Wilson) | B solved (95% Wilson) | only A / only B | McNemar p "
+        "| Bonferroni p | median s A / B | median time B / A (both solved, n) | median CT nodes B / A "
+        "| flowtime B higher / equal / lower | bound violations A / B | B's share: ranker, heuristic |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for o in result["against"]:
         for m, r in [*o["by_agents"].items(), ("all", o["pooled"])]:
-            ta, tb = r["median_time_s"]
-            ratio = "-" if r["median_time_ratio"] is None else f"{r['median_time_ratio']:.2f} ({r['both_solved']})"
-            lines.append(
-                f"| {o['spec']} | {m} | {r['paired']} | {r['solved'][0]} | {r['solved'][1]} | "
-                f"{r['only'][0]} / {r['only'][1]} | {r['mcnemar_p']:.3f} | {ta:.2f} / {tb:.2f} | {ratio} |"
-            )
+            lines.append("| " + " | ".join([o["spec"], m, *row_cells(r)]) + " |")
     notes = {f"{o['spec']}: {o['speed_note']}" for o in result["against"] if o.get("speed_note")}
     return "\n".join(lines + ([""] + sorted(notes) if notes else []))
+
+
+def row_cells(r: dict) -> list[str]:
+    """One comparison row's cells past (B, agents), as ``markdown`` and the docs print them."""
+
+    def solved(i):
+        lo, hi = r["wilson"][i]
+        return f"{r['solved'][i]} ({100 * lo:.0f}-{100 * hi:.0f}%)"
+
+    def ratio(x):
+        return "-" if x is None else f"{x:.2f}"
+
+    def share(key):
+        x = r["share"][key]
+        return "-" if x is None else f"{100 * x:.0f}%"
+
+    ta, tb = r["median_time_s"]
+    f = r["flowtime"]
+    return [
+        str(r["paired"]),
+        solved(0),
+        solved(1),
+        f"{r['only'][0]} / {r['only'][1]}",
+        f"{r['mcnemar_p']:.3f}",
+        f"{r['mcnemar_p_bonferroni']:.3f}",
+        f"{ta:.2f} / {tb:.2f}",
+        f"{ratio(r['median_time_ratio'])} ({r['both_solved']})",
+        ratio(r["median_nodes_ratio"]),
+        f"{f['higher']} / {f['equal']} / {f['lower']}",
+        f"{r['bound_violations'][0]} / {r['bound_violations'][1]}",
+        f"{share('time_ranker_s')}, {share('time_heuristic_s')}",
+    ]
 
 
 @main_guard

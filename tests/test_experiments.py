@@ -546,7 +546,8 @@ def test_compare_pairs_runs_by_instance_across_sweeps(tmp_path, capsys):
     assert o["pooled"]["paired"] == 3 and o["pooled"]["only"] == [0, 2] and o["pooled"]["mcnemar_p"] == 0.5
     assert compare.main(["--run", a, "x@inf", "--run", b, "y@inf"]) == 0
     text = capsys.readouterr().out
-    assert "| y@inf | all | 3 | 1 | 3 | 0 / 2 | 0.500 |" in text and "no speed probe" in text
+    assert "| y@inf | all | 3 | 1 (6-79%) | 3 (44-100%) | 0 / 2 | 0.500 | 1.000 |" in text and "no speed probe" in text
+    assert r["tests"] == 2 and o["by_agents"]["8"]["mcnemar_p_bonferroni"] == 1.0  # 2 x 1.0, capped
     # probes 2x apart: the times are flagged as not comparable; within 25%: no note
     for root, sec in ((tmp_path / "a", 0.2), (tmp_path / "b", 0.4)):
         cfg = json.loads((root / "sweep.json").read_text())
@@ -562,6 +563,32 @@ def test_compare_pairs_runs_by_instance_across_sweeps(tmp_path, capsys):
     ):
         assert compare.main(argv) == 2
         assert needle in capsys.readouterr().err
+
+
+def test_compare_counts_bound_violations_cost_differences_and_learned_share(tmp_path):
+    from experiments import compare
+
+    outcomes = {(6, s): ("solved", 1.0) for s in range(4)}
+    a = _fake_sweep(tmp_path / "a", "ecbs@1.1", outcomes)
+    b = _fake_sweep(tmp_path / "b", "ecbs:m@1.1", outcomes)
+    sides = ((a, [10, 10, 10, 10], [10, 9, 9, 10], [4, 1, 1, 1]), (b, [10, 11, 12, 9], [9, 10, 10, 9], [1, 8, 2, 1]))
+    for root, flows, lbs, expanded in sides:
+        folder = tmp_path / os.path.basename(root)
+        runs = [json.loads(x) for x in gzip.open(folder / "runs.jsonl.gz", "rt")]
+        for r, f, lb, nodes in zip(runs, flows, lbs, expanded):
+            r.update(flowtime=f, lower_bound=lb, w=1.1)
+            r["stats"] = {"nodes_expanded": nodes, "time_s": 2.0, "time_heuristic_s": 0.5, "time_ranker_s": 0.0}
+        (folder / "runs.jsonl.gz").unlink()
+        RunFile(str(folder)).append(runs)
+    (o,) = compare.compare([(a, "ecbs@1.1"), (b, "ecbs:m@1.1")])["against"]
+    r = o["pooled"]
+    # the better lower bound of each pair: 10: B's 12 exceeds 1.1 x 10; A's none
+    assert r["bound_violations"] == [0, 1]
+    assert r["flowtime"] == {"higher": 2, "equal": 1, "lower": 1}
+    assert r["median_nodes_ratio"] == 1.5  # B / A: 1/4, 8, 2, 1
+    assert r["share"] == {"time_ranker_s": 0.0, "time_heuristic_s": 0.25}
+    lo, hi = r["wilson"][0]
+    assert lo < 1.0 and hi == 1.0  # 4 of 4
 
 
 def test_hard_core_grows_clusters_by_pair_cost():
