@@ -382,7 +382,8 @@ def t_compare(d):
     ref = d["reference"]["spec"]
     rows = [["B against A", "agents", "paired", "A solved (95% Wilson)", "B solved (95% Wilson)", "only A / only B"]]
     rows[0] += ["McNemar p", "Bonferroni p", "median s A / B", "median time B / A (both solved, n)"]
-    rows[0] += ["median CT nodes B / A", "flowtime B higher / equal / lower", "bound violations A / B"]
+    rows[0] += ["median CT nodes B / A (B fewer / equal / more)", "flowtime B higher / equal / lower"]
+    rows[0] += ["bound violations A / B"]
     rows[0] += ["B's share: ranker, heuristic"]
     for o in d["against"]:
         name = f"{o['spec']} ({os.path.basename(o['dir'])}) / {ref} ({os.path.basename(d['reference']['dir'])})"

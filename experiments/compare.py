@@ -9,12 +9,12 @@ pairs (solved by one only) and the exact two-sided McNemar p-value (a sign test 
 discordant pairs: under "equally good" each is a fair coin), the median time of each over the
 paired runs (an unsolved run counts as the limit) and the median of time ratios where both
 solved. Also: 95% Wilson intervals of each success rate; the McNemar p-values times the number
-of per-count tests (Bonferroni); where both solved, the median ratio of CT nodes expanded, how
-B's flowtime compares with A's, the runs whose flowtime exceeds w (1 for optimal CBS) times the
-better of the two recorded lower bounds, and the share of B's search time spent choosing
-conflicts and in the high-level heuristic. Two success rates whose Wilson intervals overlap can
-still differ clearly on paired instances, and the converse: this is the test to quote for "A
-solves more than B".
+of per-count tests (Bonferroni); where both solved, the median ratio of CT nodes expanded (and
+how often B's are fewer, equal, more), how B's flowtime compares with A's, the runs whose
+flowtime exceeds w (1 for optimal CBS) times the better of the two recorded lower bounds, and
+the share of B's search time spent choosing conflicts and in the high-level heuristic. Two
+success rates whose Wilson intervals overlap can still differ clearly on paired instances, and
+the converse: this is the test to quote for "A solves more than B".
 """
 
 from __future__ import annotations
@@ -72,6 +72,11 @@ def compare_pairs(pairs: list[tuple[dict, dict]], limit: float) -> dict:
         # B's time over A's where both solved (a few ms floor: a search solved at the root)
         "median_time_ratio": _median_ratio([(a["time_s"], b["time_s"]) for a, b in both], 1e-3),
         "median_nodes_ratio": _median_ratio([(_expanded(a), _expanded(b)) for a, b in both], 1),
+        "nodes": {
+            "fewer": sum(_expanded(b) < _expanded(a) for a, b in both),
+            "equal": sum(_expanded(b) == _expanded(a) for a, b in both),
+            "more": sum(_expanded(b) > _expanded(a) for a, b in both),
+        },
         # where both solved: B's flowtime against A's (higher, equal, lower), and the runs of
         # either whose flowtime exceeds its bound w times the better of the two lower bounds
         "flowtime": _flowtimes(both),
@@ -165,8 +170,9 @@ def markdown(result: dict) -> str:
         f"reference A = {ref} ({result['reference']['dir']}); Bonferroni over {result['tests']} tests",
         "",
         "| B | agents | paired | A solved (95% Wilson) | B solved (95% Wilson) | only A / only B | McNemar p "
-        "| Bonferroni p | median s A / B | median time B / A (both solved, n) | median CT nodes B / A "
-        "| flowtime B higher / equal / lower | bound violations A / B | B's share: ranker, heuristic |",
+        "| Bonferroni p | median s A / B | median time B / A (both solved, n) "
+        "| median CT nodes B / A (B fewer / equal / more) | flowtime B higher / equal / lower "
+        "| bound violations A / B | B's share: ranker, heuristic |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for o in result["against"]:
@@ -201,7 +207,7 @@ def row_cells(r: dict) -> list[str]:
         f"{r['mcnemar_p_bonferroni']:.3f}",
         f"{ta:.2f} / {tb:.2f}",
         f"{ratio(r['median_time_ratio'])} ({r['both_solved']})",
-        ratio(r["median_nodes_ratio"]),
+        f"{ratio(r['median_nodes_ratio'])} ({r['nodes']['fewer']} / {r['nodes']['equal']} / {r['nodes']['more']})",
         f"{f['higher']} / {f['equal']} / {f['lower']}",
         f"{r['bound_violations'][0]} / {r['bound_violations'][1]}",
         f"{share('time_ranker_s')}, {share('time_heuristic_s')}",

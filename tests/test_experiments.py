@@ -586,6 +586,7 @@ def test_compare_counts_bound_violations_cost_differences_and_learned_share(tmp_
     assert r["bound_violations"] == [0, 1]
     assert r["flowtime"] == {"higher": 2, "equal": 1, "lower": 1}
     assert r["median_nodes_ratio"] == 1.5  # B / A: 1/4, 8, 2, 1
+    assert r["nodes"] == {"fewer": 1, "equal": 1, "more": 2}
     assert r["share"] == {"time_ranker_s": 0.0, "time_heuristic_s": 0.25}
     lo, hi = r["wilson"][0]
     assert lo < 1.0 and hi == 1.0  # 4 of 4
