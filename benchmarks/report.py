@@ -375,6 +375,11 @@ def t_planners_overview(d):
     return rows
 
 
+def short_spec(spec: str) -> str:
+    """A planner spec with its options' file paths cut to the file names (for table width)."""
+    return re.sub(r"=([^,=@]*/)+([^,=@/]+)", r"=\2", spec)
+
+
 def t_compare(d):
     """A paired comparison (``python -m experiments.compare --json``): per agent count and pooled."""
     from experiments.compare import row_cells
@@ -386,9 +391,25 @@ def t_compare(d):
     rows[0] += ["bound violations A / B"]
     rows[0] += ["B's share: ranker, heuristic"]
     for o in d["against"]:
-        name = f"{o['spec']} ({os.path.basename(o['dir'])}) / {ref} ({os.path.basename(d['reference']['dir'])})"
+        name = f"{short_spec(o['spec'])} ({os.path.basename(o['dir'])}) / {short_spec(ref)}"
+        if o["dir"] != d["reference"]["dir"]:
+            name += f" ({os.path.basename(d['reference']['dir'])})"
         for m, r in [*o["by_agents"].items(), ("all", o["pooled"])]:
             rows.append([name, m, *row_cells(r)])
+    return rows
+
+
+def t_compare_sizes(d):
+    """A paired comparison's runs solved by both, by the size of the reference's tree: how many,
+    B's CT nodes and time over A's (geometric means), and the sums."""
+    rows = [["B against A", "A's tree (CT nodes expanded)", "both solved", "CT nodes B / A", "time B / A"]]
+    for o in d["against"]:
+        r, spec = o["pooled"], short_spec(o["spec"])
+        for b in r["by_tree_size"]:
+            size = f"{b['nodes_from']}+" if b["nodes_below"] is None else f"{b['nodes_from']}-{b['nodes_below'] - 1}"
+            rows.append([spec, size, str(b["both_solved"]), f2(b["geomean_nodes_ratio"]), f2(b["geomean_time_ratio"])])
+        (na, nb), (ta, tb) = r["total_nodes"], r["total_time_s"]
+        rows.append([spec, "all (sums)", str(r["both_solved"]), f"{nb:.0f} / {na:.0f}", f"{tb:.0f} s / {ta:.0f} s"])
     return rows
 
 
@@ -764,6 +785,15 @@ TABLES: dict[str, Table] = {
         "--json FILE",
         t_compare,
     ),
+    "conflict-eval-maze-sizes": Table(
+        "benchmarks/results/conflict_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
+        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
+        "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
+        f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
+        "--json FILE",
+        t_compare_sizes,
+    ),
     "conflict-eval-box": Table(
         "benchmarks/results/conflict_eval_box.json",
         "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
@@ -773,6 +803,16 @@ TABLES: dict[str, Table] = {
         f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
         f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
         t_compare,
+    ),
+    "conflict-eval-box-sizes": Table(
+        "benchmarks/results/conflict_eval_box.json",
+        "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
+        f"cbs:strongest,conflict_ranker={CR}/box-f.json cbs:strongest,conflict_ranker={CR}/maze-f.json "
+        "--out experiments/results/conflict-eval-box --workers 2 --resume, then python -m experiments.compare "
+        "--run experiments/results/conflict-eval-box cbs:strongest --run experiments/results/conflict-eval-box "
+        f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
+        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
+        t_compare_sizes,
     ),
     "ecbs-focal-ranking": Table(
         "experiments/results/ecbs-focal/ranking.json",
@@ -788,6 +828,21 @@ TABLES: dict[str, Table] = {
         "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
         "ecbs:lin@1.1 --json FILE",
         t_compare,
+    ),
+    "ecbs-focal-eval-maze-sizes": Table(
+        "benchmarks/results/ecbs_focal_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
+        "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
+        "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
+        "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
+        "ecbs:lin@1.1 --json FILE",
+        t_compare_sizes,
+    ),
+    "maze12-oracle-f": Table(
+        "benchmarks/results/maze12_oracle_f.json",
+        f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
+        "--variants strongest strongest+oracle-f strongest+ranker-maze-f --workers 2 --json FILE",
+        t_ranker_eval,
     ),
     "maze12-sweep": Table(
         "benchmarks/results/timeouts_adaptive.json",

@@ -79,6 +79,11 @@ def compare_pairs(pairs: list[tuple[dict, dict]], limit: float) -> dict:
         },
         # where both solved: B's flowtime against A's (higher, equal, lower), and the runs of
         # either whose flowtime exceeds its bound w times the better of the two lower bounds
+        # sums over the runs both solved, and the ratios by the size of A's tree (CT nodes
+        # expanded: under 10, 10 to 99, 100 or more) as geometric means
+        "total_time_s": [sum(a["time_s"] for a, _ in both), sum(b["time_s"] for _, b in both)],
+        "total_nodes": [sum(_expanded(a) for a, _ in both), sum(_expanded(b) for _, b in both)],
+        "by_tree_size": _by_size(both),
         "flowtime": _flowtimes(both),
         "bound_violations": [_violations(both, 0), _violations(both, 1)],
         # B's share of its own search time spent choosing conflicts (a ranker) and in the high
@@ -93,6 +98,28 @@ def _expanded(r: dict) -> float:
 
 def _median_ratio(xy: list[tuple[float, float]], floor: float) -> float | None:
     return float(np.median([max(y, floor) / max(x, floor) for x, y in xy])) if xy else None
+
+
+SIZES = ((1, 10), (10, 100), (100, math.inf))
+
+
+def _by_size(both: list[tuple[dict, dict]]) -> list[dict]:
+    def geo(xy, floor):
+        return float(np.exp(np.mean([math.log(max(y, floor) / max(x, floor)) for x, y in xy]))) if xy else None
+
+    out = []
+    for lo, hi in SIZES:
+        sel = [(a, b) for a, b in both if lo <= max(_expanded(a), 1) < hi]
+        out.append(
+            {
+                "nodes_from": lo,
+                "nodes_below": None if hi == math.inf else hi,
+                "both_solved": len(sel),
+                "geomean_nodes_ratio": geo([(_expanded(a), _expanded(b)) for a, b in sel], 1),
+                "geomean_time_ratio": geo([(a["time_s"], b["time_s"]) for a, b in sel], 1e-3),
+            }
+        )
+    return out
 
 
 def _flowtimes(both: list[tuple[dict, dict]]) -> dict:

@@ -587,6 +587,12 @@ def test_compare_counts_bound_violations_cost_differences_and_learned_share(tmp_
     assert r["flowtime"] == {"higher": 2, "equal": 1, "lower": 1}
     assert r["median_nodes_ratio"] == 1.5  # B / A: 1/4, 8, 2, 1
     assert r["nodes"] == {"fewer": 1, "equal": 1, "more": 2}
+    assert r["total_nodes"] == [7, 12] and r["total_time_s"] == [4.0, 4.0]
+    small, middle, large = r["by_tree_size"]  # A's trees: 4, 1, 1, 1 nodes, all under 10
+    assert small["both_solved"] == 4 and middle["both_solved"] == large["both_solved"] == 0
+    assert (
+        abs(small["geomean_nodes_ratio"] - (0.25 * 8 * 2 * 1) ** 0.25) < 1e-12 and large["geomean_nodes_ratio"] is None
+    )
     assert r["share"] == {"time_ranker_s": 0.0, "time_heuristic_s": 0.25}
     lo, hi = r["wilson"][0]
     assert lo < 1.0 and hi == 1.0  # 4 of 4
