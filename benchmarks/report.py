@@ -471,12 +471,14 @@ def t_ranker_eval(d):
         by.setdefault(r.get("instance_seed", r.get("seed")), {})[r["label"]] = r
     common = [v for v in by.values() if all(v.get(k, {}).get("status") == "solved" for k in labels)]
     rows = [["CBS", "solved", "mean CT nodes (all solved)", "median time / first's (all solved)"]]
+    rows[0] += ["CT nodes fewer / more than first's (all solved)", "largest tree (all solved)"]
     rows[0] += ["only this / only first", "ranker's share of search"]
     first = labels[0]
     for lab in labels:
         mine = [v[lab] for v in by.values() if lab in v]
         ratios = [v[lab]["stats"]["time_s"] / max(v[first]["stats"]["time_s"], 1e-3) for v in common]
         ok = lambda r: r is not None and r["status"] == "solved"  # noqa: E731
+        n = lambda v, k: v[k]["stats"]["nodes_expanded"]  # noqa: E731
         only = sum(ok(v.get(lab)) and not ok(v.get(first)) for v in by.values())
         only_first = sum(ok(v.get(first)) and not ok(v.get(lab)) for v in by.values())
         spent = sum(r["stats"]["time_s"] for r in mine)
@@ -484,7 +486,9 @@ def t_ranker_eval(d):
         rows.append(
             [lab, f"{sum(ok(r) for r in mine)} of {len(mine)}"]
             + [f0(statistics.mean(v[lab]["stats"]["nodes_expanded"] for v in common)) if common else "-"]
-            + [f2(statistics.median(ratios)) if ratios else "-", f"{only} / {only_first}"]
+            + [f2(statistics.median(ratios)) if ratios else "-"]
+            + [f"{sum(n(v, lab) < n(v, first) for v in common)} / {sum(n(v, lab) > n(v, first) for v in common)}"]
+            + [f0(max(n(v, lab) for v in common)) if common else "-", f"{only} / {only_first}"]
             + [pct(ranked / spent) if spent and ranked else "-"]
         )
     return rows
