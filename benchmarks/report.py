@@ -382,7 +382,7 @@ def short_spec(spec: str) -> str:
 
 def t_compare(d):
     """A paired comparison (``python -m experiments.compare --json``): per agent count and pooled."""
-    from experiments.compare import row_cells
+    from experiments.summary import comparison_cells
 
     ref = d["reference"]["spec"]
     rows = [["B against A", "agents", "paired", "A solved (95% Wilson)", "B solved (95% Wilson)", "only A / only B"]]
@@ -395,7 +395,7 @@ def t_compare(d):
         if o["dir"] != d["reference"]["dir"]:
             name += f" ({os.path.basename(d['reference']['dir'])})"
         for m, r in [*o["by_agents"].items(), ("all", o["pooled"])]:
-            rows.append([name, m, *row_cells(r)])
+            rows.append([name, m, *comparison_cells(r)])
     return rows
 
 
@@ -833,6 +833,15 @@ TABLES: dict[str, Table] = {
         "ecbs:lin@1.1 --json FILE",
         t_compare,
     ),
+    "eecbs-focal-eval-maze": Table(
+        "benchmarks/results/eecbs_focal_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners eecbs@1.1 "
+        "eecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
+        "experiments/results/eecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
+        "experiments/results/eecbs-focal-eval-maze eecbs@1.1 --run experiments/results/eecbs-focal-eval-maze "
+        "eecbs:lin@1.1 --json FILE",
+        t_compare,
+    ),
     "ecbs-focal-eval-maze-sizes": Table(
         "benchmarks/results/ecbs_focal_eval_maze.json",
         "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
@@ -840,6 +849,15 @@ TABLES: dict[str, Table] = {
         "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
         "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
         "ecbs:lin@1.1 --json FILE",
+        t_compare_sizes,
+    ),
+    "eecbs-focal-eval-maze-sizes": Table(
+        "benchmarks/results/eecbs_focal_eval_maze.json",
+        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners eecbs@1.1 "
+        "eecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
+        "experiments/results/eecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
+        "experiments/results/eecbs-focal-eval-maze eecbs@1.1 --run experiments/results/eecbs-focal-eval-maze "
+        "eecbs:lin@1.1 --json FILE",
         t_compare_sizes,
     ),
     "maze12-oracle-f": Table(

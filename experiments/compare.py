@@ -26,7 +26,7 @@ import numpy as np
 
 from experiments.cli import Parser, check_output, main_guard
 from experiments.runs import load_runs, wilson
-from experiments.summary import PROBE_TOLERANCE, probe_seconds
+from experiments.summary import PROBE_TOLERANCE, comparison_cells, probe_seconds
 from search.errors import InputError
 
 SAME = ("env", "seed", "vertices", "time_limit")
@@ -204,41 +204,9 @@ def markdown(result: dict) -> str:
     ]
     for o in result["against"]:
         for m, r in [*o["by_agents"].items(), ("all", o["pooled"])]:
-            lines.append("| " + " | ".join([o["spec"], m, *row_cells(r)]) + " |")
+            lines.append("| " + " | ".join([o["spec"], m, *comparison_cells(r)]) + " |")
     notes = {f"{o['spec']}: {o['speed_note']}" for o in result["against"] if o.get("speed_note")}
     return "\n".join(lines + ([""] + sorted(notes) if notes else []))
-
-
-def row_cells(r: dict) -> list[str]:
-    """One comparison row's cells past (B, agents), as ``markdown`` and the docs print them."""
-
-    def solved(i):
-        lo, hi = r["wilson"][i]
-        return f"{r['solved'][i]} ({100 * lo:.0f}-{100 * hi:.0f}%)"
-
-    def ratio(x):
-        return "-" if x is None else f"{x:.2f}"
-
-    def share(key):
-        x = r["share"][key]
-        return "-" if x is None else f"{100 * x:.0f}%"
-
-    ta, tb = r["median_time_s"]
-    f = r["flowtime"]
-    return [
-        str(r["paired"]),
-        solved(0),
-        solved(1),
-        f"{r['only'][0]} / {r['only'][1]}",
-        f"{r['mcnemar_p']:.3f}",
-        f"{r['mcnemar_p_bonferroni']:.3f}",
-        f"{ta:.2f} / {tb:.2f}",
-        f"{ratio(r['median_time_ratio'])} ({r['both_solved']})",
-        f"{ratio(r['median_nodes_ratio'])} ({r['nodes']['fewer']} / {r['nodes']['equal']} / {r['nodes']['more']})",
-        f"{f['higher']} / {f['equal']} / {f['lower']}",
-        f"{r['bound_violations'][0]} / {r['bound_violations'][1]}",
-        f"{share('time_ranker_s')}, {share('time_heuristic_s')}",
-    ]
 
 
 @main_guard

@@ -1,7 +1,7 @@
 """A sweep's summary: per planner and agent count, success with its Wilson interval, times,
 flowtimes against the optimum, nodes, the time profile; and the same as a Markdown table. A
 library module: ``experiments.figures`` writes them, ``experiments.sweep`` and
-``experiments.compare`` use them."""
+``experiments.compare`` use them, and the cells of a paired comparison's row."""
 
 from __future__ import annotations
 
@@ -185,3 +185,36 @@ def markdown(summary: dict) -> str:
             f"warm-up {c['warm_up']:.2f}"
         )
     return "\n".join(lines)
+
+
+def comparison_cells(r: dict) -> list[str]:
+    """One row of a paired comparison (``experiments.compare``), the cells past (B, agents), as its
+    Markdown and the docs print them."""
+
+    def solved(i):
+        lo, hi = r["wilson"][i]
+        return f"{r['solved'][i]} ({100 * lo:.0f}-{100 * hi:.0f}%)"
+
+    def ratio(x):
+        return "-" if x is None else f"{x:.2f}"
+
+    def share(key):
+        x = r["share"][key]
+        return "-" if x is None else f"{100 * x:.0f}%"
+
+    ta, tb = r["median_time_s"]
+    f = r["flowtime"]
+    return [
+        str(r["paired"]),
+        solved(0),
+        solved(1),
+        f"{r['only'][0]} / {r['only'][1]}",
+        f"{r['mcnemar_p']:.3f}",
+        f"{r['mcnemar_p_bonferroni']:.3f}",
+        f"{ta:.2f} / {tb:.2f}",
+        f"{ratio(r['median_time_ratio'])} ({r['both_solved']})",
+        f"{ratio(r['median_nodes_ratio'])} ({r['nodes']['fewer']} / {r['nodes']['equal']} / {r['nodes']['more']})",
+        f"{f['higher']} / {f['equal']} / {f['lower']}",
+        f"{r['bound_violations'][0]} / {r['bound_violations'][1]}",
+        f"{share('time_ranker_s')}, {share('time_heuristic_s')}",
+    ]
