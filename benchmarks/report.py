@@ -636,6 +636,32 @@ HEADLINE = {
 }
 BENCH = "python -m benchmarks.planners"
 CR = "experiments/results/conflict-ranker"
+# the paired evaluations of learned components: (source, command), for two tables each
+EVAL_MAZE = (
+    "benchmarks/results/conflict_eval_maze.json",
+    "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
+    f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
+    "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
+    f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
+    "--json FILE",
+)
+EVAL_BOX = (
+    "benchmarks/results/conflict_eval_box.json",
+    "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
+    f"cbs:strongest,conflict_ranker={CR}/box-f.json cbs:strongest,conflict_ranker={CR}/maze-f.json "
+    "--out experiments/results/conflict-eval-box --workers 2 --resume, then python -m experiments.compare "
+    "--run experiments/results/conflict-eval-box cbs:strongest --run experiments/results/conflict-eval-box "
+    f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
+    f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
+)
+EVAL_ECBS = (
+    "benchmarks/results/ecbs_focal_eval_maze.json",
+    "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
+    "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
+    "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
+    "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
+    "ecbs:lin@1.1 --json FILE",
+)
 TABLES: dict[str, Table] = {
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
@@ -780,86 +806,18 @@ TABLES: dict[str, Table] = {
         f"python -m experiments.conflict_ranker train --data {CR}/box-f0 --out FILE",
         t_ranker,
     ),
-    "conflict-eval-maze": Table(
-        "benchmarks/results/conflict_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
-        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
-        "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
-        f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
-        "--json FILE",
-        t_compare,
-    ),
-    "conflict-eval-maze-sizes": Table(
-        "benchmarks/results/conflict_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
-        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
-        "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
-        f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
-        "--json FILE",
-        t_compare_sizes,
-    ),
-    "conflict-eval-box": Table(
-        "benchmarks/results/conflict_eval_box.json",
-        "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
-        f"cbs:strongest,conflict_ranker={CR}/box-f.json cbs:strongest,conflict_ranker={CR}/maze-f.json "
-        "--out experiments/results/conflict-eval-box --workers 2 --resume, then python -m experiments.compare "
-        "--run experiments/results/conflict-eval-box cbs:strongest --run experiments/results/conflict-eval-box "
-        f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
-        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
-        t_compare,
-    ),
-    "conflict-eval-box-sizes": Table(
-        "benchmarks/results/conflict_eval_box.json",
-        "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
-        f"cbs:strongest,conflict_ranker={CR}/box-f.json cbs:strongest,conflict_ranker={CR}/maze-f.json "
-        "--out experiments/results/conflict-eval-box --workers 2 --resume, then python -m experiments.compare "
-        "--run experiments/results/conflict-eval-box cbs:strongest --run experiments/results/conflict-eval-box "
-        f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
-        f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
-        t_compare_sizes,
-    ),
+    "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
+    "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
+    "conflict-eval-box": Table(*EVAL_BOX, t_compare),
+    "conflict-eval-box-sizes": Table(*EVAL_BOX, t_compare_sizes),
     "ecbs-focal-ranking": Table(
         "experiments/results/ecbs-focal/ranking.json",
         "python -m benchmarks.ranking_baselines data/maze-ecbs --split test [--equal-depth-pairs] --checkpoint "
         "ecbs-trained=experiments/results/ecbs-focal/maze-ecbs-linear --checkpoint maze-linear",
         t_focal_ranking,
     ),
-    "ecbs-focal-eval-maze": Table(
-        "benchmarks/results/ecbs_focal_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
-        "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
-        "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
-        "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
-        "ecbs:lin@1.1 --json FILE",
-        t_compare,
-    ),
-    "eecbs-focal-eval-maze": Table(
-        "benchmarks/results/eecbs_focal_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners eecbs@1.1 "
-        "eecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
-        "experiments/results/eecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
-        "experiments/results/eecbs-focal-eval-maze eecbs@1.1 --run experiments/results/eecbs-focal-eval-maze "
-        "eecbs:lin@1.1 --json FILE",
-        t_compare,
-    ),
-    "ecbs-focal-eval-maze-sizes": Table(
-        "benchmarks/results/ecbs_focal_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
-        "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
-        "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
-        "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
-        "ecbs:lin@1.1 --json FILE",
-        t_compare_sizes,
-    ),
-    "eecbs-focal-eval-maze-sizes": Table(
-        "benchmarks/results/eecbs_focal_eval_maze.json",
-        "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners eecbs@1.1 "
-        "eecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
-        "experiments/results/eecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
-        "experiments/results/eecbs-focal-eval-maze eecbs@1.1 --run experiments/results/eecbs-focal-eval-maze "
-        "eecbs:lin@1.1 --json FILE",
-        t_compare_sizes,
-    ),
+    "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
+    "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
