@@ -94,6 +94,14 @@ def folder_features(folder: str) -> tuple[str, ...]:
     return tuple(names)
 
 
+def common_features(folders: list[str]) -> tuple[str, ...]:
+    """The features every label folder has, in ``search.selection.FEATURES`` order."""
+    from search.selection import FEATURES
+
+    names = [folder_features(folder) for folder in folders]
+    return tuple(f for f in FEATURES if all(f in n for n in names))
+
+
 def read_groups(
     folders: list[str], features: tuple[str, ...] | None = None
 ) -> list[tuple[dict, list[tuple[np.ndarray, np.ndarray]]]]:
@@ -101,14 +109,13 @@ def read_groups(
     `[K, F]`, oracle keys `[K, 2]`, infinity where null), over ``features`` (default: those
     every folder has, in ``FEATURES`` order)."""
     from experiments.runs import RunFile
-    from search.selection import FEATURES
 
     for folder in folders:
         if not os.path.exists(os.path.join(folder, LABELS)):
             raise InputError("--data", f"{folder}: no {LABELS} (run the label command first)")
     names = {folder: folder_features(folder) for folder in folders}
     if features is None:
-        features = tuple(f for f in FEATURES if all(f in n for n in names.values()))
+        features = common_features(folders)
     out = []
     for folder in folders:
         have = names[folder]
@@ -205,9 +212,9 @@ def cmd_label(a) -> int:
 
 
 def cmd_train(a) -> int:
-    from search.selection import FEATURES, agreement, fit_linear_ranker, icbs_ranker
+    from search.selection import agreement, fit_linear_ranker, icbs_ranker
 
-    common = tuple(f for f in FEATURES if all(f in folder_features(d) for d in a.data))
+    common = common_features(a.data)
     data = read_groups(a.data, common)
     if not 0 <= a.validation < 1:
         raise InputError("--validation", f"a share in [0, 1), got {a.validation}")
