@@ -662,6 +662,13 @@ EVAL_ECBS = (
     "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
     "ecbs:lin@1.1 --json FILE",
 )
+EVAL_EECBS = (
+    "benchmarks/results/eecbs_focal_eval_maze.json",
+    EVAL_ECBS[1]
+    .replace("ecbs@1.1", "eecbs@1.1")
+    .replace("ecbs:lin@1.1", "eecbs:lin@1.1")
+    .replace("results/ecbs-focal-eval-maze", "results/eecbs-focal-eval-maze"),
+)
 TABLES: dict[str, Table] = {
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
@@ -818,6 +825,8 @@ TABLES: dict[str, Table] = {
     ),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
+    "eecbs-focal-eval-maze": Table(*EVAL_EECBS, t_compare),
+    "eecbs-focal-eval-maze-sizes": Table(*EVAL_EECBS, t_compare_sizes),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
