@@ -636,6 +636,17 @@ HEADLINE = {
 }
 BENCH = "python -m benchmarks.planners"
 CR = "experiments/results/conflict-ranker"
+
+
+def f_ranker_command(env: str, agents: str, instances: int) -> str:
+    """How a conflict ranker on the f oracle's labels of ``env`` was made (``{CR}/ENV-f0``)."""
+    return (
+        f"python -m experiments.conflict_ranker label --env {env} --agents {agents} --instances {instances} "
+        f"--nodes 40 --node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/{env}-f0, then "
+        f"python -m experiments.conflict_ranker train --data {CR}/{env}-f0 --out FILE"
+    )
+
+
 # the paired evaluations of learned components: (source, command), for two tables each
 EVAL_MAZE = (
     "benchmarks/results/conflict_eval_maze.json",
@@ -799,20 +810,8 @@ TABLES: dict[str, Table] = {
         "--variants strongest strongest+oracle --workers 2 --json FILE",
         t_ranker_eval,
     ),
-    "ranker-maze-f": Table(
-        f"{CR}/maze-f.json",
-        "python -m experiments.conflict_ranker label --env maze --agents 12 14 16 --instances 16 --nodes 40 "
-        f"--node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/maze-f0, then "
-        f"python -m experiments.conflict_ranker train --data {CR}/maze-f0 --out FILE",
-        t_ranker,
-    ),
-    "ranker-box-f": Table(
-        f"{CR}/box-f.json",
-        "python -m experiments.conflict_ranker label --env box --agents 5 6 --instances 24 --nodes 40 "
-        f"--node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/box-f0, then "
-        f"python -m experiments.conflict_ranker train --data {CR}/box-f0 --out FILE",
-        t_ranker,
-    ),
+    "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
+    "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
     "conflict-eval-box": Table(*EVAL_BOX, t_compare),
