@@ -3,11 +3,12 @@
     python -m benchmarks.ranking_baselines DIR [--split validation]
 
 The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
-least as deep as the negative) that each score orders strictly correctly (lower for the
-positive): -depth, conflicting pairs, cost, cost then conflicting pairs, conflicting pairs then
-cost, a seeded random score, and with ``--checkpoint`` a trained phi. Then, over the same pairs,
-how often the positive's cost and conflicting pairs are lower than, equal to or higher than the
-negative's.
+least as deep as the negative; in a dataset of FOCAL labels, same group) that each score orders
+strictly correctly (lower for the positive): -depth, conflicting pairs, cost, cost then
+conflicting pairs, conflicting pairs then cost, a seeded random score, and with ``--checkpoint``
+a trained phi. Then, over the same pairs, how often the positive's cost and conflicting pairs
+are lower than, equal to or higher than the negative's. With FOCAL labels, also ``top1``: the
+share of groups whose positive each score puts strictly first (the node FOCAL would select).
 """
 
 from __future__ import annotations
@@ -24,13 +25,31 @@ from search.conflicts import ConflictDetector
 
 
 def scored_pairs(shards, score, equal_depth: bool = False):
-    """(positive's score, negative's score) of every valid pair (sibling pairs with ``equal_depth``)."""
+    """(positive's score, negative's score) of every valid pair (sibling pairs with
+    ``equal_depth``; a FOCAL label shard's pairs are those within a group)."""
     for s in shards:
         vals = np.asarray(score(s))
         for p in np.nonzero(s.positive)[0]:
             for n in np.nonzero(~s.positive)[0]:
-                if s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
+                if s.group is not None:
+                    if s.group[p] == s.group[n]:
+                        yield vals[p], vals[n]
+                elif s.depth[p] == s.depth[n] if equal_depth else s.depth[p] >= s.depth[n]:
                     yield vals[p], vals[n]
+
+
+def top1(shards, score) -> tuple[float, int]:
+    """The share of FOCAL label groups whose positive has the strictly lowest score."""
+    good = total = 0
+    for s in shards:
+        if s.group is None:
+            continue
+        vals = np.asarray(score(s))
+        for g in np.unique(s.group):
+            v, pos = vals[s.group == g], s.positive[s.group == g]
+            total += 1
+            good += bool(v[pos][0] < v[~pos].min())
+    return good / max(total, 1), total
 
 
 def accuracy(shards, score, equal_depth: bool = False) -> tuple[float, int]:
@@ -106,9 +125,12 @@ def main(argv=None):
     for spec in a.checkpoint:
         name, _, ck = spec.rpartition("=")
         scores += ((f"learned phi ({name or ck})", learned(ck)),)
+    grouped = any(s.group is not None for s in shards)
     for name, f in scores:
         acc, n = accuracy(shards, f, a.equal_depth_pairs)
         out[name] = acc
+        if grouped:
+            out.setdefault("top1", {})[name], out["groups"] = top1(shards, f)
     out["pairs"] = n
     # what the labels (the chain to CBS's optimal solution) prefer: the positive against the negative
     out["positive against negative"] = {

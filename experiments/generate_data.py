@@ -24,10 +24,13 @@ learned heuristic's own trees where it is the fastest (one round of imitation on
 visits, as in DAgger), the hand-made searches' elsewhere.
 
 ``--bounded ecbs|eecbs --w W``: the trees of ECBS or EECBS at bound W instead (their own FOCAL
-order, the ``ecbs`` preset unless a flag says otherwise), so that the positives are the chain
-their high level followed to its solution and the negatives the children it left beside it:
-labels for a learned order of their FOCAL list. ``--bounded-checkpoint CKPT`` adds one more
-search guided by CKPT's phi as that order, and the one with fewer expansions labels (DAgger).
+order, the ``ecbs`` preset unless a flag says otherwise): labels for a learned order of their
+FOCAL list. ``--labels focal`` (the default): one group per selection from FOCAL at which FOCAL
+held the chain to the solution's node, that node against up to ``--focal-negatives`` of the others
+FOCAL held then (``jgt.dataset.focal_samples_from_tree``; at most ``--focal-groups`` groups an
+instance); ``--labels chain``: the chain against the children left beside it, as for CBS trees.
+``--bounded-checkpoint CKPT`` adds one more search guided by CKPT's phi as that order, and the one
+with fewer expansions labels (DAgger).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from experiments.runner import map_tasks
 from experiments.runs import task_seed
 from jgt.dataset import (
     done_indices,
+    focal_samples_from_tree,
     limit_value,
     retry_indices,
     samples_from_tree,
@@ -100,7 +104,12 @@ def generate_one(task: dict) -> dict:
         meta = {**meta, "time_limit": task["time_limit"], "node_limit": task["node_limit"]}
         write_skip(task["out"], task["index"], meta)
         return {**meta, "samples": 0, "time_s": time.perf_counter() - t0}
-    samples = samples_from_tree(r.tree)
+    if task.get("bounded") and task.get("labels", "chain") == "focal":
+        samples = focal_samples_from_tree(
+            r.tree, task["focal_negatives"], task["focal_groups"], seed=task["instance_seed"]
+        )
+    else:
+        samples = samples_from_tree(r.tree)
     write_shard(task["out"], task["index"], inst, samples, meta)
     stale = os.path.join(task["out"], shard_name(task["index"]) + ".skip.json")
     if os.path.exists(stale):  # solved on a retry with a larger limit
@@ -205,7 +214,19 @@ def parse(argv):
         metavar="CKPT",
         help="one more search per instance, its FOCAL list ordered by this learned model's phi",
     )
+    g.add_argument(
+        "--labels",
+        choices=("focal", "chain"),
+        help="focal (default): the chain's node against the rest of FOCAL at each selection; chain: its siblings",
+    )
+    g.add_argument("--focal-negatives", type=int, default=15, help="--labels focal: negatives per group at most")
+    g.add_argument("--focal-groups", type=int, default=64, help="--labels focal: groups per instance at most")
     a = p.parse_args(argv)
+    if a.labels is not None and a.bounded is None:
+        p.error("--labels needs --bounded")
+    a.labels = a.labels or "focal"
+    if a.focal_negatives < 1 or a.focal_groups < 1:
+        p.error("--focal-negatives and --focal-groups must be at least 1")
     if a.bounded is not None:
         if a.focal is not None:
             p.error("--bounded and --focal are two kinds of tree: give one")
@@ -256,7 +277,12 @@ def config_of(a) -> dict:
         # recorded only when used, so that manifests written before the option stay comparable
         **({"focal": a.focal, "focal_runs": a.focal_runs} if a.focal else {}),
         **({"focal_checkpoint": _checkpoint_ref(a.focal_checkpoint, a.out)} if a.focal_checkpoint else {}),
-        **({"bounded": a.bounded, "w": a.w} if a.bounded else {}),
+        **({"bounded": a.bounded, "w": a.w, "labels": a.labels} if a.bounded else {}),
+        **(
+            {"focal_negatives": a.focal_negatives, "focal_groups": a.focal_groups}
+            if a.bounded and a.labels == "focal"
+            else {}
+        ),
         **({"bounded_checkpoint": _checkpoint_ref(a.bounded_checkpoint, a.out)} if a.bounded_checkpoint else {}),
     }
 
@@ -269,6 +295,8 @@ def _comparable(cfg: dict) -> dict:
     out = {k: v for k, v in cfg.items() if k not in ("instances", "time_limit", "node_limit")}
     if isinstance(out.get("cbs_options"), dict):
         out["cbs_options"] = CBSOptions.from_json(out["cbs_options"]).to_json()
+    if "bounded" in out:  # written before --labels: the chain's labels
+        out.setdefault("labels", "chain")
     return out
 
 

@@ -32,6 +32,7 @@ from search.errors import InputError
 
 FORMAT = "jgt-packed-dataset/1"
 FIELDS = ("node_id", "parent_id", "positive", "depth", "cost", "paths")
+OPTIONAL = ("lower_bound", "agent", "group")  # in shards written since they were added
 
 
 def fingerprint(positions, indptr, indices, starts, goals, radii) -> str:
@@ -51,7 +52,7 @@ def pack(directory: str, out: str) -> dict:
     shards = sorted(glob.glob(os.path.join(directory, SHARD_GLOB)))
     skips = sorted(glob.glob(os.path.join(directory, SKIP_GLOB)))
     index: list[dict] = []
-    chunks: dict[str, list[np.ndarray]] = {f: [] for f in FIELDS}
+    chunks: dict[str, list[np.ndarray]] = {f: [] for f in FIELDS + OPTIONAL}
     for path in shards:
         s = read_shard(path)
         entry = {
@@ -61,7 +62,9 @@ def pack(directory: str, out: str) -> dict:
             "shapes": {},
             "dtypes": {},
         }
-        for f in FIELDS:
+        for f in FIELDS + OPTIONAL:
+            if getattr(s, f) is None:
+                continue
             a = np.asarray(getattr(s, f))
             entry["shapes"][f] = list(a.shape)
             entry["dtypes"][f] = a.dtype.str
@@ -73,10 +76,11 @@ def pack(directory: str, out: str) -> dict:
             markers.append({"name": os.path.basename(path), "meta": json.load(fh)})
     header = {"format": FORMAT, "manifest": manifest, "shards": index, "skips": markers}
     arrays = {}
-    for f in FIELDS:
+    for f in FIELDS + OPTIONAL:
         parts = chunks[f]
         if not parts:
-            arrays[f] = np.zeros(0, np.int32)
+            if f in FIELDS:
+                arrays[f] = np.zeros(0, np.int32)
             continue
         wide = np.result_type(*[p.dtype for p in parts])
         arrays[f] = np.concatenate([p.astype(wide) for p in parts])
@@ -134,11 +138,13 @@ def unpack(path: str, directory: str, workers: int = 1) -> dict:
     if not isinstance(vertices, int):
         raise InputError(path, "the manifest records no vertex count")
     os.makedirs(directory, exist_ok=True)
-    offsets = dict.fromkeys(FIELDS, 0)
+    offsets = dict.fromkeys(FIELDS + OPTIONAL, 0)
     tasks = []
     for entry in header["shards"]:
         samples = {}
-        for f in FIELDS:
+        for f in FIELDS + tuple(f for f in OPTIONAL if f in entry["shapes"]):
+            if f not in arrays:
+                raise InputError(path, f"packed dataset lacks {f!r}")
             shape = entry["shapes"][f]
             n = int(np.prod(shape)) if shape else 1
             a = arrays[f][offsets[f] : offsets[f] + n]
@@ -156,7 +162,7 @@ def unpack(path: str, directory: str, workers: int = 1) -> dict:
                 "out": directory,
             }
         )
-    for f in FIELDS:
+    for f in FIELDS + tuple(f for f in OPTIONAL if f in arrays):
         if offsets[f] != len(arrays[f]):
             raise InputError(path, f"field {f!r} holds more values than its shards")
     for _ in map_tasks(_rebuild, tasks, workers=workers, progress=False, desc="unpack"):

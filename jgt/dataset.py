@@ -2,7 +2,14 @@
 
 Labels (the paper's "Data Generation"): positives are the solution node and its ancestors;
 negatives are the children of a positive that are not positive themselves. Every sample keeps its
-depth, cost and full solution (paths padded at the goal).
+depth, cost, lower bound, the agent its node replanned and its full solution (paths padded at the
+goal).
+
+FOCAL labels (``focal_samples_from_tree``, for a learned FOCAL order of ECBS and EECBS): one group
+per decision the FOCAL order made on the way to the solution: the chain node it selected from
+FOCAL (positive) and, as negatives, the other nodes FOCAL held at that moment (at most K, drawn at
+random). A node in FOCAL at several such moments is a sample of each group; the loss pairs a
+positive only with the negatives of its own group (``group``).
 
 Storage: one compressed ``.npz`` shard per solved instance (roadmap once, then the samples'
 paths as int16/int32 arrays), a ``.skip.json`` marker per unsolved instance, and ``manifest.json``
@@ -73,19 +80,62 @@ def samples_from_tree(tree) -> dict:
     recs = tree.records()
     parents = [r["parent"] for r in recs]
     pos, neg = label_tree(parents, tree.solution_id)
-    ids = pos + neg
-    sols = [tree.paths(k) for k in ids]
-    length = max(len(p) for s in sols for p in s)
-    paths = np.stack([pad_solution(s, length) for s in sols])
+    return _samples(tree, recs, pos + neg, [True] * len(pos) + [False] * len(neg))
+
+
+def _samples(tree, recs: list[dict], ids: list[int], positive: list[bool], group=None) -> dict:
+    unique = {k: tree.paths(k) for k in dict.fromkeys(ids)}
+    length = max((len(p) for s in unique.values() for p in s), default=1)
+    padded = {k: pad_solution(s, length) for k, s in unique.items()}
+    paths = np.stack([padded[k] for k in ids]) if ids else np.zeros((0, tree.num_agents, length), np.int64)
     dtype = np.int16 if paths.max(initial=0) < np.iinfo(np.int16).max else np.int32
-    return {
+    out = {
         "node_id": np.array(ids, dtype=np.int32),
-        "parent_id": np.array([-1 if parents[k] is None else parents[k] for k in ids], dtype=np.int32),
-        "positive": np.array([True] * len(pos) + [False] * len(neg)),
+        "parent_id": np.array([-1 if recs[k]["parent"] is None else recs[k]["parent"] for k in ids], dtype=np.int32),
+        "positive": np.array(positive, dtype=bool),
         "depth": np.array([recs[k]["depth"] for k in ids], dtype=np.int32),
         "cost": np.array([recs[k]["cost"] for k in ids], dtype=np.int32),
+        "lower_bound": np.array([recs[k]["lower_bound"] for k in ids], dtype=np.float64),
+        "agent": np.array([recs[k]["agent"] for k in ids], dtype=np.int32),
         "paths": paths.astype(dtype),
     }
+    if group is not None:
+        out["group"] = np.asarray(group, dtype=np.int32)
+    return out
+
+
+def focal_samples_from_tree(tree, negatives: int = 15, groups: int = 64, seed: int = 0) -> dict:
+    """FOCAL labels of a recorded focal search's tree with a solution (see the module's
+    docstring): for each selection from FOCAL at which FOCAL held a node of the chain to the
+    solution (one at most: a chain node is generated when its parent closes) and some other node,
+    a group of that chain node and up to ``negatives`` of the others (the node selected among
+    them, where it was not the chain node: the decisions the order got wrong); at most ``groups``
+    of them, drawn at random (seeded); no samples when no selection had an alternative."""
+    if tree.focal is None or tree.solution_id is None:
+        raise ValueError("FOCAL labels need a recorded focal search's tree with a solution")
+    recs = tree.records()
+    chain = set(tree.chain())
+    rng = np.random.default_rng(seed)
+    found = []
+    for step, picked in tree.focal.picks:
+        held = tree.focal.members(step).tolist()
+        mine = [k for k in held if k in chain]
+        if mine and len(held) > 1:
+            found.append((mine[0], picked, [k for k in held if k != mine[0]]))
+    if len(found) > groups:
+        found = [found[i] for i in sorted(rng.choice(len(found), groups, replace=False))]
+    ids: list[int] = []
+    positive: list[bool] = []
+    group: list[int] = []
+    for g, (c, picked, others) in enumerate(found):
+        if len(others) > negatives:
+            rest = [k for k in others if k != picked]
+            keep = [picked] if picked != c else []
+            others = sorted(keep + rng.choice(rest, negatives - len(keep), replace=False).tolist())
+        ids += [c] + others
+        positive += [True] + [False] * len(others)
+        group += [g] * (1 + len(others))
+    return _samples(tree, recs, ids, positive, group)
 
 
 def shard_name(index: int) -> str:
@@ -189,6 +239,10 @@ class Shard:
     node_id: np.ndarray
     parent_id: np.ndarray
     meta: dict
+    # in shards written since they were added (older ones: None; CBS trees have lower bound = cost)
+    lower_bound: np.ndarray | None = None
+    agent: np.ndarray | None = None  # the agent the node replanned, as the search passes it (-1: root)
+    group: np.ndarray | None = None  # FOCAL labels' decision of each sample (see the module docstring)
 
     @property
     def num_agents(self) -> int:
@@ -244,7 +298,8 @@ class Shard:
         from search.heuristics import Candidate
 
         e, ep = self.conflict_tables()
-        agents = self.replanned_agents()
+        agents = self.replanned_agents() if self.agent is None else [int(a) for a in self.agent]
+        lbs = self.cost if self.lower_bound is None else self.lower_bound
         out = []
         for k, p in enumerate(self.paths):
             sol = unpad_solution(p)
@@ -256,7 +311,7 @@ class Shard:
                     int(self.cost[k]),
                     pairs,
                     sol,
-                    float(self.cost[k]),
+                    float(lbs[k]),
                     agents[k],
                     int(self.parent_id[k]),
                     e[k],
@@ -266,8 +321,9 @@ class Shard:
         return out
 
     def node_features(self) -> np.ndarray:
-        """`[S, F]` ``jgt.linear`` features of every sample (the replanned agent found by
-        comparing with the parent sample; CBS trees have lower bound = cost)."""
+        """`[S, F]` ``jgt.linear`` features of every sample (in shards older than the stored agent
+        and lower bound: the replanned agent found by comparing with the parent sample, and the
+        lower bound taken as the cost, as in CBS trees)."""
         if getattr(self, "_features", None) is None:
             from jgt.linear import candidate_features
 
@@ -397,6 +453,22 @@ def read_split(directory: str, split: str, seed: int = 0) -> list[Shard]:
     return [read_shard(files[i]) for i in parts[split] if i in files]
 
 
+def _draw(shard: Shard, rng: np.random.Generator, max_samples: int) -> np.ndarray:
+    """At most ``max_samples`` sample indices of a shard: at random, or whole groups at random
+    (at least one) where the shard has FOCAL groups."""
+    if shard.group is None:
+        return np.sort(rng.choice(len(shard.positive), max_samples, replace=False))
+    sizes = np.bincount(shard.group)
+    keep: list[int] = []
+    total = 0
+    for g in rng.permutation(len(sizes)):
+        if keep and total + sizes[g] > max_samples:
+            continue
+        keep.append(g)
+        total += sizes[g]
+    return np.flatnonzero(np.isin(shard.group, keep))
+
+
 def batches(
     shards: list[Shard],
     rng: np.random.Generator,
@@ -416,7 +488,9 @@ def batches(
     Keys and shapes (K instances, N vertices, E edges, S samples, M agents, T time steps):
     ``positions`` `[K, N, 2]`, ``vertex_mask`` `[K, N]`, ``senders``/``receivers`` `[K, E]`,
     ``edge_mask`` `[K, E]`, ``paths`` `[K, S, M, T]` (goal-padded), ``agent_mask``/``radii`` `[K, M]`,
-    ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`; with
+    ``time_mask`` `[K, S, T]`, ``positive``/``sample_mask`` `[K, S]`, ``depth`` `[K, S]`,
+    ``group`` `[K, S]` (FOCAL labels' groups, -1 for other shards; a shard with groups gives
+    whole groups, drawn at random, up to ``max_samples`` and at least one); with
     ``tables``, ``earliest`` `[K, S, M, M]` int32 and ``endpoint`` `[K, S, M, M]` bool (each
     sample's conflict table, as the search passes it to psi); with ``features``, ``features``
     `[K, S, F]` (``jgt.linear``)."""
@@ -427,7 +501,7 @@ def batches(
         for s in group:
             idx = np.arange(len(s.positive))
             if len(idx) > max_samples:
-                idx = np.sort(rng.choice(idx, max_samples, replace=False))
+                idx = _draw(s, rng, max_samples)
             picks.append(idx)
         k = instances_per_batch
         n = _bucket(max(len(s.positions) for s in group), min_buckets[0])
@@ -448,6 +522,7 @@ def batches(
             "positive": np.zeros((k, sm), bool),
             "sample_mask": np.zeros((k, sm), bool),
             "depth": np.zeros((k, sm), np.int32),
+            "group": np.full((k, sm), -1, np.int32),
         }
         if features:
             from jgt.linear import FEATURES
@@ -478,6 +553,8 @@ def batches(
             out["positive"][g, : len(idx)] = s.positive[idx]
             out["sample_mask"][g, : len(idx)] = True
             out["depth"][g, : len(idx)] = s.depth[idx]
+            if s.group is not None:
+                out["group"][g, : len(idx)] = s.group[idx]
             if features:
                 out["features"][g, : len(idx)] = s.node_features()[idx]
             if tables:

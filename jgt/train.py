@@ -77,7 +77,7 @@ def batch_phi(model, params, b) -> jnp.ndarray:
 def has_pairs(shard, equal_depth: bool = False) -> bool:
     """Whether the shard gives the contrastive loss at least one (positive, negative) pair."""
     pos = np.asarray(shard.positive, bool)
-    if not equal_depth:
+    if not equal_depth or shard.group is not None:
         return bool(pos.any() and (~pos).any())
     d = np.asarray(shard.depth)
     return bool(set(d[pos].tolist()) & set(d[~pos].tolist()))
@@ -142,7 +142,7 @@ def checkpoint_ref(ckpt: str, out_dir: str) -> str:
 
 def ranking_loss(phi, b, gamma, equal_depth=False):
     """(loss, accuracy, pairs) of a batch's phi: the one place training and evaluation rank."""
-    return contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth)
+    return contrastive_loss(phi, b["positive"], b["depth"], b["sample_mask"], gamma, equal_depth, b.get("group"))
 
 
 def loss_fn(params, model, b, gamma, equal_depth=False):
@@ -161,7 +161,7 @@ def make_train_step(model, opt, gamma: float, equal_depth: bool = False):
 
 
 # the loader keys with a sample axis (axis 1), which evaluation cuts into chunks
-SAMPLE_KEYS = ("paths", "time_mask", "positive", "sample_mask", "depth", "earliest", "endpoint", "features")
+SAMPLE_KEYS = ("paths", "time_mask", "positive", "sample_mask", "depth", "group", "earliest", "endpoint", "features")
 EVAL_CHUNK = 32  # samples per instance scored at once in evaluation
 
 

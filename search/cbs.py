@@ -124,13 +124,61 @@ def _constraint_record(c) -> dict:
     return out
 
 
-class SearchTree:
-    """The recorded constraint tree: every generated node, and the solution node if found."""
+class FocalLog:
+    """When each node of a recorded focal search (ECBS, EECBS, focal CBS) was in its FOCAL list.
 
-    def __init__(self, nodes: list[CTNode], num_agents: int):
+    Picks are numbered 1, 2, ... in the order the search selects nodes (from any of its lists).
+    A node pushed into FOCAL after pick ``s`` (as a child of that pick's node, or admitted when
+    the bound rose before pick ``s + 1``) has ``enter = s``; the pick that closes it sets
+    ``leave``. ``picks`` lists ``(pick, node id)`` for the nodes selected from FOCAL itself, the
+    decisions a FOCAL order makes."""
+
+    __slots__ = ("step", "enter", "leave", "picks", "_cache")
+
+    def __init__(self):
+        self.step = 0
+        self.enter: dict[int, int] = {}
+        self.leave: dict[int, int] = {}
+        self.picks: list[tuple[int, int]] = []
+        self._cache = None
+
+    def add(self, node) -> None:
+        self.enter.setdefault(node.id, self.step)
+        self._cache = None
+
+    def pick(self, node, from_focal: bool) -> None:
+        self.step += 1
+        self.leave.setdefault(node.id, self.step)
+        if from_focal:
+            self.picks.append((self.step, node.id))
+        self._cache = None
+
+    def members(self, step: int) -> np.ndarray:
+        """Node ids in FOCAL when pick ``step`` was made (its own node included), ascending."""
+        ids, enter, leave = self._arrays()
+        return ids[(enter < step) & (step <= leave)]
+
+    def _arrays(self):
+        if self._cache is not None:
+            return self._cache
+        ids = np.fromiter(self.enter, np.int64, len(self.enter))
+        enter = np.fromiter(self.enter.values(), np.int64, len(ids))
+        big = np.iinfo(np.int64).max
+        leave = np.array([self.leave.get(int(i), big) for i in ids], np.int64)
+        order = np.argsort(ids)
+        self._cache = ids[order], enter[order], leave[order]
+        return self._cache
+
+
+class SearchTree:
+    """The recorded constraint tree: every generated node, and the solution node if found; for a
+    focal search, also its ``FocalLog`` (``focal``)."""
+
+    def __init__(self, nodes: list[CTNode], num_agents: int, focal: FocalLog | None = None):
         self.nodes = nodes
         self.num_agents = num_agents
         self.solution_id: int | None = None
+        self.focal = focal
 
     def paths(self, node_id: int) -> list[list[int]]:
         return [[int(v) for v in p] for p in collect(self.nodes[node_id], self.num_agents)[0]]
@@ -319,6 +367,7 @@ class ConflictBasedSearch:
         self.time_limit = time_limit
         self.node_limit = node_limit
         self.record_tree = record_tree
+        self._focal_log: FocalLog | None = None  # set by a recorded focal search
         self.seed = seed
         self.cat, self.prioritize, self.bypass = opts.cat, opts.prioritize, opts.bypass
         self.split_mode = opts.split
@@ -1072,7 +1121,7 @@ class ConflictBasedSearch:
         s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
         s.joint_calls, s.joint_expansions = self.joint_stats.calls, self.joint_stats.expansions
         s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
-        tree = SearchTree(self.nodes, self.m) if self.record_tree else None
+        tree = SearchTree(self.nodes, self.m, self._focal_log) if self.record_tree else None
         # the focal heuristic, where FOCAL is ordered by psi (ECBS and EECBS order it themselves)
         psi = getattr(self.psi, "name", type(self.psi).__name__) if self.uses_psi and self.w is not None else None
         if status == SOLVED:
@@ -1143,9 +1192,12 @@ class ConflictBasedSearch:
         (a pure depth-first order need not be on an infinite constraint tree)."""
         w = self.w
         interleave = self.BEST_FIRST_EVERY if w == INF else 0
+        log = self._focal_log = FocalLog() if self.record_tree else None
         open_heap = [(root.lb, root.cost, root.id, root)]
         pending: list = []  # in OPEN but not (yet) in FOCAL, by cost
         focal = [(self.focal_key([root], [root.root_paths], [root.root_table])[0], root.cost, root.id, root)]
+        if log is not None:
+            log.add(root)
         lb = root.lb
         while True:
             while open_heap and open_heap[0][3].closed:
@@ -1158,13 +1210,15 @@ class ConflictBasedSearch:
                 while pending and pending[0][0] <= bound:
                     _, _, n, key = heapq.heappop(pending)
                     heapq.heappush(focal, (key, n.cost, n.id, n))
+                    if log is not None:
+                        log.add(n)
             self._final_lb = lb
             while focal and focal[0][3].closed:
                 heapq.heappop(focal)
-            if not focal or (interleave and self.stats.nodes_expanded % interleave == interleave - 1):
-                node = open_heap[0][3]
-            else:
-                node = heapq.heappop(focal)[3]
+            from_focal = bool(focal) and not (interleave and self.stats.nodes_expanded % interleave == interleave - 1)
+            node = heapq.heappop(focal)[3] if from_focal else open_heap[0][3]
+            if log is not None:
+                log.pick(node, from_focal)
             if node.conflict is None:
                 return SOLVED, node
             if self._limits():
@@ -1182,6 +1236,8 @@ class ConflictBasedSearch:
                 heapq.heappush(open_heap, (c.lb, c.cost, c.id, c))
                 if c.cost <= bound:
                     heapq.heappush(focal, (key, c.cost, c.id, c))
+                    if log is not None:
+                        log.add(c)
                 else:
                     heapq.heappush(pending, (c.cost, c.id, c, key))
 
@@ -1203,6 +1259,7 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
 __all__ = [
     "CTNode",
     "ConflictBasedSearch",
+    "FocalLog",
     "SearchTree",
     "cbs",
     "collect",

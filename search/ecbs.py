@@ -15,7 +15,7 @@ import heapq
 
 from search.astar_epsilon import focal_astar
 from search.cat import CATFactory
-from search.cbs import ConflictBasedSearch
+from search.cbs import ConflictBasedSearch, FocalLog
 from search.heuristics import FocalHeuristic
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED
 
@@ -101,6 +101,9 @@ class EECBS(ECBS):
         focal = [(self.focal_key([root], [root.root_paths], [root.root_table])[0], root.cost, root.id, root)]
         pending = []  # open nodes not yet in FOCAL, by f-hat
         f_min = f0
+        log = self._focal_log = FocalLog() if self.record_tree else None
+        if log is not None:
+            log.add(root)
 
         def top(heap, k):
             while heap and heap[0][k].closed:
@@ -118,10 +121,13 @@ class EECBS(ECBS):
                     _, _, n, key = heapq.heappop(pending)
                     if not n.closed:
                         heapq.heappush(focal, (key, n.cost, n.id, n))
+                        if log is not None:
+                            log.add(n)
             best_d = top(focal, 3)
             lb = best_lb.lb
             self._final_lb = lb
-            if best_d is not None and best_d.cost <= w * lb:
+            from_focal = best_d is not None and best_d.cost <= w * lb
+            if from_focal:
                 node = best_d
                 self.stats.eecbs_focal += 1
             elif best_f.cost <= w * lb:
@@ -130,6 +136,8 @@ class EECBS(ECBS):
             else:
                 node = best_lb
                 self.stats.eecbs_cleanup += 1
+            if log is not None:
+                log.pick(node, from_focal)
             if node.conflict is None:
                 return SOLVED, node
             if self._limits():
@@ -149,6 +157,8 @@ class EECBS(ECBS):
                 heapq.heappush(open_, (f, c.id, c))
                 if f <= w * f_min:
                     heapq.heappush(focal, (key, c.cost, c.id, c))
+                    if log is not None:
+                        log.add(c)
                 else:
                     heapq.heappush(pending, (f, c.id, c, key))
 

@@ -392,32 +392,113 @@ def test_focal_checkpoint_adds_the_learned_search_and_fails_early_on_a_bad_check
 @pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
 def test_bounded_trees_label_the_chain_of_ecbs_and_eecbs(tmp_path, planner):
     """--bounded ecbs|eecbs --w W: each shard is the recorded tree of that search at bound W (its
-    flowtime within W of the bound it proved), labelled along its chain to the solution: every
-    positive but the root has a positive parent, every negative's parent is positive."""
+    flowtime within W of the bound it proved). --labels chain: labelled along its chain to the
+    solution (every positive but the root has a positive parent, every negative's parent is
+    positive). --labels focal (the default): groups of one chain node and others FOCAL held when
+    the search selected from it; every group's positive is on the chain, its negatives are not."""
     from search.ecbs import ECBS, EECBS
     from search.instance import random_instance
 
-    out = tmp_path / planner
-    args = ARGS + ["--instances", "4", "--out", str(out), "--bounded", planner, "--w", "1.2"]
-    assert generate_data.main(args) == 0
-    cfg = read_manifest(str(out))["config"]
-    assert cfg["bounded"] == planner and cfg["w"] == 1.2 and cfg["cbs_options"]["split"] == "disjoint"
-    shards = sorted(out.glob("inst-*.npz"))
-    assert len(shards) >= 3
-    negatives = 0
-    for f in shards:
-        s = read_shard(str(f))
-        inst = random_instance("maze", s.num_agents, int(s.meta["seed"]), 200)
-        r = (ECBS if planner == "ecbs" else EECBS)(inst, w=1.2, node_limit=300, time_limit=600).solve()
-        assert s.meta["nodes_expanded"] == r.stats.nodes_expanded and s.meta["flowtime"] == r.flowtime
-        assert r.flowtime <= 1.2 * s.meta["lower_bound"] + 1e-9
-        ids = {int(k): bool(p) for k, p in zip(s.node_id, s.positive)}
-        for k, parent, pos in zip(s.node_id, s.parent_id, s.positive):
-            assert parent == -1 or ids[int(parent)], (f, k)
-            assert pos or parent != -1
-        negatives += int((~s.positive).sum())
-    assert negatives >= 1  # a tree with a choice in it
-    for bad in (["--bounded", planner], ["--w", "1.1"], ["--bounded", planner, "--w", "0.5"]):
+    grouped = 0
+    for labels in ("chain", "focal"):
+        out = tmp_path / f"{planner}-{labels}"
+        args = ARGS + ["--instances", "4", "--out", str(out), "--bounded", planner, "--w", "1.2"]
+        assert generate_data.main(args + (["--labels", "chain"] if labels == "chain" else [])) == 0
+        cfg = read_manifest(str(out))["config"]
+        assert cfg["bounded"] == planner and cfg["w"] == 1.2 and cfg["cbs_options"]["split"] == "disjoint"
+        assert cfg["labels"] == labels
+        shards = sorted(out.glob("inst-*.npz"))
+        assert len(shards) >= 3
+        negatives = 0
+        for f in shards:
+            s = read_shard(str(f))
+            inst = random_instance("maze", s.num_agents, int(s.meta["seed"]), 200)
+            cls = ECBS if planner == "ecbs" else EECBS
+            r = cls(inst, w=1.2, node_limit=300, time_limit=600, record_tree=True).solve()
+            assert s.meta["nodes_expanded"] == r.stats.nodes_expanded and s.meta["flowtime"] == r.flowtime
+            assert r.flowtime <= 1.2 * s.meta["lower_bound"] + 1e-9
+            recs = r.tree.records()
+            assert s.lower_bound.tolist() == [recs[int(k)]["lower_bound"] for k in s.node_id]
+            assert s.agent.tolist() == [recs[int(k)]["agent"] for k in s.node_id]
+            if labels == "chain":
+                assert s.group is None
+                ids = {int(k): bool(p) for k, p in zip(s.node_id, s.positive)}
+                for k, parent, pos in zip(s.node_id, s.parent_id, s.positive):
+                    assert parent == -1 or ids[int(parent)], (f, k)
+                    assert pos or parent != -1
+            else:
+                chain = set(r.tree.chain())
+                for g in np.unique(s.group):
+                    members = s.node_id[s.group == g]
+                    assert s.positive[s.group == g].sum() == 1 and len(members) == len(set(members.tolist()))
+                    for k, pos in zip(members, s.positive[s.group == g]):
+                        assert (int(k) in chain) == bool(pos)
+                grouped += len(np.unique(s.group))
+            negatives += int((~s.positive).sum())
+        assert negatives >= 1  # a tree with a choice in it
+    assert grouped >= 1
+    # FOCAL labels pack and unpack whole (groups, lower bounds, agents), and the loader keeps groups whole
+    from experiments import pack_data
+
+    focal = tmp_path / f"{planner}-focal"
+    assert pack_data.main(["pack", str(focal), str(tmp_path / "f.npz")]) == 0
+    assert pack_data.main(["unpack", str(tmp_path / "f.npz"), str(tmp_path / "f-out")]) == 0
+    assert_same_dataset(focal, tmp_path / "f-out")
+    shards = [read_shard(str(f)) for f in sorted(focal.glob("inst-*.npz"))]
+    shards = [x for x in shards if len(x.positive)]  # (as training keeps only shards with pairs)
+    from jgt.dataset import _draw
+
+    rows = 0
+    for b in batches(shards, np.random.default_rng(0), 2, max_samples=4):
+        for k, s in enumerate(b["group"]):
+            got = s[b["sample_mask"][k]]
+            rows += bool(len(got))  # (the last batch may hold padding)
+            assert (got >= 0).all() and len(got) <= max(4, np.bincount(got).max(initial=0))
+    assert rows == len(shards)
+    rng = np.random.default_rng(1)
+    for x in shards:
+        idx = _draw(x, rng, 4)
+        kept, counts = np.unique(x.group[idx], return_counts=True)
+        assert len(kept) >= 1 and (len(idx) <= 4 or len(kept) == 1)
+        assert all(n == (x.group == g).sum() for g, n in zip(kept, counts))  # whole groups
+    for bad in (["--bounded", planner], ["--w", "1.1"], ["--bounded", planner, "--w", "0.5"], ["--labels", "focal"]):
         with pytest.raises(SystemExit) as e:
             generate_data.main(ARGS + ["--instances", "2", "--out", str(tmp_path / "g")] + bad)
         assert e.value.code == 2
+
+
+@pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
+def test_focal_log_holds_what_focal_held_when_the_search_chose(planner):
+    """The FOCAL log of a recorded ECBS / EECBS search: at every selection from FOCAL, the node
+    selected is in FOCAL and is the least by the search's own order (conflicting pairs, cost,
+    then id) among what the log says FOCAL held, every member was generated before and not yet
+    closed, and (ECBS) its cost is within w of the final lower bound (the bound only rises). FOCAL
+    labels drawn from it keep at most K negatives a group, the selected node among them."""
+    from jgt.dataset import focal_samples_from_tree
+    from search.ecbs import ECBS, EECBS
+    from search.instance import random_instance
+
+    cls = ECBS if planner == "ecbs" else EECBS
+    checked = wrong = 0
+    for seed in range(12):
+        inst = random_instance("maze", 14, seed, 200)
+        r = cls(inst, w=1.1, record_tree=True, node_limit=400, time_limit=600).solve()
+        log, nodes = r.tree.focal, r.tree.nodes
+        closed_at = dict(log.leave)
+        for step, picked in log.picks:
+            held = log.members(step).tolist()
+            assert picked in held
+            key = {k: (nodes[k].num_conflicts, nodes[k].cost, k) for k in held}
+            assert min(held, key=key.__getitem__) == picked, (seed, step)
+            for k in held:
+                assert closed_at.get(k, step) >= step
+                # ECBS's FOCAL is bounded by cost (EECBS's by f-hat: a member may cost more)
+                assert planner == "eecbs" or nodes[k].cost <= 1.1 * r.lower_bound + 1e-9
+            checked += 1
+        if r.status == "solved":
+            s = focal_samples_from_tree(r.tree, negatives=2, groups=3, seed=0)
+            if len(s["group"]):
+                assert np.bincount(s["group"]).max() <= 3 and s["group"].max() < 3
+                chain = set(r.tree.chain())
+                wrong += sum(1 for _, k in log.picks if k not in chain)
+    assert checked >= 30 and wrong >= 1  # some selections, and some off the chain

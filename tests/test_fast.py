@@ -247,3 +247,50 @@ def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
         train(tr, va, str(tmp_path / "y"), skip, frozen, progress=False, init_from=src, init_skip_from=src)
     with pytest.raises(InputError, match="differs"):  # a skip cannot be taken away
         train(tr, va, str(tmp_path / "w"), CFG, frozen, progress=False, init_from=str(tmp_path / "both"))
+
+
+@pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
+def test_focal_labels_features_equal_what_ecbs_passes_its_focal_order(tmp_path, planner):
+    """Features of FOCAL labels (``jgt.dataset.focal_samples_from_tree``, stored and read back)
+    equal those of the candidates ECBS / EECBS passed to their FOCAL order for the same nodes,
+    lower bound (below the cost in these trees) and replanned agent included."""
+    from jgt.dataset import focal_samples_from_tree, read_shard, write_shard
+    from search.ecbs import ECBS, EECBS
+
+    class Recorder:
+        """ECBS's own FOCAL order (conflicting pairs, cost), keeping every candidate's features."""
+
+        name = "recorder"
+
+        def __init__(self):
+            self.seen = {}
+
+        def warm_up(self, instance):
+            pass
+
+        def reset(self, instance, rng):
+            pass
+
+        def score(self, candidates):
+            for c in candidates:
+                self.seen[c.node_id] = candidate_features(c)
+            return [(c.num_conflicts, c.cost) for c in candidates]
+
+    cls = ECBS if planner == "ecbs" else EECBS
+    compared = slack = 0
+    for seed in range(12):
+        inst = random_instance("maze", 14, seed, num_vertices=200)
+        rec = Recorder()
+        r = cls(inst, w=1.1, psi=rec, record_tree=True, node_limit=400, time_limit=600).solve()
+        if r.status != "solved":
+            continue
+        samples = focal_samples_from_tree(r.tree)
+        if not len(samples["positive"]):
+            continue
+        shard = read_shard(write_shard(str(tmp_path), seed, inst, samples, {"conflict_model": "swept"}))
+        feats = shard.node_features()
+        for k, nid in enumerate(shard.node_id):
+            np.testing.assert_allclose(feats[k], rec.seen[int(nid)], rtol=1e-6)
+            compared += 1
+        slack += int((shard.lower_bound < shard.cost).sum())
+    assert compared >= 20 and slack >= 1

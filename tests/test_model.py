@@ -199,6 +199,13 @@ def test_contrastive_loss_hand_computed():
     # sibling pairs only: (0, 2) has equal depth 3; (0, 1) is dropped
     loss, acc, n = contrastive_loss(phi, positive, depth, mask, gamma=0.1, equal_depth=True)
     assert int(n) == 1 and abs(float(loss) - 0.05) < 1e-7
+    # FOCAL groups: a grouped positive pairs with its own group's negatives, whatever the depths
+    # (sample 2, deeper, joins; sample 1, of another group, leaves); group -1 keeps the depth rule
+    group = jnp.array([[0, 1, 0, 0]])
+    loss, acc, n = contrastive_loss(phi, positive, jnp.array([[2, 1, 3, 0]]), mask, gamma=0.1, group=group)
+    assert int(n) == 1 and abs(float(loss) - 0.05) < 1e-7
+    loss, acc, n = contrastive_loss(phi, positive, jnp.array([[2, 1, 3, 0]]), mask, gamma=0.1, group=-1 + 0 * group)
+    assert int(n) == 1 and abs(float(loss) - 0.0) < 1e-7  # the depth rule: (0, 1) only
     none = contrastive_loss(phi, jnp.zeros_like(positive), depth, mask)
     assert float(none[0]) == 0.0 and int(none[2]) == 0 and np.isfinite(float(none[0]))
     g = jax.grad(lambda f: contrastive_loss(f, jnp.zeros_like(positive), depth, mask)[0])(phi)
