@@ -5,10 +5,11 @@
 The reference a learned phi has to beat: the share of valid pairs (same instance, positive at
 least as deep as the negative; in a dataset of FOCAL labels, same group) that each score orders
 strictly correctly (lower for the positive): -depth, conflicting pairs, cost, cost then
-conflicting pairs, conflicting pairs then cost, a seeded random score, and with ``--checkpoint``
-a trained phi. Then, over the same pairs, how often the positive's cost and conflicting pairs
-are lower than, equal to or higher than the negative's. With FOCAL labels, also ``top1``: the
-share of groups whose positive each score puts strictly first (the node FOCAL would select).
+conflicting pairs, conflicting pairs then cost (then node id: ECBS's FOCAL order in full), a
+seeded random score, and with ``--checkpoint`` a trained phi (a linear one's weights too). Then,
+over the same pairs, how often the positive's cost and conflicting pairs are lower than, equal to
+or higher than the negative's. With FOCAL labels, also ``top1``: the share of groups whose
+positive each score puts strictly first (the node FOCAL would select).
 """
 
 from __future__ import annotations
@@ -96,6 +97,17 @@ def learned(checkpoint):
     return score
 
 
+def linear_weights(checkpoint) -> dict | None:
+    """A linear checkpoint's weight per feature and its bias (None for other architectures)."""
+    from jgt.heuristic import load_heuristic
+    from jgt.linear import FEATURES, LinearHeuristic
+
+    h = load_heuristic(checkpoint)
+    if not isinstance(h, LinearHeuristic):
+        return None
+    return {**{f: round(float(v), 4) for f, v in zip(FEATURES, h.w)}, "bias": round(h.b, 4)}
+
+
 @main_guard
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m benchmarks.ranking_baselines")
@@ -110,7 +122,7 @@ def main(argv=None):
         help="also score with trained models (directories or shipped names)",
     )
     a = ap.parse_args(argv)
-    shards = read_split(a.dir, a.split)
+    shards = [s for s in read_split(a.dir, a.split) if len(s.positive)]  # (a tree may give no FOCAL group)
     rng = np.random.default_rng(0)
     out = {}
     scores = (
@@ -120,11 +132,19 @@ def main(argv=None):
         ("cost, then conflicting pairs", lambda s: np.asarray(s.cost) * 10**4 + np.asarray(conflicts(s))),
         # the order of focal CBS's (-depth, conflicts) among equally deep nodes (FOCAL breaks its ties by cost)
         ("conflicting pairs, then cost", lambda s: np.asarray(conflicts(s)) * 10**6 + np.asarray(s.cost)),
+        # ECBS's and EECBS's FOCAL order in full: its heap breaks the ties of the above by node id
+        (
+            "conflicting pairs, cost, then node id",
+            lambda s: (np.asarray(conflicts(s)) * 10**5 + np.asarray(s.cost)) * 10**7 + np.asarray(s.node_id),
+        ),
         ("random", lambda s: rng.random(len(s.cost))),
     )
     for spec in a.checkpoint:
         name, _, ck = spec.rpartition("=")
         scores += ((f"learned phi ({name or ck})", learned(ck)),)
+        w = linear_weights(ck)
+        if w is not None:
+            out.setdefault("weights", {})[name or ck] = w
     grouped = any(s.group is not None for s in shards)
     for name, f in scores:
         acc, n = accuracy(shards, f, a.equal_depth_pairs)

@@ -520,6 +520,17 @@ def t_focal_ranking(d):
     return rows
 
 
+def t_focal_groups(d):
+    """How often each order puts FOCAL's chain node first, and ranks it above each other node
+    FOCAL held, at ECBS's selections from FOCAL (held-out split of a dataset of FOCAL labels)."""
+    f = d["focal"]
+    names = [k for k in f["top1"] if k != "-depth"]
+    rows = [["order", f"chain node first ({f['groups']} selections)", f"pairs within a selection ({f['pairs']})"]]
+    for k in sorted(names, key=lambda k: -f["top1"][k]):
+        rows.append([k, f"{100 * f['top1'][k]:.1f}%", f"{100 * f[k]:.1f}%"])
+    return rows
+
+
 def bench_by_label(group_keys=("env", "agents")):
     """From the raw runs of a benchmark JSON: per label, runs, solved, mean CT nodes where
     solved, total search time, and the median time ratio to the first label where both solved."""
@@ -665,21 +676,27 @@ EVAL_BOX = (
     f"cbs:strongest,conflict_ranker={CR}/box-f.json --run experiments/results/conflict-eval-box "
     f"cbs:strongest,conflict_ranker={CR}/maze-f.json --json FILE",
 )
-EVAL_ECBS = (
-    "benchmarks/results/ecbs_focal_eval_maze.json",
-    "python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit 30 --planners ecbs@1.1 "
-    "ecbs:lin@1.1 --checkpoint lin=experiments/results/ecbs-focal/maze-ecbs-linear --out "
-    "experiments/results/ecbs-focal-eval-maze --workers 2 --resume, then python -m experiments.compare --run "
-    "experiments/results/ecbs-focal-eval-maze ecbs@1.1 --run experiments/results/ecbs-focal-eval-maze "
-    "ecbs:lin@1.1 --json FILE",
-)
-EVAL_EECBS = (
-    "benchmarks/results/eecbs_focal_eval_maze.json",
-    EVAL_ECBS[1]
-    .replace("ecbs@1.1", "eecbs@1.1")
-    .replace("ecbs:lin@1.1", "eecbs:lin@1.1")
-    .replace("results/ecbs-focal-eval-maze", "results/eecbs-focal-eval-maze"),
-)
+
+
+def bounded_eval(planner: str, model: str, checkpoint: str, run: str, limit: int) -> tuple[str, str]:
+    """(source, command) of a paired sweep of ``planner``'s own FOCAL order against a learned one
+    (Maze 24, w = 1.1, n = 100) and its comparison."""
+    run_dir = f"experiments/results/{run}"
+    return (
+        f"benchmarks/results/{run.replace('-', '_')}.json",
+        f"python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit {limit} --planners "
+        f"{planner}@1.1 {planner}:{model}@1.1 --checkpoint {model}={checkpoint} --out {run_dir} --workers 2 "
+        f"--resume, then python -m experiments.compare --run {run_dir} {planner}@1.1 --run {run_dir} "
+        f"{planner}:{model}@1.1 --json FILE",
+    )
+
+
+ECBS_FOCAL = "experiments/results/ecbs-focal"
+EVAL_ECBS = bounded_eval("ecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "ecbs-focal-eval-maze", 30)
+EVAL_EECBS = bounded_eval("eecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "eecbs-focal-eval-maze", 30)
+# the FOCAL labels' psi (its lower-bound feature trained), 60 s
+FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze", 60)
+FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
 TABLES: dict[str, Table] = {
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
@@ -822,10 +839,21 @@ TABLES: dict[str, Table] = {
         "ecbs-trained=experiments/results/ecbs-focal/maze-ecbs-linear --checkpoint maze-linear",
         t_focal_ranking,
     ),
+    "ecbs-focal-groups": Table(
+        "experiments/results/ecbs-focal/focal-ranking.json",
+        "python -m benchmarks.ranking_baselines data/maze-ecbs-focal --split test --checkpoint "
+        "focal-trained=experiments/results/ecbs-focal/maze-ecbs-focal-linear --checkpoint "
+        "chain-trained=experiments/results/ecbs-focal/maze-ecbs-linear",
+        t_focal_groups,
+    ),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
     "eecbs-focal-eval-maze": Table(*EVAL_EECBS, t_compare),
     "eecbs-focal-eval-maze-sizes": Table(*EVAL_EECBS, t_compare_sizes),
+    "ecbs-focal-labels-maze": Table(*FOCAL_ECBS, t_compare),
+    "ecbs-focal-labels-maze-sizes": Table(*FOCAL_ECBS, t_compare_sizes),
+    "eecbs-focal-labels-maze": Table(*FOCAL_EECBS, t_compare),
+    "eecbs-focal-labels-maze-sizes": Table(*FOCAL_EECBS, t_compare_sizes),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "

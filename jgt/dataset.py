@@ -260,7 +260,11 @@ class Shard:
 
             det = ConflictDetector(self.positions, self.radii, self.conflict_model, backend="numpy")
             tabs = [det.table(unpad_solution(p)) for p in self.paths]
-            self._tables = (np.stack([t.earliest for t in tabs]), np.stack([t.endpoint for t in tabs]))
+            m = self.num_agents
+            self._tables = (
+                np.stack([t.earliest for t in tabs]) if tabs else np.zeros((0, m, m), np.int32),
+                np.stack([t.endpoint for t in tabs]) if tabs else np.zeros((0, m, m), bool),
+            )
         return self._tables
 
     def instance(self):
@@ -325,10 +329,10 @@ class Shard:
         and lower bound: the replanned agent found by comparing with the parent sample, and the
         lower bound taken as the cost, as in CBS trees)."""
         if getattr(self, "_features", None) is None:
-            from jgt.linear import candidate_features
+            from jgt.linear import FEATURES, candidate_features
 
             out = [candidate_features(c) for c in self.candidates()]
-            self._features = np.stack(out)
+            self._features = np.stack(out) if out else np.zeros((0, len(FEATURES)), np.float32)
         return self._features
 
 
