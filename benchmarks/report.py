@@ -531,6 +531,17 @@ def t_focal_groups(d):
     return rows
 
 
+def t_linear_weights(d):
+    """A ranking JSON's linear models' weight per feature (``jgt.linear``: phi is their sum; lower
+    is selected first)."""
+    w = d["focal"]["weights"]
+    names = list(w)
+    rows = [["feature", *names]]
+    for f in w[names[0]]:
+        rows.append([f, *(f"{w[n][f]:+.3f}" for n in names)])
+    return rows
+
+
 def bench_by_label(group_keys=("env", "agents")):
     """From the raw runs of a benchmark JSON: per label, runs, solved, mean CT nodes where
     solved, total search time, and the median time ratio to the first label where both solved."""
@@ -678,13 +689,13 @@ EVAL_BOX = (
 )
 
 
-def bounded_eval(planner: str, model: str, checkpoint: str, run: str, limit: int) -> tuple[str, str]:
+def bounded_eval(planner: str, model: str, checkpoint: str, run: str, limit: int, agents: int = 24) -> tuple[str, str]:
     """(source, command) of a paired sweep of ``planner``'s own FOCAL order against a learned one
-    (Maze 24, w = 1.1, n = 100) and its comparison."""
+    (Maze, w = 1.1, n = 100) and its comparison."""
     run_dir = f"experiments/results/{run}"
     return (
         f"benchmarks/results/{run.replace('-', '_')}.json",
-        f"python -m experiments.sweep --env maze --agents 24 --instances 100 --time-limit {limit} --planners "
+        f"python -m experiments.sweep --env maze --agents {agents} --instances 100 --time-limit {limit} --planners "
         f"{planner}@1.1 {planner}:{model}@1.1 --checkpoint {model}={checkpoint} --out {run_dir} --workers 2 "
         f"--resume, then python -m experiments.compare --run {run_dir} {planner}@1.1 --run {run_dir} "
         f"{planner}:{model}@1.1 --json FILE",
@@ -845,6 +856,13 @@ TABLES: dict[str, Table] = {
         "focal-trained=experiments/results/ecbs-focal/maze-ecbs-focal-linear --checkpoint "
         "chain-trained=experiments/results/ecbs-focal/maze-ecbs-linear",
         t_focal_groups,
+    ),
+    "ecbs-focal-weights": Table(
+        "experiments/results/ecbs-focal/focal-ranking.json",
+        "python -m benchmarks.ranking_baselines data/maze-ecbs-focal --split test --checkpoint "
+        "focal-trained=experiments/results/ecbs-focal/maze-ecbs-focal-linear --checkpoint "
+        "chain-trained=experiments/results/ecbs-focal/maze-ecbs-linear",
+        t_linear_weights,
     ),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
