@@ -708,6 +708,7 @@ EVAL_EECBS = bounded_eval("eecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "eec
 # the FOCAL labels' psi (its lower-bound feature trained), 60 s
 FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze", 60)
 FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
+FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, 26)
 TABLES: dict[str, Table] = {
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
@@ -870,6 +871,8 @@ TABLES: dict[str, Table] = {
     "eecbs-focal-eval-maze-sizes": Table(*EVAL_EECBS, t_compare_sizes),
     "ecbs-focal-labels-maze": Table(*FOCAL_ECBS, t_compare),
     "ecbs-focal-labels-maze-sizes": Table(*FOCAL_ECBS, t_compare_sizes),
+    "ecbs-focal-labels-maze26": Table(*FOCAL_ECBS26, t_compare),
+    "ecbs-focal-labels-maze26-sizes": Table(*FOCAL_ECBS26, t_compare_sizes),
     "eecbs-focal-labels-maze": Table(*FOCAL_EECBS, t_compare),
     "eecbs-focal-labels-maze-sizes": Table(*FOCAL_EECBS, t_compare_sizes),
     "maze12-oracle-f": Table(
