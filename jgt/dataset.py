@@ -6,10 +6,11 @@ depth, cost, lower bound, the agent its node replanned and its full solution (pa
 goal).
 
 FOCAL labels (``focal_samples_from_tree``, for a learned FOCAL order of ECBS and EECBS): one group
-per decision the FOCAL order made on the way to the solution: the chain node it selected from
-FOCAL (positive) and, as negatives, the other nodes FOCAL held at that moment (at most K, drawn at
-random). A node in FOCAL at several such moments is a sample of each group; the loss pairs a
-positive only with the negatives of its own group (``group``).
+per selection from FOCAL at which FOCAL held a node of the chain to the solution: that node
+(positive, whether or not it was the one selected) and, as negatives, the other nodes FOCAL held
+at that moment (at most K, drawn at random, the selected node always kept). A node in FOCAL at
+several such moments is a sample of each group; the loss pairs a positive only with the
+negatives of its own group (``group``).
 
 Storage: one compressed ``.npz`` shard per solved instance (roadmap once, then the samples'
 paths as int16/int32 arrays), a ``.skip.json`` marker per unsolved instance, and ``manifest.json``
