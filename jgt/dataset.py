@@ -330,10 +330,9 @@ class Shard:
         and lower bound: the replanned agent found by comparing with the parent sample, and the
         lower bound taken as the cost, as in CBS trees)."""
         if getattr(self, "_features", None) is None:
-            from jgt.linear import FEATURES, candidate_features
+            from jgt.linear import candidates_features
 
-            out = [candidate_features(c) for c in self.candidates()]
-            self._features = np.stack(out) if out else np.zeros((0, len(FEATURES)), np.float32)
+            self._features = candidates_features(list(self.candidates()))
         return self._features
 
 

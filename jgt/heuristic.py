@@ -20,7 +20,7 @@ import collections
 import jax
 import numpy as np
 
-from jgt.linear import FEATURES, LinearHeuristic, candidate_features
+from jgt.linear import FEATURES, LinearHeuristic, candidates_features
 from jgt.model import GraphTransformer, make_solutions, roadmap_graph
 from jgt.psi import LearnedPsi, as_candidates, warm_horizon
 from search.conflicts import NO_CONFLICT, round_up
@@ -264,6 +264,6 @@ class FastHeuristic(LearnedPsi):
             earliest[r, :m, :m] = c.earliest
             endpoint[r, :m, :m] = c.endpoint
             horizon[r] = max(len(p) for p in c.paths)
-            if with_features:
-                feats[r] = candidate_features(c)
+        if with_features:
+            feats[:n] = candidates_features(candidates)
         return np.asarray(self._interact(self.params, emb, mask, earliest, endpoint, horizon, feats))[:n]

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jgt.psi import LearnedPsi, as_candidates
+from search import native
 from search.conflicts import NO_CONFLICT
 
 FEATURES = (
@@ -32,27 +33,42 @@ FEATURES = (
 )
 
 
-def node_features(
-    depth: int, cost: float, lower_bound: float, lengths, agent: int, earliest: np.ndarray, endpoint: np.ndarray
-) -> np.ndarray:
-    """`[F]` float32. ``lengths``: each path's number of vertices; ``agent``: replanned (-1: root);
-    ``earliest``/``endpoint``: `[M, M]` the node's conflict table."""
-    m = len(lengths)
-    horizon = max(lengths)
-    iu = np.triu_indices(m, 1)
-    e = earliest[iu]
+_TRIU: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _triu(m: int) -> tuple[np.ndarray, np.ndarray]:
+    iu = _TRIU.get(m)
+    if iu is None:
+        iu = _TRIU[m] = np.triu_indices(m, 1)
+    return iu
+
+
+def batch_node_features(depth, cost, lower_bound, lengths, agent, earliest, endpoint) -> np.ndarray:
+    """`[B, F]` float32 features of B nodes of one instance. ``depth``, ``cost``,
+    ``lower_bound``, ``agent``: `[B]` (agent: replanned, -1 at the root); ``lengths``: `[B, M]`
+    each path's number of vertices; ``earliest``/``endpoint``: `[B, M, M]` the conflict tables.
+    Arithmetic in float64, then rounded once to float32."""
+    earliest = np.asarray(earliest)
+    b, m = earliest.shape[0], earliest.shape[1]
+    lengths = np.asarray(lengths, np.float64).reshape(b, m)
+    horizon = lengths.max(axis=1)
+    i, j = _triu(m)
+    e = earliest[:, i, j]
     hit = e < NO_CONFLICT
-    pairs = int(hit.sum())
+    pairs = hit.sum(axis=1)
     conflicting = earliest < NO_CONFLICT
-    agents = int(conflicting.any(axis=1).sum())
-    mine = int(conflicting[agent].sum()) if agent >= 0 else 0
-    first = float(e[hit].min()) / horizon if pairs else 1.0
-    ends = int((hit & endpoint[iu]).sum())
-    return np.array(
+    agents = conflicting.any(axis=2).sum(axis=1)
+    agent = np.asarray(agent, np.int64).reshape(b)
+    mine = np.where(agent >= 0, conflicting[np.arange(b), np.maximum(agent, 0)].sum(axis=1), 0)
+    lowest = np.where(hit, e, NO_CONFLICT).min(axis=1, initial=NO_CONFLICT).astype(np.float64)
+    first = np.where(pairs > 0, lowest / horizon, 1.0)
+    ends = (hit & np.asarray(endpoint)[:, i, j]).sum(axis=1)
+    cost = np.asarray(cost, np.float64).reshape(b)
+    out = np.stack(
         [
-            depth,
+            np.asarray(depth, np.float64).reshape(b),
             cost / m,
-            (cost - lower_bound) / m,
+            (cost - np.asarray(lower_bound, np.float64).reshape(b)) / m,
             pairs / m,
             agents / m,
             mine,
@@ -60,12 +76,60 @@ def node_features(
             ends / m,
             (horizon - 1) / horizon,
         ],
-        np.float32,
+        axis=1,
     )
+    return out.astype(np.float32)
+
+
+def node_features(
+    depth: int, cost: float, lower_bound: float, lengths, agent: int, earliest: np.ndarray, endpoint: np.ndarray
+) -> np.ndarray:
+    """`[F]` float32 features of one node (``batch_node_features`` of a batch of one)."""
+    return batch_node_features([depth], [cost], [lower_bound], [lengths], [agent], earliest[None], endpoint[None])[0]
+
+
+def candidates_features(candidates) -> np.ndarray:
+    """`[B, F]` features of ``search.Candidate`` nodes of one instance: what a learned psi
+    computes for the children of an expansion, and the dataset for its samples. With the compiled
+    core, one pass over each conflict table (``search.native.table_counts``); without it,
+    ``batch_node_features``. The two agree exactly (``tests/test_fast.py``)."""
+    n = len(candidates)
+    if n == 0:
+        return np.zeros((0, len(FEATURES)), np.float32)
+    if not native.available():
+        return batch_node_features(
+            [c.depth for c in candidates],
+            [c.cost for c in candidates],
+            [c.lower_bound for c in candidates],
+            [[len(p) for p in c.paths] for c in candidates],
+            [c.agent for c in candidates],
+            np.stack([c.earliest for c in candidates]),
+            np.stack([c.endpoint for c in candidates]),
+        )
+    rows = []
+    for c in candidates:
+        m = len(c.paths)
+        horizon = max(len(p) for p in c.paths)
+        pairs, agents, mine, lowest, ends = native.table_counts(c.earliest, c.endpoint, c.agent)
+        rows.append(
+            (
+                c.depth,
+                c.cost / m,
+                (c.cost - c.lower_bound) / m,
+                pairs / m,
+                agents / m,
+                mine,
+                lowest / horizon if pairs else 1.0,
+                ends / m,
+                (horizon - 1) / horizon,
+            )
+        )
+    return np.array(rows, np.float32)
 
 
 def candidate_features(c) -> np.ndarray:
-    return node_features(c.depth, c.cost, c.lower_bound, [len(p) for p in c.paths], c.agent, c.earliest, c.endpoint)
+    """`[F]` features of one ``search.Candidate``."""
+    return candidates_features([c])[0]
 
 
 class LinearRanker(nn.Module):
@@ -103,7 +167,16 @@ class LinearHeuristic(LearnedPsi):
         """`[len(candidates)]` phi of candidates or of bare solutions (see ``as_candidates``)."""
         if any(not hasattr(c, "depth") for c in candidates):
             candidates = as_candidates(candidates, self._detector)
-        return np.array([candidate_features(c) @ self.w + self.b for c in candidates])
+        # one dot product per row, as for a single node: a node's phi does not depend on its batch
+        return np.array([f @ self.w + self.b for f in candidates_features(candidates)], np.float32)
 
 
-__all__ = ["FEATURES", "LinearHeuristic", "LinearRanker", "candidate_features", "node_features"]
+__all__ = [
+    "FEATURES",
+    "LinearHeuristic",
+    "LinearRanker",
+    "batch_node_features",
+    "candidate_features",
+    "candidates_features",
+    "node_features",
+]

@@ -1198,6 +1198,32 @@ def table_summary(const int32_t[:, ::1] e, endpoint):
     return num, (bi, bj, int(best), bool(ep[bi, bj]))
 
 
+
+def table_counts(const int32_t[:, ::1] e, endpoint, int64_t agent):
+    """Of a conflict table: ``(conflicting pairs, agents in a conflict, the conflicts of agent
+    (0 when agent < 0), the earliest conflicting step (NO_CONFLICT when none), endpoint pairs)``,
+    the counts ``jgt.linear.batch_node_features`` takes from the same table."""
+    cdef const uint8_t[:, ::1] ep = endpoint.view(np.uint8)
+    cdef int64_t m = e.shape[0], i, j, pairs = 0, agents = 0, mine = 0, ends = 0
+    cdef int32_t best = NO_CONFLICT
+    cdef bint any_
+    for i in range(m):
+        any_ = False
+        for j in range(m):
+            if e[i, j] < NO_CONFLICT:
+                any_ = True
+                if i == agent:
+                    mine += 1
+                if j > i:
+                    pairs += 1
+                    if e[i, j] < best:
+                        best = e[i, j]
+                    if ep[i, j]:
+                        ends += 1
+        if any_:
+            agents += 1
+    return pairs, agents, mine, int(best), ends
+
 # --------------------------------------------------------------------------------------------
 # MDDs (``search.mdd.mdd_levels``, then ``singletons``) and the distances under clear
 # constraints (``ConstraintTable.reduced_distances``).

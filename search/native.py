@@ -41,6 +41,14 @@ def available() -> bool:
     return _core is not None
 
 
+def table_counts(earliest: np.ndarray, endpoint: np.ndarray, agent: int = -1) -> tuple[int, int, int, int, int]:
+    """Of a conflict table (``[M, M]`` int32 earliest steps, bool endpoint flags): ``(conflicting
+    pairs, agents in a conflict, the conflicts of ``agent`` (0 when it is -1), the earliest
+    conflicting step (``NO_CONFLICT`` when none), endpoint pairs)``, in one compiled pass."""
+    e = np.ascontiguousarray(earliest, np.int32)
+    return _core.table_counts(e, np.ascontiguousarray(endpoint, np.bool_), int(agent))
+
+
 class LowLevel:
     """The compiled searches on one instance's roadmap."""
 

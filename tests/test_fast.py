@@ -14,12 +14,14 @@ from jgt.architectures import init_params
 from jgt.dataset import unpad_solution
 from jgt.fast import FastRanker
 from jgt.heuristic import FastHeuristic
-from jgt.linear import LinearHeuristic, candidate_features
+from jgt.linear import FEATURES, LinearHeuristic, batch_node_features, candidate_features, candidates_features
 from jgt.model import ModelConfig, make_graph, make_solutions
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, train
+from search import native
 from search.cbs import ConflictBasedSearch, focal_cbs
 from search.conflicts import NO_CONFLICT, ConflictDetector
+from search.ecbs import ECBS
 from search.heuristics import Candidate
 from search.instance import random_instance
 from search.validate import validate
@@ -294,3 +296,81 @@ def test_focal_labels_features_equal_what_ecbs_passes_its_focal_order(tmp_path, 
             compared += 1
         slack += int((shard.lower_bound < shard.cost).sum())
     assert compared >= 20 and slack >= 1
+
+
+@pytest.mark.skipif(not native.available(), reason="search._core is not built")
+def test_compiled_node_features_equal_the_numpy_reference_bit_for_bit():
+    """``candidates_features`` (one compiled pass per conflict table) against
+    ``batch_node_features`` (NumPy), on the tables of a real ECBS tree and on edge cases: no
+    conflict, the root's agent -1, a conflict at step 0, every pair in conflict."""
+    inst = random_instance("maze", 12, 4, num_vertices=300)
+    r = ECBS(inst, w=1.1, record_tree=True, node_limit=40).solve()
+    det = ConflictDetector.for_instance(inst, backend="numpy")
+    rng = np.random.default_rng(0)
+    cands = []
+    for n in r.tree.nodes:
+        tab = det.table(r.tree.paths(n.id))
+        agent = -1 if n.parent is None else int(rng.integers(0, 12))
+        cands.append(
+            Candidate(
+                n.id,
+                n.depth,
+                int(n.cost),
+                0,
+                r.tree.paths(n.id),
+                float(n.cost) - 2.5,
+                agent,
+                -1,
+                tab.earliest,
+                tab.endpoint,
+            )
+        )
+    m = 5
+    paths = [[0, 1, 2], [3, 4], [5], [6, 7, 8, 9], [1]]
+    none = np.full((m, m), NO_CONFLICT, np.int32)
+    full = np.zeros((m, m), np.int32)
+    np.fill_diagonal(full, NO_CONFLICT)
+    some = none.copy()
+    some[1, 3] = some[3, 1] = 2
+    ends = np.zeros((m, m), bool)
+    ends[1, 3] = ends[3, 1] = True
+    for e, ep, agent in (
+        (none, ends & False, -1),
+        (full, ~ends, 0),
+        (some, ends, 3),
+        (some, ends, -1),
+        (full, ends, 4),
+    ):
+        cands.append(Candidate(0, 3, 11, 0, paths, 9.0, agent, -1, e, ep))
+    assert len(cands) > 20
+    tree_cands, edge = cands[:-5], cands[-5:]
+    for batch in (tree_cands[:1], tree_cands[:2], tree_cands, edge):
+        got = candidates_features(batch)
+        want = batch_node_features(
+            [c.depth for c in batch],
+            [c.cost for c in batch],
+            [c.lower_bound for c in batch],
+            [[len(p) for p in c.paths] for c in batch],
+            [c.agent for c in batch],
+            np.stack([c.earliest for c in batch]),
+            np.stack([c.endpoint for c in batch]),
+        )
+        assert got.dtype == np.float32 and got.shape == (len(batch), len(FEATURES))
+        np.testing.assert_array_equal(got, want)
+        for c, row in zip(batch, got):  # a node's features do not depend on its batch
+            np.testing.assert_array_equal(candidate_features(c), row)
+    # the edge cases, by hand: pairs, agents, mine, first, endpoint pairs (per agent where so defined)
+    f = candidates_features(cands[-5:])
+    assert f[0, 3] == 0 and f[0, 4] == 0 and f[0, 5] == 0 and f[0, 6] == 1.0 and f[0, 7] == 0
+    assert (
+        f[1, 3] == np.float32(10 / 5)
+        and f[1, 4] == 1.0
+        and f[1, 5] == 4
+        and f[1, 6] == 0.0
+        and f[1, 7] == np.float32(9 / 5)
+    )
+    assert (
+        f[2, 3] == np.float32(1 / 5) and f[2, 4] == np.float32(2 / 5) and f[2, 5] == 1 and f[2, 7] == np.float32(1 / 5)
+    )
+    assert f[2, 6] == np.float32(2 / 4) and f[3, 5] == 0 and f[4, 7] == np.float32(1 / 5)
+    assert f[2, 2] == np.float32((11 - 9.0) / 5) and f[2, 8] == np.float32(3 / 4)
