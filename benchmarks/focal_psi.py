@@ -1,6 +1,6 @@
 """A learned FOCAL order's cost inside ECBS and EECBS: its time per expansion and its share of
 the search, with the node features computed by the compiled core (``jgt.linear.candidates_features``)
-and by the NumPy reference (``jgt.linear.batch_node_features``), side by side.
+and by the NumPy reference (``jgt.linear.reference_features``), side by side.
 
     python -m benchmarks.focal_psi --checkpoint DIR [--agents 20 24 26] [--seeds 7 8 9]
         [--node-limit 300] [--repeats 2] [--json OUT.json]
@@ -21,7 +21,7 @@ import numpy as np
 
 from benchmarks.common import machine, table, write_json
 from experiments.cli import main_guard
-from jgt.linear import LinearHeuristic, batch_node_features
+from jgt.linear import LinearHeuristic, reference_features
 from search.ecbs import ECBS, EECBS
 from search.instance import random_instance
 
@@ -30,15 +30,7 @@ class NumpyFeatures(LinearHeuristic):
     """The same psi, its features from the NumPy reference (one batch per expansion)."""
 
     def phi(self, candidates):
-        f = batch_node_features(
-            [c.depth for c in candidates],
-            [c.cost for c in candidates],
-            [c.lower_bound for c in candidates],
-            [[len(p) for p in c.paths] for c in candidates],
-            [c.agent for c in candidates],
-            np.stack([c.earliest for c in candidates]),
-            np.stack([c.endpoint for c in candidates]),
-        )
+        f = reference_features(candidates)
         return np.array([row @ self.w + self.b for row in f], np.float32)
 
 

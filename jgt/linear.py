@@ -88,6 +88,20 @@ def node_features(
     return batch_node_features([depth], [cost], [lower_bound], [lengths], [agent], earliest[None], endpoint[None])[0]
 
 
+def reference_features(candidates) -> np.ndarray:
+    """``candidates_features`` by the NumPy reference: ``batch_node_features`` of the candidates
+    (all of one instance)."""
+    return batch_node_features(
+        [c.depth for c in candidates],
+        [c.cost for c in candidates],
+        [c.lower_bound for c in candidates],
+        [[len(p) for p in c.paths] for c in candidates],
+        [c.agent for c in candidates],
+        np.stack([c.earliest for c in candidates]),
+        np.stack([c.endpoint for c in candidates]),
+    )
+
+
 def candidates_features(candidates) -> np.ndarray:
     """`[B, F]` features of ``search.Candidate`` nodes of one instance: what a learned psi
     computes for the children of an expansion, and the dataset for its samples. With the compiled
@@ -97,15 +111,7 @@ def candidates_features(candidates) -> np.ndarray:
     if n == 0:
         return np.zeros((0, len(FEATURES)), np.float32)
     if not native.available():
-        return batch_node_features(
-            [c.depth for c in candidates],
-            [c.cost for c in candidates],
-            [c.lower_bound for c in candidates],
-            [[len(p) for p in c.paths] for c in candidates],
-            [c.agent for c in candidates],
-            np.stack([c.earliest for c in candidates]),
-            np.stack([c.endpoint for c in candidates]),
-        )
+        return reference_features(candidates)
     rows = []
     for c in candidates:
         m = len(c.paths)
@@ -179,4 +185,5 @@ __all__ = [
     "candidate_features",
     "candidates_features",
     "node_features",
+    "reference_features",
 ]

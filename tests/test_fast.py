@@ -14,7 +14,7 @@ from jgt.architectures import init_params
 from jgt.dataset import unpad_solution
 from jgt.fast import FastRanker
 from jgt.heuristic import FastHeuristic
-from jgt.linear import FEATURES, LinearHeuristic, batch_node_features, candidate_features, candidates_features
+from jgt.linear import FEATURES, LinearHeuristic, candidate_features, candidates_features, reference_features
 from jgt.model import ModelConfig, make_graph, make_solutions
 from jgt.synthetic import synthetic_shards
 from jgt.train import TrainConfig, train
@@ -301,7 +301,7 @@ def test_focal_labels_features_equal_what_ecbs_passes_its_focal_order(tmp_path, 
 @pytest.mark.skipif(not native.available(), reason="search._core is not built")
 def test_compiled_node_features_equal_the_numpy_reference_bit_for_bit():
     """``candidates_features`` (one compiled pass per conflict table) against
-    ``batch_node_features`` (NumPy), on the tables of a real ECBS tree and on edge cases: no
+    ``reference_features`` (NumPy), on the tables of a real ECBS tree and on edge cases: no
     conflict, the root's agent -1, a conflict at step 0, every pair in conflict."""
     inst = random_instance("maze", 12, 4, num_vertices=300)
     r = ECBS(inst, w=1.1, record_tree=True, node_limit=40).solve()
@@ -346,15 +346,7 @@ def test_compiled_node_features_equal_the_numpy_reference_bit_for_bit():
     tree_cands, edge = cands[:-5], cands[-5:]
     for batch in (tree_cands[:1], tree_cands[:2], tree_cands, edge):
         got = candidates_features(batch)
-        want = batch_node_features(
-            [c.depth for c in batch],
-            [c.cost for c in batch],
-            [c.lower_bound for c in batch],
-            [[len(p) for p in c.paths] for c in batch],
-            [c.agent for c in batch],
-            np.stack([c.earliest for c in batch]),
-            np.stack([c.endpoint for c in batch]),
-        )
+        want = reference_features(batch)
         assert got.dtype == np.float32 and got.shape == (len(batch), len(FEATURES))
         np.testing.assert_array_equal(got, want)
         for c, row in zip(batch, got):  # a node's features do not depend on its batch
