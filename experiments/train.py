@@ -1,6 +1,6 @@
 """Train the Graph Transformer on a dataset written by ``experiments.generate_data``.
 
-    python -m experiments.train --data DIR --out CKPT_DIR [--arch paper|fast] [--steps N] [--resume]
+    python -m experiments.train --data DIR [DIR ...] --out CKPT_DIR [--arch paper|fast|linear] [--steps N] [--resume]
         [--init-from CKPT [--linear-skip [--network-gate]] [--init-skip-from LINEAR_CKPT]]
         [--equal-depth-pairs]
         [--seed S] [--learning-rate LR] [--no-temporal-encoding] [--no-agent-identifier]
@@ -9,6 +9,9 @@
 Every field of ``jgt.model.ModelConfig`` and ``jgt.train.TrainConfig`` is an option with the
 dataclass's default (``--help`` lists them); ``--arch fast`` is the cached per-path architecture
 (``jgt.fast``, defaults: 2 path layers, 2 interaction layers, the node features, unless given).
+Several ``--data`` folders (of one environment) are pooled, each split by instance with the same
+seed: a DAgger round's data beside the rounds before it; the checkpoint lists them under
+``pooled``.
 ``--init-from CKPT`` fine-tunes: training starts from that checkpoint's parameters and model
 configuration (model options are then refused, except ``--linear-skip``, which adds the fast
 model's linear skip, starting at zero, and ``--network-gate``, which multiplies the network's part
@@ -33,7 +36,13 @@ def parse(argv):
     from jgt.config import ADDED_ON_FINE_TUNE, ModelConfig, TrainConfig
 
     p = Parser(prog="python -m experiments.train", description=__doc__.splitlines()[0])
-    p.add_argument("--data", required=True, help="dataset folder (experiments.generate_data --out)")
+    p.add_argument(
+        "--data",
+        required=True,
+        nargs="+",
+        help="dataset folder(s) (experiments.generate_data --out); several are pooled, each split by "
+        "instance on its own (DAgger's rounds together)",
+    )
     p.add_argument("--out", required=True, help="checkpoint folder")
     p.add_argument("--resume", action="store_true", help="continue from the latest checkpoint in --out")
     p.add_argument(
@@ -132,6 +141,16 @@ def plot_curve(history: list[dict], best: dict, path: str, title: str) -> None:
     write_bytes_atomic(path, buf.getvalue())
 
 
+def data_config(dirs: list[str], manifests: list[dict], out: str) -> dict:
+    """What a checkpoint records of its data: one folder's manifest configuration and its path
+    relative to the checkpoint; for several, the first's, with every folder's in ``pooled``."""
+    rel = [os.path.relpath(d, os.path.abspath(out)) for d in dirs]
+    cfg = {"dir": rel[0], **manifests[0]["config"]}
+    if len(dirs) > 1:
+        cfg["pooled"] = [{"dir": r, **m["config"]} for r, m in zip(rel, manifests)]
+    return cfg
+
+
 @main_guard(resumable=True)
 def main(argv=None) -> int:
     a = parse(argv)
@@ -143,13 +162,17 @@ def main(argv=None) -> int:
     # every number is checked before any data is read (the model's conflict model comes later)
     dataclass_from_args(TrainConfig, a)
     dataclass_from_args(ModelConfig, a)
-    man = read_manifest(a.data)
+    mans = [read_manifest(d) for d in a.data]
+    envs = {m["config"].get("env") for m in mans}
+    if len(envs) > 1:
+        raise InputError("--data", f"the folders hold different environments {sorted(map(str, envs))}")
     check_output_dir(a.out, "--out")
     if os.path.isdir(a.out) and os.listdir(a.out) and not a.resume:
         raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
     if a.resume and latest_step(a.out) is None:
         raise InputError("--resume", f"no checkpoint in {a.out}")
-    tr, va = read_split(a.data, "train", a.seed), read_split(a.data, "validation", a.seed)
+    tr = [s for d in a.data for s in read_split(d, "train", a.seed)]
+    va = [s for d in a.data for s in read_split(d, "validation", a.seed)]
     models = {s.meta.get("conflict_model", "swept") for s in tr + va}
     if len(models) > 1:
         raise InputError("--data", f"instances mix conflict models {sorted(models)}")
@@ -180,7 +203,7 @@ def main(argv=None) -> int:
         a.out,
         mcfg,
         tcfg,
-        data_config={"dir": os.path.relpath(a.data, os.path.abspath(a.out)), **man["config"]},
+        data_config=data_config(a.data, mans, a.out),
         resume=a.resume,
         init_from=a.init_from,
         init_skip_from=a.init_skip_from,
@@ -190,7 +213,7 @@ def main(argv=None) -> int:
             res["history"],
             res["best"],
             os.path.join(a.out, "curve.png"),
-            f"{mcfg.arch} model on {os.path.basename(os.path.abspath(a.data))}",
+            f"{mcfg.arch} model on {' + '.join(os.path.basename(os.path.abspath(d)) for d in a.data)}",
         )
     print(
         json.dumps(

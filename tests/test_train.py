@@ -238,3 +238,39 @@ def test_resume_accepts_a_checkpoint_written_before_a_model_field_existed():
     assert not same_model(old, dataclasses.replace(cfg, network_gate=True))
     assert not same_model({**cfg.to_json(), "a_field_from_the_future": 1}, cfg)
     assert not same_model(None, cfg)
+
+
+def _tiny_dataset(directory, env: str, seeds) -> None:
+    """A dataset folder of CBS trees on tiny instances (one shard per seed), with its manifest."""
+    from jgt.dataset import samples_from_tree, write_manifest, write_shard
+    from search.cbs import ConflictBasedSearch
+    from search.instance import random_instance
+
+    os.makedirs(directory)
+    for k, seed in enumerate(seeds):
+        inst = random_instance(env, 4, seed, num_vertices=120)
+        r = ConflictBasedSearch(inst, record_tree=True, node_limit=200).solve()
+        assert r.status == "solved"
+        write_shard(str(directory), k, inst, samples_from_tree(r.tree), {"conflict_model": inst.conflict_model})
+    write_manifest(str(directory), {"env": env, "instances": len(seeds)})
+
+
+def test_train_pools_several_dataset_folders(tmp_path, capsys):
+    """``--data A B`` trains on both folders (each split by instance on its own) and the
+    checkpoint records both; folders of different environments are refused in one line."""
+    from experiments.train import main
+
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    _tiny_dataset(a, "maze", range(10))
+    _tiny_dataset(b, "maze", range(10, 20))
+    _tiny_dataset(c, "box", range(2))
+    args = ["--arch", "linear", "--steps", "2", "--eval-every", "1", "--checkpoint-every", "2"]
+    assert main(["--data", str(a), str(b), "--out", str(tmp_path / "ab"), *args]) == 0
+    _, _, cfg = load_model(str(tmp_path / "ab"))
+    assert [p["dir"] for p in cfg["data"]["pooled"]] == [os.path.relpath(d, tmp_path / "ab") for d in (a, b)]
+    assert cfg["data"]["env"] == "maze"
+    assert main(["--data", str(a), "--out", str(tmp_path / "a-only"), *args]) == 0
+    assert "pooled" not in load_model(str(tmp_path / "a-only"))[2]["data"]
+    assert main(["--data", str(a), str(c), "--out", str(tmp_path / "ac"), *args]) == 2
+    assert "different environments" in capsys.readouterr().err
+    assert not os.path.exists(tmp_path / "ac")
