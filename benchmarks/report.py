@@ -542,6 +542,37 @@ def t_linear_weights(d):
     return rows
 
 
+def t_focal_psi(d):
+    """A learned FOCAL order's cost inside ECBS / EECBS: its features by the NumPy reference and by
+    the compiled core, the same trees searched side by side."""
+    rows = [
+        [
+            "planner",
+            "agents",
+            "expansions",
+            "psi ms / expansion, NumPy",
+            "psi ms / expansion, compiled",
+            "rest ms / expansion",
+            "psi share, NumPy",
+            "psi share, compiled",
+        ]
+    ]
+    for r in d["runs"]:
+        rows.append(
+            [
+                r["planner"],
+                r["agents"],
+                r["expansions"],
+                f"{r['numpy']['psi_ms_per_expansion']:.3f}",
+                f"{r['compiled']['psi_ms_per_expansion']:.3f}",
+                f2(r["compiled"]["rest_ms_per_expansion"]),
+                f"{100 * r['numpy']['psi_share']:.1f}%",
+                f"{100 * r['compiled']['psi_share']:.1f}%",
+            ]
+        )
+    return rows
+
+
 def bench_by_label(group_keys=("env", "agents")):
     """From the raw runs of a benchmark JSON: per label, runs, solved, mean CT nodes where
     solved, total search time, and the median time ratio to the first label where both solved."""
@@ -710,6 +741,11 @@ FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear",
 FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
 FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, 26)
 TABLES: dict[str, Table] = {
+    "focal-psi-cost": Table(
+        "benchmarks/results/focal_psi.json",
+        f"python -m benchmarks.focal_psi --checkpoint {ECBS_FOCAL}/maze-ecbs-focal-linear --json FILE",
+        t_focal_psi,
+    ),
     "conflict-rates": Table(
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rates
     ),
