@@ -740,6 +740,19 @@ EVAL_EECBS = bounded_eval("eecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "eec
 FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze", 60)
 FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
 FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, 26)
+# DAgger round 1: the FOCAL labels and the labels of the round-0 psi's own searches, pooled
+DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, 26)
+
+
+def dagger_ranking(data: str) -> tuple[str, str]:
+    return (
+        f"{ECBS_FOCAL}/dagger-ranking-{data}.json",
+        f"python -m benchmarks.ranking_baselines data/{data} --split test --checkpoint "
+        f"dagger-trained={ECBS_FOCAL}/maze-ecbs-dagger-linear --checkpoint "
+        f"focal-trained={ECBS_FOCAL}/maze-ecbs-focal-linear",
+    )
+
+
 TABLES: dict[str, Table] = {
     "focal-psi-cost": Table(
         "benchmarks/results/focal_psi.json",
@@ -901,6 +914,11 @@ TABLES: dict[str, Table] = {
         "chain-trained=experiments/results/ecbs-focal/maze-ecbs-linear",
         t_linear_weights,
     ),
+    "ecbs-dagger-groups": Table(*dagger_ranking("maze-ecbs-dagger1"), t_focal_groups),
+    "ecbs-dagger-groups-round0": Table(*dagger_ranking("maze-ecbs-focal"), t_focal_groups),
+    "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
+    "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
+    "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
     "eecbs-focal-eval-maze": Table(*EVAL_EECBS, t_compare),
