@@ -83,7 +83,7 @@ def generate_one(task: dict) -> dict:
     options = CBSOptions.from_json(task["cbs_options"])
     kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], options=options)
     if task.get("bounded"):
-        r = bounded_tree(inst, task["bounded"], task["w"], kw, task.get("bounded_checkpoint_path"))
+        r, labelled_by = bounded_tree(inst, task["bounded"], task["w"], kw, task.get("bounded_checkpoint_path"))
     elif task.get("focal"):
         r = focal_tree(inst, task["focal"], task.get("focal_runs", 1), kw, task.get("focal_checkpoint_path"))
     else:
@@ -100,6 +100,8 @@ def generate_one(task: dict) -> dict:
         "flowtime": r.flowtime,
         "nodes_expanded": r.stats.nodes_expanded,
     }
+    if task.get("bounded"):
+        meta["labelled_by"] = labelled_by
     if r.status != "solved":  # the marker records the limits that stopped it (for a retry)
         meta = {**meta, "time_limit": task["time_limit"], "node_limit": task["node_limit"]}
         write_skip(task["out"], task["index"], meta)
@@ -142,23 +144,26 @@ def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = Non
 
 
 def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None = None):
-    """The recorded tree of ECBS or EECBS at bound ``w``; with ``checkpoint`` also the tree of the
-    same search with the learned phi of CKPT ordering FOCAL, and of the two a solved one with
-    fewer expansions (the first on ties), else the last."""
+    """``(result, guide)``: the recorded tree of ECBS or EECBS at bound ``w``; with ``checkpoint``
+    also the tree of the same search with the learned phi of CKPT ordering FOCAL, and of the two
+    a solved one with fewer expansions (the hand-made order's on ties), else the last. ``guide``
+    names the order whose tree it is (``"own"`` or ``"learned"``; shards record it as
+    ``labelled_by``)."""
     from search.ecbs import ECBS, EECBS
 
     cls = ECBS if planner == "ecbs" else EECBS
-    guides = [None]
+    guides: list = [("own", None)]
     if checkpoint is not None:
         from jgt.heuristic import cached_heuristic
 
-        guides.append(cached_heuristic(checkpoint, "phi"))
+        guides.append(("learned", cached_heuristic(checkpoint, "phi")))
     best = r = None
-    for h in guides:
+    name = by = "own"
+    for name, h in guides:
         r = cls(inst, w=w, psi=h, **kw).solve()
         if r.status == "solved" and (best is None or r.stats.nodes_expanded < best.stats.nodes_expanded):
-            best = r
-    return best or r
+            best, by = r, name
+    return (best, by) if best is not None else (r, name)
 
 
 def parse(argv):

@@ -502,3 +502,28 @@ def test_focal_log_holds_what_focal_held_when_the_search_chose(planner):
                 chain = set(r.tree.chain())
                 wrong += sum(1 for _, k in log.picks if k not in chain)
     assert checked >= 30 and wrong >= 1  # some selections, and some off the chain
+
+
+def test_bounded_dagger_labels_the_search_with_fewer_expansions():
+    """``bounded_tree`` with a checkpoint: of ECBS's own order and the learned one, the solved
+    search with fewer expansions labels (the own order's on ties), and says which it was."""
+    from experiments.generate_data import bounded_tree
+    from jgt.heuristic import load_heuristic
+    from search.ecbs import ECBS
+
+    ck = os.path.join(ROOT, "experiments/results/ecbs-focal/maze-ecbs-focal-linear")
+    from search.instance import random_instance
+
+    kw = dict(record_tree=True, node_limit=300, time_limit=600)
+    seen = set()
+    for seed in (3, 5, 11):  # Maze 16: one tie, two where the learned order expands fewer
+        inst = random_instance("maze", 16, seed, 600)
+        own = ECBS(inst, w=1.1, **kw).solve()
+        learned = ECBS(inst, w=1.1, psi=load_heuristic(ck, "phi"), **kw).solve()
+        r, by = bounded_tree(inst, "ecbs", 1.1, kw, ck)
+        assert own.status == learned.status == "solved"
+        want = "learned" if learned.stats.nodes_expanded < own.stats.nodes_expanded else "own"
+        assert by == want and r.stats.nodes_expanded == min(own.stats.nodes_expanded, learned.stats.nodes_expanded)
+        assert bounded_tree(inst, "ecbs", 1.1, kw)[1] == "own"
+        seen.add(by)
+    assert seen == {"own", "learned"}
