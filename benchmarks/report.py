@@ -720,16 +720,25 @@ EVAL_BOX = (
 )
 
 
-def bounded_eval(planner: str, model: str, checkpoint: str, run: str, limit: int, agents: int = 24) -> tuple[str, str]:
+def bounded_eval(
+    planner: str,
+    model: str,
+    checkpoint: str,
+    run: str,
+    limit: int,
+    agents: str = "24",
+    w: str = "1.1",
+    env: str = "maze",
+) -> tuple[str, str]:
     """(source, command) of a paired sweep of ``planner``'s own FOCAL order against a learned one
-    (Maze, w = 1.1, n = 100) and its comparison."""
+    (bound ``w``, n = 100, agent counts ``agents``) and its comparison."""
     run_dir = f"experiments/results/{run}"
     return (
         f"benchmarks/results/{run.replace('-', '_')}.json",
-        f"python -m experiments.sweep --env maze --agents {agents} --instances 100 --time-limit {limit} --planners "
-        f"{planner}@1.1 {planner}:{model}@1.1 --checkpoint {model}={checkpoint} --out {run_dir} --workers 2 "
-        f"--resume, then python -m experiments.compare --run {run_dir} {planner}@1.1 --run {run_dir} "
-        f"{planner}:{model}@1.1 --json FILE",
+        f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 --time-limit {limit} --planners "
+        f"{planner}@{w} {planner}:{model}@{w} --checkpoint {model}={checkpoint} --out {run_dir} --workers 2 "
+        f"--resume, then python -m experiments.compare --run {run_dir} {planner}@{w} --run {run_dir} "
+        f"{planner}:{model}@{w} --json FILE",
     )
 
 
@@ -739,9 +748,9 @@ EVAL_EECBS = bounded_eval("eecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "eec
 # the FOCAL labels' psi (its lower-bound feature trained), 60 s
 FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze", 60)
 FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
-FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, 26)
+FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, "26")
 # DAgger round 1: the FOCAL labels and the labels of the round-0 psi's own searches, pooled
-DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, 26)
+DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, "26")
 
 
 def dagger_ranking(data: str) -> tuple[str, str]:
