@@ -762,6 +762,51 @@ def dagger_ranking(data: str) -> tuple[str, str]:
     )
 
 
+def t_learned_grid(d):
+    """``python -m experiments.grid --json``: one row a cell, its p-value corrected over the grid."""
+    rows = [["learned (B)", "against (A)", "env", "agents", "limit", "paired", "A solved", "B solved"]]
+    rows[0] += ["only A / only B", "McNemar p", "p over the grid", "median time B / A (both solved)"]
+    rows[0] += ["learned part's share of B", "bound violations A / B"]
+    for c in d["cells"]:
+        key = "time_ranker_s" if "conflict_ranker" in c["b"] else "time_heuristic_s"
+        share = c["share"][key]
+        rows.append(
+            [
+                short_spec(c["b"]),
+                short_spec(c["a"]),
+                c["env"],
+                str(c["agents"]),
+                f"{c['time_limit']:g} s",
+                str(c["paired"]),
+                str(c["solved"][0]),
+                str(c["solved"][1]),
+                f"{c['only'][0]} / {c['only'][1]}",
+                f"{c['mcnemar_p']:.3f}",
+                f"{c['p_grid']:.3f}",
+                f"{f2(c['median_time_ratio'])} ({c['both_solved']})",
+                "-" if share is None else f"{100 * share:.0f}%",
+                f"{c['bound_violations'][0]} / {c['bound_violations'][1]}",
+            ]
+        )
+    return rows
+
+
+GRID_FILES = [
+    "ecbs_focal_eval_maze",
+    "eecbs_focal_eval_maze",
+    "ecbs_focal_labels_maze",
+    "eecbs_focal_labels_maze",
+    "ecbs_focal_labels_maze26",
+    "ecbs_dagger_maze26",
+    "conflict_eval_maze",
+    "conflict_eval_box",
+]
+LEARNED_GRID = (
+    "benchmarks/results/learned_grid.json",
+    "python -m experiments.grid " + " ".join(f"benchmarks/results/{f}.json" for f in GRID_FILES) + " --json FILE",
+)
+
+
 TABLES: dict[str, Table] = {
     "focal-psi-cost": Table(
         "benchmarks/results/focal_psi.json",
@@ -926,6 +971,7 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-groups": Table(*dagger_ranking("maze-ecbs-dagger1"), t_focal_groups),
     "ecbs-dagger-groups-round0": Table(*dagger_ranking("maze-ecbs-focal"), t_focal_groups),
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
+    "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),

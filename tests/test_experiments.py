@@ -669,3 +669,32 @@ def test_speed_probes_compare_one_workload():
     assert probe_seconds(probes) == [0.12, 0.13]
     p = speed_probe()
     assert p["workload"] == PROBE_WORKLOAD and p["nodes"] == 21 and p["seconds"] > 0  # as every probe recorded
+
+
+def test_grid_corrects_over_every_cell_and_calls_a_win_only_past_ten_points(tmp_path, capsys):
+    from experiments import compare, grid
+
+    # 20 instances at each of two counts: at 8 B solves 12 that A does not (p = 2^-11), at 10 the same
+    a_out = {(m, s): ("timeout", 60.0) if s < 12 else ("solved", 1.0) for m in (8, 10) for s in range(20)}
+    b_out = {(m, s): ("solved", 2.0) if m == 8 or s >= 12 else ("timeout", 60.0) for m in (8, 10) for s in range(20)}
+    a = _fake_sweep(tmp_path / "a", "ecbs@1.1", a_out)
+    b = _fake_sweep(tmp_path / "b", "ecbs:m@1.1", b_out)
+    files = []
+    for name in ("one", "two"):  # the same comparison twice: four cells in all
+        files.append(str(tmp_path / f"{name}.json"))
+        assert compare.main(["--run", a, "ecbs@1.1", "--run", b, "ecbs:m@1.1", "--json", files[-1]]) == 0
+    capsys.readouterr()
+    cells = grid.cells(files)
+    assert [(c["agents"], c["only"]) for c in cells] == [(8, [0, 12]), (10, [0, 0])] * 2
+    assert cells[0]["mcnemar_p"] == 2 / 2**12 and cells[0]["p_grid"] == 4 * 2 / 2**12
+    assert cells[0]["points"] == 60.0 and cells[0]["b_wins"] and not cells[0]["a_wins"]
+    assert cells[1]["p_grid"] == 1.0 and not cells[1]["b_wins"]
+    out = tmp_path / "grid.json"
+    assert grid.main([*files, "--json", str(out)]) == 0
+    assert "B wins" in capsys.readouterr().out and len(json.loads(out.read_text())["cells"]) == 4
+    # a missing file, a file that is not a comparison: one-line errors, exit 2, nothing written
+    (tmp_path / "other.json").write_text('{"runs": []}')
+    for bad, needle in ((str(tmp_path / "none.json"), "no such file"), (str(tmp_path / "other.json"), "not a comparison")):
+        out.unlink(missing_ok=True)
+        assert grid.main([files[0], bad, "--json", str(out)]) == 2
+        assert needle in capsys.readouterr().err and not out.exists()
