@@ -694,7 +694,7 @@ def test_grid_corrects_over_every_cell_and_calls_a_win_only_past_ten_points(tmp_
     assert "B wins" in capsys.readouterr().out and len(json.loads(out.read_text())["cells"]) == 4
     # a missing file, a file that is not a comparison: one-line errors, exit 2, nothing written
     (tmp_path / "other.json").write_text('{"runs": []}')
-    for bad, needle in ((str(tmp_path / "none.json"), "no such file"), (str(tmp_path / "other.json"), "not a comparison")):
+    for bad, needle in (("none.json", "no such file"), ("other.json", "not a comparison")):
         out.unlink(missing_ok=True)
-        assert grid.main([files[0], bad, "--json", str(out)]) == 2
+        assert grid.main([files[0], str(tmp_path / bad), "--json", str(out)]) == 2
         assert needle in capsys.readouterr().err and not out.exists()
