@@ -30,7 +30,8 @@ held the chain to the solution's node, that node against up to ``--focal-negativ
 FOCAL held then (``jgt.dataset.focal_samples_from_tree``; at most ``--focal-groups`` groups an
 instance); ``--labels chain``: the chain against the children left beside it, as for CBS trees.
 ``--bounded-checkpoint CKPT`` adds one more search guided by CKPT's phi as that order, and the one
-with fewer expansions labels (DAgger).
+with fewer expansions labels (DAgger); on ties ECBS's own order labels, or with ``--bounded-ties
+learned`` the learned one (the learned search's own states wherever it does as well).
 """
 
 from __future__ import annotations
@@ -83,7 +84,9 @@ def generate_one(task: dict) -> dict:
     options = CBSOptions.from_json(task["cbs_options"])
     kw = dict(record_tree=True, time_limit=task["time_limit"], node_limit=task["node_limit"], options=options)
     if task.get("bounded"):
-        r, labelled_by = bounded_tree(inst, task["bounded"], task["w"], kw, task.get("bounded_checkpoint_path"))
+        r, labelled_by = bounded_tree(
+            inst, task["bounded"], task["w"], kw, task.get("bounded_checkpoint_path"), task.get("bounded_ties", "own")
+        )
     elif task.get("focal"):
         r = focal_tree(inst, task["focal"], task.get("focal_runs", 1), kw, task.get("focal_checkpoint_path"))
     else:
@@ -143,10 +146,10 @@ def focal_tree(inst, psi: str, runs: int, kw: dict, checkpoint: str | None = Non
     return best or r
 
 
-def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None = None):
+def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None = None, ties: str = "own"):
     """``(result, guide)``: the recorded tree of ECBS or EECBS at bound ``w``; with ``checkpoint``
     also the tree of the same search with the learned phi of CKPT ordering FOCAL, and of the two
-    a solved one with fewer expansions (the hand-made order's on ties), else the last. ``guide``
+    a solved one with fewer expansions (on ties the one ``ties`` names), else the last. ``guide``
     names the order whose tree it is (``"own"`` or ``"learned"``; shards record it as
     ``labelled_by``)."""
     from search.ecbs import ECBS, EECBS
@@ -161,7 +164,10 @@ def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None 
     name = by = "own"
     for name, h in guides:
         r = cls(inst, w=w, psi=h, **kw).solve()
-        if r.status == "solved" and (best is None or r.stats.nodes_expanded < best.stats.nodes_expanded):
+        if r.status != "solved":
+            continue
+        n = r.stats.nodes_expanded
+        if best is None or n < best.stats.nodes_expanded or (n == best.stats.nodes_expanded and name == ties):
             best, by = r, name
     return (best, by) if best is not None else (r, name)
 
@@ -220,6 +226,11 @@ def parse(argv):
         help="one more search per instance, its FOCAL list ordered by this learned model's phi",
     )
     g.add_argument(
+        "--bounded-ties",
+        choices=("own", "learned"),
+        help="with --bounded-checkpoint: whose tree labels when both expand as many nodes (default own)",
+    )
+    g.add_argument(
         "--labels",
         choices=("focal", "chain"),
         help="focal (default): the chain's node against the rest of FOCAL at each selection; chain: its siblings",
@@ -239,6 +250,8 @@ def parse(argv):
             p.error("--bounded needs --w, a finite bound >= 1")
     elif a.w is not None or a.bounded_checkpoint is not None:
         p.error("--w and --bounded-checkpoint need --bounded")
+    if a.bounded_ties is not None and a.bounded_checkpoint is None:
+        p.error("--bounded-ties needs --bounded-checkpoint")
     if a.instances < 1:
         p.error("--instances must be at least 1")
     if not 1 <= a.agents[0] <= a.agents[1]:
@@ -289,6 +302,7 @@ def config_of(a) -> dict:
             else {}
         ),
         **({"bounded_checkpoint": _checkpoint_ref(a.bounded_checkpoint, a.out)} if a.bounded_checkpoint else {}),
+        **({"bounded_ties": a.bounded_ties} if a.bounded_ties else {}),
     }
 
 

@@ -86,6 +86,12 @@ CASES = [
     ("generate_data", ["--env", "maze", "--instances", "2", "--agents", "3", "2", "--out", "g"], "--agents"),
     (
         "generate_data",
+        ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--bounded", "ecbs", "--w", "1.1"]
+        + ["--bounded-ties", "learned"],
+        "--bounded-ties needs --bounded-checkpoint",
+    ),
+    (
+        "generate_data",
         ["--env", "maze", "--instances", "2", "--agents", "2", "3", "--out", "g", "--focal", "conflicts", "--deeper"],
         "--deeper",
     ),

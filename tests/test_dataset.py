@@ -506,7 +506,7 @@ def test_focal_log_holds_what_focal_held_when_the_search_chose(planner):
 
 def test_bounded_dagger_labels_the_search_with_fewer_expansions():
     """``bounded_tree`` with a checkpoint: of ECBS's own order and the learned one, the solved
-    search with fewer expansions labels (the own order's on ties), and says which it was."""
+    search with fewer expansions labels (on ties the one ``ties`` names), and says which it was."""
     from experiments.generate_data import bounded_tree
     from jgt.heuristic import load_heuristic
     from search.ecbs import ECBS
@@ -525,5 +525,7 @@ def test_bounded_dagger_labels_the_search_with_fewer_expansions():
         want = "learned" if learned.stats.nodes_expanded < own.stats.nodes_expanded else "own"
         assert by == want and r.stats.nodes_expanded == min(own.stats.nodes_expanded, learned.stats.nodes_expanded)
         assert bounded_tree(inst, "ecbs", 1.1, kw)[1] == "own"
-        seen.add(by)
-    assert seen == {"own", "learned"}
+        tie = learned.stats.nodes_expanded == own.stats.nodes_expanded
+        assert bounded_tree(inst, "ecbs", 1.1, kw, ck, ties="learned")[1] == ("learned" if tie else by)
+        seen.add((by, tie))
+    assert seen == {("own", True), ("learned", False)}
