@@ -752,6 +752,22 @@ FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear
 # DAgger round 1: the FOCAL labels and the labels of the round-0 psi's own searches, pooled
 DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, "26")
 
+# w = 1.2 at Maze 26: ECBS and EECBS, each with its own FOCAL order and the FOCAL labels' psi, in one sweep
+W12_RUN = "experiments/results/focal-w12-maze26"
+W12_SWEEP = (
+    "python -m experiments.sweep --env maze --agents 26 --instances 100 --time-limit 60 --planners ecbs@1.2 "
+    f"ecbs:foc@1.2 eecbs@1.2 eecbs:foc@1.2 --checkpoint foc={ECBS_FOCAL}/maze-ecbs-focal-linear --out {W12_RUN} "
+    "--workers 2 --resume"
+)
+
+
+def w12_eval(planner: str) -> tuple[str, str]:
+    return (
+        f"benchmarks/results/{planner}_focal_w12_maze26.json",
+        f"{W12_SWEEP}, then python -m experiments.compare --run {W12_RUN} {planner}@1.2 --run {W12_RUN} "
+        f"{planner}:foc@1.2 --json FILE",
+    )
+
 
 def dagger_ranking(data: str) -> tuple[str, str]:
     return (
@@ -798,6 +814,8 @@ GRID_FILES = [
     "eecbs_focal_labels_maze",
     "ecbs_focal_labels_maze26",
     "ecbs_dagger_maze26",
+    "ecbs_focal_w12_maze26",
+    "eecbs_focal_w12_maze26",
     "conflict_eval_maze",
     "conflict_eval_box",
 ]
@@ -973,6 +991,10 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
     "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
+    "focal-w12-maze26": Table(*w12_eval("ecbs"), t_compare),
+    "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
+    "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
+    "eecbs-focal-w12-maze26-sizes": Table(*w12_eval("eecbs"), t_compare_sizes),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
