@@ -709,6 +709,14 @@ EVAL_MAZE = (
     f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
     "--json FILE",
 )
+EVAL_MAZE16 = (
+    "benchmarks/results/conflict_eval_maze16.json",
+    "python -m experiments.sweep --env maze --agents 16 --instances 100 --time-limit 60 --planners cbs:strongest "
+    f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze16 "
+    "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze16 "
+    f"cbs:strongest --run experiments/results/conflict-eval-maze16 cbs:strongest,conflict_ranker={CR}/maze-f.json "
+    "--json FILE",
+)
 EVAL_BOX = (
     "benchmarks/results/conflict_eval_box.json",
     "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
@@ -817,6 +825,7 @@ GRID_FILES = [
     "ecbs_focal_w12_maze26",
     "eecbs_focal_w12_maze26",
     "conflict_eval_maze",
+    "conflict_eval_maze16",
     "conflict_eval_box",
 ]
 LEARNED_GRID = (
@@ -963,6 +972,8 @@ TABLES: dict[str, Table] = {
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
+    "conflict-eval-maze16": Table(*EVAL_MAZE16, t_compare),
+    "conflict-eval-maze16-sizes": Table(*EVAL_MAZE16, t_compare_sizes),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
     "conflict-eval-box": Table(*EVAL_BOX, t_compare),
     "conflict-eval-box-sizes": Table(*EVAL_BOX, t_compare_sizes),
