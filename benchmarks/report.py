@@ -759,6 +759,10 @@ FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear
 FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, "26")
 # DAgger round 1: the FOCAL labels and the labels of the round-0 psi's own searches, pooled
 DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, "26")
+# Box 6: the Maze-trained FOCAL labels' psi on an environment it has not seen
+FOCAL_ECBS_BOX6 = bounded_eval(
+    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-box6", 60, "6", env="box"
+)
 
 # w = 1.2 at Maze 26: ECBS and EECBS, each with its own FOCAL order and the FOCAL labels' psi, in one sweep
 W12_RUN = "experiments/results/focal-w12-maze26"
@@ -824,6 +828,7 @@ GRID_FILES = [
     "ecbs_dagger_maze26",
     "ecbs_focal_w12_maze26",
     "eecbs_focal_w12_maze26",
+    "ecbs_focal_box6",
     "conflict_eval_maze",
     "conflict_eval_maze16",
     "conflict_eval_box",
@@ -1002,6 +1007,8 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
     "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
+    "ecbs-focal-box6": Table(*FOCAL_ECBS_BOX6, t_compare),
+    "ecbs-focal-box6-sizes": Table(*FOCAL_ECBS_BOX6, t_compare_sizes),
     "focal-w12-maze26": Table(*w12_eval("ecbs"), t_compare),
     "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
     "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
