@@ -6,6 +6,9 @@ is drawn uniformly from [0.25, 0.57] (the perfect maze's own fraction is 0.569),
 opened preferring those that free a 2 x 2 block, so that the maps match the statistics of the
 authors' 3000 published mazes (wall fraction mean 0.41, sd 0.09, range 0.25-0.57; 56 free 2 x 2
 blocks on average). ``maze-fixed`` is the earlier generator: always 41% walls, opened uniformly.
+``maze-dense`` and ``maze-sparse`` are the paper's generator with the wall fraction drawn from the
+two ends of its range only ([0.50, 0.57]: long one-cell corridors; [0.25, 0.33]: open rooms), for
+evaluating on maps unlike the training ones (15 x 15 with a walled border cannot go below 0.249).
 
 Box: a walled arena 8 x 10 box lengths with up to eight randomly placed and rotated boxes
 (base box 0.485 m x 0.31 m), scaled so that its larger half-extent is 1; radius 0.175 m scaled.
@@ -25,6 +28,8 @@ MAZE_SIZE = 15
 MAZE_RADIUS = 0.02
 MAZE_WALL_FRACTION = 0.41  # maze-fixed
 MAZE_WALL_RANGE = (0.25, 0.57)
+# variant -> wall fraction range of the paper's generator (room-biased openings)
+MAZE_WALL_RANGES = {"paper": MAZE_WALL_RANGE, "dense": (0.50, 0.57), "sparse": (0.25, 0.33)}
 MAZE_ROOM_BIAS = 1.0  # weight 1 + bias * (2 x 2 blocks a candidate wall would free)
 
 BOX_LENGTH, BOX_WIDTH = 0.485, 0.31
@@ -117,18 +122,21 @@ def grid_obstacles(wall: np.ndarray, cell: float, origin: tuple[float, float]) -
 
 
 def make_maze(seed: int, variant: str = "paper") -> Environment:
-    """``variant``: ``paper`` (the authors' map statistics) or ``fixed`` (41% walls, uniform openings)."""
+    """``variant``: ``paper`` (the authors' map statistics), ``dense`` / ``sparse`` (the same
+    generator, wall fraction from the top / bottom of the paper's range) or ``fixed`` (41% walls,
+    uniform openings)."""
     rng = np.random.default_rng(seed)
-    if variant == "paper":
-        wall = maze_grid(rng, wall_fraction=float(rng.uniform(*MAZE_WALL_RANGE)), room_bias=MAZE_ROOM_BIAS)
+    if variant in MAZE_WALL_RANGES:
+        wall_fraction = float(rng.uniform(*MAZE_WALL_RANGES[variant]))
+        wall = maze_grid(rng, wall_fraction=wall_fraction, room_bias=MAZE_ROOM_BIAS)
     elif variant == "fixed":
         wall = maze_grid(rng)
     else:
-        raise ValueError(f"unknown maze variant {variant!r}")
+        raise ValueError(f"unknown maze variant {variant!r}; choose from {sorted([*MAZE_WALL_RANGES, 'fixed'])}")
     cell = 2.0 / MAZE_SIZE
     geom = grid_obstacles(wall, cell, (-1.0, -1.0))
     ws = Workspace.from_geometry((-1.0, -1.0, 1.0, 1.0), geom)
-    name = "maze" if variant == "paper" else "maze-fixed"
+    name = "maze" if variant == "paper" else f"maze-{variant}"
     meta = {
         "env": name,
         "seed": int(seed),
@@ -185,7 +193,13 @@ def make_box(seed: int) -> Environment:
     return Environment("box", ws, BOX_RADIUS_M * scale, meta)
 
 
-ENVIRONMENTS = {"maze": make_maze, "box": make_box, "maze-fixed": lambda seed: make_maze(seed, "fixed")}
+ENVIRONMENTS = {
+    "maze": make_maze,
+    "box": make_box,
+    "maze-fixed": lambda seed: make_maze(seed, "fixed"),
+    "maze-dense": lambda seed: make_maze(seed, "dense"),
+    "maze-sparse": lambda seed: make_maze(seed, "sparse"),
+}
 ENV_NAMES = tuple(ENVIRONMENTS)
 
 

@@ -185,5 +185,7 @@ def build_roadmap(
 ROADMAP_DEFAULTS: dict[str, dict[str, Any]] = {
     "maze": {"k": 6},
     "maze-fixed": {"k": 6},
+    "maze-dense": {"k": 6},
+    "maze-sparse": {"k": 6},
     "box": {"connect_radius": 0.125},
 }

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import shapely
 
-from search.environments import free_blocks, make_box, make_maze, maze_grid
+from search.environments import free_blocks, make_box, make_environment, make_maze, maze_grid
 from search.instance import random_instance
 from search.roadmap import build_roadmap
 
@@ -157,3 +157,19 @@ def test_halton_sampler_and_counts():
     assert rm.num_vertices == 250
     deg = np.diff(rm.indptr)
     assert deg.min() >= 1 and np.median(deg) >= 6
+
+
+def test_dense_and_sparse_mazes_draw_their_wall_fraction_from_one_end_of_the_papers_range():
+    """The evaluation maps unlike the training ones: the paper's generator, the wall fraction drawn
+    from [0.50, 0.57] or [0.25, 0.33]; every map connected; their instances build."""
+    for name, (lo, hi) in (("maze-dense", (0.50, 0.57)), ("maze-sparse", (0.245, 0.33))):
+        for seed in range(20):
+            env = make_environment(name, seed)
+            wall = np.array([[ch == "#" for ch in row] for row in env.meta["grid"]])
+            assert env.name == env.meta["env"] == name
+            assert free_cells_connected(wall)
+            assert lo - 0.005 <= wall.mean() <= hi + 0.005
+    inst = random_instance("maze-dense", 6, 1, 300)
+    assert inst.meta["env"] == "maze-dense" and inst.meta["wall_fraction"] >= 0.495
+    with pytest.raises(ValueError, match="unknown maze variant"):
+        make_maze(0, "nope")
