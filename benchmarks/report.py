@@ -701,22 +701,22 @@ def f_ranker_command(env: str, agents: str, instances: int) -> str:
 
 
 # the paired evaluations of learned components: (source, command), for two tables each
-EVAL_MAZE = (
-    "benchmarks/results/conflict_eval_maze.json",
-    "python -m experiments.sweep --env maze --agents 14 --instances 100 --time-limit 60 --planners cbs:strongest "
-    f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze "
-    "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze "
-    f"cbs:strongest --run experiments/results/conflict-eval-maze cbs:strongest,conflict_ranker={CR}/maze-f.json "
-    "--json FILE",
-)
-EVAL_MAZE16 = (
-    "benchmarks/results/conflict_eval_maze16.json",
-    "python -m experiments.sweep --env maze --agents 16 --instances 100 --time-limit 60 --planners cbs:strongest "
-    f"cbs:strongest,conflict_ranker={CR}/maze-f.json --out experiments/results/conflict-eval-maze16 "
-    "--workers 2 --resume, then python -m experiments.compare --run experiments/results/conflict-eval-maze16 "
-    f"cbs:strongest --run experiments/results/conflict-eval-maze16 cbs:strongest,conflict_ranker={CR}/maze-f.json "
-    "--json FILE",
-)
+def conflict_eval(agents: str, run: str, env: str = "maze", model: str = "maze-f.json") -> tuple[str, str]:
+    """(source, command) of a paired sweep of the strongest optimal CBS against it with a learned
+    conflict ranker (n = 100, 60 s) and its comparison."""
+    run_dir = f"experiments/results/{run}"
+    ranked = f"cbs:strongest,conflict_ranker={CR}/{model}"
+    return (
+        f"benchmarks/results/{run.replace('-', '_')}.json",
+        f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 --time-limit 60 --planners "
+        f"cbs:strongest {ranked} --out {run_dir} --workers 2 --resume, then python -m experiments.compare "
+        f"--run {run_dir} cbs:strongest --run {run_dir} {ranked} --json FILE",
+    )
+
+
+EVAL_MAZE = conflict_eval("14", "conflict-eval-maze")
+EVAL_MAZE16 = conflict_eval("16", "conflict-eval-maze16")
+EVAL_MAZE18 = conflict_eval("18", "conflict-eval-maze18")
 EVAL_BOX = (
     "benchmarks/results/conflict_eval_box.json",
     "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
@@ -764,21 +764,26 @@ FOCAL_ECBS_BOX6 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-box6", 60, "6", env="box"
 )
 
-# w = 1.2 at Maze 26: ECBS and EECBS, each with its own FOCAL order and the FOCAL labels' psi, in one sweep
-W12_RUN = "experiments/results/focal-w12-maze26"
-W12_SWEEP = (
-    "python -m experiments.sweep --env maze --agents 26 --instances 100 --time-limit 60 --planners ecbs@1.2 "
-    f"ecbs:foc@1.2 eecbs@1.2 eecbs:foc@1.2 --checkpoint foc={ECBS_FOCAL}/maze-ecbs-focal-linear --out {W12_RUN} "
-    "--workers 2 --resume"
-)
-
-
-def w12_eval(planner: str) -> tuple[str, str]:
-    return (
-        f"benchmarks/results/{planner}_focal_w12_maze26.json",
-        f"{W12_SWEEP}, then python -m experiments.compare --run {W12_RUN} {planner}@1.2 --run {W12_RUN} "
-        f"{planner}:foc@1.2 --json FILE",
+def both_eval(planner: str, run: str, agents: str, w: str, env: str = "maze") -> tuple[str, str]:
+    """(source, command) of ``planner``'s comparison in a sweep that runs ECBS and EECBS, each with
+    its own FOCAL order and the FOCAL labels' psi, side by side (n = 100, 60 s)."""
+    run_dir = f"experiments/results/{run}"
+    sweep = (
+        f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 --time-limit 60 --planners "
+        f"ecbs@{w} ecbs:foc@{w} eecbs@{w} eecbs:foc@{w} --checkpoint foc={ECBS_FOCAL}/maze-ecbs-focal-linear "
+        f"--out {run_dir} --workers 2 --resume"
     )
+    stem = run.replace("focal-", f"{planner}-focal-").replace("-", "_")
+    return (
+        f"benchmarks/results/{stem}.json",
+        f"{sweep}, then python -m experiments.compare --run {run_dir} {planner}@{w} --run {run_dir} "
+        f"{planner}:foc@{w} --json FILE",
+    )
+
+
+# w = 1.2 at Maze 26: ECBS and EECBS, each with its own FOCAL order and the FOCAL labels' psi, in one sweep
+def w12_eval(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-maze26", "26", "1.2")
 
 
 def dagger_ranking(data: str) -> tuple[str, str]:
