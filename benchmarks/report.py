@@ -836,6 +836,7 @@ GRID_FILES = [
     "ecbs_focal_box6",
     "conflict_eval_maze",
     "conflict_eval_maze16",
+    "conflict_eval_maze18",
     "conflict_eval_box",
 ]
 LEARNED_GRID = (
@@ -984,6 +985,8 @@ TABLES: dict[str, Table] = {
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     "conflict-eval-maze16": Table(*EVAL_MAZE16, t_compare),
     "conflict-eval-maze16-sizes": Table(*EVAL_MAZE16, t_compare_sizes),
+    "conflict-eval-maze18": Table(*EVAL_MAZE18, t_compare),
+    "conflict-eval-maze18-sizes": Table(*EVAL_MAZE18, t_compare_sizes),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
     "conflict-eval-box": Table(*EVAL_BOX, t_compare),
     "conflict-eval-box-sizes": Table(*EVAL_BOX, t_compare_sizes),
