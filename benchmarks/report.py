@@ -763,6 +763,10 @@ DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-line
 FOCAL_ECBS_BOX6 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-box6", 60, "6", env="box"
 )
+# dense mazes (wall fraction 0.50-0.57, the top of the training maps' range only)
+FOCAL_ECBS_DENSE16 = bounded_eval(
+    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-dense16", 60, "16", env="maze-dense"
+)
 
 def both_eval(planner: str, run: str, agents: str, w: str, env: str = "maze") -> tuple[str, str]:
     """(source, command) of ``planner``'s comparison in a sweep that runs ECBS and EECBS, each with
@@ -834,6 +838,7 @@ GRID_FILES = [
     "ecbs_focal_w12_maze26",
     "eecbs_focal_w12_maze26",
     "ecbs_focal_box6",
+    "ecbs_focal_dense16",
     "conflict_eval_maze",
     "conflict_eval_maze16",
     "conflict_eval_maze18",
@@ -1017,6 +1022,8 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
     "ecbs-focal-box6": Table(*FOCAL_ECBS_BOX6, t_compare),
     "ecbs-focal-box6-sizes": Table(*FOCAL_ECBS_BOX6, t_compare_sizes),
+    "ecbs-focal-dense16": Table(*FOCAL_ECBS_DENSE16, t_compare),
+    "ecbs-focal-dense16-sizes": Table(*FOCAL_ECBS_DENSE16, t_compare_sizes),
     "focal-w12-maze26": Table(*w12_eval("ecbs"), t_compare),
     "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
     "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
