@@ -714,6 +714,7 @@ def conflict_eval(agents: str, run: str, env: str = "maze", model: str = "maze-f
     )
 
 
+EVAL_MAZE12 = conflict_eval("12", "conflict-eval-maze12")
 EVAL_MAZE = conflict_eval("14", "conflict-eval-maze")
 EVAL_MAZE16 = conflict_eval("16", "conflict-eval-maze16")
 EVAL_MAZE18 = conflict_eval("18", "conflict-eval-maze18")
@@ -839,6 +840,7 @@ GRID_FILES = [
     "eecbs_focal_w12_maze26",
     "ecbs_focal_box6",
     "ecbs_focal_dense16",
+    "conflict_eval_maze12",
     "conflict_eval_maze",
     "conflict_eval_maze16",
     "conflict_eval_maze18",
@@ -988,6 +990,8 @@ TABLES: dict[str, Table] = {
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
+    "conflict-eval-maze12": Table(*EVAL_MAZE12, t_compare),
+    "conflict-eval-maze12-sizes": Table(*EVAL_MAZE12, t_compare_sizes),
     "conflict-eval-maze16": Table(*EVAL_MAZE16, t_compare),
     "conflict-eval-maze16-sizes": Table(*EVAL_MAZE16, t_compare_sizes),
     "conflict-eval-maze18": Table(*EVAL_MAZE18, t_compare),
