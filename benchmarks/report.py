@@ -718,6 +718,7 @@ EVAL_MAZE12 = conflict_eval("12", "conflict-eval-maze12")
 EVAL_MAZE = conflict_eval("14", "conflict-eval-maze")
 EVAL_MAZE16 = conflict_eval("16", "conflict-eval-maze16")
 EVAL_MAZE18 = conflict_eval("18", "conflict-eval-maze18")
+EVAL_BOX5 = conflict_eval("5", "conflict-eval-box5", env="box", model="box-f.json")
 EVAL_BOX = (
     "benchmarks/results/conflict_eval_box.json",
     "python -m experiments.sweep --env box --agents 6 --instances 100 --time-limit 60 --planners cbs:strongest "
@@ -768,6 +769,7 @@ FOCAL_ECBS_BOX6 = bounded_eval(
 FOCAL_ECBS_DENSE16 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-dense16", 60, "16", env="maze-dense"
 )
+
 
 def both_eval(planner: str, run: str, agents: str, w: str, env: str = "maze") -> tuple[str, str]:
     """(source, command) of ``planner``'s comparison in a sweep that runs ECBS and EECBS, each with
@@ -845,6 +847,7 @@ GRID_FILES = [
     "conflict_eval_maze16",
     "conflict_eval_maze18",
     "conflict_eval_box",
+    "conflict_eval_box5",
 ]
 LEARNED_GRID = (
     "benchmarks/results/learned_grid.json",
@@ -992,6 +995,8 @@ TABLES: dict[str, Table] = {
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     "conflict-eval-maze12": Table(*EVAL_MAZE12, t_compare),
     "conflict-eval-maze12-sizes": Table(*EVAL_MAZE12, t_compare_sizes),
+    "conflict-eval-box5": Table(*EVAL_BOX5, t_compare),
+    "conflict-eval-box5-sizes": Table(*EVAL_BOX5, t_compare_sizes),
     "conflict-eval-maze16": Table(*EVAL_MAZE16, t_compare),
     "conflict-eval-maze16-sizes": Table(*EVAL_MAZE16, t_compare_sizes),
     "conflict-eval-maze18": Table(*EVAL_MAZE18, t_compare),
