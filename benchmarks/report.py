@@ -805,7 +805,8 @@ def dagger_ranking(data: str) -> tuple[str, str]:
 def t_learned_grid(d):
     """``python -m experiments.grid --json``: one row a cell, its p-value corrected over the grid."""
     rows = [["learned (B)", "against (A)", "env", "agents", "limit", "paired", "A solved", "B solved"]]
-    rows[0] += ["only A / only B", "McNemar p", "p over the grid", "median time B / A (both solved)"]
+    rows[0] += ["only A / only B", "B - A, points (95%)", "McNemar p", "p over the grid"]
+    rows[0] += ["median time B / A (both solved)"]
     rows[0] += ["learned part's share of B", "bound violations A / B"]
     for c in d["cells"]:
         key = "time_ranker_s" if "conflict_ranker" in c["b"] else "time_heuristic_s"
@@ -821,6 +822,7 @@ def t_learned_grid(d):
                 str(c["solved"][0]),
                 str(c["solved"][1]),
                 f"{c['only'][0]} / {c['only'][1]}",
+                f"{c['points']:+.0f} ({c['points_interval'][0]:+.1f} to {c['points_interval'][1]:+.1f})",
                 f"{c['mcnemar_p']:.3f}",
                 f"{c['p_grid']:.3f}",
                 f"{f2(c['median_time_ratio'])} ({c['both_solved']})",

@@ -4,10 +4,11 @@
 
 Each FILE is the ``--json`` of ``python -m experiments.compare``. Every (B against A, agent
 count) of every file is one cell of the grid: runs paired, solved by each, the discordant pairs,
-the exact McNemar p-value and that p-value times the number of cells in the grid (a study that
-runs many cells must correct for all of them, not only for the counts of one sweep), the median
-time ratio where both solved, B's share of search time in the learned part (conflict choice and
-high-level heuristic) and the bound violations of each. A cell is a win for B only where its
+B's success minus A's in points with Tango's 95% score interval on the pairs (the largest gain
+or loss the data still admit), the exact McNemar p-value and that p-value times the number of
+cells in the grid (a study that runs many cells must correct for all of them, not only for the
+counts of one sweep), the median time ratio where both solved, B's share of search time in the
+learned part (conflict choice and high-level heuristic) and the bound violations of each. A cell is a win for B only where its
 corrected p is below 0.05 and B solves at least ten more instances of a hundred.
 """
 
@@ -18,6 +19,7 @@ import os
 import sys
 
 from experiments.cli import Parser, check_output, main_guard
+from experiments.compare import paired_difference_interval
 from search.errors import InputError
 
 WIN_P = 0.05  # corrected p below this ...
@@ -63,6 +65,8 @@ def cells(paths: list[str]) -> list[dict]:
                         "share": r["share"],
                         "bound_violations": r["bound_violations"],
                         "points": 100.0 * (r["solved"][1] - r["solved"][0]) / n if n else 0.0,
+                        # B's success minus A's in points, Tango's 95% score interval on the pairs
+                        "points_interval": [100.0 * x for x in paired_difference_interval(n, *r["only"])],
                     }
                 )
     if not out:
@@ -88,7 +92,8 @@ def main(argv=None) -> int:
         verdict = "B wins" if c["b_wins"] else "A wins" if c["a_wins"] else "no significant difference"
         print(
             f"{c['b']} / {c['a']} ({c['env']} {c['agents']}): {c['solved'][1]} / {c['solved'][0]} of "
-            f"{c['paired']}, p = {c['mcnemar_p']:.3f}, over the grid {c['p_grid']:.3f}: {verdict}"
+            f"{c['paired']}, {c['points']:+.0f} points (95% {c['points_interval'][0]:+.1f} to "
+            f"{c['points_interval'][1]:+.1f}), p = {c['mcnemar_p']:.3f}, over the grid {c['p_grid']:.3f}: {verdict}"
         )
     if a.json:
         write_json_atomic(a.json, {"cells": grid, "files": [os.path.normpath(f) for f in a.files]})

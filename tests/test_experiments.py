@@ -508,6 +508,27 @@ def test_mcnemar_exact_known_values():
     assert abs(mcnemar_exact(2, 10) - 2 * (1 + 12 + 66) / 4096) < 1e-12
 
 
+def test_paired_difference_interval_has_its_closed_form_and_covers_at_its_level():
+    from experiments.compare import paired_difference_interval
+
+    z = 1.959964
+    # no discordant pair: the score statistic is n d / sqrt(n d (1 - d)), so the ends are +-z^2 / (n + z^2)
+    for n in (10, 100, 1000):
+        lo, hi = paired_difference_interval(n, 0, 0)
+        assert abs(hi - z * z / (n + z * z)) < 1e-9 and abs(lo + hi) < 1e-9
+    # swapping A and B negates the interval; it holds the estimate; all discordant one way reaches 1
+    lo, hi = paired_difference_interval(100, 2, 9)
+    assert lo < 0.07 < hi and paired_difference_interval(100, 9, 2) == pytest.approx((-hi, -lo))
+    assert paired_difference_interval(30, 0, 30)[1] == 1.0 and paired_difference_interval(30, 30, 0)[0] == -1.0
+    with pytest.raises(ValueError):
+        paired_difference_interval(10, 6, 6)
+    # coverage: paired outcomes with P(only B) = 0.06, P(only A) = 0.02 (difference 0.04), n = 100
+    rng = np.random.default_rng(0)
+    draws = rng.multinomial(100, [0.06, 0.02, 0.92], size=2000)
+    covered = [lo <= 0.04 <= hi for lo, hi in (paired_difference_interval(100, int(c), int(b)) for b, c, _ in draws)]
+    assert 0.92 <= np.mean(covered) <= 0.975
+
+
 def _fake_sweep(root, spec, outcomes, **cfg):
     """``outcomes``: {(agents, instance seed): (status, time)}; runs in the order given."""
     root.mkdir(parents=True)
@@ -689,6 +710,7 @@ def test_grid_corrects_over_every_cell_and_calls_a_win_only_past_ten_points(tmp_
     assert cells[0]["mcnemar_p"] == 2 / 2**12 and cells[0]["p_grid"] == 4 * 2 / 2**12
     assert cells[0]["points"] == 60.0 and cells[0]["b_wins"] and not cells[0]["a_wins"]
     assert cells[1]["p_grid"] == 1.0 and not cells[1]["b_wins"]
+    assert cells[0]["points_interval"][0] > 30 and cells[1]["points_interval"][0] < 0 < cells[1]["points_interval"][1]
     out = tmp_path / "grid.json"
     assert grid.main([*files, "--json", str(out)]) == 0
     assert "B wins" in capsys.readouterr().out and len(json.loads(out.read_text())["cells"]) == 4
