@@ -8,8 +8,9 @@ B's success minus A's in points with Tango's 95% score interval on the pairs (th
 or loss the data still admit), the exact McNemar p-value and that p-value times the number of
 cells in the grid (a study that runs many cells must correct for all of them, not only for the
 counts of one sweep), the median time ratio where both solved, B's share of search time in the
-learned part (conflict choice and high-level heuristic) and the bound violations of each. A cell is a win for B only where its
-corrected p is below 0.05 and B solves at least ten more instances of a hundred.
+learned part (conflict choice and high-level heuristic) and the bound violations of each. A cell
+is a win for B only where its corrected p is below 0.05 and B solves at least ten more instances
+of a hundred.
 """
 
 from __future__ import annotations
