@@ -793,6 +793,11 @@ def w12_eval(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w12-maze26", "26", "1.2")
 
 
+# w = 1.1 at Maze 22, the lower end of the counts (both planners in one sweep)
+def w11_maze22(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w11-maze22", "22", "1.1")
+
+
 def dagger_ranking(data: str) -> tuple[str, str]:
     return (
         f"{ECBS_FOCAL}/dagger-ranking-{data}.json",
@@ -834,6 +839,8 @@ def t_learned_grid(d):
 
 
 GRID_FILES = [
+    "ecbs_focal_w11_maze22",
+    "eecbs_focal_w11_maze22",
     "ecbs_focal_eval_maze",
     "eecbs_focal_eval_maze",
     "ecbs_focal_labels_maze",
@@ -1039,6 +1046,10 @@ TABLES: dict[str, Table] = {
     "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
     "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
     "eecbs-focal-w12-maze26-sizes": Table(*w12_eval("eecbs"), t_compare_sizes),
+    "focal-w11-maze22": Table(*w11_maze22("ecbs"), t_compare),
+    "focal-w11-maze22-sizes": Table(*w11_maze22("ecbs"), t_compare_sizes),
+    "eecbs-focal-w11-maze22": Table(*w11_maze22("eecbs"), t_compare),
+    "eecbs-focal-w11-maze22-sizes": Table(*w11_maze22("eecbs"), t_compare_sizes),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
     "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
     "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
