@@ -809,6 +809,11 @@ def dagger_ranking(data: str) -> tuple[str, str]:
 
 def t_learned_grid(d):
     """``python -m experiments.grid --json``: one row a cell, its p-value corrected over the grid."""
+    from search.errors import InputError
+
+    want = [f"benchmarks/results/{f}.json" for f in GRID_FILES]
+    if d.get("files") != want:
+        raise InputError(LEARNED_GRID[0], "made from other comparisons than GRID_FILES; rerun its command")
     rows = [["learned (B)", "against (A)", "env", "agents", "limit", "paired", "A solved", "B solved"]]
     rows[0] += ["only A / only B", "B - A, points (95%)", "McNemar p", "p over the grid"]
     rows[0] += ["median time B / A (both solved)"]

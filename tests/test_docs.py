@@ -37,3 +37,14 @@ def test_every_doc_table_is_marked_and_known():
         unmarked = report.MARK.sub("", text)
         if rel != "README.md":
             assert not re.search(r"^\|.*\|$", unmarked, re.M), rel
+
+
+def test_the_grid_is_made_from_every_comparison_it_lists():
+    import pytest
+
+    from search.errors import InputError
+
+    grid = report._load(report.LEARNED_GRID[0])
+    assert grid["files"] == [f"benchmarks/results/{f}.json" for f in report.GRID_FILES]
+    with pytest.raises(InputError, match="GRID_FILES"):
+        report.t_learned_grid({**grid, "files": grid["files"][:-1]})
