@@ -739,12 +739,14 @@ def bounded_eval(
     agents: str = "24",
     w: str = "1.1",
     env: str = "maze",
+    stem: str | None = None,
 ) -> tuple[str, str]:
     """(source, command) of a paired sweep of ``planner``'s own FOCAL order against a learned one
-    (bound ``w``, n = 100, agent counts ``agents``) and its comparison."""
+    (bound ``w``, n = 100, agent counts ``agents``) and its comparison (``stem``: the comparison's
+    file name, the run's by default)."""
     run_dir = f"experiments/results/{run}"
     return (
-        f"benchmarks/results/{run.replace('-', '_')}.json",
+        f"benchmarks/results/{stem or run.replace('-', '_')}.json",
         f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 --time-limit {limit} --planners "
         f"{planner}@{w} {planner}:{model}@{w} --checkpoint {model}={checkpoint} --out {run_dir} --workers 2 "
         f"--resume, then python -m experiments.compare --run {run_dir} {planner}@{w} --run {run_dir} "
@@ -764,6 +766,14 @@ DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-line
 # Box 6: the Maze-trained FOCAL labels' psi on an environment it has not seen
 FOCAL_ECBS_BOX6 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-box6", 60, "6", env="box"
+)
+# Maze 30, the top of the FOCAL labels' agent counts (20-30)
+FOCAL_ECBS30 = bounded_eval(
+    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "focal-w11-maze30", 60, "30", stem="ecbs_focal_w11_maze30"
+)
+# sparse mazes (wall fraction 0.25-0.33, the bottom of the training maps' range only)
+FOCAL_ECBS_SPARSE26 = bounded_eval(
+    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-sparse26", 60, "26", env="maze-sparse"
 )
 # dense mazes (wall fraction 0.50-0.57, the top of the training maps' range only)
 FOCAL_ECBS_DENSE16 = bounded_eval(
@@ -856,6 +866,7 @@ GRID_FILES = [
     "eecbs_focal_w12_maze26",
     "ecbs_focal_box6",
     "ecbs_focal_dense16",
+    "ecbs_focal_w11_maze30",
     "conflict_eval_maze12",
     "conflict_eval_maze",
     "conflict_eval_maze16",
@@ -1051,6 +1062,8 @@ TABLES: dict[str, Table] = {
     "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
     "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
     "eecbs-focal-w12-maze26-sizes": Table(*w12_eval("eecbs"), t_compare_sizes),
+    "ecbs-focal-w11-maze30": Table(*FOCAL_ECBS30, t_compare),
+    "ecbs-focal-w11-maze30-sizes": Table(*FOCAL_ECBS30, t_compare_sizes),
     "focal-w11-maze22": Table(*w11_maze22("ecbs"), t_compare),
     "focal-w11-maze22-sizes": Table(*w11_maze22("ecbs"), t_compare_sizes),
     "eecbs-focal-w11-maze22": Table(*w11_maze22("eecbs"), t_compare),
