@@ -771,9 +771,10 @@ FOCAL_ECBS_BOX6 = bounded_eval(
 FOCAL_ECBS30 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "focal-w11-maze30", 60, "30", stem="ecbs_focal_w11_maze30"
 )
-# sparse mazes (wall fraction 0.25-0.33, the bottom of the training maps' range only)
-FOCAL_ECBS_SPARSE26 = bounded_eval(
-    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-sparse26", 60, "26", env="maze-sparse"
+# sparse mazes (wall fraction 0.25-0.33, the bottom of the training maps' range only), at 26 and at
+# 50 agents (past the labels' 20-30)
+FOCAL_ECBS_SPARSE = bounded_eval(
+    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-sparse", 60, "26 50", env="maze-sparse"
 )
 # dense mazes (wall fraction 0.50-0.57, the top of the training maps' range only)
 FOCAL_ECBS_DENSE16 = bounded_eval(
@@ -866,6 +867,7 @@ GRID_FILES = [
     "eecbs_focal_w12_maze26",
     "ecbs_focal_box6",
     "ecbs_focal_dense16",
+    "ecbs_focal_sparse",
     "ecbs_focal_w11_maze30",
     "conflict_eval_maze12",
     "conflict_eval_maze",
@@ -1056,6 +1058,8 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
     "ecbs-focal-box6": Table(*FOCAL_ECBS_BOX6, t_compare),
     "ecbs-focal-box6-sizes": Table(*FOCAL_ECBS_BOX6, t_compare_sizes),
+    "ecbs-focal-sparse": Table(*FOCAL_ECBS_SPARSE, t_compare),
+    "ecbs-focal-sparse-sizes": Table(*FOCAL_ECBS_SPARSE, t_compare_sizes),
     "ecbs-focal-dense16": Table(*FOCAL_ECBS_DENSE16, t_compare),
     "ecbs-focal-dense16-sizes": Table(*FOCAL_ECBS_DENSE16, t_compare_sizes),
     "focal-w12-maze26": Table(*w12_eval("ecbs"), t_compare),
