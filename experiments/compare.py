@@ -41,41 +41,6 @@ def mcnemar_exact(b: int, c: int) -> float:
     return min(1.0, 2 * tail)
 
 
-def paired_difference_interval(n: int, only_a: int, only_b: int, z: float = 1.959964) -> tuple[float, float]:
-    """Tango's score interval (95% by default) of B's success rate minus A's on ``n`` paired runs
-    with ``only_a`` and ``only_b`` discordant pairs: every difference d whose restricted-maximum-
-    likelihood score statistic (only_b - only_a - n d) / sd(d) stays within +-z. Unlike a Wald
-    interval it does not collapse to a point when no pair is discordant (0 of 100 discordant
-    still admits a difference of z^2 / (n + z^2), 3.7 points)."""
-    if n <= 0:
-        return -1.0, 1.0
-    if not (0 <= only_a and 0 <= only_b and only_a + only_b <= n):
-        raise ValueError(f"discordant pairs {only_a} + {only_b} do not fit in {n} paired runs")
-    b, c = only_b, only_a  # B yes A no, A yes B no
-
-    def score(d: float) -> float:
-        # restricted MLE of P(A yes, B no) given the difference d, then the score statistic
-        big_b = -b - c + (2 * n - b + c) * d
-        q = (math.sqrt(max(0.0, big_b * big_b + 8 * n * c * d * (1 - d))) - big_b) / (4 * n)
-        var = n * (2 * q + d * (1 - d))
-        return (b - c - n * d) / math.sqrt(var) if var > 1e-300 else math.copysign(math.inf, b - c - n * d)
-
-    est = (b - c) / n
-
-    def edge(lo: float, hi: float, inside_at_lo: bool) -> float:
-        for _ in range(100):  # |score| is below z at est and grows monotonically away from it
-            mid = (lo + hi) / 2
-            if (abs(score(mid)) <= z) == inside_at_lo:
-                lo = mid
-            else:
-                hi = mid
-        return (lo + hi) / 2
-
-    lower = -1.0 if abs(score(-1.0 + 1e-12)) <= z else edge(est, -1.0, True)
-    upper = 1.0 if abs(score(1.0 - 1e-12)) <= z else edge(est, 1.0, True)
-    return max(-1.0, min(lower, est)), min(1.0, max(upper, est))
-
-
 def pair_up(runs_a: list[dict], runs_b: list[dict]) -> dict[int, list[tuple[dict, dict]]]:
     """Runs of A and B on the same instance, by agent count."""
     b_at = {(r["agents"], r["instance_seed"]): r for r in runs_b}

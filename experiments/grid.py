@@ -20,7 +20,7 @@ import os
 import sys
 
 from experiments.cli import Parser, check_output, main_guard
-from experiments.compare import paired_difference_interval
+from experiments.runs import paired_difference_interval
 from search.errors import InputError
 
 WIN_P = 0.05  # corrected p below this ...

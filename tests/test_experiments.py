@@ -509,7 +509,7 @@ def test_mcnemar_exact_known_values():
 
 
 def test_paired_difference_interval_has_its_closed_form_and_covers_at_its_level():
-    from experiments.compare import paired_difference_interval
+    from experiments.runs import paired_difference_interval
 
     z = 1.959964
     # no discordant pair: the score statistic is n d / sqrt(n d (1 - d)), so the ends are +-z^2 / (n + z^2)
