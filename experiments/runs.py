@@ -214,17 +214,18 @@ def paired_difference_interval(n: int, only_a: int, only_b: int, z: float = 1.95
 
     est = (b - c) / n
 
-    def edge(lo: float, hi: float, inside_at_lo: bool) -> float:
-        for _ in range(100):  # |score| is below z at est and grows monotonically away from it
+    def edge(lo: float, hi: float) -> float:
+        # bisection from est (inside) towards an end (outside): |score| grows away from est
+        for _ in range(100):
             mid = (lo + hi) / 2
-            if (abs(score(mid)) <= z) == inside_at_lo:
+            if abs(score(mid)) <= z:
                 lo = mid
             else:
                 hi = mid
         return (lo + hi) / 2
 
-    lower = -1.0 if abs(score(-1.0 + 1e-12)) <= z else edge(est, -1.0, True)
-    upper = 1.0 if abs(score(1.0 - 1e-12)) <= z else edge(est, 1.0, True)
+    lower = -1.0 if abs(score(-1.0 + 1e-12)) <= z else edge(est, -1.0)
+    upper = 1.0 if abs(score(1.0 - 1e-12)) <= z else edge(est, 1.0)
     return max(-1.0, min(lower, est)), min(1.0, max(upper, est))
 
 
