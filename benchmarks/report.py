@@ -882,6 +882,11 @@ LEARNED_GRID = (
 )
 
 
+def compared(name: str, source: tuple[str, str]) -> dict[str, Table]:
+    """A paired comparison's two tables: ``name`` (per count) and ``name-sizes`` (by tree size)."""
+    return {name: Table(*source, t_compare), f"{name}-sizes": Table(*source, t_compare_sizes)}
+
+
 TABLES: dict[str, Table] = {
     "focal-psi-cost": Table(
         "benchmarks/results/focal_psi.json",
@@ -1020,17 +1025,12 @@ TABLES: dict[str, Table] = {
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
-    "conflict-eval-maze12": Table(*EVAL_MAZE12, t_compare),
-    "conflict-eval-maze12-sizes": Table(*EVAL_MAZE12, t_compare_sizes),
-    "conflict-eval-box5": Table(*EVAL_BOX5, t_compare),
-    "conflict-eval-box5-sizes": Table(*EVAL_BOX5, t_compare_sizes),
-    "conflict-eval-maze16": Table(*EVAL_MAZE16, t_compare),
-    "conflict-eval-maze16-sizes": Table(*EVAL_MAZE16, t_compare_sizes),
-    "conflict-eval-maze18": Table(*EVAL_MAZE18, t_compare),
-    "conflict-eval-maze18-sizes": Table(*EVAL_MAZE18, t_compare_sizes),
+    **compared("conflict-eval-maze12", EVAL_MAZE12),
+    **compared("conflict-eval-box5", EVAL_BOX5),
+    **compared("conflict-eval-maze16", EVAL_MAZE16),
+    **compared("conflict-eval-maze18", EVAL_MAZE18),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
-    "conflict-eval-box": Table(*EVAL_BOX, t_compare),
-    "conflict-eval-box-sizes": Table(*EVAL_BOX, t_compare_sizes),
+    **compared("conflict-eval-box", EVAL_BOX),
     "ecbs-focal-ranking": Table(
         "experiments/results/ecbs-focal/ranking.json",
         "python -m benchmarks.ranking_baselines data/maze-ecbs --split test [--equal-depth-pairs] --checkpoint "
@@ -1056,33 +1056,20 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
     "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
-    "ecbs-focal-box6": Table(*FOCAL_ECBS_BOX6, t_compare),
-    "ecbs-focal-box6-sizes": Table(*FOCAL_ECBS_BOX6, t_compare_sizes),
-    "ecbs-focal-sparse": Table(*FOCAL_ECBS_SPARSE, t_compare),
-    "ecbs-focal-sparse-sizes": Table(*FOCAL_ECBS_SPARSE, t_compare_sizes),
-    "ecbs-focal-dense16": Table(*FOCAL_ECBS_DENSE16, t_compare),
-    "ecbs-focal-dense16-sizes": Table(*FOCAL_ECBS_DENSE16, t_compare_sizes),
-    "focal-w12-maze26": Table(*w12_eval("ecbs"), t_compare),
-    "focal-w12-maze26-sizes": Table(*w12_eval("ecbs"), t_compare_sizes),
-    "eecbs-focal-w12-maze26": Table(*w12_eval("eecbs"), t_compare),
-    "eecbs-focal-w12-maze26-sizes": Table(*w12_eval("eecbs"), t_compare_sizes),
-    "ecbs-focal-w11-maze30": Table(*FOCAL_ECBS30, t_compare),
-    "ecbs-focal-w11-maze30-sizes": Table(*FOCAL_ECBS30, t_compare_sizes),
-    "focal-w11-maze22": Table(*w11_maze22("ecbs"), t_compare),
-    "focal-w11-maze22-sizes": Table(*w11_maze22("ecbs"), t_compare_sizes),
-    "eecbs-focal-w11-maze22": Table(*w11_maze22("eecbs"), t_compare),
-    "eecbs-focal-w11-maze22-sizes": Table(*w11_maze22("eecbs"), t_compare_sizes),
+    **compared("ecbs-focal-box6", FOCAL_ECBS_BOX6),
+    **compared("ecbs-focal-sparse", FOCAL_ECBS_SPARSE),
+    **compared("ecbs-focal-dense16", FOCAL_ECBS_DENSE16),
+    **compared("focal-w12-maze26", w12_eval("ecbs")),
+    **compared("eecbs-focal-w12-maze26", w12_eval("eecbs")),
+    **compared("ecbs-focal-w11-maze30", FOCAL_ECBS30),
+    **compared("focal-w11-maze22", w11_maze22("ecbs")),
+    **compared("eecbs-focal-w11-maze22", w11_maze22("eecbs")),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
-    "ecbs-focal-eval-maze": Table(*EVAL_ECBS, t_compare),
-    "ecbs-focal-eval-maze-sizes": Table(*EVAL_ECBS, t_compare_sizes),
-    "eecbs-focal-eval-maze": Table(*EVAL_EECBS, t_compare),
-    "eecbs-focal-eval-maze-sizes": Table(*EVAL_EECBS, t_compare_sizes),
-    "ecbs-focal-labels-maze": Table(*FOCAL_ECBS, t_compare),
-    "ecbs-focal-labels-maze-sizes": Table(*FOCAL_ECBS, t_compare_sizes),
-    "ecbs-focal-labels-maze26": Table(*FOCAL_ECBS26, t_compare),
-    "ecbs-focal-labels-maze26-sizes": Table(*FOCAL_ECBS26, t_compare_sizes),
-    "eecbs-focal-labels-maze": Table(*FOCAL_EECBS, t_compare),
-    "eecbs-focal-labels-maze-sizes": Table(*FOCAL_EECBS, t_compare_sizes),
+    **compared("ecbs-focal-eval-maze", EVAL_ECBS),
+    **compared("eecbs-focal-eval-maze", EVAL_EECBS),
+    **compared("ecbs-focal-labels-maze", FOCAL_ECBS),
+    **compared("ecbs-focal-labels-maze26", FOCAL_ECBS26),
+    **compared("eecbs-focal-labels-maze", FOCAL_EECBS),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
