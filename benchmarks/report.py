@@ -761,18 +761,22 @@ EVAL_EECBS = bounded_eval("eecbs", "lin", f"{ECBS_FOCAL}/maze-ecbs-linear", "eec
 FOCAL_ECBS = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze", 60)
 FOCAL_EECBS = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-labels-maze", 60)
 FOCAL_ECBS26 = bounded_eval("ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-labels-maze26", 60, "26")
+FOCAL_EECBS26 = bounded_eval("eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-w11-maze26", 60, "26")
 # DAgger round 1: the FOCAL labels and the labels of the round-0 psi's own searches, pooled
 DAGGER_ECBS26 = bounded_eval("ecbs", "dag", f"{ECBS_FOCAL}/maze-ecbs-dagger-linear", "ecbs-dagger-maze26", 60, "26")
 # Box 6: the Maze-trained FOCAL labels' psi on an environment it has not seen
 FOCAL_ECBS_BOX6 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-box6", 60, "6", env="box"
 )
-# Maze 30, the top of the FOCAL labels' agent counts (20-30)
+FOCAL_EECBS_BOX6 = bounded_eval(
+    "eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-box6", 60, "6", env="box"
+)
+# Maze 30, past the FOCAL labels' agent counts (14 to 24)
 FOCAL_ECBS30 = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "focal-w11-maze30", 60, "30", stem="ecbs_focal_w11_maze30"
 )
 # sparse mazes (wall fraction 0.25-0.33, the bottom of the training maps' range only), at 26 and at
-# 50 agents (past the labels' 20-30)
+# 50 agents (past the labels' 14 to 24)
 FOCAL_ECBS_SPARSE = bounded_eval(
     "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "ecbs-focal-sparse", 60, "26 50", env="maze-sparse"
 )
@@ -854,6 +858,30 @@ def t_learned_grid(d):
     return rows
 
 
+def t_eecbs_lists(d):
+    """The grid's EECBS cells: which list gave the expansions (FOCAL, OPEN, CLEANUP; summed over
+    the runs) with EECBS's own FOCAL order (A) and with the learned one (B), where both solved and
+    where neither did."""
+    t_learned_grid(d)  # the same check that the grid is current
+    rows = [["learned (B)", "env", "agents", "limit", "both solved", "FOCAL / OPEN / CLEANUP, A", "same, B"]]
+    rows[0] += ["neither solved", "FOCAL / OPEN / CLEANUP, A", "same, B"]
+
+    def split(x):
+        return "-" if x is None else " / ".join(f"{100 * v:.0f}%" for v in x)
+
+    for c in d["cells"]:
+        lists = c.get("expansions_by_list")
+        if not lists or lists["both_solved"][0] is None:
+            continue
+        rows.append(
+            [short_spec(c["b"]), c["env"], str(c["agents"]), f"{c['time_limit']:g} s", str(c["both_solved"])]
+            + [split(x) for x in lists["both_solved"]]
+            + [str(lists["neither"])]
+            + [split(x) for x in lists["neither_solved"]]
+        )
+    return rows
+
+
 GRID_FILES = [
     "ecbs_focal_w11_maze22",
     "eecbs_focal_w11_maze22",
@@ -862,10 +890,12 @@ GRID_FILES = [
     "ecbs_focal_labels_maze",
     "eecbs_focal_labels_maze",
     "ecbs_focal_labels_maze26",
+    "eecbs_focal_w11_maze26",
     "ecbs_dagger_maze26",
     "ecbs_focal_w12_maze26",
     "eecbs_focal_w12_maze26",
     "ecbs_focal_box6",
+    "eecbs_focal_box6",
     "ecbs_focal_dense16",
     "ecbs_focal_sparse",
     "ecbs_focal_w11_maze30",
@@ -1055,8 +1085,10 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-groups-round0": Table(*dagger_ranking("maze-ecbs-focal"), t_focal_groups),
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
     "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
+    "eecbs-lists": Table(*LEARNED_GRID, t_eecbs_lists),
     "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
     **compared("ecbs-focal-box6", FOCAL_ECBS_BOX6),
+    **compared("eecbs-focal-box6", FOCAL_EECBS_BOX6),
     **compared("ecbs-focal-sparse", FOCAL_ECBS_SPARSE),
     **compared("ecbs-focal-dense16", FOCAL_ECBS_DENSE16),
     **compared("focal-w12-maze26", w12_eval("ecbs")),
@@ -1069,6 +1101,7 @@ TABLES: dict[str, Table] = {
     **compared("eecbs-focal-eval-maze", EVAL_EECBS),
     **compared("ecbs-focal-labels-maze", FOCAL_ECBS),
     **compared("ecbs-focal-labels-maze26", FOCAL_ECBS26),
+    **compared("eecbs-focal-w11-maze26", FOCAL_EECBS26),
     **compared("eecbs-focal-labels-maze", FOCAL_EECBS),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",

@@ -12,7 +12,8 @@ solved. Also: 95% Wilson intervals of each success rate; the McNemar p-values ti
 of per-count tests (Bonferroni); where both solved, the median ratio of CT nodes expanded (and
 how often B's are fewer, equal, more), how B's flowtime compares with A's, the runs whose
 flowtime exceeds w (1 for optimal CBS) times the better of the two recorded lower bounds, and
-the share of B's search time spent choosing conflicts and in the high-level heuristic. Two
+the share of B's search time spent choosing conflicts and in the high-level heuristic, and for
+EECBS which of its lists (FOCAL, OPEN, CLEANUP) gave the expansions of each side. Two
 success rates whose Wilson intervals overlap can still differ clearly on paired instances, and
 the converse: this is the test to quote for "A solves more than B".
 """
@@ -60,6 +61,7 @@ def compare_pairs(pairs: list[tuple[dict, dict]], limit: float) -> dict:
     ta = [min(a["time_s"], limit) if ok else limit for (a, _), ok in zip(pairs, sa)]
     tb = [min(b["time_s"], limit) if ok else limit for (_, b), ok in zip(pairs, sb)]
     both = [(a, b) for (a, b), x, y in zip(pairs, sa, sb) if x and y]
+    neither = [(a, b) for (a, b), x, y in zip(pairs, sa, sb) if not (x or y)]
     n = len(pairs)
     return {
         "paired": n,
@@ -89,6 +91,13 @@ def compare_pairs(pairs: list[tuple[dict, dict]], limit: float) -> dict:
         # B's share of its own search time spent choosing conflicts (a ranker) and in the high
         # level's heuristic (WDG for optimal CBS, psi for the focal searches), over its solved runs
         "share": {key: _share([b for _, b in both], key) for key in ("time_ranker_s", "time_heuristic_s")},
+        # EECBS: which list gave the expansions (FOCAL, OPEN, CLEANUP), summed over the runs both
+        # solved and over those neither solved, for A and for B (None: runs without the counters)
+        "expansions_by_list": {
+            "both_solved": [_by_list([a for a, _ in both]), _by_list([b for _, b in both])],
+            "neither_solved": [_by_list([a for a, _ in neither]), _by_list([b for _, b in neither])],
+            "neither": len(neither),
+        },
     }
 
 
@@ -138,6 +147,16 @@ def _violations(both: list[tuple[dict, dict]], side: int) -> int:
         elif lbs and w is None and r.get("spec", "").startswith("cbs") and r["flowtime"] > max(lbs) + 1e-9:
             bad += 1  # optimal CBS: its cost above a proven lower bound
     return bad
+
+
+LISTS = ("eecbs_focal", "eecbs_open", "eecbs_cleanup")
+
+
+def _by_list(runs: list[dict]) -> list[float] | None:
+    """The fractions of ``runs``' expansions (summed) that came from FOCAL, OPEN and CLEANUP."""
+    counts = [sum(r.get("stats", {}).get(k, 0) for r in runs) for k in LISTS]
+    total = sum(counts)
+    return [c / total for c in counts] if total > 0 else None
 
 
 def _share(runs: list[dict], key: str) -> float | None:

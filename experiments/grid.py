@@ -65,6 +65,7 @@ def cells(paths: list[str]) -> list[dict]:
                         "both_solved": r["both_solved"],
                         "share": r["share"],
                         "bound_violations": r["bound_violations"],
+                        "expansions_by_list": r.get("expansions_by_list"),  # absent in older comparisons
                         "points": 100.0 * (r["solved"][1] - r["solved"][0]) / n if n else 0.0,
                         # B's success minus A's in points, Tango's 95% score interval on the pairs
                         "points_interval": [100.0 * x for x in paired_difference_interval(n, *r["only"])],

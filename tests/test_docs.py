@@ -48,3 +48,20 @@ def test_the_grid_is_made_from_every_comparison_it_lists():
     assert grid["files"] == [f"benchmarks/results/{f}.json" for f in report.GRID_FILES]
     with pytest.raises(InputError, match="GRID_FILES"):
         report.t_learned_grid({**grid, "files": grid["files"][:-1]})
+
+
+def test_the_eecbs_lists_table_has_one_row_per_eecbs_cell_of_the_grid():
+    grid = report._load(report.LEARNED_GRID[0])
+    rows = report.t_eecbs_lists(grid)
+    eecbs = [c for c in grid["cells"] if c["a"].startswith("eecbs@")]
+    assert len(rows) - 1 == len(eecbs) > 0  # the ECBS and CBS cells have no list counters
+    for row, c in zip(rows[1:], eecbs):
+        a, b = c["expansions_by_list"]["both_solved"]
+        assert row[:5] == [
+            report.short_spec(c["b"]),
+            c["env"],
+            str(c["agents"]),
+            f"{c['time_limit']:g} s",
+            str(c["both_solved"]),
+        ]
+        assert row[5] == " / ".join(f"{100 * v:.0f}%" for v in a) and abs(sum(a) - 1) < 1e-9 and abs(sum(b) - 1) < 1e-9

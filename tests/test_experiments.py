@@ -619,6 +619,31 @@ def test_compare_counts_bound_violations_cost_differences_and_learned_share(tmp_
     assert lo < 1.0 and hi == 1.0  # 4 of 4
 
 
+def test_compare_sums_eecbs_expansions_by_list_over_both_and_neither_solved(tmp_path):
+    from experiments import compare
+
+    outcomes = {(6, 0): ("solved", 1.0), (6, 1): ("solved", 1.0), (6, 2): ("timeout", 60.0), (6, 3): ("solved", 1.0)}
+    counters = {  # (FOCAL, OPEN, CLEANUP) of each run; instance 3 is solved by A only
+        "eecbs@1.1": [(1, 1, 2), (3, 0, 1), (0, 5, 5), (9, 9, 9)],
+        "eecbs:m@1.1": [(2, 0, 2), (4, 4, 0), (1, 1, 2), (9, 9, 9)],
+    }
+    dirs = {}
+    for spec, counts in counters.items():
+        dirs[spec] = _fake_sweep(tmp_path / spec.replace(":", "-"), spec, outcomes)
+        folder = tmp_path / spec.replace(":", "-")
+        runs = [json.loads(x) for x in gzip.open(folder / "runs.jsonl.gz", "rt")]
+        for r, (f, o, c) in zip(runs, counts):
+            r["stats"].update(eecbs_focal=f, eecbs_open=o, eecbs_cleanup=c)
+        runs[3]["status"] = "solved" if spec == "eecbs@1.1" else "timeout"
+        (folder / "runs.jsonl.gz").unlink()
+        RunFile(str(folder)).append(runs)
+    (o,) = compare.compare([(dirs["eecbs@1.1"], "eecbs@1.1"), (dirs["eecbs:m@1.1"], "eecbs:m@1.1")])["against"]
+    lists = o["pooled"]["expansions_by_list"]
+    assert lists["both_solved"] == [[4 / 8, 1 / 8, 3 / 8], [6 / 12, 4 / 12, 2 / 12]]  # instances 0 and 1
+    assert lists["neither_solved"] == [[0.0, 0.5, 0.5], [0.25, 0.25, 0.5]] and lists["neither"] == 1
+    assert compare._by_list([{"stats": {"nodes_expanded": 3}}]) is None  # not an EECBS run
+
+
 def test_hard_core_grows_clusters_by_pair_cost():
     from benchmarks.hard_core import grow
 
