@@ -771,10 +771,6 @@ FOCAL_ECBS_BOX6 = bounded_eval(
 FOCAL_EECBS_BOX6 = bounded_eval(
     "eecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "eecbs-focal-box6", 60, "6", env="box"
 )
-# Maze 30, past the FOCAL labels' agent counts (14 to 24)
-FOCAL_ECBS30 = bounded_eval(
-    "ecbs", "foc", f"{ECBS_FOCAL}/maze-ecbs-focal-linear", "focal-w11-maze30", 60, "30", stem="ecbs_focal_w11_maze30"
-)
 # sparse mazes (wall fraction 0.25-0.33, the bottom of the training maps' range only), at 26 and at
 # 50 agents (past the labels' 14 to 24)
 FOCAL_ECBS_SPARSE = bounded_eval(
@@ -811,6 +807,15 @@ def w12_eval(planner: str) -> tuple[str, str]:
 # w = 1.1 at Maze 22, the lower end of the issue's counts (both planners in one sweep)
 def w11_maze22(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w11-maze22", "22", "1.1")
+
+
+def w11_maze30(planner: str) -> tuple[str, str]:
+    """Maze 30, past the FOCAL labels' agent counts (14 to 24)."""
+    return both_eval(planner, "focal-w11-maze30", "30", "1.1")
+
+
+def w12_maze22(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-maze22", "22", "1.2")
 
 
 def dagger_ranking(data: str) -> tuple[str, str]:
@@ -899,6 +904,7 @@ GRID_FILES = [
     "ecbs_focal_dense16",
     "ecbs_focal_sparse",
     "ecbs_focal_w11_maze30",
+    "eecbs_focal_w11_maze30",
     "conflict_eval_maze12",
     "conflict_eval_maze",
     "conflict_eval_maze16",
@@ -1093,7 +1099,8 @@ TABLES: dict[str, Table] = {
     **compared("ecbs-focal-dense16", FOCAL_ECBS_DENSE16),
     **compared("focal-w12-maze26", w12_eval("ecbs")),
     **compared("eecbs-focal-w12-maze26", w12_eval("eecbs")),
-    **compared("ecbs-focal-w11-maze30", FOCAL_ECBS30),
+    **compared("ecbs-focal-w11-maze30", w11_maze30("ecbs")),
+    **compared("eecbs-focal-w11-maze30", w11_maze30("eecbs")),
     **compared("focal-w11-maze22", w11_maze22("ecbs")),
     **compared("eecbs-focal-w11-maze22", w11_maze22("eecbs")),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
