@@ -827,13 +827,17 @@ def dagger_ranking(data: str) -> tuple[str, str]:
     )
 
 
-def t_learned_grid(d):
-    """``python -m experiments.grid --json``: one row a cell, its p-value corrected over the grid."""
+def _current_grid(d) -> None:
+    """Refuse a grid made from other comparisons than ``GRID_FILES`` (a stale one)."""
     from search.errors import InputError
 
-    want = [f"benchmarks/results/{f}.json" for f in GRID_FILES]
-    if d.get("files") != want:
+    if d.get("files") != [f"benchmarks/results/{f}.json" for f in GRID_FILES]:
         raise InputError(LEARNED_GRID[0], "made from other comparisons than GRID_FILES; rerun its command")
+
+
+def t_learned_grid(d):
+    """``python -m experiments.grid --json``: one row a cell, its p-value corrected over the grid."""
+    _current_grid(d)
     rows = [["learned (B)", "against (A)", "env", "agents", "limit", "paired", "A solved", "B solved"]]
     rows[0] += ["only A / only B", "B - A, points (95%)", "McNemar p", "p over the grid"]
     rows[0] += ["median time B / A (both solved)"]
@@ -867,7 +871,7 @@ def t_eecbs_lists(d):
     """The grid's EECBS cells: which list gave the expansions (FOCAL, OPEN, CLEANUP; summed over
     the runs) with EECBS's own FOCAL order (A) and with the learned one (B), where both solved and
     where neither did."""
-    t_learned_grid(d)  # the same check that the grid is current
+    _current_grid(d)
     rows = [["learned (B)", "env", "agents", "limit", "both solved", "FOCAL / OPEN / CLEANUP, A", "same, B"]]
     rows[0] += ["neither solved", "FOCAL / OPEN / CLEANUP, A", "same, B"]
 
