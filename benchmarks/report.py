@@ -818,6 +818,14 @@ def w12_maze22(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w12-maze22", "22", "1.2")
 
 
+def w12_maze30(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-maze30", "30", "1.2")
+
+
+def w12_box6(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-box6", "6", "1.2", env="box")
+
+
 def dagger_ranking(data: str) -> tuple[str, str]:
     return (
         f"{ECBS_FOCAL}/dagger-ranking-{data}.json",
@@ -905,6 +913,8 @@ GRID_FILES = [
     "eecbs_focal_w12_maze26",
     "ecbs_focal_w12_maze22",
     "eecbs_focal_w12_maze22",
+    "ecbs_focal_w12_box6",
+    "eecbs_focal_w12_box6",
     "ecbs_focal_box6",
     "eecbs_focal_box6",
     "ecbs_focal_dense16",
@@ -1107,6 +1117,8 @@ TABLES: dict[str, Table] = {
     **compared("eecbs-focal-w12-maze26", w12_eval("eecbs")),
     **compared("ecbs-focal-w12-maze22", w12_maze22("ecbs")),
     **compared("eecbs-focal-w12-maze22", w12_maze22("eecbs")),
+    **compared("ecbs-focal-w12-box6", w12_box6("ecbs")),
+    **compared("eecbs-focal-w12-box6", w12_box6("eecbs")),
     **compared("ecbs-focal-w11-maze30", w11_maze30("ecbs")),
     **compared("eecbs-focal-w11-maze30", w11_maze30("eecbs")),
     **compared("focal-w11-maze22", w11_maze22("ecbs")),
