@@ -510,6 +510,15 @@ def t_ranker(d):
     ]
 
 
+def t_ranker_weights(d):
+    """A linear conflict ranker's weights (``search.selection``: the score is the weights' dot
+    product with the standardised features, the highest is split on), largest first."""
+    rows = [["feature", "weight (per standard deviation)", "mean on the labelled conflicts", "standard deviation"]]
+    for f, w, m, sd in sorted(zip(d["features"], d["weights"], d["mean"], d["scale"]), key=lambda r: -abs(r[1])):
+        rows.append([f, f"{w:+.3f}", f"{m:.3g}", f"{sd:.3g}"])
+    return rows
+
+
 def t_focal_ranking(d):
     """How often each order ranks a node on the solution's chain above another (held-out split of
     a dataset of ECBS trees): every valid pair, and sibling pairs only."""
@@ -1080,6 +1089,7 @@ TABLES: dict[str, Table] = {
     ),
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
+    "ranker-maze-f-weights": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker_weights),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     **compared("conflict-eval-maze12", EVAL_MAZE12),
     **compared("conflict-eval-box5", EVAL_BOX5),
