@@ -65,3 +65,14 @@ def test_the_eecbs_lists_table_has_one_row_per_eecbs_cell_of_the_grid():
             str(c["both_solved"]),
         ]
         assert row[5] == " / ".join(f"{100 * v:.0f}%" for v in a) and abs(sum(a) - 1) < 1e-9 and abs(sum(b) - 1) < 1e-9
+
+
+def test_the_ranker_weights_table_lists_every_feature_largest_weight_first():
+    d = {"features": ["a", "b", "c"], "weights": [0.1, -0.5, 0.3], "mean": [1.0, 2.0, 3.0], "scale": [0.5, 1.5, 2.0]}
+    head, *rows = report.t_ranker_weights(d)
+    assert len(head) == 4
+    assert [r[0] for r in rows] == ["b", "c", "a"]
+    assert rows[0][1:] == ["-0.500", "2", "1.5"]
+    shipped = report._load(report.TABLES["ranker-maze-f-weights"].source)
+    names = [r[0] for r in report.t_ranker_weights(shipped)[1:]]
+    assert sorted(names) == sorted(shipped["features"])
