@@ -24,9 +24,12 @@ under ``settled``). With ``--second-pass N1`` as well, instances past the first 
 agent count only for its two best planners (the highest success rate in what the first two
 stages gave them, then the lower median time), and only where their Wilson 95% intervals
 overlap and one of them is mixed: the comparison still open there (``sweep.json``,
-``leaders``). Leaders are chosen once every planner's runs below N1 at that count are on disk (a
-later ``--resume`` runs the rest), and a leader settled in the first pass gets its runs from N0
-on too. A planner that solved 0 of the n
+``leaders``). The sweep runs in
+stages (instances below N0, then below N1, then the rest), each planned from the runs the
+stages before it left on disk, so one invocation carries out the whole design; leaders are
+chosen once every planner's runs below N1 at that count are on disk (after an interrupted
+stage, a later ``--resume`` runs the rest), and a leader settled in the first pass gets its
+runs from N0 on too. A planner that solved 0 of the n
 instances at two consecutive agent counts (runs on disk when the sweep starts) is not run at
 larger counts; ``sweep.json`` and the summary list those points under ``not_run``. The
 summary counts solutions costing more than w times CBS's optimum (``bound_violations``); any
@@ -269,6 +272,49 @@ def main(argv=None) -> int:
     _, problems = store.read()
     for line in problems:
         print(f"warning: {line}", file=sys.stderr)
+    code = code_version()
+    probes = list(old.get("speed_probes", []))  # one per invocation of the sweep, kept on --resume
+    if a.speed_probe:
+        probes.append({"date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "code": code, **speed_probe()})
+    if probes:
+        config["speed_probes"] = probes
+    # the sequential design in stages: the first N0 instances, then (their runs on disk) up to N1,
+    # then the rest; each stage is planned from the runs the stages before it left
+    bad = 0
+    for limit in [n for n in (a.first_pass, a.second_pass) if n] + [a.instances]:
+        tasks = plan(a, planners, config, limit, ckpts, code, cbs_changes)
+        write_json_atomic(cfg_path, config)
+        if tasks and not a.quiet:
+            hours = estimate_hours(a.out, tasks, a.time_limit)
+            print(
+                f"{len(tasks)} runs to do below instance {limit}, about {hours:.2f} CPU hours (each at the "
+                f"mean time of its planner's runs on disk at that count, else the limit); "
+                f"{hours / a.workers:.2f} h with {a.workers} worker(s)",
+                file=sys.stderr,
+            )
+        for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
+            store.append([rec])  # synced before the next: an interruption loses only runs in flight
+            bad += rec["status"] == "invalid"
+    from experiments.summary import summarize
+
+    summary = summarize(a.out)
+    write_json_atomic(os.path.join(a.out, "summary.json"), summary)
+    print(json.dumps(summary["table"], indent=1))
+    if bad:
+        print(f"error: {bad} runs returned solutions the validator rejects", file=sys.stderr)
+        return 1
+    if summary["bound_violations"]:
+        print(
+            f"error: {summary['bound_violations']} solutions cost more than w times CBS's optimum (summary.json)",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def plan(a, planners: list[dict], config: dict, limit: int, ckpts, code, cbs_changes) -> list[dict]:
+    """The runs still to do below instance ``limit``, with the sequential design's choices
+    (settled points, leaders) made from the runs on disk and recorded in ``config``."""
     done_keys = set(_index(a.out))
     not_run = hopeless(a.out, planners, a.agents, a.instances, a.first_pass or 0)
     config["not_run"] = {s: ms for s, ms in not_run.items() if ms}
@@ -278,7 +324,7 @@ def main(argv=None) -> int:
         lead, pending = leaders(a.out, planners, a.agents, a.first_pass, a.second_pass, not_run)
         config["second_pass"] = a.second_pass
         config["leaders"] = {str(m): specs for m, specs in sorted(lead.items())}
-        if pending:
+        if pending and limit == a.instances:  # an earlier stage's plan expects them missing
             print(
                 f"note: leaders not chosen yet at {', '.join(map(str, pending))} agents (runs below "
                 f"{a.second_pass} still missing); a later --resume runs their last instances",
@@ -288,15 +334,8 @@ def main(argv=None) -> int:
         config["first_pass"] = a.first_pass
         kept = {s: [m for m in ms if s not in lead.get(m, [])] for s, ms in done.items()}
         config["settled"] = {s: ms for s, ms in kept.items() if ms}
-    code = code_version()
-    probes = list(old.get("speed_probes", []))  # one per invocation of the sweep, kept on --resume
-    if a.speed_probe:
-        probes.append({"date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "code": code, **speed_probe()})
-    if probes:
-        config["speed_probes"] = probes
-    write_json_atomic(cfg_path, config)
     tasks = []
-    for k in range(a.instances):  # instance-major: partial sweeps cover every agent count evenly
+    for k in range(limit):  # instance-major: partial sweeps cover every agent count evenly
         for m in a.agents:
             for p in planners:
                 if (p["spec"], m, k) in done_keys or m in not_run[p["spec"]]:
@@ -323,33 +362,7 @@ def main(argv=None) -> int:
                 )
     if a.order == "count":
         tasks.sort(key=lambda t: (t["agents"], t["k"]))  # stable: planners keep their order
-    if tasks and not a.quiet:
-        hours = estimate_hours(a.out, tasks, a.time_limit)
-        print(
-            f"{len(tasks)} runs to do, about {hours:.2f} CPU hours (each at the mean time of its "
-            f"planner's runs on disk at that count, else the limit); {hours / a.workers:.2f} h with "
-            f"{a.workers} worker(s)",
-            file=sys.stderr,
-        )
-    bad = 0
-    for rec in map_tasks(run_one, tasks, a.workers, a.scheduler, progress=not a.quiet, desc="sweep"):
-        store.append([rec])  # synced before the next: an interruption loses only runs in flight
-        bad += rec["status"] == "invalid"
-    from experiments.summary import summarize
-
-    summary = summarize(a.out)
-    write_json_atomic(os.path.join(a.out, "summary.json"), summary)
-    print(json.dumps(summary["table"], indent=1))
-    if bad:
-        print(f"error: {bad} runs returned solutions the validator rejects", file=sys.stderr)
-        return 1
-    if summary["bound_violations"]:
-        print(
-            f"error: {summary['bound_violations']} solutions cost more than w times CBS's optimum (summary.json)",
-            file=sys.stderr,
-        )
-        return 1
-    return 0
+    return tasks
 
 
 PROBE = {"env": "maze", "agents": 10, "seed": 2024, "vertices": 300, "node_limit": 20, "repeats": 3}

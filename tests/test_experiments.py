@@ -159,6 +159,18 @@ def test_sequential_design_runs_more_instances_only_where_the_first_pass_is_mixe
     assert (out / "first-2" / "overall.png").stat().st_size > 1000
 
 
+def test_one_invocation_with_a_first_pass_runs_past_it_only_where_it_is_mixed(tmp_path):
+    """From an empty folder: the first pass runs, and its runs decide the rest in the same
+    invocation. With N0 = 1 every point is settled (one run is all solved or all failed), so
+    nothing past the first instance runs."""
+    out = tmp_path / "sweep"
+    args = ["--env", "maze", "--agents", "2", "3", "--instances", "3", "--vertices", "200"]
+    args += ["--time-limit", "10", "--planners", "cbs", "--out", str(out), "--quiet", "--no-speed-probe"]
+    assert sweep.main([*args, "--first-pass", "1"]) == 0
+    assert sorted((r["agents"], r["k"]) for r in load_runs(str(out))[1]) == [(2, 0), (3, 0)]
+    assert json.loads((out / "sweep.json").read_text())["settled"] == {"cbs": [2, 3]}
+
+
 @pytest.mark.slow
 def test_recheck_revalidates_runs_from_the_files_alone(tmp_path, swept, capsys):
     import shutil
@@ -435,13 +447,12 @@ def test_third_stage_runs_the_last_instances_only_for_the_leaders(tmp_path, chec
     def ran():
         return sorted((r["spec"], r["agents"], r["k"]) for r in load_runs(str(out))[1] if r["k"] >= 2)
 
-    # the first invocation runs the second stage; leaders wait for it
-    assert sweep.main(args) == 0
-    assert ran() == [("cbs", 3, 2), ("ecbs@1.1", 3, 2)]
-    assert json.loads((out / "sweep.json").read_text())["leaders"] == {}
-    # the next one: the two leaders at 3 agents get their last instance, nobody else anything
+    # one invocation runs the stages in turn: the second (the mixed points' next instance), then,
+    # planned from what it left, the third (the two leaders at 3 agents, nobody else anything)
     assert sweep.main(args) == 0
     assert ran() == [("cbs", 3, 2), ("cbs", 3, 3), ("ecbs@1.1", 3, 2), ("ecbs@1.1", 3, 3)]
+    assert sweep.main(args) == 0  # and a resumed one finds nothing left
+    assert len(ran()) == 4
     cfg = json.loads((out / "sweep.json").read_text())
     assert sorted(cfg["leaders"]["3"]) == ["cbs", "ecbs@1.1"] and set(cfg["leaders"]) == {"3"}
     assert all(3 not in ms for s, ms in cfg["settled"].items() if s in ("cbs", "ecbs@1.1"))
