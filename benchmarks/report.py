@@ -519,6 +519,29 @@ def t_ranker_weights(d):
     return rows
 
 
+def t_conflict_picks(d):
+    """``experiments.conflict_ranker picks``: what each selector splits on at the labelled nodes."""
+    rows = [["selector", "nodes", "among the oracle's best", "cardinal / semi / non-cardinal"]]
+    rows[0] += ["a higher class at the node", "median step", "both children raise f"]
+
+    def pct(v):
+        return f"{100 * v:.0f}%"
+
+    for r in d["selectors"]:
+        rows.append(
+            [
+                r["selector"],
+                str(r["nodes"]),
+                pct(r["agreement"]),
+                " / ".join(pct(r[k]) for k in ("cardinal", "semi_cardinal", "non_cardinal")),
+                pct(r["below_best_class"]),
+                f"{r['median_step']:g}",
+                pct(r["raises_both_children"]),
+            ]
+        )
+    return rows
+
+
 def t_focal_ranking(d):
     """How often each order ranks a node on the solution's chain above another (held-out split of
     a dataset of ECBS trees): every valid pair, and sibling pairs only."""
@@ -728,6 +751,7 @@ EVAL_MAZE = conflict_eval("14", "conflict-eval-maze")
 EVAL_MAZE16 = conflict_eval("16", "conflict-eval-maze16")
 EVAL_MAZE18 = conflict_eval("18", "conflict-eval-maze18")
 EVAL_DENSE12 = conflict_eval("12", "conflict-eval-dense12", env="maze-dense")
+EVAL_DENSE14 = conflict_eval("14", "conflict-eval-dense14", env="maze-dense")
 EVAL_BOX5 = conflict_eval("5", "conflict-eval-box5", env="box", model="box-f.json")
 EVAL_BOX = (
     "benchmarks/results/conflict_eval_box.json",
@@ -792,12 +816,16 @@ FOCAL_ECBS_DENSE16 = bounded_eval(
 )
 
 
-def both_eval(planner: str, run: str, agents: str, w: str, env: str = "maze") -> tuple[str, str]:
+def both_eval(
+    planner: str, run: str, agents: str, w: str, env: str = "maze", first_pass: int | None = None
+) -> tuple[str, str]:
     """(source, command) of ``planner``'s comparison in a sweep that runs ECBS and EECBS, each with
-    its own FOCAL order and the FOCAL labels' psi, side by side (n = 100, 60 s)."""
+    its own FOCAL order and the FOCAL labels' psi, side by side (n = 100, 60 s; with
+    ``first_pass``, a planner whose first runs all fail or all succeed stops there)."""
     run_dir = f"experiments/results/{run}"
+    staged = f"--first-pass {first_pass} " if first_pass else ""
     sweep = (
-        f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 --time-limit 60 --planners "
+        f"python -m experiments.sweep --env {env} --agents {agents} --instances 100 {staged}--time-limit 60 --planners "
         f"ecbs@{w} ecbs:foc@{w} eecbs@{w} eecbs:foc@{w} --checkpoint foc={ECBS_FOCAL}/maze-ecbs-focal-linear "
         f"--out {run_dir} --workers 2 --resume"
     )
@@ -938,6 +966,7 @@ GRID_FILES = [
     "conflict_eval_maze16",
     "conflict_eval_maze18",
     "conflict_eval_dense12",
+    "conflict_eval_dense14",
     "conflict_eval_box",
     "conflict_eval_box5",
 ]
@@ -1089,6 +1118,12 @@ TABLES: dict[str, Table] = {
     ),
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
+    "picks-maze-f": Table(
+        f"{CR}/picks-maze-f.json",
+        f"python -m experiments.conflict_ranker picks --data {CR}/maze-f0 --ranker {CR}/maze-f.json --held-out 0.2 "
+        "--json FILE",
+        t_conflict_picks,
+    ),
     "ranker-maze-f-weights": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker_weights),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     **compared("conflict-eval-maze12", EVAL_MAZE12),
@@ -1096,6 +1131,7 @@ TABLES: dict[str, Table] = {
     **compared("conflict-eval-maze16", EVAL_MAZE16),
     **compared("conflict-eval-maze18", EVAL_MAZE18),
     **compared("conflict-eval-dense12", EVAL_DENSE12),
+    **compared("conflict-eval-dense14", EVAL_DENSE14),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
     **compared("conflict-eval-box", EVAL_BOX),
     "ecbs-focal-ranking": Table(

@@ -6,6 +6,8 @@ linear ranker that imitates it (``search.selection``).
         [--workers 2] [--resume]
     python -m experiments.conflict_ranker train --data DIR [DIR ...] --out RANKER.json
         [--l2 0.001] [--validation 0.2]
+    python -m experiments.conflict_ranker picks --data DIR [DIR ...] --ranker FILE [FILE ...]
+        [--held-out 0.2] [--json OUT]
 
 ``label`` runs CBS (the ``strongest`` preset) on training instances of the data distribution
 (seeds apart from the sweeps' test instances), and at each of its first ``--nodes`` splits with
@@ -20,6 +22,12 @@ search's own nodes, labelled by the oracle). One record per instance is appended
 last ``--validation`` share of instances, how often its pick is among the oracle's best, beside
 ICBS's rule. It uses the features every folder has (folders labelled before a feature was added
 lack it). The ranker is written atomically.
+
+``picks`` says what each selector splits on at the labelled nodes (ICBS's rule, each ranker,
+the oracle): how often its pick is among the oracle's best, the pick's class (cardinal for both
+agents, one, none), how often the node had a conflict of a higher class, the pick's step, and
+how often both of the pick's children raise the lower bound. ``--held-out`` keeps only the last
+share of instances (those ``train`` held out with the same share).
 """
 
 from __future__ import annotations
@@ -238,6 +246,77 @@ def cmd_train(a) -> int:
     return 0
 
 
+def selector_picks(name: str, pick, groups, cardinal: int, semi: int, step: int) -> dict:
+    """What ``pick`` (a node's features and oracle keys -> the index it splits on) chooses over
+    ``groups`` (the columns ``cardinal``, ``semi`` and ``step`` of the features)."""
+    n = len(groups)
+    hits = below = raise_both = 0
+    by_class = [0, 0, 0]  # cardinal for none of the two agents, one, both
+    steps = []
+    for x, keys in groups:
+        k = pick(x, keys)
+        order = [tuple(v) for v in keys.tolist()]
+        cls = np.where(x[:, cardinal] > 0, 2, np.where(x[:, semi] > 0, 1, 0))
+        hits += order[k] == max(order)
+        by_class[int(cls[k])] += 1
+        below += int(cls[k]) < int(cls.max())
+        raise_both += order[k][0] > 0
+        steps.append(float(x[k, step]))
+    share = (lambda v: v / n) if n else (lambda v: None)
+    return {
+        "selector": name,
+        "nodes": n,
+        "agreement": share(hits),
+        "cardinal": share(by_class[2]),
+        "semi_cardinal": share(by_class[1]),
+        "non_cardinal": share(by_class[0]),
+        "below_best_class": share(below),
+        "median_step": float(np.median(steps)) if steps else None,
+        "raises_both_children": share(raise_both),
+    }
+
+
+def cmd_picks(a) -> int:
+    from search.selection import best, icbs_ranker, load_ranker
+
+    rankers = [(os.path.basename(r).removesuffix(".json"), load_ranker(r)) for r in a.ranker]
+    names = common_features(a.data)
+    data = read_groups(a.data, names)
+    for rname, r in rankers:
+        missing = [f for f in getattr(r, "features", ()) if f not in names]
+        if missing or not hasattr(r, "score_own"):
+            raise InputError("--ranker", f"{rname}: scores features the labels lack ({missing}) or is no linear ranker")
+    if not 0 <= a.held_out < 1:
+        raise InputError("--held-out", f"a share in [0, 1), got {a.held_out}")
+    cut = len(data) - int(round(a.held_out * len(data))) if a.held_out else 0
+    groups = [g for _, gs in data[cut:] for g in gs]
+    col = {f: names.index(f) for f in names}
+
+    def linear(r):
+        cols = [col[f] for f in r.features]
+        return lambda x, keys: best(r.score_own(x[:, cols]))
+
+    def oracle(x, keys):  # its best, ties as OracleRanker breaks them: ICBS's class, then time order
+        cls = 2 * x[:, col["cardinal"]] + x[:, col["semi_cardinal"]]  # the classes are exclusive
+        return max(range(len(x)), key=lambda n: (keys[n][0], keys[n][1], cls[n], -n))
+
+    selectors = [("icbs", linear(icbs_ranker(names)))] + [(n, linear(r)) for n, r in rankers] + [("oracle", oracle)]
+    rows = [selector_picks(n, f, groups, col["cardinal"], col["semi_cardinal"], col["step"]) for n, f in selectors]
+    out = {
+        "data": [os.path.normpath(d) for d in a.data],
+        "rankers": [os.path.normpath(r) for r in a.ranker],
+        "held_out": a.held_out,
+        "instances": len(data) - cut,
+        "selectors": rows,
+    }
+    if a.json:
+        from search.instance import write_json_atomic
+
+        write_json_atomic(a.json, out)
+    print(json.dumps(out, indent=1))
+    return 0
+
+
 def parse(argv):
     p = Parser(prog="python -m experiments.conflict_ranker", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -266,13 +345,18 @@ def parse(argv):
     tr.add_argument("--out", required=True, help="the ranker's JSON file")
     tr.add_argument("--l2", type=float, default=1e-3, help="weight of the squared weights")
     tr.add_argument("--validation", type=float, default=0.2, help="share of instances held out")
+    pk = sub.add_parser("picks", help="what ICBS's rule, rankers and the oracle split on at labelled nodes")
+    pk.add_argument("--data", nargs="+", required=True, help="label folders")
+    pk.add_argument("--ranker", nargs="+", required=True, help="rankers' JSON files")
+    pk.add_argument("--held-out", type=float, default=0.0, help="only the last share of instances (default: all)")
+    pk.add_argument("--json", help="write the result here too")
     return p.parse_args(argv)
 
 
 @main_guard(resumable=True)
 def main(argv=None) -> int:
     a = parse(argv)
-    return cmd_label(a) if a.cmd == "label" else cmd_train(a)
+    return {"label": cmd_label, "train": cmd_train, "picks": cmd_picks}[a.cmd](a)
 
 
 if __name__ == "__main__":

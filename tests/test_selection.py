@@ -283,3 +283,51 @@ def test_label_and_train_commands_resume_and_refuse_bad_input(tmp_path, capsys):
         assert main(bad) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and needle in err, err
+
+
+def test_picks_says_what_each_selector_splits_on(tmp_path, capsys):
+    """Two hand-made nodes: ICBS's rule takes the cardinal conflict, a ranker that prefers later
+    steps the latest one, the oracle the conflict whose children raise the bound most (ties:
+    ICBS's class); every share is counted by hand."""
+    from experiments.conflict_ranker import CONFIG, LABEL_KEYS, LABELS, main
+    from experiments.runs import RunFile
+    from search.selection import LinearConflictRanker
+
+    def conflict(cls, step):
+        x = [0.0] * len(FEATURES)
+        x[FEATURES.index("cardinal")], x[FEATURES.index("semi_cardinal")] = cls == 2, cls == 1
+        x[FEATURES.index("step")] = step
+        return x
+
+    nodes = [  # (class, step, oracle key) per conflict
+        [(2, 3, (0, 0)), (1, 5, (1, 2)), (0, 1, (0, 1))],
+        [(1, 2, (0, 1)), (0, 4, (0, 1))],
+    ]
+    folder = tmp_path / "labels"
+    folder.mkdir()
+    (folder / CONFIG).write_text(json.dumps({"features": list(FEATURES)}))
+    rec = {"env": "maze", "agents": 3, "k": 0, "seed": 1}
+    rec["nodes"] = [
+        {"depth": 0, "features": [conflict(c, t) for c, t, _ in n], "oracle": [list(k) for _, _, k in n]} for n in nodes
+    ]
+    RunFile(str(folder), LABELS, LABEL_KEYS).append([rec])
+    w = np.zeros(len(FEATURES))
+    w[FEATURES.index("step")] = 1.0
+    later = str(tmp_path / "later.json")
+    LinearConflictRanker(w, name="later").save(later)
+    out = tmp_path / "picks.json"
+    assert main(["picks", "--data", str(folder), "--ranker", later, "--json", str(out)]) == 0
+    got = {r["selector"]: r for r in json.loads(out.read_text())["selectors"]}
+    keys = ("agreement", "cardinal", "semi_cardinal", "non_cardinal", "below_best_class", "median_step")
+    keys += ("raises_both_children",)
+    assert [got["icbs"][k] for k in keys] == [0.5, 0.5, 0.5, 0.0, 0.0, 2.5, 0.0]
+    assert [got["later"][k] for k in keys] == [1.0, 0.0, 0.5, 0.5, 1.0, 4.5, 0.5]
+    assert [got["oracle"][k] for k in keys] == [1.0, 0.0, 1.0, 0.0, 0.5, 3.5, 0.5]
+    capsys.readouterr()
+    for bad, needle in (
+        (["picks", "--data", str(folder), "--ranker", later, "--held-out", "1.5"], "--held-out"),
+        (["picks", "--data", str(folder), "--ranker", str(tmp_path / "none.json")], "conflict_ranker"),
+    ):
+        assert main(bad) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and needle in err, err
