@@ -1124,6 +1124,12 @@ TABLES: dict[str, Table] = {
         "--json FILE",
         t_conflict_picks,
     ),
+    "picks-box-f": Table(
+        f"{CR}/picks-box-f.json",
+        f"python -m experiments.conflict_ranker picks --data {CR}/box-f0 --ranker {CR}/box-f.json {CR}/maze-f.json "
+        "--held-out 0.2 --json FILE",
+        t_conflict_picks,
+    ),
     "ranker-maze-f-weights": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker_weights),
     "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
     **compared("conflict-eval-maze12", EVAL_MAZE12),
