@@ -723,12 +723,14 @@ BENCH = "python -m benchmarks.planners"
 CR = "experiments/results/conflict-ranker"
 
 
-def f_ranker_command(env: str, agents: str, instances: int) -> str:
-    """How a conflict ranker on the f oracle's labels of ``env`` was made (``{CR}/ENV-f0``)."""
+def f_ranker_command(env: str, agents: str, instances: int, name: str = "") -> str:
+    """How a conflict ranker on the f oracle's labels of ``env`` was made (``{CR}/NAME-f0``,
+    NAME the environment's unless given)."""
+    folder = f"{CR}/{name or env}-f0"
     return (
         f"python -m experiments.conflict_ranker label --env {env} --agents {agents} --instances {instances} "
-        f"--nodes 40 --node-limit 400 --time-limit 60 --workers 2 --oracle f --out {CR}/{env}-f0, then "
-        f"python -m experiments.conflict_ranker train --data {CR}/{env}-f0 --out FILE"
+        f"--nodes 40 --node-limit 400 --time-limit 60 --workers 2 --oracle f --out {folder}, then "
+        f"python -m experiments.conflict_ranker train --data {folder} --out FILE"
     )
 
 
@@ -1120,6 +1122,16 @@ TABLES: dict[str, Table] = {
     ),
     "ranker-maze-f": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker),
     "ranker-box-f": Table(f"{CR}/box-f.json", f_ranker_command("box", "5 6", 24), t_ranker),
+    "ranker-dense-f": Table(f"{CR}/dense-f.json", f_ranker_command("maze-dense", "12 14 16", 16, "dense"), t_ranker),
+    "ranker-dense-f-weights": Table(
+        f"{CR}/dense-f.json", f_ranker_command("maze-dense", "12 14 16", 16, "dense"), t_ranker_weights
+    ),
+    "picks-dense-f": Table(
+        f"{CR}/picks-dense-f.json",
+        f"python -m experiments.conflict_ranker picks --data {CR}/dense-f0 --ranker {CR}/dense-f.json "
+        f"{CR}/maze-f.json --held-out 0.2 --json FILE",
+        t_conflict_picks,
+    ),
     "picks-maze-f": Table(
         f"{CR}/picks-maze-f.json",
         f"python -m experiments.conflict_ranker picks --data {CR}/maze-f0 --ranker {CR}/maze-f.json --held-out 0.2 "
