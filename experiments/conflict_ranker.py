@@ -279,6 +279,8 @@ def selector_picks(name: str, pick, groups, cardinal: int, semi: int, step: int)
 def cmd_picks(a) -> int:
     from search.selection import best, icbs_ranker, load_ranker
 
+    if not 0 <= a.held_out < 1:
+        raise InputError("--held-out", f"a share in [0, 1), got {a.held_out}")
     rankers = [(os.path.basename(r).removesuffix(".json"), load_ranker(r)) for r in a.ranker]
     names = common_features(a.data)
     data = read_groups(a.data, names)
@@ -286,8 +288,6 @@ def cmd_picks(a) -> int:
         missing = [f for f in getattr(r, "features", ()) if f not in names]
         if missing or not hasattr(r, "score_own"):
             raise InputError("--ranker", f"{rname}: scores features the labels lack ({missing}) or is no linear ranker")
-    if not 0 <= a.held_out < 1:
-        raise InputError("--held-out", f"a share in [0, 1), got {a.held_out}")
     cut = len(data) - int(round(a.held_out * len(data))) if a.held_out else 0
     groups = [g for _, gs in data[cut:] for g in gs]
     col = {f: names.index(f) for f in names}
