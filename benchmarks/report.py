@@ -755,6 +755,7 @@ EVAL_MAZE18 = conflict_eval("18", "conflict-eval-maze18")
 EVAL_DENSE12 = conflict_eval("12", "conflict-eval-dense12", env="maze-dense")
 EVAL_DENSE14 = conflict_eval("14", "conflict-eval-dense14", env="maze-dense")
 EVAL_DENSE16 = conflict_eval("16", "conflict-eval-dense16", env="maze-dense")
+EVAL_DENSE_F16 = conflict_eval("16", "conflict-eval-dense-f16", env="maze-dense", model="dense-f.json")
 EVAL_BOX5 = conflict_eval("5", "conflict-eval-box5", env="box", model="box-f.json")
 EVAL_BOX = (
     "benchmarks/results/conflict_eval_box.json",
@@ -971,6 +972,7 @@ GRID_FILES = [
     "conflict_eval_dense12",
     "conflict_eval_dense14",
     "conflict_eval_dense16",
+    "conflict_eval_dense_f16",
     "conflict_eval_box",
     "conflict_eval_box5",
 ]
@@ -1153,6 +1155,7 @@ TABLES: dict[str, Table] = {
     **compared("conflict-eval-dense12", EVAL_DENSE12),
     **compared("conflict-eval-dense14", EVAL_DENSE14),
     **compared("conflict-eval-dense16", EVAL_DENSE16),
+    **compared("conflict-eval-dense-f16", EVAL_DENSE_F16),
     "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
     **compared("conflict-eval-box", EVAL_BOX),
     "ecbs-focal-ranking": Table(

@@ -65,7 +65,7 @@ def test_any_ranker_keeps_cbs_optimal_against_joint_state_oracle(tmp_path, model
         p = str(tmp_path / f"r{k}.json")
         LinearConflictRanker(w).save(p)
         paths.append(p)
-    paths += ["oracle", "oracle-f"]  # the oracles themselves as the selector
+    paths += ["oracle", "oracle-f", "maze-f"]  # the oracles themselves as the selector; the shipped ranker
     solved = 0
     for inst in tiny_cases(model, 10):
         opt = optimal_flowtime(inst)
@@ -205,6 +205,24 @@ def test_linear_ranker_learns_the_rule_it_is_shown():
     assert agreement(LinearConflictRanker(-r.weights, r.mean, r.scale), test) < 0.2
     cos = r.weights / r.scale @ hidden / np.linalg.norm(r.weights / r.scale) / np.linalg.norm(hidden)
     assert cos > 0.95
+
+
+def test_the_shipped_ranker_is_the_one_measured_and_loads_by_name():
+    """search/rankers/maze-f.json is loaded by its name and is the ranker docs/learned.md's sweeps
+    ran (experiments/results/conflict-ranker/maze-f.json), feature for feature and weight for weight."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with open(os.path.join(root, "experiments", "results", "conflict-ranker", "maze-f.json")) as fh:
+        measured = json.load(fh)
+    r = load_ranker("maze-f")
+    assert r.name == "maze-f" and list(r.features) == measured["features"]
+    np.testing.assert_array_equal(r.weights, measured["weights"])
+    np.testing.assert_array_equal(r.mean, measured["mean"])
+    np.testing.assert_array_equal(r.scale, measured["scale"])
+    inst = random_instance("maze", 10, 3)
+    named = ConflictBasedSearch(inst, options="strongest", conflict_ranker="maze-f", node_limit=150).solve()
+    path = os.path.join(root, "experiments", "results", "conflict-ranker", "maze-f.json")
+    by_path = ConflictBasedSearch(inst, options="strongest", conflict_ranker=path, node_limit=150).solve()
+    assert _same(named, by_path)
 
 
 def test_a_ranker_round_trips_and_bad_ones_are_refused(tmp_path):
