@@ -277,7 +277,7 @@ def selector_picks(name: str, pick, groups, cardinal: int, semi: int, step: int)
 
 
 def cmd_picks(a) -> int:
-    from search.selection import best, icbs_ranker, load_ranker
+    from search.selection import best, icbs_ranker, load_ranker, oracle_choice
 
     if not 0 <= a.held_out < 1:
         raise InputError("--held-out", f"a share in [0, 1), got {a.held_out}")
@@ -296,9 +296,9 @@ def cmd_picks(a) -> int:
         cols = [col[f] for f in r.features]
         return lambda x, keys: best(r.score_own(x[:, cols]))
 
-    def oracle(x, keys):  # its best, ties as OracleRanker breaks them: ICBS's class, then time order
+    def oracle(x, keys):  # its best, ties broken as the search's OracleRanker breaks them
         cls = 2 * x[:, col["cardinal"]] + x[:, col["semi_cardinal"]]  # the classes are exclusive
-        return max(range(len(x)), key=lambda n: (keys[n][0], keys[n][1], cls[n], -n))
+        return oracle_choice(keys, cls.tolist())
 
     selectors = [("icbs", linear(icbs_ranker(names)))] + [(n, linear(r)) for n, r in rankers] + [("oracle", oracle)]
     rows = [selector_picks(n, f, groups, col["cardinal"], col["semi_cardinal"], col["step"]) for n, f in selectors]

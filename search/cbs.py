@@ -45,7 +45,7 @@ from search.lru import LRU
 from search.mdd import is_cardinal, mdd_levels, singletons
 from search.options import CBSOptions, resolve
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
-from search.selection import best, conflict_features, load_ranker, oracle_key
+from search.selection import best, conflict_features, load_ranker, oracle_choice, oracle_key
 from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
 from search.wdg import WeightedDependencyGraph
@@ -943,7 +943,7 @@ class ConflictBasedSearch:
             k = next((n for n, r in enumerate(ranks) if r == max(ranks)), 0)
         elif getattr(self.ranker, "oracle", False):  # the oracle itself: the children's increases
             keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table, self.ranker.mode).tolist()
-            k = max(range(len(conflicts)), key=lambda n: (keys[n][0], keys[n][1], ranks[n], -n))
+            k = oracle_choice(keys, ranks)
             self.stats.time_ranker_s += time.perf_counter() - t
         else:
             k = best(self.ranker.score(x))

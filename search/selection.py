@@ -247,6 +247,12 @@ def best(scores: np.ndarray) -> int:
     return int(np.argmax(scores))
 
 
+def oracle_choice(keys: Sequence[Sequence[float]], classes: Sequence[int]) -> int:
+    """The oracle's conflict among a node's (in time order): the highest key (``oracle_key``),
+    then the higher ICBS class (2 cardinal, 1 semi-cardinal, 0 neither), then the earlier one."""
+    return max(range(len(keys)), key=lambda n: (keys[n][0], keys[n][1], classes[n], -n))
+
+
 def oracle_key(increases: Sequence[float], tried: int) -> tuple[float, float]:
     """A conflict's oracle score from its children's cost increases (``tried`` children were
     asked for; those missing cannot exist): (the smaller increase, the larger)."""

@@ -22,6 +22,7 @@ from search.selection import (
     fit_linear_ranker,
     icbs_ranker,
     load_ranker,
+    oracle_choice,
     oracle_key,
     ranking_pairs,
 )
@@ -178,6 +179,12 @@ def test_oracle_key_counts_missing_children_as_infinite():
     assert oracle_key([0, 2], 2) == (0, 2)
     assert oracle_key([1], 2) == (1, math.inf)
     assert oracle_key([], 2) == (math.inf, math.inf)
+
+
+def test_oracle_choice_breaks_ties_by_class_then_time():
+    assert oracle_choice([(1, 2), (1, 3), (0, 9)], [2, 0, 2]) == 1  # the larger second increase
+    assert oracle_choice([(1, 2), (1, 2), (1, 2)], [0, 1, 1]) == 1  # then the class, then the earlier
+    assert oracle_choice([(0, 0), (0, 0)], [0, 0]) == 0
 
 
 def test_linear_ranker_learns_the_rule_it_is_shown():
