@@ -218,7 +218,8 @@ def test_the_shipped_ranker_is_the_one_measured_and_loads_by_name():
     """search/rankers/maze-f.json is loaded by its name and is the ranker docs/learned.md's sweeps
     ran (experiments/results/conflict-ranker/maze-f.json), feature for feature and weight for weight."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    with open(os.path.join(root, "experiments", "results", "conflict-ranker", "maze-f.json")) as fh:
+    path = os.path.join(root, "experiments", "results", "conflict-ranker", "maze-f.json")
+    with open(path) as fh:
         measured = json.load(fh)
     r = load_ranker("maze-f")
     assert r.name == "maze-f" and list(r.features) == measured["features"]
@@ -227,7 +228,6 @@ def test_the_shipped_ranker_is_the_one_measured_and_loads_by_name():
     np.testing.assert_array_equal(r.scale, measured["scale"])
     inst = random_instance("maze", 10, 3)
     named = ConflictBasedSearch(inst, options="strongest", conflict_ranker="maze-f", node_limit=150).solve()
-    path = os.path.join(root, "experiments", "results", "conflict-ranker", "maze-f.json")
     by_path = ConflictBasedSearch(inst, options="strongest", conflict_ranker=path, node_limit=150).solve()
     assert _same(named, by_path)
 
