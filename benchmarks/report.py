@@ -868,6 +868,10 @@ def w12_box6(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w12-box6", "6", "1.2", env="box")
 
 
+def w12_box8(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-box8", "8", "1.2", env="box")
+
+
 def w11_box8(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w11-box8", "8", "1.1", env="box")
 
@@ -975,6 +979,8 @@ GRID_FILES = [
     "eecbs_focal_w11_maze30",
     "ecbs_focal_w11_box8",
     "eecbs_focal_w11_box8",
+    "ecbs_focal_w12_box8",
+    "eecbs_focal_w12_box8",
     "ecbs_focal_w11_box10",
     "eecbs_focal_w11_box10",
     "conflict_eval_maze12",
@@ -1212,6 +1218,8 @@ TABLES: dict[str, Table] = {
     **compared("eecbs-focal-w11-maze30", w11_maze30("eecbs")),
     **compared("ecbs-focal-w11-box8", w11_box8("ecbs")),
     **compared("eecbs-focal-w11-box8", w11_box8("eecbs")),
+    **compared("ecbs-focal-w12-box8", w12_box8("ecbs")),
+    **compared("eecbs-focal-w12-box8", w12_box8("eecbs")),
     **compared("ecbs-focal-w11-box10", w11_box10("ecbs")),
     **compared("eecbs-focal-w11-box10", w11_box10("eecbs")),
     **compared("focal-w11-maze22", w11_maze22("ecbs")),
