@@ -880,6 +880,10 @@ def w11_box10(planner: str) -> tuple[str, str]:
     return both_eval(planner, "focal-w11-box10", "10", "1.1", env="box", first_pass=30)
 
 
+def w12_box10(planner: str) -> tuple[str, str]:
+    return both_eval(planner, "focal-w12-box10", "10", "1.2", env="box", first_pass=30)
+
+
 def dagger_ranking(data: str) -> tuple[str, str]:
     return (
         f"{ECBS_FOCAL}/dagger-ranking-{data}.json",
@@ -983,6 +987,8 @@ GRID_FILES = [
     "eecbs_focal_w12_box8",
     "ecbs_focal_w11_box10",
     "eecbs_focal_w11_box10",
+    "ecbs_focal_w12_box10",
+    "eecbs_focal_w12_box10",
     "conflict_eval_maze12",
     "conflict_eval_maze",
     "conflict_eval_maze16",
@@ -1222,6 +1228,8 @@ TABLES: dict[str, Table] = {
     **compared("eecbs-focal-w12-box8", w12_box8("eecbs")),
     **compared("ecbs-focal-w11-box10", w11_box10("ecbs")),
     **compared("eecbs-focal-w11-box10", w11_box10("eecbs")),
+    **compared("ecbs-focal-w12-box10", w12_box10("ecbs")),
+    **compared("eecbs-focal-w12-box10", w12_box10("eecbs")),
     **compared("focal-w11-maze22", w11_maze22("ecbs")),
     **compared("eecbs-focal-w11-maze22", w11_maze22("eecbs")),
     "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
