@@ -214,6 +214,14 @@ def t_core(d):
     return rows
 
 
+def t_mutants(d):
+    rows = [["mutant", "file", "what it breaks", "killed by", "s"]]
+    for name, r in d["mutants"].items():
+        first = r["first_failure"].removeprefix("tests/") if r["killed"] else "**survived**"
+        rows.append([f"`{name}`", f"`{r['path']}`", r["breaks"], f"`{first}`", f0(r["seconds"])])
+    return rows
+
+
 def t_grid(d):
     rows = [["agents", "python solved", "median s", "compiled solved", "median s", "median speed-up (both solved)"]]
     for m in sorted({r["agents"] for r in d["results"]}):
@@ -1030,6 +1038,7 @@ TABLES: dict[str, Table] = {
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rows
     ),
     "roadmaps": Table("benchmarks/results/roadmaps.json", "python -m benchmarks.roadmaps --json FILE", t_roadmaps),
+    "mutants": Table("benchmarks/results/mutants.json", "python -m benchmarks.mutants --json FILE", t_mutants),
     "startup": Table(
         "benchmarks/results/startup.json", "python -m benchmarks.startup --repeat 3 --learned --json FILE", t_startup
     ),

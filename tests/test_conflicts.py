@@ -18,9 +18,8 @@ def brute_conflicts(instance, paths):
     return validate(goal_inst, paths).inter_agent
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
-@pytest.mark.parametrize("backend", ["jax", "numpy"])
+@pytest.mark.parametrize("backend", [pytest.param("jax", marks=pytest.mark.slow), "numpy"])  # jax: compiles
 def test_detector_agrees_with_validator_on_random_solutions(model, backend):
     rng = np.random.default_rng(1)
     for seed in range(3):
@@ -112,8 +111,7 @@ def test_backends_agree_and_tie_break_is_lexicographic():
                 assert (c.t, c.i, c.j) >= (a.t, a.i, a.j)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("backend", ["jax", "numpy"])
+@pytest.mark.parametrize("backend", [pytest.param("jax", marks=pytest.mark.slow), "numpy"])
 def test_incremental_update_equals_full_recomputation(backend):
     rng = np.random.default_rng(11)
     inst = random_instance("maze", 10, 2, num_vertices=200)
@@ -159,7 +157,6 @@ def test_padding_agents_and_steps_do_not_change_results():
         np.testing.assert_array_equal(det.table(paths).earliest, det.table(longer).earliest)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("env,model", [("maze", "swept"), ("box", "swept"), ("box", "kinematic"), ("maze", "graph")])
 def test_reservation_table_counts_match_exhaustive_check(env, model):
     """Broad phase + pruned narrow phase against the plain vectorised test over every agent."""

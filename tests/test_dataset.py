@@ -182,10 +182,15 @@ def test_killed_run_resumes_to_the_same_dataset(tmp_path):
     while time.time() < deadline and len(list(run.glob("inst-*"))) < 2 and p.poll() is None:
         time.sleep(0.02)
     p.send_signal(signal.SIGKILL)
-    p.wait()
-    assert not list(run.glob(".tmp-*")) or True  # a temporary file may be left; it is never read
+    assert p.wait() == -signal.SIGKILL  # killed while running, not after it had finished
+    done = len(list(run.glob("inst-*")))
+    assert 2 <= done < len(list(ref.glob("inst-*"))), done  # mid-run: some instances written, not all
     assert generate_data.main(args + ["--out", str(run), "--resume"]) == 0
     assert_same_dataset(ref, run)
+    # a temporary file the kill left is never taken for data: the folders hold the same files
+    # but for temporaries
+    names = lambda d: sorted(p.name for p in d.iterdir() if not p.name.startswith(".tmp-"))
+    assert names(run) == names(ref)
 
 
 @pytest.mark.slow

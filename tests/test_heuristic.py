@@ -10,7 +10,7 @@ from jgt import heuristic as H
 from jgt.architectures import init_params
 from jgt.heuristic import LearnedHeuristic
 from jgt.model import GraphTransformer, ModelConfig
-from search.cbs import cbs, focal_cbs
+from search.cbs import focal_cbs
 from search.instance import random_instance
 from search.validate import validate
 
@@ -25,19 +25,23 @@ def learned():
 
 @pytest.mark.slow
 def test_learned_focal_cbs_is_bounded_and_valid(learned):
-    solved = 0
-    for seed in range(4):
-        inst = random_instance("maze", 4, 20 + seed, num_vertices=150)  # as in test_planners
-        ref = cbs(inst, time_limit=600, node_limit=5000)
-        assert ref.status == "solved"
-        for w in (1.0, 1.1, float("inf")):
-            r = focal_cbs(inst, w=w, psi=learned, time_limit=600, node_limit=300)
-            if w > 1 and r.status == "node_limit":
-                continue  # an untrained phi is an uninformed psi: it may dive; the bound must hold
-            assert r.status == "solved" and validate(inst, r.paths).ok
-            assert r.flowtime <= w * ref.flowtime and r.lower_bound <= ref.flowtime
-            solved += 1
-    assert solved >= 4
+    """An untrained phi as psi (an uninformed order): the bound holds on the instances where it
+    binds (``tests/test_bounds.py``), and w = inf stays complete."""
+    from test_bounds import CASES, case
+
+    binding = 0
+    for spec in CASES:
+        if spec[0] == "tiny":
+            continue
+        inst, opt = case(*spec)
+        loose = focal_cbs(inst, w=float("inf"), psi=learned, time_limit=600, node_limit=20000)
+        assert loose.status == "solved" and validate(inst, loose.paths).ok
+        for w in (1.05, 1.2):
+            r = focal_cbs(inst, w=w, psi=learned, time_limit=600, node_limit=20000)
+            assert r.status == "solved" and validate(inst, r.paths).ok, (spec, w)
+            assert r.lower_bound <= opt <= r.flowtime <= w * opt + 1e-9, (spec, w)
+            binding += loose.flowtime > w * opt
+    assert binding >= 3
 
 
 @pytest.mark.slow

@@ -109,7 +109,6 @@ def test_joint_search_under_constraints_equals_two_agent_cbs(model):
     assert checked >= 20 and constrained >= 3
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS)
 def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
     """Optimal CBS that merges pairs after 1 or 2 splits (merge and restart; with 2, meta-agents

@@ -51,7 +51,11 @@ def test_orca_reports_a_blocked_corridor_as_failed():
     r = orca(inst, time_limit=600, horizon=40)
     assert r.status == "failed" and r.paths is None and r.flowtime is None
     traj = np.asarray(r.trajectories)
-    assert _min_gap(traj, inst.radii) >= -1e-6 or r.failure  # stopped, not pushed through each other
+    # stopped, not pushed through each other: no collision recorded, no overlap along the way,
+    # and neither agent got past the other
+    assert r.failure is None
+    assert _min_gap(traj, inst.radii) >= -1e-6
+    assert traj[0, -1, 0] < traj[1, -1, 0]
 
 
 @pytest.mark.slow

@@ -32,13 +32,15 @@ def tiny_instance(seed, m, n=9, model="swept"):
     rng = np.random.default_rng(seed)
     from scipy.spatial import cKDTree
 
-    while True:
+    for _ in range(1000):  # a connected 2-nearest-neighbour graph comes within a few draws
         pos = rng.uniform(0, 1, (n, 2))
         _, nn = cKDTree(pos).query(pos, 3)
         e = [(u, int(v)) for u in range(n) for v in nn[u, 1:]]
         rm = Roadmap.from_edges(pos, e + [(v, u) for u, v in e], n)
         if len(set(rm.components.tolist())) == 1:
             break
+    else:
+        raise AssertionError(f"seed {seed}: no connected roadmap in 1000 draws")
     radius = 0.12
     s, g = random_agents(rm, radius * 0.5, m, rng)  # closer than the radius allows: more conflicts
     inst = Instance(rm, Workspace((-0.5, -0.5, 1.5, 1.5)), s, g, np.full(m, radius), model)
@@ -51,6 +53,7 @@ def tiny_instance(seed, m, n=9, model="swept"):
 def tiny_cases(model, count, agents=(2, 3)):
     out, seed = [], 0
     while len(out) < count:
+        assert seed < 50 * count, f"only {len(out)} of {count} tiny {model} instances in {seed} seeds"
         m = agents[seed % len(agents)]
         inst = tiny_instance(1000 + seed, m, n=9 if m == 2 else 7, model=model)
         seed += 1
@@ -61,6 +64,17 @@ def tiny_cases(model, count, agents=(2, 3)):
 
 def independent_lower_bound(inst):
     return sum(int(inst.roadmap.hop_distances_to(int(g))[s]) for s, g in zip(inst.starts, inst.goals))
+
+
+def solvable_tiny_cases(model, count):
+    """``(instance, oracle optimum)`` for the tiny cases that have a solution within 5 of the sum
+    of shortest paths (CBS is exponential in that gap: these it finishes in a few nodes)."""
+    out = []
+    for inst in tiny_cases(model, count):
+        opt = optimal_flowtime(inst)
+        if opt is not None and opt - independent_lower_bound(inst) <= 5:
+            out.append((inst, opt))
+    return out
 
 
 # changes to the icbs preset: each improvement alone, all of them, none (the paper's CBS), WDG and
@@ -75,7 +89,6 @@ OPTION_SETS += [{"split": s, "wdg": s == "adaptive"} for s in SPLITS]
 OPTION_SETS += [dict(PRESETS[p].to_json()) for p in ("paper", "icbs", "strongest")]
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_cbs_is_optimal_against_joint_state_oracle(model):
     solved = 0
@@ -138,7 +151,6 @@ def test_a_stopped_search_reports_a_proven_lower_bound():
     assert cbs(unreachable, time_limit=600).lower_bound is None
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypatch):
     """Disjoint and biclique splits mixed in one tree (a pair switches after one split here, so
@@ -161,7 +173,6 @@ def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypat
     assert solved >= 6
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_oracle(model, monkeypatch):
     """``adaptive`` (biclique splits for the pairs whose two-agent WDG search ran out of nodes;
@@ -191,7 +202,6 @@ def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_orac
         ConflictBasedSearch(tiny_cases(model, 1)[0], options="icbs", split="adaptive")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "model,seeds,option_sets",
     [("swept", 100, [{}, {"split": "biclique", "target": True}, {"split": "hybrid"}]), ("kinematic", 20, [{}])],
@@ -656,12 +666,24 @@ def test_constraint_table_lookups_agree_with_its_sets():
     raise AssertionError("no conflict to split")
 
 
-def test_cbs_with_either_low_level_gives_the_same_cost():
-    for seed in (13, 14, 18):  # Box instances that need several expansions yet solve quickly
-        inst = random_instance("box", 3, seed, num_vertices=250)
-        a = ConflictBasedSearch(inst, low_level="astar", time_limit=600, node_limit=5000).solve()
-        b = ConflictBasedSearch(inst, low_level="sipp", time_limit=600, node_limit=5000).solve()
-        assert a.status == b.status == "solved" and a.flowtime == b.flowtime
+@pytest.mark.parametrize("model", ["swept", "graph"])
+def test_cbs_with_either_low_level_is_optimal(model):
+    """Space-time A* and SIPP as CBS's low level, on either core: the oracle's optimum on tiny
+    instances; on Box instances that need several expansions, the paper's CBS's optimum."""
+    cases = solvable_tiny_cases(model, 8)
+    for seed in (13, 14, 18):
+        inst = random_instance("box", 3, seed, num_vertices=250, conflict_model=model)
+        cases.append((inst, cbs(inst, time_limit=600, node_limit=20000, options="paper").flowtime))
+    checked = 0
+    for inst, opt in cases:
+        if opt is None:
+            continue
+        for low_level in ("astar", "sipp"):
+            for core in ("compiled", "python"):
+                r = ConflictBasedSearch(inst, low_level=low_level, core=core, time_limit=600, node_limit=5000).solve()
+                assert r.status == "solved" and r.flowtime == opt, (low_level, core)
+        checked += 1
+    assert checked >= 6
 
 
 def test_goal_constraint_after_arrival():
@@ -687,10 +709,10 @@ def test_bounded_suboptimality(w):
         ref = cbs(inst, time_limit=600, node_limit=5000)
         assert ref.status == "solved"
         for psi in (ConflictCount(), DepthConflicts(), DepthRandom()):
-            r = focal_cbs(inst, w=w, psi=psi, time_limit=600, node_limit=1000)
-            if isinstance(psi, DepthRandom) and r.status == "node_limit":
-                continue  # an uninformed psi may dive into deep subtrees; the bound still must hold
-            assert r.status == "solved" and validate(inst, r.paths).ok
+            # an uninformed psi may dive into deep subtrees: DepthRandom gets more nodes
+            limit = 20000 if isinstance(psi, DepthRandom) else 1000
+            r = focal_cbs(inst, w=w, psi=psi, time_limit=600, node_limit=limit)
+            assert r.status == "solved" and validate(inst, r.paths).ok, (seed, psi.name, w)
             assert r.flowtime <= w * ref.flowtime + 1e-9
             assert r.lower_bound <= ref.flowtime
         for f in (ecbs, eecbs):
@@ -763,7 +785,6 @@ def test_lru_keeps_the_most_recently_used():
         LRU(0)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("options", [{}, {"split": "biclique"}])
 def test_cbs_caches_do_not_change_the_tree(monkeypatch, options):
     """MDDs and split children (disjoint or biclique) cached in one-entry LRUs (rebuilt nearly
@@ -855,21 +876,30 @@ def test_weighted_vertex_cover_is_exact_on_small_graphs():
 
 
 def test_wdg_is_a_lower_bound_and_keeps_cbs_optimal():
-    """Every node's cost + h is at most the optimum (h admissible), on Maze and Box instances
-    CBS solves, and WDG's CBS returns the same flowtime."""
+    """h is admissible: on the chain from the root to the solution (nodes whose subtree holds an
+    optimal solution) cost + h is at most the optimum; and WDG's CBS returns the optimum. On tiny
+    instances against the joint-state oracle, on Maze and Box instances against the paper's CBS
+    (no WDG, no target reasoning, standard splitting). Off that chain a node's constraints may
+    exclude every optimal solution, and its cost + h may exceed the optimum."""
     checked = 0
+    cases = solvable_tiny_cases("swept", 8) + solvable_tiny_cases("kinematic", 4)
     for env, m, seed in [("maze", 6, 1), ("maze", 8, 2), ("box", 3, 13), ("box", 3, 18)]:
         inst = random_instance(env, m, seed, num_vertices=250)
-        ref = cbs(inst, time_limit=600, node_limit=5000)
+        ref = cbs(inst, time_limit=600, node_limit=20000, options="paper")
         assert ref.status == "solved"
+        cases.append((inst, ref.flowtime))
+    for inst, opt in cases:
+        if opt is None:
+            continue
         s = ConflictBasedSearch(inst, wdg=True, record_tree=True, time_limit=600, node_limit=5000)
         r = s.solve()
-        assert r.status == "solved" and r.flowtime == ref.flowtime
-        for node in s.nodes:
+        assert r.status == "solved" and r.flowtime == opt
+        for k in r.tree.chain():
+            node = s.nodes[k]
             if node.h is not None:
-                assert node.cost + node.h <= ref.flowtime
+                assert node.cost + node.h <= opt
                 checked += node.h > 0
-    assert checked >= 3
+    assert checked >= 6
 
 
 def test_wdg_reuse_of_ancestor_pair_solutions_is_exact():

@@ -56,7 +56,6 @@ def test_icbs_rule_as_a_ranker_grows_the_same_trees(tmp_path, preset):
     assert grown > 100  # trees big enough to have chosen among many conflicts
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
 def test_any_ranker_keeps_cbs_optimal_against_joint_state_oracle(tmp_path, model):
     rng = np.random.default_rng(7)
@@ -108,7 +107,6 @@ def test_oracle_scores_agree_with_cardinality_under_standard_splits():
     assert len(seen) >= 2
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model", ["swept", "graph"])
 def test_lower_bound_oracle_never_claims_more_than_the_optimum(model):
     """The "f" oracle scores a conflict by its children's f (cost, or the agents' bounds plus
