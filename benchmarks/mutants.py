@@ -8,7 +8,8 @@ Each mutant is a one-line change to one of jgt's guarantees (the bound of the bo
 optimality's pruning rules, the validator, the conflict detector, the low level's tables). For
 each, the checkout's files (tracked and untracked-but-not-ignored) are copied to a temporary
 folder, the line is changed there (the compiled core rebuilt when the change is in
-``search/_core.pyx``), and the quick loop, ``pytest -m "not slow" -x``, runs on the copy. A
+``search/_core.pyx``), and the quick loop, ``pytest -m "not slow" -x`` (less
+``tests/test_mutants.py``, which checks this file), runs on the copy. A
 mutant is *killed* when the loop fails; the report names the first failing test. The unchanged
 copy runs first and must pass, or nothing is reported. Run it before changing a search's core;
 a mutant that survives means a guarantee no quick test holds.
@@ -28,7 +29,9 @@ import tempfile
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-QUICK = ["-m", "pytest", "-m", "not slow", "-x", "-q", "-p", "no:cacheprovider"]
+# the quick loop, but for the checks of the mutant set itself (a planted line is, by design, no
+# longer where its mutant says: that test would kill every mutant and prove nothing)
+QUICK = ["-m", "pytest", "-m", "not slow", "-x", "-q", "-p", "no:cacheprovider", "--ignore=tests/test_mutants.py"]
 
 
 @dataclasses.dataclass(frozen=True)

@@ -29,7 +29,7 @@ MARK = re.compile(r"(<!-- table: ([\w.-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
 
 @dataclass(frozen=True)
 class Table:
-    source: str  # a file (or a sweep folder) under ROOT
+    source: str  # a file (or a sweep folder) under ROOT; a module's path: rendered from its declarations
     command: str  # what produced it
     render: Callable[[object], list[list[str]]]  # data -> header row + rows
 
@@ -75,6 +75,8 @@ def sweep_command(folder: str, cfg: dict) -> str:
 
 def render(name: str) -> str:
     t = TABLES[name]
+    if t.source.endswith(".py"):  # declarations in code: the table, no data line
+        return f"{markdown(t.render(None))}\n"
     data = _load(t.source)
     command = t.command
     if os.path.isdir(os.path.join(ROOT, t.source)):
@@ -211,6 +213,16 @@ def t_core(d):
                 f"{r['search_speedup']:.2f}",
             ]
         )
+    return rows
+
+
+def t_planners(_):
+    """The README's planner table, from each planner's declaration (``search.registry``)."""
+    from search import registry
+
+    rows = [["planner", "guarantee", "use it for", "main options"]]
+    for name, spec in registry.PLANNERS.items():
+        rows.append([f"`{name}`", spec.guarantee_text(), spec.summary, spec.options_help or "-"])
     return rows
 
 
@@ -1038,6 +1050,7 @@ TABLES: dict[str, Table] = {
         "benchmarks/results/conflicts.json", "python -m benchmarks.conflicts --json FILE", t_conflict_rows
     ),
     "roadmaps": Table("benchmarks/results/roadmaps.json", "python -m benchmarks.roadmaps --json FILE", t_roadmaps),
+    "planner-table": Table("search/registry.py", "", t_planners),
     "mutants": Table("benchmarks/results/mutants.json", "python -m benchmarks.mutants --json FILE", t_mutants),
     "startup": Table(
         "benchmarks/results/startup.json", "python -m benchmarks.startup --repeat 3 --learned --json FILE", t_startup

@@ -1,8 +1,12 @@
 """Solve one instance with one planner.
 
     python -m experiments.solve [--env maze|box --agents M --seed S | --instance FILE [--scen FILE]]
-        [--planner cbs|focal|ecbs|eecbs|pp|orca] [--w W] [--heuristic NAME] [--conflicts MODEL]
+        [--planner NAME] [--w W] [--heuristic PSI] [--conflicts MODEL]
         [--time-limit SEC] [--out RESULT.json] [--png FILE] [--gif FILE]
+
+``--planner``: any planner of ``search.registry`` (``gt``: focal CBS with a learned psi, kept for
+old scripts). ``--heuristic``: for every planner that takes a psi, a hand-made one by name, or a
+learned one: a shipped model's name or a checkpoint folder (``--psi`` picks its variant).
 
 Exit code 0: solved; 2: bad input or usage; 3: not solved (timeout, node limit, infeasible, failed).
 """
@@ -10,6 +14,7 @@ Exit code 0: solved; 2: bad input or usage; 3: not solved (timeout, node limit, 
 from __future__ import annotations
 
 import math
+import os
 import sys
 
 from experiments.cli import (
@@ -22,16 +27,16 @@ from experiments.cli import (
     seed_int,
     time_limit,
 )
+from search import registry
 from search.environments import ENV_NAMES
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 from search.instance import CONFLICT_MODELS, random_instance, write_json_atomic
 from search.options import add_flags, from_flags
-from search.planners import PLANNERS, plan
+from search.planners import plan
 from search.validate import validate
 
 EXIT_UNSOLVED = 3
-NO_W = ("cbs", "pp", "orca")  # planners without a suboptimality bound
 
 
 def parse_w(s: str) -> float:
@@ -76,16 +81,25 @@ def load_from_args(p, a):
 def parse(argv):
     p = Parser(prog="python -m experiments.solve", description=__doc__.splitlines()[0])
     add_instance_args(p)
-    p.add_argument("--planner", default="cbs", choices=list(PLANNERS) + ["gt"], help="gt: focal CBS with a learned psi")
-    p.add_argument("--w", type=str, help="suboptimality bound (focal default inf, ecbs 1.1)")
+    bounded = ", ".join(f"{n} {registry.PLANNERS[n].default_w:g}" for n in registry.names(bounded=True))
+    takers = registry.names(takes_psi=True)
+    p.add_argument(
+        "--planner", default="cbs", choices=list(registry.PLANNERS) + ["gt"], help="gt: focal CBS with a learned psi"
+    )
+    p.add_argument("--w", type=str, help=f"suboptimality bound (default: {bounded})")
     p.add_argument(
         "--heuristic",
-        choices=sorted(HEURISTICS),
-        help="psi, the order of FOCAL: focal CBS's (default depth-conflicts), or for ecbs and eecbs in "
-        "place of their own (conflicting pairs, then cost)",
+        metavar="PSI",
+        help=f"psi, the order of FOCAL ({', '.join(takers)}): a hand-made one ({', '.join(sorted(HEURISTICS))}; "
+        "focal's default depth-conflicts), or a learned one, a shipped model's name or a checkpoint folder "
+        "(ecbs and eecbs: in place of their own order, conflicting pairs then cost)",
     )
     p.add_argument("--checkpoint", help="trained model for --planner gt (a shipped model's name or a folder)")
-    p.add_argument("--psi", choices=["depth-phi", "phi"], help="learned psi (--planner gt; default depth-phi)")
+    p.add_argument(
+        "--psi",
+        choices=["depth-phi", "phi"],
+        help="a learned psi's variant (default: depth-phi for focal CBS and gt, phi for the others)",
+    )
     p.add_argument("--time-limit", type=time_limit, default=60.0, help="seconds of search")
     p.add_argument("--node-limit", type=int, help="constraint-tree nodes to expand at most (default: no limit)")
     add_flags(p)
@@ -95,14 +109,18 @@ def parse(argv):
     a = p.parse_args(argv)
     if a.node_limit is not None and a.node_limit < 1:
         p.error("--node-limit must be at least 1")
-    if a.w is not None and a.planner in NO_W:
+    spec = registry.PLANNERS.get("focal" if a.planner == "gt" else a.planner)
+    if a.w is not None and not spec.bounded:
         p.error(f"--w: {a.planner} has no suboptimality bound (it takes none)")
     # flags that do not apply are refused, not ignored (a result must say what ran)
-    if a.heuristic is not None and a.planner not in ("focal", "ecbs", "eecbs"):
-        p.error(f"--heuristic: only --planner focal, ecbs and eecbs take a hand-made psi, not {a.planner}")
-    for flag in ("checkpoint", "psi"):
-        if getattr(a, flag) is not None and a.planner != "gt":
-            p.error(f"--{flag}: only --planner gt takes it, not {a.planner}")
+    if a.heuristic is not None and (not spec.takes_psi or a.planner == "gt"):
+        takers = ", ".join(registry.names(takes_psi=True))
+        p.error(f"--heuristic: only --planner {takers} take a psi, not {a.planner}")
+    if a.checkpoint is not None and a.planner != "gt":
+        p.error(f"--checkpoint: only --planner gt takes it, not {a.planner} (give the model as --heuristic)")
+    learned = a.planner == "gt" or (a.heuristic is not None and a.heuristic not in HEURISTICS)
+    if a.psi is not None and not learned:
+        p.error("--psi: picks a learned psi's variant; give --planner gt or a model as --heuristic")
     if a.instance is not None:
         for flag in ("env", "vertices"):
             if getattr(a, flag) is not None:
@@ -111,57 +129,64 @@ def parse(argv):
         p.error("--scen: only a MovingAI .map --instance takes a scenario")
     if a.planner == "focal":
         a.heuristic = a.heuristic or "depth-conflicts"
-    a.psi = a.psi or "depth-phi"
+    a.psi = a.psi or ("depth-phi" if a.planner in ("gt", "focal") else "phi")
     check_output(a.out, "--out", (".json",))
     check_output(a.png, "--png", IMAGE_SUFFIXES)
     check_output(a.gif, "--gif", (".gif",))
     return p, a
 
 
+def learned_psi(inst, checkpoint: str, variant: str):
+    """The learned psi of ``checkpoint`` (a shipped model's name or a folder), compiled before
+    the search's clock; says so, and warns when it was trained on another environment."""
+    from jgt.heuristic import load_heuristic
+    from jgt.pretrained import resolve
+
+    folder = resolve(checkpoint)
+    if not (os.path.isdir(folder) or os.sep in checkpoint):
+        raise InputError("--heuristic", f"{checkpoint!r}: not a hand-made psi, a shipped model or a checkpoint folder")
+    psi = load_heuristic(folder, variant)
+    if getattr(psi, "warm_steps", 0) and type(psi).__name__ != "LinearHeuristic":
+        print(
+            f"compiling the learned heuristic for {inst.num_agents} agents and up to {psi.warm_steps} steps "
+            "(before the search's clock; cached on disk for the next run)",
+            file=sys.stderr,
+        )
+    env = inst.meta.get("env") if isinstance(inst.meta, dict) else None
+    trained = getattr(psi, "trained_on", None)
+    if env and trained and env.split("-")[0] != trained.split("-")[0]:
+        print(
+            f"warning: the model in {checkpoint} was trained on {trained} instances, this one is {env}", file=sys.stderr
+        )
+    return psi
+
+
 def run(inst, a):
     w = parse_w(a.w) if a.w is not None else None
-    if a.planner == "gt":
+    planner, heuristic, model = a.planner, a.heuristic, None
+    if planner == "gt":
         if not a.checkpoint:
             raise InputError("--checkpoint", "--planner gt needs --checkpoint DIR")
-        from jgt.heuristic import LearnedHeuristic
-
-        psi = LearnedHeuristic.from_checkpoint(a.checkpoint, a.psi)
-        if getattr(psi, "warm_steps", 0) and type(psi).__name__ != "LinearHeuristic":
-            print(
-                f"compiling the learned heuristic for {inst.num_agents} agents and up to {psi.warm_steps} steps "
-                "(before the search's clock; cached on disk for the next run)",
-                file=sys.stderr,
-            )
-        env = inst.meta.get("env") if isinstance(inst.meta, dict) else None
-        trained = getattr(psi, "trained_on", None)
-        if env and trained and env.split("-")[0] != trained.split("-")[0]:
-            print(
-                f"warning: the model in {a.checkpoint} was trained on {trained} instances, this one is {env}",
-                file=sys.stderr,
-            )
-        res = plan(
-            inst,
-            "focal",
-            w=w,
-            heuristic=psi,
-            time_limit=a.time_limit,
-            node_limit=a.node_limit,
-            seed=a.seed,
-            options=from_flags(a, "focal"),
-        )
-        res.planner = "gt"
-        return res
-    opts = from_flags(a, a.planner)
-    return plan(
+        planner, model = "focal", a.checkpoint
+    elif heuristic is not None and heuristic not in HEURISTICS:
+        model = heuristic
+    if model is not None:
+        heuristic = learned_psi(inst, model, a.psi)
+    res = plan(
         inst,
-        a.planner,
+        planner,
         w=w,
-        heuristic=a.heuristic,
+        heuristic=heuristic,
         time_limit=a.time_limit,
         node_limit=a.node_limit,
         seed=a.seed,
-        options=opts,
+        options=from_flags(a, planner),
     )
+    if a.planner == "gt":
+        res.planner = "gt"
+    if model is not None:  # which model ordered FOCAL, as the user named it
+        res.heuristic = f"{res.heuristic}:{model}"
+    return res
 
 
 def _why(inst, res) -> str:

@@ -7,23 +7,41 @@ from __future__ import annotations
 import math
 import os
 
+from search import registry
 from search.errors import InputError
 from search.heuristics import HEURISTICS
 
-BASE = ("cbs", "ecbs", "eecbs", "pp", "orca", "gt", "gt-phi")
+LEARNED_FOCAL = ("gt", "gt-phi")  # focal CBS with a learned psi: depth-phi, phi
+
+
+def base_names() -> tuple[str, ...]:
+    """The planner names a spec may start with: every registered planner, ``gt`` and ``gt-phi``
+    (focal CBS with a learned psi), and each hand-made psi's name (focal CBS with it)."""
+    return tuple(registry.PLANNERS) + LEARNED_FOCAL + tuple(sorted(HEURISTICS))
+
+
+def psi_variant(name: str) -> str:
+    """The learned psi a spec's model gives: depth-phi for focal CBS (``gt``), phi for the rest."""
+    return "depth-phi" if name in ("gt", "focal") else "phi"
+
+
+def takes_preset(planner) -> bool:
+    """Whether a spec's MODEL names a preset (``cbs:icbs``): a planner with CBS options that takes
+    no learned psi (the sweep's CBS flags apply to these specs too)."""
+    return planner.has_tree and not planner.learned_psi
 
 
 def parse_spec(spec: str, checkpoints: dict) -> dict:
     """``NAME[:MODEL][@W]`` -> {"spec", "name", "model", "w", "changes"}; InputError for a bad
-    spec. For cbs, MODEL is ``PRESET[,OPTION=VALUE...]`` (``cbs:strongest,conflict_ranker=FILE``:
-    the preset with those options changed, for this spec alone); for ecbs and eecbs a
-    ``--checkpoint`` name, whose model orders their high-level FOCAL list."""
+    spec. For a planner that takes a learned psi (``gt``, ``ecbs``, ``eecbs``, ...), MODEL is a
+    ``--checkpoint`` name, whose model orders its FOCAL list; for another planner with CBS
+    options (``cbs``), MODEL is ``PRESET[,OPTION=VALUE...]`` (``cbs:strongest,conflict_ranker=FILE``:
+    the preset with those options changed, for this spec alone)."""
     body, _, w_txt = spec.partition("@")
     name, _, model = body.partition(":")
-    if name not in BASE and name not in HEURISTICS:
-        raise InputError(
-            "--planners", f"unknown planner {name!r} in {spec!r}; choose from {sorted(set(BASE) | set(HEURISTICS))}"
-        )
+    if name not in base_names():
+        raise InputError("--planners", f"unknown planner {name!r} in {spec!r}; choose from {sorted(base_names())}")
+    planner = registry.get("focal" if name in LEARNED_FOCAL or name in HEURISTICS else name)
     w = None
     if w_txt:
         try:
@@ -32,9 +50,9 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
             raise InputError("--planners", f"bad bound in {spec!r}") from None
         if not w >= 1:
             raise InputError("--planners", f"bound must be >= 1 in {spec!r}")
-        if name in ("cbs", "pp", "orca"):
+        if not planner.bounded:
             raise InputError("--planners", f"{name} takes no bound ({spec!r})")
-    learned = name in ("gt", "gt-phi") or (name in ("ecbs", "eecbs") and bool(model))
+    learned = name in LEARNED_FOCAL or (name in registry.PLANNERS and planner.learned_psi and bool(model))
     option_changes: dict = {}
     if learned:
         if not checkpoints:
@@ -45,7 +63,7 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
             model = next(iter(checkpoints))
         if model not in checkpoints:
             raise InputError("--planners", f"{spec!r}: no --checkpoint named {model!r}")
-    elif name == "cbs" and model:
+    elif name in registry.PLANNERS and takes_preset(planner) and model:
         from search.options import PRESETS, option_from_text, resolve
 
         model, *items = model.split(",")
@@ -60,7 +78,7 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
             except InputError as exc:
                 raise InputError("--planners", f"{spec!r}: {exc.field}: {exc.message}") from None
         try:
-            ranker = resolve("cbs", model, **option_changes).conflict_ranker
+            ranker = resolve(name, model, **option_changes).conflict_ranker
             if ranker:  # a missing or broken ranker fails now, in one line
                 from search.selection import load_ranker
 
@@ -68,7 +86,9 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
         except InputError as exc:
             raise InputError("--planners", f"{spec!r}: {exc.field}: {exc.message}") from None
     elif model:
-        raise InputError("--planners", f"{spec!r}: only gt, gt-phi, ecbs and eecbs take a model, cbs a preset")
+        takers = ", ".join(LEARNED_FOCAL + registry.names(learned_psi=True))
+        presets = ", ".join(n for n, x in registry.PLANNERS.items() if takes_preset(x))
+        raise InputError("--planners", f"{spec!r}: only {takers} take a model, {presets} a preset")
     return {"spec": spec, "name": name, "model": model or None, "w": w, "changes": option_changes}
 
 
@@ -82,27 +102,23 @@ def run_one(task: dict) -> dict:
     inst = random_instance(task["env"], task["agents"], task["instance_seed"], task["vertices"])
     w = p["w"]
     kw = dict(time_limit=task["time_limit"], seed=task["instance_seed"] % 2**31)
-    # a task may name the search core (benchmarks.sweep_cost); pp and orca have none
-    core = {"core": task["core"]} if task.get("core") and p["name"] not in ("pp", "orca") else {}
-    if p["name"] in ("gt", "gt-phi"):
+    name = p["name"]
+    planner = "focal" if name in LEARNED_FOCAL or name in HEURISTICS else name
+    # a task may name the search core (benchmarks.sweep_cost); planners without a tree have none
+    core = {"core": task["core"]} if task.get("core") and registry.get(planner).has_tree else {}
+    if name in LEARNED_FOCAL or (p["model"] and registry.get(planner).learned_psi):
         from jgt.heuristic import cached_heuristic
 
-        h = cached_heuristic(task["checkpoints"][p["model"]], "depth-phi" if p["name"] == "gt" else "phi")
+        h = cached_heuristic(task["checkpoints"][p["model"]], "depth-phi" if name == "gt" else psi_variant(name))
         h.warm_steps = task["warm_steps"]
-        res = plan(inst, "focal", w=w, heuristic=h, **kw, **core)
-    elif p["name"] in HEURISTICS:
-        res = plan(inst, "focal", w=w, heuristic=p["name"], **kw, **core)
-    elif p["name"] == "cbs":
+        res = plan(inst, planner, w=w, heuristic=h, **kw, **core)
+    elif name in HEURISTICS:
+        res = plan(inst, "focal", w=w, heuristic=name, **kw, **core)
+    elif name in registry.PLANNERS and takes_preset(registry.get(name)):  # a preset and its changes
         changes = {**task.get("cbs_changes", {}), **p.get("changes", {}), **core}
-        res = plan(inst, "cbs", options=p["model"], **kw, **changes)
-    elif p["name"] in ("ecbs", "eecbs") and p["model"]:
-        from jgt.heuristic import cached_heuristic
-
-        h = cached_heuristic(task["checkpoints"][p["model"]], "phi")
-        h.warm_steps = task["warm_steps"]
-        res = plan(inst, p["name"], w=w, heuristic=h, **kw, **core)
+        res = plan(inst, planner, options=p["model"], **kw, **changes)
     else:
-        res = plan(inst, p["name"], w=w, **kw, **core)
+        res = plan(inst, planner, w=w, **kw, **core)
     rec = {
         "spec": p["spec"],
         "agents": task["agents"],

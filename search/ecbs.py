@@ -17,19 +17,20 @@ from search.astar_epsilon import focal_astar
 from search.cat import CATFactory
 from search.cbs import ConflictBasedSearch, FocalLog
 from search.heuristics import FocalHeuristic
+from search.registry import default_w
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED
 
 
 class ECBS(ConflictBasedSearch):
     name = "ecbs"
 
-    def __init__(self, instance, w: float = 1.1, psi: FocalHeuristic | None = None, **kw):
+    def __init__(self, instance, w: float | None = None, psi: FocalHeuristic | None = None, **kw):
         """``psi``: a focal heuristic that orders the high level's FOCAL list in place of its
         own order (conflicting pairs, then cost); the bound is the same either way."""
         # its options default to the ``ecbs`` preset (search.options): the focal low level
         # already avoids conflicts; MDD-based prioritisation, bypass and target reasoning's
         # constraints assume the optimal low level; disjoint splitting's landmarks are honoured
-        super().__init__(instance, w=w, psi=psi, **kw)
+        super().__init__(instance, w=default_w(self.name) if w is None else w, psi=psi, **kw)
         self.psi = psi
         self.uses_psi = psi is not None
         self._reservations = CATFactory(instance)
@@ -60,7 +61,8 @@ class ECBS(ConflictBasedSearch):
         return [(n.num_conflicts, n.cost) for n in nodes]
 
 
-def ecbs(instance, w: float = 1.1, **kw):
+def ecbs(instance, w: float | None = None, **kw):
+    """ECBS(w) (default w: its ``search.registry`` declaration's)."""
     return ECBS(instance.check(), w=w, **kw).solve()
 
 
@@ -163,5 +165,6 @@ class EECBS(ECBS):
                     heapq.heappush(pending, (f, c.id, c, key))
 
 
-def eecbs(instance, w: float = 1.1, **kw):
+def eecbs(instance, w: float | None = None, **kw):
+    """EECBS(w) (default w: its ``search.registry`` declaration's)."""
     return EECBS(instance.check(), w=w, **kw).solve()

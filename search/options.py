@@ -1,8 +1,8 @@
 """Every option of the CBS family of planners, declared once.
 
-``CBSOptions`` holds each option with its default, its help line and the planners it applies
-to; the presets name the configurations an experiment reports, and ``DEFAULT_PRESET`` says which
-one each planner runs when nothing is given:
+``CBSOptions`` holds each option with its default and its help line; the presets name the
+configurations an experiment reports. Each planner's declaration (``search.registry``) says
+which preset it runs when nothing is given and which fields it may change:
 
 - ``paper``: the paper's CBS (no conflict-avoidance tie-break, no prioritisation, no bypass,
   standard splitting);
@@ -24,22 +24,20 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
+from search import registry
 from search.errors import InputError
 
-PlannerName = Literal["cbs", "focal", "ecbs", "eecbs", "pp", "orca"]
-PLANNERS: tuple[str, ...] = get_args(PlannerName)
+PlannerName = str  # a name of search.registry.PLANNERS
 SplitMode = Literal["standard", "disjoint", "biclique", "hybrid", "adaptive"]
 SPLITS: tuple[str, ...] = get_args(SplitMode)
 LowLevel = Literal["sipp", "astar"]
 DetectorBackend = Literal["numpy", "jax", "auto"]
 Core = Literal["compiled", "python"]
 
-_TREE = ("cbs", "focal", "ecbs", "eecbs")  # planners with a constraint tree
-_OPTIMAL_LOW_LEVEL = ("cbs", "focal")  # planners whose low level is cost-optimal
 
-
-def _opt(default, help: str, planners: tuple[str, ...] = _OPTIMAL_LOW_LEVEL, choices=None):
-    return field(default=default, metadata={"help": help, "planners": planners, "choices": choices})
+def _opt(default, help: str, choices=None):
+    # which planners may change a field: each planner's declaration (search.registry) says
+    return field(default=default, metadata={"help": help, "choices": choices})
 
 
 @dataclass(frozen=True)
@@ -55,19 +53,17 @@ class CBSOptions:
         "constraint), biclique (sets of places on both sides), hybrid (disjoint; biclique for a pair split "
         "on often), adaptive (disjoint; biclique for a pair whose WDG two-agent search ran out of nodes; "
         "needs wdg)",
-        _TREE,
         SPLITS,
     )
     target: bool = _opt(False, "target reasoning: split a conflict with an agent at its goal on its arrival time")
-    wdg: bool = _opt(False, "the weighted-dependency-graph heuristic at the high level (optimal CBS)", ("cbs",))
-    deeper: bool = _opt(False, "ties in OPEN (equal f, equal conflicts) to the deeper node (optimal CBS)", ("cbs",))
-    wdg_reuse: bool = _opt(True, "WDG: answer a pair from an ancestor's pair of paths where they still fit", ("cbs",))
-    wdg_pair_cat: bool = _opt(False, "WDG: the conflict-avoidance tie-break inside two-agent searches", ("cbs",))
+    wdg: bool = _opt(False, "the weighted-dependency-graph heuristic at the high level (optimal CBS)")
+    deeper: bool = _opt(False, "ties in OPEN (equal f, equal conflicts) to the deeper node (optimal CBS)")
+    wdg_reuse: bool = _opt(True, "WDG: answer a pair from an ancestor's pair of paths where they still fit")
+    wdg_pair_cat: bool = _opt(False, "WDG: the conflict-avoidance tie-break inside two-agent searches")
     merge: int = _opt(
         0,
         "meta-agents (MA-CBS, merge and restart): two agents (or an agent and a pair) that have been split "
         "on more than this many times are planned jointly from then on, and the search restarts (0: never)",
-        ("cbs",),
     )
     conflict_ranker: str = _opt(
         "",
@@ -82,11 +78,10 @@ class CBSOptions:
         "compiled",
         "the low level's implementation: compiled (search._core) or python (the reference); the same "
         "search either way, node for node",
-        _TREE,
         get_args(Core),
     )
     detector_backend: DetectorBackend = _opt(
-        "numpy", "conflict rows computed by numpy, jax (vmapped kernels) or auto", _TREE, get_args(DetectorBackend)
+        "numpy", "conflict rows computed by numpy, jax (vmapped kernels) or auto", get_args(DetectorBackend)
     )
 
     def __post_init__(self):
@@ -174,53 +169,53 @@ PRESETS: dict[str, CBSOptions] = {
     "ecbs": CBSOptions(cat=False, prioritize=False, bypass=False, split="disjoint"),
 }
 PresetName = Literal["paper", "icbs", "strongest", "ecbs"]
-DEFAULT_PRESET: dict[str, str] = {"cbs": "strongest", "focal": "icbs", "ecbs": "ecbs", "eecbs": "ecbs"}
-# what each planner accepts of the fields the dataclass says apply to it, beyond its default
-_ECBS_SPLITS = ("standard", "disjoint")
+
+
+def default_preset() -> dict[str, str]:
+    """Each constraint-tree planner's default preset (``search.registry``)."""
+    return {n: s.preset for n, s in registry.PLANNERS.items() if s.preset is not None}
 
 
 def applies(name: str, planner: str) -> bool:
     """Whether option ``name`` may differ from the planner's default for ``planner``."""
-    return planner in CBSOptions.__dataclass_fields__[name].metadata["planners"]
+    return name in registry.get(planner).option_fields
 
 
 def check(options: CBSOptions, planner: str) -> CBSOptions:
     """``options`` if ``planner`` can run them, else InputError naming the first field that does
-    not apply (pp and orca take none)."""
-    if planner not in PLANNERS:
-        raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
-    if planner not in DEFAULT_PRESET:
+    not apply (planners without a constraint tree take none)."""
+    spec = registry.get(planner)
+    if spec.preset is None:
         if options != PRESETS["icbs"]:
             raise InputError("options", f"{planner} has no constraint tree: it takes no CBS option")
         return options
-    base = PRESETS[DEFAULT_PRESET[planner]]
+    base = PRESETS[spec.preset]
     for k in _diff(base, options):
         _must_apply(k, planner)
-    if planner in ("ecbs", "eecbs") and options.split not in _ECBS_SPLITS:
-        raise InputError("split", f"{planner} splits standard or disjoint, not {options.split}")
-    if planner == "focal" and options.split == "adaptive":
-        raise InputError("split", "adaptive needs wdg, which is for optimal CBS only")
+    if spec.splits is not None and options.split not in spec.splits:
+        if options.split == "adaptive":
+            raise InputError("split", "adaptive needs wdg, which is for optimal CBS only")
+        raise InputError("split", f"{planner} splits {' or '.join(spec.splits)}, not {options.split}")
     return options
 
 
 def _must_apply(name: str, planner: str) -> None:
     if not applies(name, planner):
-        only = ", ".join(CBSOptions.__dataclass_fields__[name].metadata["planners"])
+        only = ", ".join(n for n, s in registry.PLANNERS.items() if name in s.option_fields)
         raise InputError(name, f"does not apply to {planner} (only to {only})")
 
 
 def resolve(planner: str, options: CBSOptions | str | None = None, **changes) -> CBSOptions:
     """The options ``planner`` runs: ``options`` (a preset's name, a ``CBSOptions``, or None for
     the planner's default preset) with ``changes`` applied, checked against what applies."""
-    if planner not in PLANNERS:
-        raise InputError("planner", f"unknown {planner!r}; choose from {list(PLANNERS)}")
-    if planner not in DEFAULT_PRESET and (changes or options is not None):
+    spec = registry.get(planner)
+    if spec.preset is None and (changes or options is not None):
         field_ = next(iter(changes), "options")
         raise InputError(field_, f"does not apply to {planner}: it has no constraint tree, so it takes no CBS option")
     if options is None:
-        if planner not in DEFAULT_PRESET:
+        if spec.preset is None:
             return PRESETS["icbs"]
-        options = DEFAULT_PRESET[planner]
+        options = spec.preset
     if isinstance(options, str):
         if options not in PRESETS:
             raise InputError("preset", f"unknown {options!r}; choose from {', '.join(PRESETS)}")
@@ -235,25 +230,27 @@ def resolve(planner: str, options: CBSOptions | str | None = None, **changes) ->
 
 def record(options: CBSOptions, planner: str) -> dict | None:
     """What a result records of its options: None for planners without a constraint tree."""
-    if planner not in DEFAULT_PRESET:
+    if not registry.get(planner).has_tree:
         return None
     return {"preset": options.preset, **options.to_json()}
 
 
 # ---- command-line flags ------------------------------------------------------------------
-def add_flags(p, planners: tuple[str, ...] = _TREE, preset: bool = True) -> None:
+def add_flags(p, planners: tuple[str, ...] | None = None, preset: bool = True) -> None:
     """``--preset`` (with ``preset``) and one flag per option (``--split MODE``, ``--cat/--no-cat``,
     ...), each defaulting to None ("as the preset says"), for the options that apply to any of
-    ``planners``."""
+    ``planners`` (default: every planner with a constraint tree)."""
     import argparse
 
+    presets = default_preset()
+    planners = tuple(presets) if planners is None else planners
     g = p.add_argument_group(
-        "CBS options (default: each planner's preset, " + ", ".join(f"{k} {v}" for k, v in DEFAULT_PRESET.items()) + ")"
+        "CBS options (default: each planner's preset, " + ", ".join(f"{k} {v}" for k, v in presets.items()) + ")"
     )
     if preset:
         g.add_argument("--preset", choices=list(PRESETS), help="the named configuration to start from")
     for f in dataclasses.fields(CBSOptions):
-        if not set(f.metadata["planners"]) & set(planners):
+        if not any(applies(f.name, n) for n in planners):
             continue
         flag = "--" + f.name.replace("_", "-")
         preset_says = ", ".join(f"{n} {getattr(o, f.name)}" for n, o in PRESETS.items() if n != "ecbs")
@@ -313,7 +310,8 @@ def from_flags(a, planner: str, default: str | None = None) -> CBSOptions | None
             raise InputError("--paper-cbs", f"contradicts --preset {preset}")
         preset = "paper"
     preset = preset or default
-    if planner in PLANNERS and planner not in DEFAULT_PRESET and preset is None and not changes(a):
+    spec = registry.PLANNERS.get(planner)
+    if spec is not None and not spec.has_tree and preset is None and not changes(a):
         return None  # PP and ORCA: nothing given, nothing to pass on
     try:
         return resolve(planner, preset, **changes(a))
@@ -324,9 +322,7 @@ def from_flags(a, planner: str, default: str | None = None) -> CBSOptions | None
 
 __all__ = [
     "CBSOptions",
-    "DEFAULT_PRESET",
     "FIELDS",
-    "PLANNERS",
     "PRESETS",
     "SPLITS",
     "PlannerName",
@@ -336,6 +332,7 @@ __all__ = [
     "applies",
     "changes",
     "check",
+    "default_preset",
     "from_flags",
     "option_from_text",
     "record",

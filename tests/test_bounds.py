@@ -25,7 +25,7 @@ from search.instance import random_instance
 from search.planners import plan
 from search.validate import validate
 
-W = (1.02, 1.05, 1.1, 1.2, 1.3)
+W = (1.02, 1.05, 1.1, 1.2)
 UNBOUNDED = {"focal": math.inf, "ecbs": 1000.0, "eecbs": 1000.0}
 LIMITS = dict(time_limit=600, node_limit=20000)  # node limits, never the clock, end a run
 

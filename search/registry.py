@@ -1,0 +1,183 @@
+"""What each planner is, declared once.
+
+One ``PlannerSpec`` per planner gives the function that runs it, its guarantee, its default
+bound w (planners without one take no w), whether it takes a focal heuristic psi (and whether a
+learned one fits it), its default ``CBSOptions`` preset (planners without a constraint tree have
+none and take no CBS option) and the option fields it may change. ``search.plan``, the bad-input
+checks, ``experiments.solve``'s flags, ``experiments.sweep``'s spec grammar and the README's
+planner table (``benchmarks.report``) all read ``PLANNERS``. Adding a planner is one
+``register(PlannerSpec(...))`` and its module.
+
+The function is called as ``run(instance, time_limit=, seed=, [node_limit=, record_tree=,
+options=] (planners with a preset), [w=] (bounded ones), [psi=] (those taking a psi))`` and
+returns a ``search.result.PlanResult``; a ``"module:function"`` string is imported on first use
+(a classical solve never imports what it does not run).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+from collections.abc import Callable
+from typing import Literal
+
+from search.errors import InputError
+
+Guarantee = Literal["optimal", "bounded", "complete", "none"]
+GUARANTEES: dict[str, str] = {
+    "optimal": "optimal flowtime",
+    "bounded": "flowtime <= w x optimum",
+    "complete": "complete (finds a solution when one exists)",
+    "none": "none (incomplete)",
+}
+
+# CBSOptions fields by the low level they assume (cost-optimal, or ECBS's focal one)
+_COMMON = ("split", "core", "detector_backend")
+_OPTIMAL_LOW_LEVEL = ("cat", "prioritize", "bypass", "target", "conflict_ranker", "sipp_cache", "low_level")
+_OPTIMAL_CBS_ONLY = ("wdg", "deeper", "wdg_reuse", "wdg_pair_cat", "merge")
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerSpec:
+    name: str
+    run: Callable | str  # the function, or "module:function"
+    guarantee: Guarantee
+    summary: str  # what it is for (the README's table)
+    default_w: float | None = None  # None: no suboptimality bound, w refused
+    takes_psi: bool = False  # orders a FOCAL list by a focal heuristic psi
+    learned_psi: bool = False  # a learned psi (a trained checkpoint) fits that list
+    preset: str | None = None  # default CBSOptions preset; None: no constraint tree, no options
+    option_fields: tuple[str, ...] = ()  # the CBSOptions fields it may change from its preset
+    options_help: str = ""  # its main options, for the README's table
+    splits: tuple[str, ...] | None = None  # the split modes it runs (None: every one the fields allow)
+
+    @property
+    def bounded(self) -> bool:
+        return self.default_w is not None
+
+    @property
+    def has_tree(self) -> bool:
+        return self.preset is not None
+
+    def function(self) -> Callable:
+        if callable(self.run):
+            return self.run
+        module, _, attr = self.run.partition(":")
+        return getattr(importlib.import_module(module), attr)
+
+    def guarantee_text(self) -> str:
+        if self.name == "focal":  # complete at w = inf: its default
+            return "flowtime <= w x optimum (complete at w = inf)"
+        return GUARANTEES[self.guarantee]
+
+
+PLANNERS: dict[str, PlannerSpec] = {}
+
+
+def register(spec: PlannerSpec) -> PlannerSpec:
+    """Adds ``spec`` (a new name; a spec of a name already taken is refused)."""
+    if spec.name in PLANNERS:
+        raise ValueError(f"a planner named {spec.name!r} is registered already")
+    if spec.guarantee not in GUARANTEES:
+        raise ValueError(f"{spec.name}: guarantee must be one of {', '.join(GUARANTEES)}")
+    PLANNERS[spec.name] = spec
+    return spec
+
+
+def unregister(name: str) -> None:
+    """Removes a planner (for tests that register a toy one)."""
+    PLANNERS.pop(name, None)
+
+
+def get(name: str) -> PlannerSpec:
+    """The spec of planner ``name``; InputError naming the planners there are."""
+    if not isinstance(name, str) or name not in PLANNERS:
+        raise InputError("planner", f"unknown {name!r}; choose from {list(PLANNERS)}")
+    return PLANNERS[name]
+
+
+def names(**traits) -> tuple[str, ...]:
+    """The planners' names, those whose properties equal ``traits`` (``names(bounded=True)``)."""
+    return tuple(n for n, s in PLANNERS.items() if all(getattr(s, k) == v for k, v in traits.items()))
+
+
+def default_w(name: str) -> float:
+    """The bound planner ``name`` runs without a w."""
+    w = get(name).default_w
+    if w is None:
+        raise InputError("w", f"{name} has no suboptimality bound")
+    return w
+
+
+register(
+    PlannerSpec(
+        "cbs",
+        "search.cbs:cbs",
+        "optimal",
+        "the optimum, and the reference every bound is checked against",
+        preset="strongest",
+        option_fields=_COMMON + _OPTIMAL_LOW_LEVEL + _OPTIMAL_CBS_ONLY,
+        options_help="`options`: `strongest` (default), `icbs`, `paper`; fields `split`, `wdg`, `target`, "
+        "`deeper`, `merge` (meta-agents), `conflict_ranker` (learned conflict selection; `maze-f` ships), `core`, ...",
+    )
+)
+register(
+    PlannerSpec(
+        "focal",
+        "search.cbs:focal_cbs",
+        "bounded",
+        "the paper's Algorithm 1 with a hand-made or learned psi",
+        default_w=math.inf,
+        takes_psi=True,
+        learned_psi=True,
+        preset="icbs",
+        option_fields=_COMMON + _OPTIMAL_LOW_LEVEL,
+        options_help="`w` (default inf), `heuristic` (`depth-conflicts`, `depth-random`, `conflicts`, or a "
+        "`FocalHeuristic`)",
+        splits=("standard", "disjoint", "biclique", "hybrid"),
+    )
+)
+register(
+    PlannerSpec(
+        "ecbs",
+        "search.ecbs:ecbs",
+        "bounded",
+        "a fast bounded baseline",
+        default_w=1.1,
+        takes_psi=True,
+        learned_psi=True,
+        preset="ecbs",
+        option_fields=_COMMON,
+        options_help="`w` (default 1.1), `split`, `heuristic` (a psi for FOCAL in place of its own order)",
+        splits=("standard", "disjoint"),
+    )
+)
+register(
+    PlannerSpec(
+        "eecbs",
+        "search.ecbs:eecbs",
+        "bounded",
+        "bounded search on large instances (EECBS: explicit estimation at the high level)",
+        default_w=1.1,
+        takes_psi=True,
+        learned_psi=True,
+        preset="ecbs",
+        option_fields=_COMMON,
+        options_help="`w` (default 1.1), `split`, `heuristic` (as for `ecbs`)",
+        splits=("standard", "disjoint"),
+    )
+)
+register(PlannerSpec("pp", "search.pp:prioritized_planning", "none", "a quick feasible answer", options_help="-"))
+register(
+    PlannerSpec(
+        "orca",
+        "search.orca:orca",
+        "none",
+        "a continuous-time reactive baseline",
+        options_help="-",
+    )
+)
+
+
+__all__ = ["GUARANTEES", "PLANNERS", "PlannerSpec", "default_w", "get", "names", "register", "unregister"]
