@@ -17,8 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jgt.psi import LearnedPsi, as_candidates
-from search import native
 from search.conflicts import NO_CONFLICT
+from search.kernels import compiled_available, table_counts
 
 FEATURES = (
     "depth",
@@ -105,18 +105,18 @@ def reference_features(candidates) -> np.ndarray:
 def candidates_features(candidates) -> np.ndarray:
     """`[B, F]` features of ``search.Candidate`` nodes of one instance: what a learned psi
     computes for the children of an expansion, and the dataset for its samples. With the compiled
-    core, one pass over each conflict table (``search.native.table_counts``); without it,
+    core, one pass over each conflict table (``search.kernels.table_counts``); without it,
     ``batch_node_features``. The two agree exactly (``tests/test_fast.py``)."""
     n = len(candidates)
     if n == 0:
         return np.zeros((0, len(FEATURES)), np.float32)
-    if not native.available():
+    if not compiled_available():
         return reference_features(candidates)
     rows = []
     for c in candidates:
         m = len(c.paths)
         horizon = max(len(p) for p in c.paths)
-        pairs, agents, mine, lowest, ends = native.table_counts(c.earliest, c.endpoint, c.agent)
+        pairs, agents, mine, lowest, ends = table_counts(c.earliest, c.endpoint, c.agent)
         rows.append(
             (
                 c.depth,

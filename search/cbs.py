@@ -34,19 +34,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from search.astar import SearchStats, space_time_astar
-from search.cat import CATFactory, path_conflicts
+from search.astar import SearchStats
+from search.cat import path_conflicts
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ClearFrom, ConstraintTable, ImpliedConstraints, LengthConstraint, VertexConstraint
-from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
-from search.joint import MAX_NODES, JointBudget, JointStats, joint_search
+from search.joint import MAX_NODES, JointBudget, JointStats
+from search.kernels import choose_kernels
 from search.lru import LRU
-from search.mdd import is_cardinal, mdd_levels, singletons
+from search.mdd import is_cardinal
 from search.options import CBSOptions, resolve
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
 from search.selection import best, conflict_features, load_ranker, oracle_choice, oracle_key
-from search.sipp import sipp
 from search.splitting import DisjointSplitter, standard_constraints
 from search.wdg import WeightedDependencyGraph
 
@@ -260,16 +259,6 @@ def collect(node: CTNode, m: int):
     return paths, rows, cons, lbs, n, owners
 
 
-def _native_low_level(instance):
-    """The compiled low level for ``instance`` (``search.native``), or InputError when the
-    extension was never built."""
-    from search import native
-
-    if not native.available():
-        raise InputError("core", "the compiled low level (search._core) is not built: run pip install -e . again")
-    return native.LowLevel(instance)
-
-
 def arrival(path) -> int:
     return len(path) - 1  # low-level paths never end with a wait at the goal
 
@@ -376,17 +365,16 @@ class ConflictBasedSearch:
         self._hard: set[tuple[int, int]] = set()  # the pairs split on bicliques (adaptive)
         self.deeper = opts.deeper
         self.detector_backend, self.low_level_name = opts.detector_backend, opts.low_level
-        self._native = _native_low_level(instance) if opts.core == "compiled" else None
-        # conflict rows and tables on the compiled core where they would run the NumPy formulas
-        self._rows = self._native if self._native is not None and opts.detector_backend == "numpy" else None
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
-            self._cat_factory, self._splitter, self.detector, self._h = _parts
+            self.kernels, self._splitter, self.detector, self._h = _parts
         else:
-            self._cat_factory = CATFactory(instance) if opts.cat else None
-            splits = opts.split != "standard" or opts.target
-            self._splitter = DisjointSplitter(instance, self._native) if splits else None
             self.detector = ConflictDetector.for_instance(instance, backend=opts.detector_backend)
+            # the low level, chosen once (search.kernels): the reference or the compiled core
+            self.kernels = choose_kernels(instance, opts.core, self.detector, self.dist_to)
+            splits = opts.split != "standard" or opts.target
+            self._splitter = DisjointSplitter(instance, self.kernels) if splits else None
+        self._use_cat = opts.cat
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self._initial = initial_constraints or {}
@@ -407,7 +395,6 @@ class ConflictBasedSearch:
         self._split_counts: dict[tuple, int] = {}
         self._no_merge: set[tuple[int, ...]] = set()  # meta-agents whose joint search ran out
         self.joint_stats = JointStats()
-        self._positions: list | None = None
         # (i, j) or a meta-agent's members -> (their instance alone, its parts)
         self._pairs: dict[tuple[int, ...], tuple] = {}
         self.ll_stats = SearchStats()
@@ -436,47 +423,15 @@ class ConflictBasedSearch:
         """(path, lower bound) for ``agent`` under ``table``, or None. ``paths``: the other
         agents' current paths (for the conflict-avoidance table)."""
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
-        if self._native is not None:
-            return self._native_low_level(agent, s, g, table, paths)
-        cat = self._cat_factory(paths, agent) if self._cat_factory is not None and self.m > 1 else None
-        h = self.h(agent)
+        k = self.kernels
+        cat = k.cat(paths, agent) if self._use_cat and self.m > 1 else None
         if self.low_level_name == "astar":
-            path = space_time_astar(self.adj, h, s, g, table, self.ll_stats, cat=cat, dist_to=self.dist_to)
+            path = k.astar(s, g, table, self.ll_stats, cat)
         else:
             path = self._fewer_conflicts(
-                self._sipp(s, g, h, table),
+                self._sipp(s, g, table),
                 cat,
-                lambda cost, have: space_time_astar(
-                    self.adj,
-                    h,
-                    s,
-                    g,
-                    table,
-                    self.ll_stats,
-                    self.CAT_BUDGET,
-                    cat,
-                    self.dist_to,
-                    known_cost=cost,
-                    below=have,
-                ),
-            )
-        return None if path is None else (path, float(arrival(path)))
-
-    def _native_low_level(self, agent: int, s: int, g: int, table: ConstraintTable, paths: Sequence):
-        """``low_level`` on the compiled core (``search.native``): the same path, call for call."""
-        ll = self._native
-        assert ll is not None
-        cat = ll.cat(paths, agent) if self._cat_factory is not None and self.m > 1 else None
-        if self.low_level_name == "astar":
-            if cat is None and not table.landmarks:  # plain space-time A*: the reference's own loop
-                path = space_time_astar(self.adj, self.h(agent), s, g, table, self.ll_stats, dist_to=self.dist_to)
-            else:
-                path = ll.fewest_conflicts(s, g, table, cat, self.ll_stats)
-        else:
-            path = self._fewer_conflicts(
-                self._sipp(s, g, None, table),
-                cat,
-                lambda cost, have: ll.fewest_conflicts(s, g, table, cat, self.ll_stats, self.CAT_BUDGET, cost, have),
+                lambda cost, have: k.astar(s, g, table, self.ll_stats, cat, self.CAT_BUDGET, cost, have),
             )
         return None if path is None else (path, float(arrival(path)))
 
@@ -495,20 +450,14 @@ class ConflictBasedSearch:
             self.stats.cat_cutoffs += self.ll_stats.cutoffs - cut
         return path
 
-    def _sipp(self, s: int, g: int, h, table: ConstraintTable):
+    def _sipp(self, s: int, g: int, table: ConstraintTable):
         """SIPP's path from ``s`` to ``g`` under ``table``, or None: a pure function of the
         endpoints and of the constraints' content, so it is kept (``SIPP_CACHE`` entries, least
         recently used dropped) and shared with the two-agent searches of ``wdg``, which meet the
         same constraint sets again and again. The search is the same with or without it."""
-        if self._native is not None:
-            ll = self._native
 
-            def search():
-                return ll.sipp(s, g, table, self.ll_stats)
-        else:
-
-            def search():
-                return sipp(self.adj, h, s, g, table, self.ll_stats, dist_to=self.dist_to)
+        def search():
+            return self.kernels.sipp(s, g, table, self.ll_stats)
 
         if self._sipp_cache is None:
             return search()
@@ -529,10 +478,7 @@ class ConflictBasedSearch:
     def _new_node(self, parent, agent, constraints, path, row, agent_lb, cost, lb, table: ConflictTable, paths):
         """A node, not yet part of the tree (``_commit`` gives it an id and records it)."""
         t = time.perf_counter()
-        if self._rows is not None:
-            num, fp = self._rows.summary(table)
-        else:
-            fp, num = table.first_pair(), table.num_conflicting_pairs
+        num, fp = self.kernels.summary(table)
         conflict = None if fp is None else self.detector._conflict(paths, *fp)
         self.stats.time_conflicts_s += time.perf_counter() - t
         return CTNode(-1, parent, agent, constraints, path, row, agent_lb, cost, lb, num, conflict)
@@ -566,7 +512,7 @@ class ConflictBasedSearch:
 
     def _row(self, paths, a: int) -> tuple[np.ndarray, np.ndarray]:
         """Agent ``a``'s conflict row, without the other members of its meta-agent."""
-        e, p = self.detector.row(paths, a) if self._rows is None else self._rows.row(paths, a)
+        e, p = self.kernels.row(paths, a)
         group = self._group[a]
         if len(group) > 1:
             e, p = e.copy(), p.copy()
@@ -584,7 +530,7 @@ class ConflictBasedSearch:
             inst = self.instance
             lbs, alone = {}, {}
             for b in group:
-                alone[b] = self._sipp(int(inst.starts[b]), int(inst.goals[b]), self.h(b), tables[b])
+                alone[b] = self._sipp(int(inst.starts[b]), int(inst.goals[b]), tables[b])
                 if alone[b] is None:
                     return None
                 lbs[b] = float(arrival(alone[b]))
@@ -597,10 +543,9 @@ class ConflictBasedSearch:
                         return None
                     return {b: (found[k], lbs[b]) for k, b in enumerate(group)}
             cats = None
-            if self._cat_factory is not None and self.m > len(group):
+            if self._use_cat and self.m > len(group):
                 others = [None if k in group else p for k, p in enumerate(paths)]
-                make = self._native.cat if self._native is not None else self._cat_factory
-                cats = [make(others, b) for b in group]
+                cats = [self.kernels.cat(others, b) for b in group]
             radii = [float(r) for r in inst.radii]
             try:
                 out = self._joint(group, tables, cats, radii)
@@ -614,35 +559,11 @@ class ConflictBasedSearch:
 
     def _joint(self, group, tables, cats, radii):
         inst = self.instance
-        if self._native is not None:
-            return self._native.joint(
-                [int(inst.starts[b]) for b in group],
-                [int(inst.goals[b]) for b in group],
-                [tables[b] for b in group],
-                [radii[b] for b in group],
-                cats,
-                self.joint_stats,
-                self._check_deadline,
-                self.JOINT_NODES,
-            )
-        return self._python_joint(group, tables, cats, radii)
-
-    def _python_joint(self, group, tables, cats, radii):
-        inst = self.instance
-        if self._positions is None:
-            self._positions = inst.roadmap.positions.tolist()
-        k = len(group)
-        rsums = {(x, y): radii[group[x]] + radii[group[y]] for x in range(k) for y in range(x + 1, k)}
-        return joint_search(
-            self.adj,
-            self._positions,
-            inst.conflict_model,
+        return self.kernels.joint(
             [int(inst.starts[b]) for b in group],
             [int(inst.goals[b]) for b in group],
             [tables[b] for b in group],
-            [self.h(b) for b in group],
-            rsums,
-            self.dist_to,
+            [radii[b] for b in group],
             cats,
             self.joint_stats,
             self._check_deadline,
@@ -730,7 +651,7 @@ class ConflictBasedSearch:
             paths[a] = r[0]
             lbs[a] = r[1]
         t = time.perf_counter()
-        table = self._masked(self.detector.table(paths) if self._rows is None else self._rows.table(paths))
+        table = self._masked(self.kernels.table(paths))
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
         given = tuple(c for a in sorted(self._initial) for c in self._initial[a])
@@ -792,7 +713,7 @@ class ConflictBasedSearch:
             _parts=None if ctx is None else ctx[1],
         )
         if ctx is None:
-            self._pairs[agents] = (sub, (s._cat_factory, s._splitter, s.detector, self._h))
+            self._pairs[agents] = (sub, (s.kernels, s._splitter, s.detector, self._h))
             s._h = self._h
         # keyed by start and goal: one cache of each for every search
         s._sipp_cache, s._mdd_cache = self._sipp_cache, self._mdd_cache
@@ -828,9 +749,7 @@ class ConflictBasedSearch:
             table = ConstraintTable(cons.get(agent, []), g)
 
             def levels():
-                if self._native is not None:
-                    return self._native.mdd(s, g, table, cost)
-                return singletons(mdd_levels(self.adj, self.h(agent), s, g, table, cost, self.dist_to))
+                return self.kernels.mdd(s, g, table, cost)
 
             if self._mdd_cache is None:
                 return levels()

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import heapq
 
-from search.astar_epsilon import focal_astar
-from search.cat import CATFactory
 from search.cbs import ConflictBasedSearch, FocalLog
 from search.heuristics import FocalHeuristic
 from search.registry import default_w
@@ -33,26 +31,11 @@ class ECBS(ConflictBasedSearch):
         super().__init__(instance, w=default_w(self.name) if w is None else w, psi=psi, **kw)
         self.psi = psi
         self.uses_psi = psi is not None
-        self._reservations = CATFactory(instance)
 
     def low_level(self, agent, table, paths):
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
-        if self._native is not None:
-            ll = self._native
-            r = ll.focal(s, g, table, self.w, ll.cat(paths, agent), self.ll_stats)
-            return None if r is None else (r[0], float(r[1]))
-        res = self._reservations(paths, agent)
-        r = focal_astar(
-            self.adj,
-            self.h(agent),
-            int(self.instance.starts[agent]),
-            int(self.instance.goals[agent]),
-            table,
-            self.w,
-            res,
-            self.ll_stats,
-            dist_to=self.dist_to,
-        )
+        k = self.kernels
+        r = k.focal(s, g, table, self.w, k.cat(paths, agent), self.ll_stats)
         return None if r is None else (r[0], float(r[1]))
 
     def focal_key(self, nodes, paths_list, tables):

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from search.conflicts import EPS, Conflict, motion_conflicts, point_segment_dist2
+from search.conflicts import EPS, Conflict, motion_conflicts
 from search.constraints import ClearFrom, ImpliedConstraints, LengthConstraint, MotionConstraint, VertexConstraint
 from search.lru import LRU
 
@@ -41,18 +41,14 @@ class DisjointSplitter:
 
     CHILDREN_CACHE = 2048
 
-    def __init__(self, instance, native=None):
-        """``native``: a ``search.native.LowLevel`` on the instance, whose compiled scans over
-        every move replace the NumPy ones (the same moves, in the same order)."""
+    def __init__(self, instance, kernels):
+        """``kernels``: the search's low level (``search.kernels``), whose scans over every move
+        this splitter keeps (the same moves, in the same order, on either core)."""
         rm = instance.roadmap
-        self._native = native if instance.conflict_model != "graph" else None
+        self.kernels = kernels
         self.model = instance.conflict_model
         self.pos = rm.positions
         self.radii = np.asarray(instance.radii, dtype=np.float64)
-        n = rm.num_vertices
-        # every move: the directed edges and the waits
-        self.mu = np.concatenate([rm.edges[:, 0], np.arange(n)]).astype(np.int64)
-        self.mv = np.concatenate([rm.edges[:, 1], np.arange(n)]).astype(np.int64)
         self._near_vertex: dict = {}
         self._near_point_moves: dict = {}
         self._conflicting_moves: dict = {}
@@ -75,13 +71,8 @@ class DisjointSplitter:
     def _moves_near(self, v: int, rsum: float) -> list[tuple[int, int]]:
         """Moves (not waits) whose segment passes within ``rsum`` of vertex ``v`` (swept only)."""
         key = (v, rsum)
-        if key not in self._near_point_moves and self._native is not None:
-            self._near_point_moves[key] = self._native.moves_near(v, rsum)
         if key not in self._near_point_moves:
-            p = self.pos[v][None]
-            d2 = point_segment_dist2(np, p, self.pos[self.mu], self.pos[self.mv])
-            hit = np.nonzero((d2 < (rsum + EPS) ** 2) & (self.mu != self.mv))[0]
-            self._near_point_moves[key] = list(zip(self.mu[hit].tolist(), self.mv[hit].tolist()))
+            self._near_point_moves[key] = self.kernels.moves_near(v, rsum)
         return self._near_point_moves[key]
 
     def _moves_conflicting(self, u: int, v: int, rsum: float) -> list[tuple[int, int]]:
@@ -89,27 +80,8 @@ class DisjointSplitter:
         if key not in self._conflicting_moves:
             if self.model == "graph":
                 out = [(v, u)] if u != v else []
-            elif self._native is not None:
-                out = self._native.moves_conflicting(u, v, rsum)
             else:
-                m = len(self.mu)
-                a0 = np.broadcast_to(self.pos[u], (m, 2))
-                a1 = np.broadcast_to(self.pos[v], (m, 2))
-                hit, _ = motion_conflicts(
-                    np,
-                    self.model,
-                    a0,
-                    a1,
-                    self.pos[self.mu],
-                    self.pos[self.mv],
-                    u,
-                    v,
-                    self.mu,
-                    self.mv,
-                    np.full(m, rsum),
-                )
-                idx = np.nonzero(hit)[0]
-                out = list(zip(self.mu[idx].tolist(), self.mv[idx].tolist()))
+                out = self.kernels.moves_conflicting(u, v, rsum)
             self._conflicting_moves[key] = out
         return self._conflicting_moves[key]
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import search.cbs as cbs_module
+import search.kernels as kernels_module
 from search import native
 from search.astar import SearchStats, space_time_astar
 from search.astar_epsilon import focal_astar
@@ -128,8 +128,8 @@ def test_same_calls(monkeypatch, model, options):
         else random_instance("box", 7, 11, 300, conflict_model=model)
     )
     rec = _Recorder(inst)
-    monkeypatch.setattr(cbs_module, "sipp", rec.sipp)
-    monkeypatch.setattr(cbs_module, "space_time_astar", rec.astar)
+    monkeypatch.setattr(kernels_module, "sipp", rec.sipp)  # the reference kernels' searches
+    monkeypatch.setattr(kernels_module, "space_time_astar", rec.astar)
     low = ConflictBasedSearch.low_level
 
     def spy(self, agent, table, paths):
@@ -325,10 +325,12 @@ def test_conflict_rows(monkeypatch, model):
 def test_splitter_scans(model):
     """Disjoint splitting's scans over every move on the compiled core: the same moves, in the
     same order, as the NumPy scans, for moves, waits and vertices at several radius sums."""
+    from search.kernels import choose_kernels
     from search.splitting import DisjointSplitter
 
     inst = random_instance("box", 6, 8, 300, conflict_model=model)
-    ref, mine = DisjointSplitter(inst), DisjointSplitter(inst, native.LowLevel(inst))
+    ref = DisjointSplitter(inst, choose_kernels(inst, "python"))
+    mine = DisjointSplitter(inst, choose_kernels(inst, "compiled"))
     rng = np.random.default_rng(5)
     adj = inst.roadmap.adjacency
     found = 0

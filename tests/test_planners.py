@@ -18,6 +18,7 @@ from search.errors import InputError
 from search.generators import dense_roadmap
 from search.heuristics import ConflictCount, DepthConflicts, DepthRandom
 from search.instance import Instance, random_agents, random_instance
+from search.kernels import choose_kernels
 from search.lru import LRU
 from search.options import PRESETS, SPLITS
 from search.planners import PLANNERS, plan
@@ -495,7 +496,7 @@ def split_cases(model):
         rm = inst.roadmap
         moves = pair_move_table(inst, 0, 1)  # {((u_i, v_i), (u_j, v_j)): conflict}
         det = ConflictBasedSearch(inst).detector
-        sp = DisjointSplitter(inst)
+        sp = DisjointSplitter(inst, choose_kernels(inst))
         rng = np.random.default_rng(seed)
         all_moves = [(u, u) for u in range(rm.num_vertices)] + [tuple(e) for e in rm.edges.tolist()]
         for _ in range(20):

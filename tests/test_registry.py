@@ -110,6 +110,8 @@ def test_solve_takes_a_learned_psi_by_name_or_folder_for_ecbs_and_eecbs(tmp_path
 
 
 def test_no_raw_checkpoint_folder_is_tracked_outside_the_shipped_models():
+    if not os.path.exists(os.path.join(ROOT, ".git")):
+        pytest.skip("not a git checkout (a copy of its files, as benchmarks.mutants runs the tests on)")
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     raw = [f for f in files if f.endswith("_CHECKPOINT_METADATA") and not f.startswith("jgt/pretrained/")]
     assert not raw, f"pack these checkpoints one archive each (DIR.tar.gz): {sorted({os.path.dirname(f) for f in raw})}"
