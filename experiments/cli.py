@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import os
 import sys
 
 from search.errors import InputError
@@ -52,6 +53,7 @@ def main_guard(fn=None, *, resumable: bool = False):
 
         main = threading.current_thread() is threading.main_thread()
         old = signal.signal(signal.SIGTERM, on_term) if main else None
+        held = set(_LOCKS)
         try:
             return fn(argv)
         except InputError as exc:
@@ -67,6 +69,8 @@ def main_guard(fn=None, *, resumable: bool = False):
             print(f"interrupted ({exc}): {after}", file=sys.stderr)
             return EXIT_INTERRUPTED
         finally:
+            for folder in set(_LOCKS) - held:  # the output locks this command took
+                os.close(_LOCKS.pop(folder))
             if main:
                 signal.signal(signal.SIGTERM, old)
 
@@ -117,13 +121,47 @@ def time_limit(s: str) -> float:
     return v
 
 
-def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None = None) -> None:
+def same_path(a, b) -> bool:
+    """Whether two paths name the same file or folder (links and relative spellings resolved)."""
+    import os
+
+    if a is None or b is None:
+        return False
+    try:
+        if os.path.exists(a) and os.path.exists(b):
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def refuse_inputs(path, flag: str, inputs: dict | None) -> None:
+    """InputError when output ``path`` is (or, for a folder, holds) one of ``inputs`` ({flag:
+    path or list of paths}): an output never overwrites what the command reads."""
+    import os
+
+    for in_flag, given in (inputs or {}).items():
+        for src in given if isinstance(given, (list, tuple)) else [given]:
+            if src is None:
+                continue
+            if same_path(path, src):
+                raise InputError(flag, f"{path} is also the input {in_flag}; write the output elsewhere")
+            real_out, real_in = os.path.realpath(path), os.path.realpath(src)
+            if os.path.isdir(path) and real_in.startswith(real_out + os.sep):
+                raise InputError(flag, f"{path} holds the input {in_flag} ({src}); write the output elsewhere")
+
+
+def check_output(
+    path: str | None, flag: str, suffixes: tuple[str, ...] | None = None, inputs: dict | None = None
+) -> None:
     """Fail before any work if ``path`` cannot be written: its folder missing or not writable, a
-    folder in its place, or a suffix outside ``suffixes``."""
+    folder in its place, a suffix outside ``suffixes``, or one of ``inputs`` ({flag: path}) in
+    its place (``refuse_inputs``)."""
     import os
 
     if path is None:
         return
+    refuse_inputs(path, flag, inputs)
     if os.path.isdir(path):
         raise InputError(flag, f"{path} is a folder; give a file name")
     if suffixes is not None and not path.lower().endswith(suffixes):
@@ -135,15 +173,64 @@ def check_output(path: str | None, flag: str, suffixes: tuple[str, ...] | None =
         raise InputError(flag, f"{d}: not writable")
 
 
-def check_output_dir(path: str, flag: str) -> None:
-    """Fail before any work if ``path`` is an existing file or its parent cannot be written."""
+def check_output_dir(path: str, flag: str, inputs: dict | None = None) -> None:
+    """Fail before any work if ``path`` is an existing file, its parent cannot be written, or it
+    is (or holds) one of ``inputs`` (``refuse_inputs``)."""
     import os
+
+    refuse_inputs(path, flag, inputs)
 
     if os.path.exists(path) and not os.path.isdir(path):
         raise InputError(flag, f"{path} is a file; give a folder")
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(path) and not (os.path.isdir(parent) and os.access(parent, os.W_OK)):
         raise InputError(flag, f"{parent}: no such folder or not writable")
+
+
+LOCK_FILE = ".writer.lock"
+_LOCKS: dict[str, int] = {}  # folder -> the open lock file this process holds
+
+
+def lock_output(folder: str, flag: str = "--out") -> None:
+    """Make this process the one writer of ``folder`` (created if missing) until the command
+    ends (``main_guard`` releases it): a POSIX lock on ``folder/.writer.lock`` holding the
+    writer's process id, which the system also releases however the process ends (Ctrl-C,
+    SIGTERM, a kill). A second writer gets an InputError naming the holder, before it writes."""
+    import fcntl
+    import os
+
+    key = os.path.realpath(folder)
+    if key in _LOCKS:
+        return
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, LOCK_FILE)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise InputError(
+            flag,
+            f"{folder} is being written by process {holder} (lock {path}); wait for it to end or give another {flag}",
+        ) from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    _LOCKS[key] = fd
+
+
+def settings_differ(old: dict, new: dict, same, may_add=(), may_grow=()) -> list[str]:
+    """How a resumed run's settings ``new`` differ from the ``old`` it continues: each key of
+    ``same`` must be equal, each list of ``may_add`` may gain members but not lose one, each
+    count of ``may_grow`` may grow but not shrink. One phrase per difference."""
+    out = [f"{k} {old.get(k)!r} -> {new.get(k)!r}" for k in same if old.get(k) != new.get(k)]
+    lost = [f"{k} {x!r}" for k in may_add for x in old.get(k) or [] if x not in (new.get(k) or [])]
+    if lost:
+        out.append("missing " + ", ".join(lost) + " (a resumed run may add, not drop)")
+    for k in may_grow:
+        if isinstance(old.get(k), int) and isinstance(new.get(k), int) and new[k] < old[k]:
+            out.append(f"{k} {old[k]} -> {new[k]} (may grow, not shrink)")
+    return out
 
 
 IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")

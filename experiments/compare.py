@@ -164,13 +164,13 @@ def _share(runs: list[dict], key: str) -> float | None:
     return sum(r.get("stats", {}).get(key, 0.0) for r in runs) / total if total > 0 else None
 
 
-def compare(runs: list[tuple[str, str]]) -> dict:
+def compare(runs: list[tuple[str, str]], skip_damaged: bool = False) -> dict:
     """``runs``: (sweep directory, planner spec); the first is the reference."""
     if len(runs) < 2:
         raise InputError("--run", "give at least two (the first is the reference)")
     loaded = []
     for d, spec in runs:
-        cfg, rs = load_runs(d)
+        cfg, rs = load_runs(d, skip_damaged)
         mine = [r for r in rs if r["spec"] == spec]
         if not mine:
             have = sorted({r["spec"] for r in rs})
@@ -237,9 +237,14 @@ def main(argv=None) -> int:
         "--run", nargs=2, action="append", metavar=("DIR", "SPEC"), required=True, help="a sweep and a planner spec"
     )
     p.add_argument("--json", help="also write the comparison here")
+    p.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="read the intact runs of a damaged run file (default: refuse it, naming the damage)",
+    )
     a = p.parse_args(argv)
     check_output(a.json, "--json", (".json",))  # before any work
-    result = compare([tuple(r) for r in a.run])
+    result = compare([tuple(r) for r in a.run], a.skip_damaged)
     print(markdown(result))
     if a.json:
         write_json_atomic(a.json, result)

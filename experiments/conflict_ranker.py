@@ -38,7 +38,7 @@ import sys
 
 import numpy as np
 
-from experiments.cli import AGENTS, WORKERS, Parser, main_guard, seed_int
+from experiments.cli import AGENTS, WORKERS, Parser, lock_output, main_guard, seed_int, settings_differ
 from search.environments import ENV_NAMES
 from search.errors import InputError
 
@@ -177,11 +177,14 @@ def cmd_label(a) -> int:
             raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
         old = read_json(cfg_path) if os.path.exists(cfg_path) else None
         same = ("env", "nodes", "node_limit", "time_limit", "vertices", "seed", "ranker", "oracle", "features")
-        if isinstance(old, dict):  # folders from before the oracle and the features were recorded
-            old = {"oracle": "cost", "features": list(FEATURES_V1), **old}
-        if not isinstance(old, dict) or any(old.get(k) != config[k] for k in same):
-            raise InputError("--resume", f"{cfg_path} is missing or was made with other settings")
-    os.makedirs(a.out, exist_ok=True)
+        if not isinstance(old, dict):
+            raise InputError("--resume", f"{cfg_path} is missing or not a label configuration")
+        old = {"oracle": "cost", "features": list(FEATURES_V1), **old}  # folders from before these were recorded
+        # as sweep and generate_data refuse them: other settings, fewer agent counts or instances
+        differ = settings_differ(old, config, same, may_add=("agents",), may_grow=("instances",))
+        if differ:
+            raise InputError("--resume", f"{cfg_path} was made with other settings: {'; '.join(differ)}")
+    lock_output(a.out)  # one writer per folder (created here)
     write_json_atomic(cfg_path, config)
     store = RunFile(a.out, LABELS, LABEL_KEYS)
     done = {(r["agents"], r["k"]) for r in store.read()[0]}

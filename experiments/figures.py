@@ -142,10 +142,15 @@ def main(argv=None) -> int:
         metavar="N",
         help="only the first N instances of each point (a sequential design's first pass); writes into OUT/first-N/",
     )
+    p.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="read the intact runs of a damaged run file (default: refuse it, naming the damage)",
+    )
     a = p.parse_args(argv)
     if a.first is not None and a.first < 1:
         p.error("--first must be positive")
-    summary = summarize(a.out, a.limits, a.first)
+    summary = summarize(a.out, a.limits, a.first, a.skip_damaged)
     dest = a.out if a.first is None else os.path.join(a.out, f"first-{a.first}")
     os.makedirs(dest, exist_ok=True)
     if a.first is not None:

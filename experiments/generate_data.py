@@ -42,7 +42,17 @@ import time
 
 import numpy as np
 
-from experiments.cli import AGENTS, VERTICES, WORKERS, Parser, check_output_dir, main_guard, seed_int, time_limit
+from experiments.cli import (
+    AGENTS,
+    VERTICES,
+    WORKERS,
+    Parser,
+    check_output_dir,
+    lock_output,
+    main_guard,
+    seed_int,
+    time_limit,
+)
 from experiments.runner import map_tasks
 from experiments.runs import task_seed
 from jgt.dataset import (
@@ -349,7 +359,7 @@ def main(argv=None) -> int:
                     "--resume", f"--{k.replace('_', '-')} below the {old.get(k)} of {man_path}; only a larger one"
                 )
         old_limits = old
-    os.makedirs(out, exist_ok=True)
+    lock_output(out)  # one writer per folder (created here)
     retry = retry_indices(out, cfg["time_limit"], cfg["node_limit"], old_limits) if existing else set()
     write_manifest(out, cfg)  # the configuration is on disk before any work starts
     extra: dict = {"out": out}

@@ -88,7 +88,7 @@ def main(argv=None) -> int:
     p.add_argument("files", nargs="+", metavar="FILE", help="comparisons (experiments.compare --json)")
     p.add_argument("--json", help="also write the grid here")
     a = p.parse_args(argv)
-    check_output(a.json, "--json", (".json",))
+    check_output(a.json, "--json", (".json",), {"FILE": a.files})
     grid = cells(a.files)
     for c in grid:
         verdict = "B wins" if c["b_wins"] else "A wins" if c["a_wins"] else "no significant difference"

@@ -195,7 +195,7 @@ def parse(argv):
 def main(argv=None) -> int:
     a = parse(argv)
     if a.command == "pack":
-        check_output(a.out, "out", (".npz",))  # before any work
+        check_output(a.out, "out", (".npz",), {"directory": a.directory})  # before any work
     if a.command == "pack":
         r = pack(a.directory, a.out)
         print(f"{r['shards']} shards and {r['skips']} skip markers in {a.out} ({r['bytes'] / 1e6:.1f} MB)")

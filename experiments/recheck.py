@@ -21,12 +21,12 @@ from experiments.cli import Parser, main_guard
 from experiments.runs import instance_recipe, load_runs, optimal_spec
 
 
-def recheck(out: str) -> dict:
+def recheck(out: str, skip_damaged: bool = False) -> dict:
     """``{"checked", "without_paths", "failures": [(spec, agents, k, why)]}`` for sweep ``out``."""
     from search.instance import random_instance
     from search.validate import validate
 
-    cfg, runs = load_runs(out)
+    cfg, runs = load_runs(out, skip_damaged)
     instances: dict = {}
     cbs_flowtime: dict = {}
     checked, without, failures = 0, 0, []
@@ -73,6 +73,11 @@ def recheck(out: str) -> dict:
 def parse(argv):
     p = Parser(prog="python -m experiments.recheck", description=__doc__.splitlines()[0])
     p.add_argument("out", nargs="+", metavar="OUT", help="sweep folders (experiments.sweep --out)")
+    p.add_argument(
+        "--skip-damaged",
+        action="store_true",
+        help="read the intact runs of a damaged run file (default: refuse it, naming the damage)",
+    )
     return p.parse_args(argv)
 
 
@@ -81,7 +86,7 @@ def main(argv=None) -> int:
     a = parse(argv)
     bad = 0
     for out in a.out:
-        res = recheck(out)
+        res = recheck(out, a.skip_damaged)
         print(
             f"{out}: {res['checked']} solved runs re-validated, {len(res['failures'])} failed, "
             f"{res['without_paths']} written without paths (not checkable)"

@@ -4,8 +4,10 @@ benchmarks read back. A library module (no command line of its own).
 A sweep folder holds ``sweep.json`` (its configuration) and ``runs.jsonl.gz``: every run as one
 JSON line, gzip-compressed. Runs are appended as gzip members (one per write, flushed and synced
 before the next), so a run killed mid-write leaves at most a torn last member: readers drop it
-(``RunFile.read`` reports it), and the next append cuts it off first. Records with the wrong
-shape are reported and treated as not done (a resumed sweep runs them again).
+(``RunFile.read`` reports it), and the next append cuts it off first. A member damaged in the
+middle is skipped with its position and the members after it read; the next append rewrites
+the file from its intact records, keeping the damaged file beside it. Records with the wrong
+shape or field types are reported and treated as not done (a resumed sweep runs them again).
 
 Sweeps written before runs were packed kept one JSON file per run under ``runs/SPEC/``;
 ``pack_folder`` turns such a folder into the packed form (``python -m experiments.pack_runs``).
@@ -29,31 +31,110 @@ from search.errors import InputError
 RUNS_FILE = "runs.jsonl.gz"
 SWEEP_FILE = "sweep.json"
 RUN_KEYS = frozenset({"spec", "agents", "k", "status", "flowtime", "time_s", "stats"})
+# the type each run record field must have (bool is not a count)
+RUN_TYPES: dict[str, tuple[type, ...]] = {
+    "spec": (str,),
+    "agents": (int,),
+    "k": (int,),
+    "status": (str,),
+    "flowtime": (int, type(None)),
+    "time_s": (int, float),
+    "stats": (dict,),
+}
+GZIP_MAGIC = b"\x1f\x8b\x08"
+
+
+def _wrong_type(rec: dict, types: dict) -> str | None:
+    for k, allowed in types.items():
+        v = rec.get(k)
+        if (isinstance(v, bool) and bool not in allowed) or not isinstance(v, allowed):
+            return f"{k} is {type(v).__name__}"
+    return None
+
+
+class Scan:
+    """What a run file's bytes hold: the text of its intact gzip members, the damaged members
+    found between them (index, first byte, last byte + 1), a torn end (bytes that no member
+    follows: a write cut short), and whether the file was not gzip at all (read as plain text)."""
+
+    def __init__(self, data: bytes):
+        self.size = len(data)
+        self.damaged: list[tuple[int, int, int]] = []
+        self.torn = 0
+        self.good_end = 0  # the end of the last intact member
+        self.plain = bool(data) and not data.startswith(GZIP_MAGIC[:2])
+        if self.plain:
+            self.text = data.decode("utf-8", errors="replace")
+            return
+        parts, pos, index = [], 0, 0
+        while pos < len(data):
+            d = zlib.decompressobj(31)
+            try:
+                out = d.decompress(data[pos:])
+                whole = d.eof
+            except zlib.error:
+                whole = False
+            if whole:
+                parts.append(out)
+                pos = len(data) - len(d.unused_data)
+                self.good_end = pos
+                index += 1
+                continue
+            nxt = data.find(GZIP_MAGIC, pos + 1)  # the next member's header, if any
+            while nxt >= 0 and not _member_at(data, nxt):
+                nxt = data.find(GZIP_MAGIC, nxt + 1)
+            if nxt < 0:  # nothing intact follows: a write cut short
+                self.torn = len(data) - pos
+                break
+            self.damaged.append((index, pos, nxt))
+            index += 1
+            pos = nxt
+        self.text = b"".join(parts).decode("utf-8", errors="replace")
+
+
+def _member_at(data: bytes, pos: int) -> bool:
+    d = zlib.decompressobj(31)
+    try:
+        d.decompress(data[pos:])
+    except zlib.error:
+        return False
+    return d.eof
 
 
 class RunFile:
     """The packed runs of one sweep folder (or other records kept the same way: ``name`` the
-    file in ``folder``, ``keys`` what every record must hold)."""
+    file in ``folder``, ``keys`` what every record must hold, ``types`` the type of each field
+    checked).
 
-    def __init__(self, folder: str, name: str = RUNS_FILE, keys: frozenset | set | None = None):
+    Each gzip member is read on its own: a damaged member is reported with its position and
+    skipped, and the intact members after it are read; a torn end (a write cut short) is
+    dropped. ``read`` lists the problems; ``skipped`` says how many of them lost records (all
+    but a torn end, which held no complete one). The first ``append`` of a damaged file
+    rewrites it from its intact records atomically, keeping the damaged file beside it."""
+
+    def __init__(
+        self, folder: str, name: str = RUNS_FILE, keys: frozenset | set | None = None, types: dict | None = None
+    ):
         self.folder = folder
         self.path = os.path.join(folder, name)
         self.keys = RUN_KEYS if keys is None else keys
-        self._checked = False  # the file's end checked for a torn write (once per RunFile)
+        self.types = (RUN_TYPES if keys is None else {}) if types is None else types
+        self._checked = False  # the file checked for damage (once per RunFile)
+        self.skipped = 0
 
-    def read(self) -> tuple[list[dict], list[str]]:
-        """Every readable run record (in the order written), and one line per problem met: a
-        torn last write, a line that is not JSON, a record missing keys."""
-        if not os.path.exists(self.path):
-            return [], []
-        with open(self.path, "rb") as f:
-            data = f.read()
+    def _records(self, scan: Scan) -> tuple[list[dict], list[str]]:
         runs: list[dict] = []
         problems: list[str] = []
-        text, good = _complete_members(data)
-        if good < len(data):
-            problems.append(f"{self.path}: a torn last write ({len(data) - good} bytes) dropped")
-        for n, line in enumerate(text.splitlines(), 1):
+        if scan.plain:
+            problems.append(f"{self.path}: not gzip-compressed; read as plain JSON lines")
+        for index, start, end in scan.damaged:
+            problems.append(
+                f"{self.path}: gzip member {index + 1} (bytes {start}-{end}) is damaged; its runs skipped, "
+                "the members after it read"
+            )
+        if scan.torn:
+            problems.append(f"{self.path}: a torn last write ({scan.torn} bytes) dropped")
+        for n, line in enumerate(scan.text.splitlines(), 1):
             if not line.strip():
                 continue
             try:
@@ -65,21 +146,55 @@ class RunFile:
             if missing:
                 problems.append(f"{self.path}: line {n} lacks {', '.join(sorted(missing))}; treated as not done")
                 continue
+            wrong = _wrong_type(rec, self.types)
+            if wrong:
+                problems.append(f"{self.path}: line {n}: {wrong}; treated as not done")
+                continue
             runs.append(rec)
+        self.skipped = len(problems) - bool(scan.torn)
         return runs, problems
 
+    def read(self) -> tuple[list[dict], list[str]]:
+        """Every readable run record (in the order written), and one line per problem met: a
+        damaged member, a torn last write, a line that is not JSON, a record missing keys or
+        with a field of the wrong type."""
+        if not os.path.exists(self.path):
+            self.skipped = 0
+            return [], []
+        with open(self.path, "rb") as f:
+            return self._records(Scan(f.read()))
+
+    def repair(self) -> None:
+        """Before the first append: a torn end is cut off; a damaged member or a plain-text file
+        is rewritten from the intact records (atomically), the damaged file kept beside it."""
+        with open(self.path, "rb") as f:
+            data = f.read()
+        scan = Scan(data)
+        if scan.damaged or scan.plain:
+            runs, _ = self._records(scan)
+            n = 1
+            while os.path.exists(f"{self.path}.damaged-{n}"):
+                n += 1
+            keep = f"{self.path}.damaged-{n}"
+            shutil.copy2(self.path, keep)
+            self.write_all(runs)
+            print(
+                f"warning: {self.path}: damaged; rewritten from its {len(runs)} intact records, "
+                f"the damaged file kept as {keep}",
+                file=sys.stderr,
+            )
+        elif scan.torn:
+            with open(self.path, "r+b") as f:
+                f.truncate(scan.good_end)
+        self._checked = True
+
     def append(self, records: list[dict]) -> None:
-        """Append ``records`` as one gzip member, synced to disk; a torn member left by an
-        earlier write is cut off first."""
+        """Append ``records`` as one gzip member, synced to disk (the file repaired first,
+        ``repair``)."""
         if not records:
             return
         if not self._checked and os.path.exists(self.path):
-            with open(self.path, "rb") as f:
-                data = f.read()
-            good = _complete_members(data)[1]
-            if good < len(data):
-                with open(self.path, "r+b") as f:
-                    f.truncate(good)
+            self.repair()
         payload = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records).encode()
         with open(self.path, "ab") as f:
             f.write(gzip.compress(payload, compresslevel=9, mtime=0))
@@ -99,22 +214,6 @@ class RunFile:
         os.replace(tmp, self.path)
 
 
-def _complete_members(data: bytes) -> tuple[str, int]:
-    """The text of the complete gzip members at the start of ``data`` and their length in bytes."""
-    parts, pos = [], 0
-    while pos < len(data):
-        d = zlib.decompressobj(31)
-        try:
-            out = d.decompress(data[pos:])
-        except zlib.error:
-            break
-        if not d.eof:
-            break
-        parts.append(out)
-        pos = len(data) - len(d.unused_data)
-    return b"".join(parts).decode("utf-8", errors="replace"), pos
-
-
 def read_config(folder: str) -> dict:
     from search.instance import read_json
 
@@ -127,28 +226,40 @@ def read_config(folder: str) -> dict:
     return cfg
 
 
-def load_runs(folder: str) -> tuple[dict, list[dict]]:
+def load_runs(folder: str, skip_damaged: bool = False) -> tuple[dict, list[dict]]:
     """``(sweep configuration, runs)`` of a sweep folder; a run recorded twice counts once (the
-    last). Problems with the run file are printed to stderr, one line each, and skipped; a
-    folder with none readable is an InputError naming the first problem."""
-    cfg, runs, problems = read_runs(folder)
+    last). Problems with the run file are printed to stderr, one line each. A problem that lost
+    records (a damaged member, a malformed record: all but a torn last write) is an InputError
+    naming it, unless ``skip_damaged`` (the commands' ``--skip-damaged``); so is a folder with no
+    readable run."""
+    cfg, runs, problems, skipped = _read(folder)
     if problems and not runs:
         raise InputError("OUT", f"{folder}: no readable runs ({problems[0]})")
+    if skipped and not skip_damaged:
+        first = next(p for p in problems if "torn last write" not in p)
+        raise InputError(
+            "OUT", f"{first} ({skipped} problem(s) in all; --skip-damaged reads the {len(runs)} intact runs)"
+        )
     for p in problems:
         print(f"warning: {p}", file=sys.stderr)
     return cfg, runs
 
 
-def read_runs(folder: str) -> tuple[dict, list[dict], list[str]]:
-    """``(sweep configuration, runs, problems)`` (see ``load_runs``)."""
+def _read(folder: str) -> tuple[dict, list[dict], list[str], int]:
     cfg = read_config(folder)
     if os.path.isdir(os.path.join(folder, "runs")) and not os.path.exists(os.path.join(folder, RUNS_FILE)):
         raise InputError(
             "OUT", f"{folder}: per-run files of an older sweep; pack them: python -m experiments.pack_runs {folder}"
         )
-    runs, problems = RunFile(folder).read()
+    store = RunFile(folder)
+    runs, problems = store.read()
     last = {(r["spec"], r["agents"], r["k"]): r for r in runs}
-    return cfg, list(last.values()), problems
+    return cfg, list(last.values()), problems, store.skipped
+
+
+def read_runs(folder: str) -> tuple[dict, list[dict], list[str]]:
+    """``(sweep configuration, runs, problems)`` (see ``load_runs``), whatever the problems."""
+    return _read(folder)[:3]
 
 
 def optimal_spec(spec: str) -> bool:

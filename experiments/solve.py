@@ -130,9 +130,10 @@ def parse(argv):
     if a.planner == "focal":
         a.heuristic = a.heuristic or "depth-conflicts"
     a.psi = a.psi or ("depth-phi" if a.planner in ("gt", "focal") else "phi")
-    check_output(a.out, "--out", (".json",))
-    check_output(a.png, "--png", IMAGE_SUFFIXES)
-    check_output(a.gif, "--gif", (".gif",))
+    inputs = {"--instance": a.instance, "--scen": a.scen}
+    check_output(a.out, "--out", (".json",), inputs)
+    check_output(a.png, "--png", IMAGE_SUFFIXES, inputs)
+    check_output(a.gif, "--gif", (".gif",), inputs)
     return p, a
 
 

@@ -15,9 +15,9 @@ from search.errors import InputError
 PARTS = ("time_low_level_s", "time_conflicts_s", "time_heuristic_s", "time_other_s")
 
 
-def summarize(out: str, limits=None, first: int | None = None) -> dict:
+def summarize(out: str, limits=None, first: int | None = None, skip_damaged: bool = False) -> dict:
     """``first``: only the runs on the first ``first`` instances of each point (k < first)."""
-    cfg, runs = load_runs(out)
+    cfg, runs = load_runs(out, skip_damaged)
     if first is not None:
         runs = [r for r in runs if r["k"] < first]
     if not runs:

@@ -56,7 +56,17 @@ import time
 
 import numpy as np
 
-from experiments.cli import AGENTS, VERTICES, WORKERS, Parser, check_output_dir, main_guard, seed_int, time_limit
+from experiments.cli import (
+    AGENTS,
+    VERTICES,
+    WORKERS,
+    Parser,
+    check_output_dir,
+    lock_output,
+    main_guard,
+    seed_int,
+    time_limit,
+)
 from experiments.runs import RunFile, instance_seed
 from experiments.specs import checkpoints_from, parse_spec, run_one
 from search.environments import ENV_NAMES
@@ -202,8 +212,8 @@ def main(argv=None) -> int:
     from search.instance import write_json_atomic
 
     a = parse(argv)
-    check_output_dir(a.out, "--out")
     ckpts = checkpoints_from(a.checkpoint)
+    check_output_dir(a.out, "--out", {"--checkpoint": list(ckpts.values())})
     planners = [parse_spec(s, ckpts) for s in a.planners]
     if len({p["spec"] for p in planners}) != len(planners):
         raise InputError("--planners", "a spec is repeated")
@@ -263,7 +273,7 @@ def main(argv=None) -> int:
                 differ.append(f"checkpoint {name} {path!r} -> {config['checkpoints'][name]!r}")
         if differ:
             raise InputError("--resume", f"{cfg_path} was run with other settings: {'; '.join(differ)}")
-    os.makedirs(a.out, exist_ok=True)
+    lock_output(a.out)  # one writer per folder (created here)
     if os.path.isdir(os.path.join(a.out, "runs")):
         raise InputError(
             "--resume", f"{a.out}: per-run files of an older sweep; first: python -m experiments.pack_runs {a.out}"
@@ -272,6 +282,8 @@ def main(argv=None) -> int:
     _, problems = store.read()
     for line in problems:
         print(f"warning: {line}", file=sys.stderr)
+    if problems:  # a damaged member's intact neighbours are kept, never cut away
+        store.repair()
     code = code_version()
     probes = list(old.get("speed_probes", []))  # one per invocation of the sweep, kept on --resume
     if a.speed_probe:

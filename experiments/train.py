@@ -26,7 +26,14 @@ import json
 import os
 import sys
 
-from experiments.cli import Parser, add_dataclass_args, check_output_dir, dataclass_from_args, main_guard
+from experiments.cli import (
+    Parser,
+    add_dataclass_args,
+    check_output_dir,
+    dataclass_from_args,
+    lock_output,
+    main_guard,
+)
 from search.errors import InputError
 
 FAST_DEFAULTS = {"path_layers": 2, "encoder_layers": 2, "node_features": True}
@@ -166,11 +173,12 @@ def main(argv=None) -> int:
     envs = {m["config"].get("env") for m in mans}
     if len(envs) > 1:
         raise InputError("--data", f"the folders hold different environments {sorted(map(str, envs))}")
-    check_output_dir(a.out, "--out")
+    check_output_dir(a.out, "--out", {"--data": a.data, "--init-from": getattr(a, "init_from", None)})
     if os.path.isdir(a.out) and os.listdir(a.out) and not a.resume:
         raise InputError("--out", f"{a.out} is not empty; pass --resume to continue it")
     if a.resume and latest_step(a.out) is None:
         raise InputError("--resume", f"no checkpoint in {a.out}")
+    lock_output(a.out)  # one writer per folder (created here)
     tr = [s for d in a.data for s in read_split(d, "train", a.seed)]
     va = [s for d in a.data for s in read_split(d, "validation", a.seed)]
     models = {s.meta.get("conflict_model", "swept") for s in tr + va}

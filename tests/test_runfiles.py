@@ -1,0 +1,211 @@
+"""Run files that survive damage: a damaged gzip member in the middle is reported with its
+position and skipped, never taken for the end of the file; the intact members after it are read
+and kept when a sweep resumes (the file rewritten from them, the damaged one kept beside it);
+readers refuse a damaged file unless told to go on."""
+
+import gzip
+import json
+import os
+
+import pytest
+
+from experiments import compare, figures, recheck, sweep
+from experiments.runs import RunFile, Scan, load_runs
+from search.errors import InputError
+
+
+def _record(spec, m, k, status="solved", **extra):
+    return {"spec": spec, "agents": m, "k": k, "status": status, "time_s": 1.0, "flowtime": 3, "stats": {}, **extra}
+
+
+def _six_members(folder):
+    f = RunFile(str(folder))
+    for k in range(6):
+        f.append([_record("pp", 2, k)])  # one gzip member each, as a sweep writes them
+    return f
+
+
+def _member_starts(data: bytes) -> list[int]:
+    scan, starts, pos = Scan(data), [], 0
+    assert not scan.damaged and not scan.torn
+    while pos < len(data):
+        starts.append(pos)
+        pos = data.index(b"\x1f\x8b\x08", pos + 1) if data.find(b"\x1f\x8b\x08", pos + 1) >= 0 else len(data)
+    return starts
+
+
+def _zero_in_member(path, member, nbytes=8):
+    data = bytearray(open(path, "rb").read())
+    start = _member_starts(bytes(data))[member]
+    data[start + 12 : start + 12 + nbytes] = bytes(nbytes)  # inside its deflate stream
+    open(path, "wb").write(bytes(data))
+    return bytes(data)
+
+
+def test_a_damaged_middle_member_loses_only_its_own_runs(tmp_path):
+    f = _six_members(tmp_path)
+    damaged = _zero_in_member(f.path, 1)
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert [r["k"] for r in runs] == [0, 2, 3, 4, 5]
+    assert len(problems) == 1 and "gzip member 2" in problems[0] and "bytes" in problems[0]
+    # the next append rewrites the file from the intact runs; the damaged file is kept beside it
+    g = RunFile(str(tmp_path))
+    g.append([_record("pp", 2, 1)])
+    assert open(f.path + ".damaged-1", "rb").read() == damaged
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert sorted(r["k"] for r in runs) == [0, 1, 2, 3, 4, 5] and problems == []
+
+
+def test_a_torn_end_is_still_cut_off_and_kept_nowhere(tmp_path):
+    f = _six_members(tmp_path)
+    good = open(f.path, "rb").read()
+    with open(f.path, "ab") as out:
+        out.write(gzip.compress(json.dumps(_record("pp", 2, 6)).encode())[:-5])
+    g = RunFile(str(tmp_path))
+    assert "torn" in g.read()[1][0] and g.skipped == 0
+    g.append([_record("pp", 2, 6)])
+    assert open(f.path, "rb").read().startswith(good) and not os.path.exists(f.path + ".damaged-1")
+    assert len(RunFile(str(tmp_path)).read()[0]) == 7
+
+
+def test_a_plain_jsonl_file_in_its_place_is_read_and_rewritten_not_truncated(tmp_path):
+    path = tmp_path / "runs.jsonl.gz"
+    lines = [json.dumps(_record("pp", 2, k)) for k in range(4)]
+    path.write_text("\n".join(lines) + "\n")
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert len(runs) == 4 and "not gzip" in problems[0]
+    RunFile(str(tmp_path)).append([_record("pp", 2, 4)])
+    assert len(RunFile(str(tmp_path)).read()[0]) == 5 and RunFile(str(tmp_path)).read()[1] == []
+    assert (tmp_path / "runs.jsonl.gz.damaged-1").read_text() == "\n".join(lines) + "\n"
+
+
+def test_record_fields_are_checked_by_type(tmp_path):
+    f = RunFile(str(tmp_path))
+    f.append([_record("pp", 2, 0), _record("pp", "2", 1), _record("pp", 2, True), _record("pp", 2, 3, flowtime="x")])
+    runs, problems = RunFile(str(tmp_path)).read()
+    assert [r["k"] for r in runs] == [0]
+    assert len(problems) == 3 and "agents is str" in problems[0] and "k is bool" in problems[1]
+
+
+SWEEP = ["--env", "maze", "--agents", "2", "--instances", "6", "--vertices", "200", "--time-limit", "10"]
+SWEEP += ["--planners", "pp", "--quiet", "--no-speed-probe", "--workers", "1"]
+
+
+def test_a_resumed_sweep_keeps_every_intact_run_and_readers_refuse_damage(tmp_path, capsys):
+    out = tmp_path / "s"
+    assert sweep.main(SWEEP + ["--out", str(out)]) == 0
+    before = {r["k"]: r for r in load_runs(str(out))[1]}
+    assert len(before) == 6
+    _zero_in_member(out / "runs.jsonl.gz", 1)
+    lost = next(k for k in range(6) if k not in {r["k"] for r in RunFile(str(out)).read()[0]})
+    # readers: one line, exit 2, naming the damage; --skip-damaged reads the five intact runs
+    capsys.readouterr()
+    assert recheck.main([str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "gzip member 2" in err and "--skip-damaged" in err and len(err.strip().splitlines()) == 1
+    assert figures.main([str(out)]) == 2
+    assert compare.main(["--run", str(out), "pp", "--run", str(out), "pp"]) == 2
+    assert recheck.main([str(out), "--skip-damaged"]) == 0
+    with pytest.raises(InputError, match="damaged"):
+        load_runs(str(out))
+    assert len(load_runs(str(out), skip_damaged=True)[1]) == 5
+    # resume: the five intact runs kept as they were, only the lost one run again
+    assert sweep.main(SWEEP + ["--out", str(out), "--resume"]) == 0
+    after = {r["k"]: r for r in load_runs(str(out))[1]}
+    assert sorted(after) == list(range(6))
+    for k in range(6):
+        if k != lost:
+            assert after[k] == before[k]
+    assert after[lost]["flowtime"] == before[lost]["flowtime"]
+    assert os.path.exists(out / "runs.jsonl.gz.damaged-1")
+    assert recheck.main([str(out)]) == 0
+
+
+def test_an_output_never_overwrites_an_input(tmp_path, capsys):
+    """``solve --instance i.json --out i.json`` (or a link to it, or a picture over it) is refused
+    before any work, one line and exit 2, the input left as it was; the same for the other
+    commands' outputs against their inputs."""
+    from experiments import grid, instances, solve
+
+    inst = tmp_path / "i.json"
+    assert instances.main(["--env", "maze", "--agents", "3", "--seed", "0", "--out", str(inst)]) == 0
+    before = inst.read_bytes()
+    (tmp_path / "link.json").symlink_to(inst)
+    for argv in (
+        ["--out", str(inst)],
+        ["--out", str(tmp_path / "link.json")],
+        ["--out", str(tmp_path / "." / "i.json")],
+    ):
+        capsys.readouterr()
+        assert solve.main(["--instance", str(inst), "--planner", "pp", *argv]) == 2
+        err = capsys.readouterr().err
+        assert "is also the input --instance" in err and len(err.strip().splitlines()) == 1
+        assert inst.read_bytes() == before
+    # a comparison grid over one of its own inputs
+    cmp_file = tmp_path / "c.json"
+    cmp_file.write_text("{}")
+    assert grid.main([str(cmp_file), "--json", str(cmp_file)]) == 2
+    assert cmp_file.read_text() == "{}"
+    # a sweep folder that holds a checkpoint it reads
+    out = tmp_path / "s"
+    ck = out / "ck"
+    ck.mkdir(parents=True)
+    (ck / "marker").write_text("x")
+    assert sweep.main(SWEEP + ["--out", str(out), "--checkpoint", str(ck)]) == 2
+    assert "holds the input --checkpoint" in capsys.readouterr().err
+    assert sorted(os.listdir(out)) == ["ck"]
+
+
+def test_one_writer_per_output_folder(tmp_path, capsys):
+    """A second writer of a folder is refused before it writes anything, naming the holder; the
+    lock goes with the holder however it ends (here: killed)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "s"
+    assert sweep.main(SWEEP + ["--out", str(out)]) == 0
+    runs_before = (out / "runs.jsonl.gz").read_bytes()
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            f"from experiments.cli import lock_output; lock_output({str(out)!r}); print('held', flush=True); import time; time.sleep(120)",
+        ],
+        cwd=root,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        more = SWEEP[: SWEEP.index("6")] + ["12"] + SWEEP[SWEEP.index("6") + 1 :]
+        capsys.readouterr()
+        assert sweep.main(more + ["--out", str(out), "--resume"]) == 2
+        err = capsys.readouterr().err
+        assert f"being written by process {holder.pid}" in err and len(err.strip().splitlines()) == 1
+        assert (out / "runs.jsonl.gz").read_bytes() == runs_before  # nothing written
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    time.sleep(0.1)
+    assert sweep.main(more + ["--out", str(out), "--resume"]) == 0  # the lock died with its holder
+    assert len(load_runs(str(out))[1]) == 12
+
+
+def test_label_resume_refuses_changed_settings_as_the_others_do(tmp_path, capsys):
+    from experiments import conflict_ranker
+
+    out = tmp_path / "labels"
+    args = ["label", "--env", "maze", "--agents", "3", "4", "--instances", "2", "--nodes", "2"]
+    args += ["--node-limit", "30", "--vertices", "200", "--quiet", "--out", str(out)]
+    assert conflict_ranker.main(args) == 0
+    shrink = [x if x != "2" or i != args.index("--instances") + 1 else "1" for i, x in enumerate(args)]
+    assert conflict_ranker.main(shrink + ["--resume"]) == 2
+    assert "instances 2 -> 1 (may grow, not shrink)" in capsys.readouterr().err
+    drop = [x for i, x in enumerate(args) if not (x == "4" and i == args.index("--agents") + 2)]
+    assert conflict_ranker.main(drop + ["--resume"]) == 2
+    assert "missing agents 4" in capsys.readouterr().err
+    assert conflict_ranker.main(args + ["--resume", "--seed", "5"]) == 2
+    assert "seed 0 -> 5" in capsys.readouterr().err
