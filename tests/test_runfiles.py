@@ -156,6 +156,15 @@ def test_an_output_never_overwrites_an_input(tmp_path, capsys):
     assert sorted(os.listdir(out)) == ["ck"]
 
 
+HOLD = """
+from experiments.cli import lock_output
+lock_output({folder!r})
+print("held", flush=True)
+import time
+time.sleep(120)
+"""
+
+
 def test_one_writer_per_output_folder(tmp_path, capsys):
     """A second writer of a folder is refused before it writes anything, naming the holder; the
     lock goes with the holder however it ends (here: killed)."""
@@ -169,11 +178,7 @@ def test_one_writer_per_output_folder(tmp_path, capsys):
     runs_before = (out / "runs.jsonl.gz").read_bytes()
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     holder = subprocess.Popen(
-        [
-            sys.executable,
-            "-c",
-            f"from experiments.cli import lock_output; lock_output({str(out)!r}); print('held', flush=True); import time; time.sleep(120)",
-        ],
+        [sys.executable, "-c", HOLD.format(folder=str(out))],
         cwd=root,
         stdout=subprocess.PIPE,
         text=True,
