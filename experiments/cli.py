@@ -105,7 +105,13 @@ def count(lo: int, hi: int, what: str = "a count"):
     return parse
 
 
+# the ceilings of what a user types, checked before any work (a count past them would grow a
+# task list or a disk for hours before failing)
+MAX_INSTANCES = 100_000
 AGENTS = count(1, 1000, "agents")
+INSTANCES = count(1, MAX_INSTANCES, "instances")
+NODE_LIMIT = count(1, 10**9, "node limit")
+STEPS = count(1, 100_000, "steps")
 VERTICES = count(2, 100_000, "vertices")
 WORKERS = count(1, 256, "workers")
 

@@ -38,7 +38,18 @@ import sys
 
 import numpy as np
 
-from experiments.cli import AGENTS, WORKERS, Parser, lock_output, main_guard, seed_int, settings_differ
+from experiments.cli import (
+    AGENTS,
+    INSTANCES,
+    NODE_LIMIT,
+    STEPS,
+    WORKERS,
+    Parser,
+    lock_output,
+    main_guard,
+    seed_int,
+    settings_differ,
+)
 from search.environments import ENV_NAMES
 from search.errors import InputError
 
@@ -326,10 +337,12 @@ def parse(argv):
     lab = sub.add_parser("label", help="label CBS's nodes with the oracle")
     lab.add_argument("--env", choices=ENV_NAMES, required=True)
     lab.add_argument("--agents", type=AGENTS, nargs="+", required=True)
-    lab.add_argument("--instances", type=int, required=True, help="training instances per agent count")
+    lab.add_argument(
+        "--instances", type=INSTANCES, required=True, help="training instances per agent count (at most 100000)"
+    )
     lab.add_argument("--out", required=True, help="folder of labels.json and labels.jsonl.gz")
-    lab.add_argument("--nodes", type=int, default=40, help="splits labelled per instance (default 40)")
-    lab.add_argument("--node-limit", type=int, default=400, help="CBS's node limit per instance (default 400)")
+    lab.add_argument("--nodes", type=STEPS, default=40, help="splits labelled per instance (default 40)")
+    lab.add_argument("--node-limit", type=NODE_LIMIT, default=400, help="CBS's node limit per instance (default 400)")
     lab.add_argument("--time-limit", type=float, default=120.0, help="seconds per instance (default 120)")
     lab.add_argument("--vertices", type=int, default=1000, help="roadmap vertices (default 1000)")
     lab.add_argument(

@@ -44,6 +44,8 @@ import numpy as np
 
 from experiments.cli import (
     AGENTS,
+    INSTANCES,
+    NODE_LIMIT,
     VERTICES,
     WORKERS,
     Parser,
@@ -185,7 +187,9 @@ def bounded_tree(inst, planner: str, w: float, kw: dict, checkpoint: str | None 
 def parse(argv):
     p = Parser(prog="python -m experiments.generate_data", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
-    p.add_argument("--instances", type=int, required=True, help="instances to generate (indices 0..N-1)")
+    p.add_argument(
+        "--instances", type=INSTANCES, required=True, help="instances to generate (indices 0..N-1; at most 100000)"
+    )
     p.add_argument(
         "--agents",
         type=AGENTS,
@@ -197,7 +201,9 @@ def parse(argv):
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the instances")
     p.add_argument("--time-limit", type=time_limit, default=60.0, help="seconds of CBS per instance")
     p.add_argument(
-        "--node-limit", type=int, help="CT nodes per instance at most (default: no limit; reproducible bit for bit)"
+        "--node-limit",
+        type=NODE_LIMIT,
+        help="CT nodes per instance at most (default: no limit; reproducible bit for bit)",
     )
     p.add_argument("--vertices", type=VERTICES, default=1000, help="roadmap vertices")
     p.add_argument("--out", required=True, help="dataset folder")

@@ -12,6 +12,7 @@ import sys
 from experiments.cli import (
     AGENTS,
     IMAGE_SUFFIXES,
+    INSTANCES,
     VERTICES,
     Parser,
     check_output,
@@ -33,7 +34,9 @@ def parse(argv):
     p.add_argument("--conflicts", choices=CONFLICT_MODELS, default="swept", help="conflict model")
     p.add_argument("--out", help="one instance: JSON file to write")
     p.add_argument("--png", help="one instance: picture to write")
-    p.add_argument("--count", type=int, help="write this many instances, seeds seed..seed+count-1")
+    p.add_argument(
+        "--count", type=INSTANCES, help="write this many instances, seeds seed..seed+count-1 (at most 100000)"
+    )
     p.add_argument("--out-dir", help="directory for --count instances")
     a = p.parse_args(argv)  # --agents and --vertices are checked by their argparse types
     if a.count is None:

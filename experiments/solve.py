@@ -20,6 +20,7 @@ import sys
 from experiments.cli import (
     AGENTS,
     IMAGE_SUFFIXES,
+    NODE_LIMIT,
     VERTICES,
     Parser,
     check_output,
@@ -101,7 +102,7 @@ def parse(argv):
         help="a learned psi's variant (default: depth-phi for focal CBS and gt, phi for the others)",
     )
     p.add_argument("--time-limit", type=time_limit, default=60.0, help="seconds of search")
-    p.add_argument("--node-limit", type=int, help="constraint-tree nodes to expand at most (default: no limit)")
+    p.add_argument("--node-limit", type=NODE_LIMIT, help="constraint-tree nodes to expand at most (default: no limit)")
     add_flags(p)
     p.add_argument("--out", help="result JSON (status, paths, statistics, options, the instance)")
     p.add_argument("--png", help="picture of the solution")

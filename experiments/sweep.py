@@ -58,6 +58,8 @@ import numpy as np
 
 from experiments.cli import (
     AGENTS,
+    INSTANCES,
+    STEPS,
     VERTICES,
     WORKERS,
     Parser,
@@ -102,7 +104,7 @@ def parse(argv):
     p = Parser(prog="python -m experiments.sweep", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENV_NAMES, required=True, help="environment")
     p.add_argument("--agents", type=AGENTS, nargs="+", required=True, help="agent counts")
-    p.add_argument("--instances", type=int, required=True, help="test instances per agent count")
+    p.add_argument("--instances", type=INSTANCES, required=True, help="test instances per agent count (at most 100000)")
     p.add_argument(
         "--planners",
         nargs="+",
@@ -133,14 +135,14 @@ def parse(argv):
     )
     p.add_argument(
         "--first-pass",
-        type=int,
+        type=INSTANCES,
         metavar="N0",
         help="sequential design: past the first N0 instances, run a planner at an agent count only where "
         "its first N0 runs (on disk) neither all succeeded nor all failed",
     )
     p.add_argument(
         "--second-pass",
-        type=int,
+        type=INSTANCES,
         metavar="N1",
         help="with --first-pass: past the first N1 instances, run only the two best planners at an agent "
         "count, where their Wilson intervals overlap and one of them is mixed",
@@ -152,7 +154,7 @@ def parse(argv):
         help="instance: instance by instance across the counts (a partial sweep covers every count "
         "evenly; the default); count: count by count, smallest first (a partial sweep finishes points)",
     )
-    p.add_argument("--warm-steps", type=int, default=96, help="compile learned heuristics up to this many steps")
+    p.add_argument("--warm-steps", type=STEPS, default=96, help="compile learned heuristics up to this many steps")
     from search.options import add_flags
 
     add_flags(p, ("cbs",), preset=False)  # changes to the preset of every cbs spec

@@ -11,7 +11,9 @@ from jgt.architectures import build_model, init_params
 from jgt.config import ModelConfig, TrainConfig, make_optimizer
 from search.errors import InputError
 
-# what orbax and tensorstore raise for missing, truncated or mismatched files
+# what orbax and tensorstore raise for missing, truncated or mismatched files; for a shard whose
+# bytes are damaged, orbax raises a bare ``Exception`` (that type exactly; a subclass such as
+# ZeroDivisionError is a bug, and stays a traceback)
 ORBAX_ERRORS = (ValueError, KeyError, TypeError, OSError, RuntimeError, AttributeError, IndexError)
 
 
@@ -20,7 +22,7 @@ def _unreadable(exc: BaseException) -> bool:
     may raise an ExceptionGroup instead of the first error, depending on timing.)"""
     if isinstance(exc, BaseExceptionGroup):
         return all(_unreadable(e) for e in exc.exceptions)
-    return isinstance(exc, ORBAX_ERRORS)
+    return type(exc) is Exception or isinstance(exc, ORBAX_ERRORS)
 
 
 def _first_message(exc: BaseException) -> str:
@@ -94,7 +96,10 @@ def load_model(directory: str):
     from a shipped model's name (``jgt.pretrained``)."""
     from jgt.pretrained import resolve
 
-    directory = resolve(directory)
+    if not isinstance(directory, (str, os.PathLike)):
+        kind = type(directory).__name__
+        raise InputError("checkpoint", f"a shipped model's name or a folder, not {kind} {directory!r}")
+    directory = resolve(os.fspath(directory))
     best = os.path.join(directory, "best")
     src = best if os.path.isdir(best) else directory
     if not os.path.isdir(src):
@@ -113,7 +118,7 @@ def load_model(directory: str):
             raise InputError(
                 "checkpoint", f"{directory}: unreadable configuration ({_first_message(exc)[:200]})"
             ) from None
-    if not isinstance(config, dict) or "model" not in config:
+    if not isinstance(config, dict) or not isinstance(config.get("model"), dict):
         raise InputError("checkpoint", f"{directory}: configuration has no 'model' entry")
     try:
         mcfg = ModelConfig.from_json(config["model"])
@@ -121,6 +126,8 @@ def load_model(directory: str):
         raise InputError("checkpoint", f"{directory}: model configuration does not match this code ({exc})") from None
     # the parameters' shapes only (jax.eval_shape): initialising for real runs the model op by op,
     # which cost 10-15 s per load of a fast model on this CPU
+    if not isinstance(config.get("train"), (dict, type(None))):
+        raise InputError("checkpoint", f"{directory}: configuration's 'train' is not a mapping")
     like = jax.eval_shape(lambda: init_params(mcfg, jax.random.PRNGKey(0)))
     opt_like = jax.eval_shape(make_optimizer(TrainConfig.from_json(config.get("train"))).init, like)
     params, _, _, _ = restore_checkpoint(src, like, opt_like, step)

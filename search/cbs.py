@@ -38,6 +38,7 @@ from search.astar import SearchStats
 from search.cat import path_conflicts
 from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable
+from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
 from search.joint import MAX_NODES, JointBudget, JointStats
 from search.kernels import choose_kernels
@@ -796,7 +797,11 @@ class ConflictBasedSearch:
             ]
         )
         self.stats.time_heuristic_s += time.perf_counter() - t
-        return keys
+        if not isinstance(keys, (list, tuple)) or len(keys) != len(nodes):
+            n = len(keys) if isinstance(keys, (list, tuple)) else type(keys).__name__
+            name = getattr(self.psi, "name", type(self.psi).__name__)
+            raise InputError("heuristic", f"{name}.score gave {n} keys for {len(nodes)} candidates (one each)")
+        return list(keys)
 
     # ---- search -------------------------------------------------------------------------
     def warm_up(self) -> None:

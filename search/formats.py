@@ -17,7 +17,7 @@ import yaml
 
 from search.conflicts import ConflictModel
 from search.environments import grid_obstacles
-from search.errors import InputError
+from search.errors import InputError, check_int
 from search.instance import Instance, load_instance, read_json
 from search.roadmap import Roadmap
 from search.workspace import Workspace
@@ -225,7 +225,19 @@ def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: ConflictModel
 
 
 def load_any(path: str, scen: str | None = None, num_agents: int | None = None) -> Instance:
-    """Our JSON, a libMultiRobotPlanning YAML, or a MovingAI map (with ``scen`` and ``num_agents``)."""
+    """Our JSON, a libMultiRobotPlanning YAML, or a MovingAI map (with ``scen`` and ``num_agents``);
+    paths may be ``str`` or ``os.PathLike``."""
+    import os
+
+    if not isinstance(path, (str, os.PathLike)):
+        raise InputError("path", f"a file path, not {type(path).__name__} {path!r}")
+    path = os.fspath(path)
+    if scen is not None:
+        if not isinstance(scen, (str, os.PathLike)):
+            raise InputError("scen", f"a file path, not {type(scen).__name__} {scen!r}")
+        scen = os.fspath(scen)
+    if num_agents is not None:
+        num_agents = check_int(num_agents, "num_agents", lo=1)
     low = path.lower()
     if low.endswith(".map"):
         if scen is None or num_agents is None:

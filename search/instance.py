@@ -12,7 +12,7 @@ import numpy as np
 
 from search.conflicts import MODELS, ConflictModel
 from search.environments import make_environment
-from search.errors import InputError
+from search.errors import InputError, check_int
 from search.jsonutil import get, int_list, point
 from search.roadmap import ROADMAP_DEFAULTS, Roadmap, build_roadmap
 from search.workspace import Workspace
@@ -268,8 +268,13 @@ def random_instance(
     sampler: str = "halton",
 ) -> Instance:
     """The seeded instance (workspace, roadmap, agents) of environment ``env``."""
-    if env not in ROADMAP_DEFAULTS:
+    if not isinstance(env, str) or env not in ROADMAP_DEFAULTS:
         raise InputError("env", f"unknown environment {env!r}; choose from {sorted(ROADMAP_DEFAULTS)}")
+    num_agents = check_int(num_agents, "num_agents", lo=1, hi=100_000)
+    seed = check_int(seed, "seed", lo=0)
+    num_vertices = check_int(num_vertices, "num_vertices", lo=2, hi=1_000_000)
+    if conflict_model not in CONFLICT_MODELS:
+        raise InputError("conflict_model", f"unknown {conflict_model!r}; choose from {', '.join(CONFLICT_MODELS)}")
     ss = np.random.SeedSequence(seed)
     env_seed, road_seed, agent_seed = (int(s.generate_state(1)[0]) for s in ss.spawn(3))
     e = make_environment(env, env_seed)

@@ -5,7 +5,7 @@ registered since)."""
 from __future__ import annotations
 
 from search import registry
-from search.errors import InputError
+from search.errors import InputError, check_int, check_number
 from search.heuristics import FocalHeuristic, make_heuristic
 from search.options import CBSOptions, PlannerName, PresetName, record, resolve
 from search.registry import PLANNERS
@@ -44,12 +44,22 @@ def plan(
     opts = resolve(planner, options, **changes)
     if w is not None and not spec.bounded:
         raise InputError("w", f"{planner} has no suboptimality bound")
-    if w is not None and not (w >= 1):
-        raise InputError("w", f"must be >= 1 (or inf), got {w}")
-    if not (time_limit > 0):
+    if w is not None:
+        w = check_number(w, "w", lo=1, what=" >= 1 (or math.inf)")
+    time_limit = check_number(time_limit, "time_limit", lo=0, what=" of seconds > 0")
+    if not time_limit > 0:
         raise InputError("time_limit", f"must be a positive number of seconds, got {time_limit}")
-    if node_limit is not None and not node_limit >= 1:
-        raise InputError("node_limit", f"must be at least 1, got {node_limit}")
+    if node_limit is not None:
+        node_limit = check_int(node_limit, "node_limit", lo=1)
+    seed = check_int(seed, "seed", lo=0)
+    if not isinstance(record_tree, bool):
+        raise InputError("record_tree", f"must be true or false, not {type(record_tree).__name__}")
+    if heuristic is not None and not isinstance(heuristic, str):
+        missing = [k for k in ("name", "warm_up", "reset", "score") if not hasattr(heuristic, k)]
+        if missing:
+            raise InputError(
+                "heuristic", f"a psi's name or a search.FocalHeuristic (lacks {', '.join(missing)}), not {heuristic!r}"
+            )
     if heuristic is not None and not spec.takes_psi:
         takers = ", ".join(registry.names(takes_psi=True))
         raise InputError("heuristic", f"only {takers} take a focal heuristic, not {planner}")

@@ -301,9 +301,13 @@ def test_label_and_train_commands_resume_and_refuse_bad_input(tmp_path, capsys):
         (["train", "--data", str(tmp_path / "none"), "--out", ranker], "no labels.jsonl.gz"),
         (["train", "--data", out, "--out", ranker, "--validation", "1.5"], "--validation"),
         (label(2, 5, str(tmp_path / "x"), "--ranker", "no-such"), "conflict_ranker"),
-        (label(0, 5, str(tmp_path / "y")), "at least 1"),
+        (label(0, 5, str(tmp_path / "y")), "must be in [1, 100000]"),
     ):
-        assert main(bad) == 2
+        try:
+            code = main(bad)
+        except SystemExit as exc:  # a usage error (argparse)
+            code = exc.code
+        assert code == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and needle in err, err
 

@@ -1,7 +1,9 @@
-"""Run files that survive damage: a damaged gzip member in the middle is reported with its
-position and skipped, never taken for the end of the file; the intact members after it are read
-and kept when a sweep resumes (the file rewritten from them, the damaged one kept beside it);
-readers refuse a damaged file unless told to go on."""
+"""Nothing lost, nothing unbounded. Run files survive damage: a damaged gzip member in the middle
+is reported with its position and skipped, never taken for the end of the file; the intact
+members after it are read and kept when a sweep resumes (the file rewritten from them, the
+damaged one kept beside it); readers refuse a damaged file unless told to go on. Outputs never
+overwrite inputs; one writer per output folder; counts have ceilings; the library door checks
+types; a damaged checkpoint is one line."""
 
 import gzip
 import json
@@ -214,3 +216,140 @@ def test_label_resume_refuses_changed_settings_as_the_others_do(tmp_path, capsys
     assert "missing agents 4" in capsys.readouterr().err
     assert conflict_ranker.main(args + ["--resume", "--seed", "5"]) == 2
     assert "seed 0 -> 5" in capsys.readouterr().err
+
+
+@pytest.mark.slow  # trains a tiny model (JAX compiles)
+def test_a_damaged_checkpoint_shard_is_one_line_three_ways(tmp_path, capsys):
+    import shutil
+
+    from helpers import tiny_checkpoint
+
+    from experiments import solve
+    from jgt.heuristic import load_heuristic
+    from jgt.model import ModelConfig
+
+    good = tiny_checkpoint(tmp_path / "good", ModelConfig(d_model=16, mp_layers=1, encoder_layers=1, arch="linear"))
+    for how in ("deleted", "truncated", "zeroed"):
+        ck = tmp_path / how
+        shutil.copytree(good, ck)
+        shards = sorted(p for p in ck.rglob("*") if p.is_file() and p.parent.name == "d")
+        assert shards, list(ck.rglob("*"))
+        for shard in shards:
+            if how == "deleted":
+                shard.unlink()
+            elif how == "truncated":
+                shard.write_bytes(shard.read_bytes()[: len(shard.read_bytes()) // 2])
+            else:
+                shard.write_bytes(bytes(len(shard.read_bytes())))
+        with pytest.raises(InputError, match="checkpoint"):
+            load_heuristic(str(ck))
+        capsys.readouterr()
+        argv = ["--env", "maze", "--agents", "3", "--planner", "gt", "--checkpoint", str(ck)]
+        assert solve.main(argv) == 2, how
+        err = capsys.readouterr().err
+        assert err.startswith("error: checkpoint:") and len(err.strip().splitlines()) == 1, (how, err)
+    with pytest.raises(InputError, match="checkpoint"):
+        load_heuristic(None)
+
+
+LIBRARY_DOOR = [
+    (dict(time_limit="5"), "time_limit"),
+    (dict(w="1.1"), "w"),
+    (dict(w=True), "w"),
+    (dict(w=float("nan")), "w"),
+    (dict(node_limit="10"), "node_limit"),
+    (dict(node_limit=1.5), "node_limit"),
+    (dict(node_limit=True), "node_limit"),
+    (dict(seed=1.5), "seed"),
+    (dict(seed=-1), "seed"),
+    (dict(heuristic=object()), "heuristic"),
+    (dict(record_tree="yes"), "record_tree"),
+]
+
+
+@pytest.mark.parametrize("kw,field", LIBRARY_DOOR, ids=[f"{f}-{n}" for n, (_, f) in enumerate(LIBRARY_DOOR)])
+def test_the_library_door_checks_types(kw, field):
+    from search.instance import random_instance
+    from search.planners import plan
+
+    inst = random_instance("maze", 3, 0, num_vertices=200)
+    planner = "focal" if "w" in kw or "heuristic" in kw else "cbs"
+    with pytest.raises(InputError) as e:
+        plan(inst, planner, **kw)
+    assert e.value.field == field
+
+
+class FewKeys:
+    name = "few-keys"
+
+    def warm_up(self, instance):
+        pass
+
+    def reset(self, instance, rng):
+        pass
+
+    def score(self, candidates):
+        return [(0,)] * (len(candidates) - 1)
+
+
+def test_a_psi_that_scores_too_few_candidates_is_named():
+    from search.instance import random_instance
+    from search.planners import plan
+
+    inst = random_instance("maze", 6, 2, num_vertices=200)
+    with pytest.raises(InputError, match="few-keys.score gave 0 keys for 1 candidates"):
+        plan(inst, "focal", heuristic=FewKeys())
+
+
+@pytest.mark.parametrize(
+    "args,field",
+    [
+        (("maze", 2.5, 0), "num_agents"),
+        (("maze", 3, -1), "seed"),
+        ((3, 3, 0), "env"),
+        (("maze", True, 0), "num_agents"),
+    ],
+)
+def test_random_instance_checks_types(args, field):
+    from search.instance import random_instance
+
+    with pytest.raises(InputError) as e:
+        random_instance(*args)
+    assert e.value.field == field
+
+
+def test_loaders_take_path_like_and_refuse_other_types(tmp_path):
+    import pathlib
+
+    from experiments import instances
+    from search.formats import load_any
+
+    out = tmp_path / "i.json"
+    assert instances.main(["--env", "maze", "--agents", "3", "--seed", "0", "--out", str(out)]) == 0
+    assert load_any(pathlib.Path(out)).num_agents == 3
+    with pytest.raises(InputError, match="path"):
+        load_any(3)
+
+
+@pytest.mark.parametrize(
+    "cmd,argv",
+    [
+        (
+            "sweep",
+            ["--env", "maze", "--agents", "2", "--instances", "10000000000", "--planners", "pp", "--out", "{d}/s"],
+        ),
+        ("generate_data", ["--env", "maze", "--agents", "2", "3", "--instances", "1e11", "--out", "{d}/g"]),
+        ("instances", ["--env", "maze", "--agents", "2", "--count", "1000000000000", "--out-dir", "{d}/i"]),
+        ("solve", ["--env", "maze", "--agents", "2", "--node-limit", "10000000000000"]),
+    ],
+)
+def test_counts_have_ceilings_checked_before_any_work(cmd, argv, tmp_path, capsys):
+    import importlib
+
+    mod = importlib.import_module(f"experiments.{cmd}")
+    argv = [a.format(d=tmp_path) for a in argv]
+    with pytest.raises(SystemExit) as e:
+        mod.main(argv)
+    assert e.value.code == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert os.listdir(tmp_path) == []  # nothing written
