@@ -60,7 +60,8 @@ def main_guard(fn=None, *, resumable: bool = False):
             print(f"error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except OSError as exc:
-            print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+            where = f"{exc.filename}: " if exc.filename else ""  # never an empty name before the colon
+            print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except KeyboardInterrupt:
             print(f"interrupted: {after}", file=sys.stderr)

@@ -28,6 +28,7 @@ import numpy as np
 from experiments.cli import Parser, main_guard
 from experiments.style import planner_style
 from experiments.summary import PARTS, markdown, summarize
+from search.plotting import save_atomic
 
 
 def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str]:
@@ -82,7 +83,7 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
     fig.suptitle(f"{summary['config']['env']}, limit {summary['config']['time_limit']:g} s")
     fig.tight_layout()
     path = os.path.join(out, "overall.png")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    save_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight"))
     plt.close(fig)
     written.append(path)
 
@@ -101,7 +102,7 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False)
         fig.tight_layout()
         path = os.path.join(out, "runtime.png")
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        save_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, bbox_inches="tight"))
         plt.close(fig)
         written.append(path)
 
@@ -117,7 +118,7 @@ def plot(summary: dict, out: str, runtime_agents: int | None = None) -> list[str
     ax.tick_params(axis="x", labelrotation=30, labelsize=7)
     fig.tight_layout()
     path = os.path.join(out, "profile.png")
-    fig.savefig(path, dpi=110)
+    save_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110))
     plt.close(fig)
     written.append(path)
     return written

@@ -223,6 +223,24 @@ def read_config(folder: str) -> dict:
     cfg = read_json(path)
     if not isinstance(cfg, dict) or not {"env", "agents", "planners"} <= set(cfg):
         raise InputError("OUT", f"{path}: not a sweep configuration")
+    from search.environments import ENV_NAMES
+
+    # a hand-edited configuration is checked, not trusted
+    if cfg["env"] not in ENV_NAMES:
+        raise InputError("OUT", f"{path}: env {cfg['env']!r} is none of {', '.join(ENV_NAMES)}")
+    counts = cfg["agents"]
+    if not isinstance(counts, list) or not all(
+        isinstance(m, int) and not isinstance(m, bool) and m >= 1 for m in counts
+    ):
+        raise InputError("OUT", f"{path}: agents must be a list of counts >= 1")
+    if not isinstance(cfg["planners"], list) or not all(isinstance(p, str) for p in cfg["planners"]):
+        raise InputError("OUT", f"{path}: planners must be a list of specs")
+    t = cfg.get("time_limit", 1.0)
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not (0 < t < math.inf):
+        raise InputError("OUT", f"{path}: time_limit must be a positive number of seconds, got {t!r}")
+    n = cfg.get("instances", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InputError("OUT", f"{path}: instances must be a count >= 1, got {n!r}")
     return cfg
 
 

@@ -57,11 +57,18 @@ def read_movingai_map(path: str) -> np.ndarray:
     rows = [ln.rstrip("\r\n") for ln in lines[k + 1 : k + 1 + h]]
     if len(rows) != h or any(len(r) < w for r in rows):
         raise InputError(path, f"truncated map: expected {h} rows of width {w}")
+    wide = next((n for n, r in enumerate(rows) if len(r.rstrip()) > w), None)
+    if wide is not None:
+        raise InputError(f"{path}:{k + 2 + wide}", f"row wider than the declared width {w}")
+    if any(ln.strip() for ln in lines[k + 1 + h :]):
+        raise InputError(path, f"more rows than the declared height {h}")
     return np.array([[c not in PASSABLE for c in r[:w]] for r in rows], dtype=bool)
 
 
-def read_movingai_scen(path: str) -> list[tuple[int, int, int, int]]:
-    """List of (start_x, start_y, goal_x, goal_y)."""
+def read_movingai_scen(path: str, map_name: str | None = None, shape: tuple[int, int] | None = None):
+    """List of (start_x, start_y, goal_x, goal_y). With ``map_name`` (a file name) and ``shape``
+    (height, width), every line must name that map and size: a scenario of another map is
+    refused."""
     out = []
     for k, ln in enumerate(_read_text(path).splitlines()):
         if not ln.strip() or ln.lower().startswith("version"):
@@ -71,8 +78,13 @@ def read_movingai_scen(path: str) -> list[tuple[int, int, int, int]]:
             raise InputError(f"{path}:{k + 1}", "a scenario line needs 9 fields")
         try:
             sx, sy, gx, gy = (int(parts[i]) for i in (4, 5, 6, 7))
+            sw, sh = int(parts[2]), int(parts[3])
         except ValueError:
-            raise InputError(f"{path}:{k + 1}", "start and goal must be integers") from None
+            raise InputError(f"{path}:{k + 1}", "map size, start and goal must be integers") from None
+        if map_name is not None and os.path.basename(parts[1].replace("\\", "/")) != map_name:
+            raise InputError(f"{path}:{k + 1}", f"a scenario of map {parts[1]!r}, not of {map_name!r}")
+        if shape is not None and (sh, sw) != tuple(shape):
+            raise InputError(f"{path}:{k + 1}", f"a scenario of a {sw} x {sh} map, not {shape[1]} x {shape[0]}")
         out.append((sx, sy, gx, gy))
     return out
 
@@ -123,7 +135,7 @@ def grid_instance(
 
 def load_movingai(map_path: str, scen_path: str, num_agents: int, **kw) -> Instance:
     blocked = read_movingai_map(map_path)
-    agents = read_movingai_scen(scen_path)
+    agents = read_movingai_scen(scen_path, os.path.basename(map_path), blocked.shape)
     if num_agents <= 0:
         raise InputError("agents", "need at least one agent")
     if num_agents > len(agents):
@@ -142,9 +154,13 @@ def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: ConflictModel
     if not isinstance(doc, dict) or not isinstance(doc.get("roadmap"), dict):
         raise InputError("roadmap", "missing")
     rmd = doc["roadmap"]
+    if not isinstance(rmd.get("allow_wait_actions", True), bool):
+        raise InputError("roadmap.allow_wait_actions", f"true or false, not {rmd.get('allow_wait_actions')!r}")
     if rmd.get("allow_wait_actions", True) is False:
         raise InputError("roadmap.allow_wait_actions", "planners here always allow waits; false is not supported")
-    undirected = bool(rmd.get("undirected", True))
+    undirected = rmd.get("undirected", True)
+    if not isinstance(undirected, bool):
+        raise InputError("roadmap.undirected", f"true or false, not {undirected!r}")
     raw_edges = rmd.get("edges")
     if not isinstance(raw_edges, list):
         raise InputError("roadmap.edges", "expected a list of [A, B]")

@@ -14,6 +14,30 @@ from matplotlib.patches import Circle, Rectangle  # noqa: E402
 from matplotlib.patches import Polygon as MplPolygon
 
 
+def save_atomic(path: str, write) -> None:
+    """``write(tmp)`` into a temporary file beside ``path`` (same suffix: the format), then renamed
+    over it: a full disk or an interruption leaves no truncated picture, and the error names
+    ``path``, not the temporary file."""
+    import os
+    import tempfile
+
+    d, name = os.path.split(os.path.abspath(path))
+    suffix = os.path.splitext(name)[1]
+    fd, tmp = tempfile.mkstemp(dir=d, prefix=".tmp-", suffix=suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise OSError(exc.errno, exc.strerror or str(exc), path) from None
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
 def _base(instance, ax, show_roadmap: bool = True):
     ws = instance.workspace
     xmin, ymin, xmax, ymax = ws.bounds
@@ -78,7 +102,7 @@ def plot_instance(instance, path: str | None = None, ax=None, title: str | None 
     if own:
         fig.tight_layout()
         if path:
-            fig.savefig(path, dpi=150, bbox_inches="tight")
+            save_atomic(path, lambda tmp: fig.savefig(tmp, dpi=150, bbox_inches="tight"))
         plt.close(fig)
 
 
@@ -104,7 +128,7 @@ def plot_solution(instance, paths, path: str | None = None, title: str | None = 
     ax.set_title(title or f"{len(paths)} agents, makespan {horizon}")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=150, bbox_inches="tight")
+        save_atomic(path, lambda tmp: fig.savefig(tmp, dpi=150, bbox_inches="tight"))
     plt.close(fig)
 
 
@@ -137,5 +161,7 @@ def animate_solution(instance, paths, path: str, substeps: int = 4, fps: int = 1
         return circles
 
     anim = animation.FuncAnimation(fig, frame, frames=horizon * substeps + 1, blit=False)
-    anim.save(path, writer=animation.PillowWriter(fps=fps))
-    plt.close(fig)
+    try:
+        save_atomic(path, lambda tmp: anim.save(tmp, writer=animation.PillowWriter(fps=fps)))
+    finally:
+        plt.close(fig)

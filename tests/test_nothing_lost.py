@@ -353,3 +353,94 @@ def test_counts_have_ceilings_checked_before_any_work(cmd, argv, tmp_path, capsy
     assert e.value.code == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert os.listdir(tmp_path) == []  # nothing written
+
+
+MAP = "type octile\nheight 2\nwidth 3\nmap\n...\n...\n"
+SCEN = "version 1\n0\tt.map\t3\t2\t0\t0\t2\t1\t3.0\n"
+
+
+@pytest.mark.parametrize(
+    "map_text,scen_text,needle",
+    [
+        (MAP.replace("...\n...\n", "....\n...\n"), SCEN, "wider than the declared width"),
+        (MAP + "...\n", SCEN, "more rows than the declared height"),
+        (MAP, SCEN.replace("t.map", "other.map"), "a scenario of map 'other.map'"),
+        (MAP, SCEN.replace("\t3\t2\t", "\t4\t2\t"), "a scenario of a 4 x 2 map"),
+    ],
+)
+def test_movingai_files_that_disagree_are_refused(tmp_path, map_text, scen_text, needle):
+    from search.formats import load_movingai
+
+    (tmp_path / "t.map").write_text(map_text)
+    (tmp_path / "t.scen").write_text(scen_text)
+    with pytest.raises(InputError, match=needle):
+        load_movingai(str(tmp_path / "t.map"), str(tmp_path / "t.scen"), 1)
+
+
+@pytest.mark.parametrize("key", ["undirected", "allow_wait_actions"])
+def test_yaml_strings_where_booleans_belong_are_refused(tmp_path, key):
+    from search.formats import load_lmrp_yaml
+
+    doc = f"roadmap:\n  {key}: 'no'\n  edges: [[a, b]]\nagents:\n  - {{name: r, start: a, goal: b}}\n"
+    (tmp_path / "r.yaml").write_text(doc)
+    with pytest.raises(InputError, match=f"roadmap.{key}"):
+        load_lmrp_yaml(str(tmp_path / "r.yaml"))
+
+
+@pytest.mark.parametrize(
+    "change,needle",
+    [
+        ({"env": "mars"}, "env 'mars'"),
+        ({"time_limit": float("nan")}, "time_limit"),
+        ({"time_limit": "60"}, "time_limit"),
+        ({"agents": [2, "3"]}, "agents"),
+        ({"agents": 2}, "agents"),
+        ({"planners": "pp"}, "planners"),
+        ({"instances": 0}, "instances"),
+    ],
+)
+def test_a_hand_edited_sweep_configuration_is_checked(tmp_path, change, needle, capsys):
+    out = tmp_path / "s"
+    assert sweep.main(SWEEP + ["--out", str(out)]) == 0
+    cfg = json.loads((out / "sweep.json").read_text())
+    cfg.update(change)
+    (out / "sweep.json").write_text(json.dumps(cfg))
+    capsys.readouterr()
+    for cmd in (figures.main, recheck.main):
+        assert cmd([str(out)]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_failed_unpack_leaves_nothing_in_the_cache(tmp_path, monkeypatch):
+    from jgt.pretrained import unpacked
+
+    monkeypatch.setenv("JGT_CACHE", str(tmp_path / "cache"))
+    bad = tmp_path / "m.tar.gz"
+    bad.write_bytes(b"\x1f\x8b\x08" + bytes(40))
+    with pytest.raises(InputError, match="not a readable checkpoint archive"):
+        unpacked(str(bad))
+    left = list((tmp_path / "cache" / "checkpoints").iterdir())
+    assert left == []
+
+
+def test_a_picture_that_fails_to_write_leaves_no_partial_file(tmp_path, monkeypatch):
+    from search import plotting
+    from search.instance import random_instance
+    from search.pp import prioritized_planning
+
+    inst = random_instance("maze", 2, 0, num_vertices=100)
+    paths = prioritized_planning(inst).paths
+    target = tmp_path / "r.gif"
+
+    def full_disk(tmp):
+        with open(tmp, "wb") as f:
+            f.write(b"GIF89a partial")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError) as e:
+        plotting.save_atomic(str(target), full_disk)
+    assert e.value.filename == str(target) and "No space left" in str(e.value)
+    assert list(tmp_path.iterdir()) == []
+    plotting.animate_solution(inst, paths, str(target))
+    assert target.read_bytes().startswith(b"GIF8") and [p.name for p in tmp_path.iterdir()] == ["r.gif"]

@@ -36,20 +36,22 @@ def unpacked(archive: str) -> str:
     if not os.path.isdir(dest):
         os.makedirs(root, exist_ok=True)
         tmp = tempfile.mkdtemp(dir=root, prefix=".unpack-")
+        import shutil
+
         try:
             with tarfile.open(archive) as tar:
                 tar.extractall(tmp, filter="data")
         except (tarfile.TarError, OSError, EOFError) as exc:
+            shutil.rmtree(tmp, ignore_errors=True)  # no half-unpacked folder left in the cache
             raise InputError("--checkpoint", f"{archive}: not a readable checkpoint archive ({exc})") from None
         inner = os.path.join(tmp, name)
         if not os.path.isdir(inner):
+            shutil.rmtree(tmp, ignore_errors=True)
             raise InputError("--checkpoint", f"{archive}: holds no folder {name}/")
         try:
             os.rename(inner, dest)
         except OSError:  # another process unpacked it first
             pass
-        import shutil
-
         shutil.rmtree(tmp, ignore_errors=True)
     return dest
 
