@@ -444,3 +444,69 @@ def test_a_picture_that_fails_to_write_leaves_no_partial_file(tmp_path, monkeypa
     assert list(tmp_path.iterdir()) == []
     plotting.animate_solution(inst, paths, str(target))
     assert target.read_bytes().startswith(b"GIF8") and [p.name for p in tmp_path.iterdir()] == ["r.gif"]
+
+
+def _anything():
+    from hypothesis import strategies as st
+
+    return st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-5, 5),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.text(max_size=4),
+        st.lists(st.integers(), max_size=2),
+        st.dictionaries(st.text(max_size=2), st.integers(), max_size=1),
+    )
+
+
+def test_plan_takes_any_argument_types_without_a_traceback():
+    """For every planner and any value of each argument, ``plan`` either solves or raises
+    InputError naming the field: never TypeError, AttributeError or IndexError."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from search.instance import random_instance
+    from search.planners import plan
+    from search.registry import PLANNERS
+
+    inst = random_instance("maze", 2, 1, num_vertices=100)
+    fields = ("w", "heuristic", "time_limit", "node_limit", "seed", "record_tree", "options")
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.sampled_from(sorted(PLANNERS)), st.sampled_from(fields), _anything())
+    def check(planner, field, value):
+        kw = {field: value}
+        if field == "time_limit" and value is not None:
+            kw["node_limit"] = 50  # a huge time limit: the node limit ends the run
+        try:
+            r = plan(inst, planner, **kw)
+        except InputError as exc:
+            assert exc.field, exc
+        else:
+            assert r.status in ("solved", "node_limit", "timeout", "failed")
+
+    check()
+
+
+def test_random_instance_and_loaders_take_any_argument_types_without_a_traceback():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from search.formats import load_any
+    from search.instance import random_instance
+
+    @settings(max_examples=80, deadline=None)
+    @given(st.sampled_from(["env", "num_agents", "seed", "num_vertices", "conflict_model"]), _anything())
+    def check(field, value):
+        kw = {"env": "maze", "num_agents": 2, "seed": 0, "num_vertices": 60, field: value}
+        try:
+            random_instance(**kw)
+        except InputError as exc:
+            assert exc.field
+        try:
+            load_any(value)
+        except InputError:
+            pass
+
+    check()
