@@ -131,9 +131,9 @@ MUTANTS = (
     Mutant(
         "mdd-levels",
         "search/mdd.py",
-        "if t + h[v] > cost:",
-        "if t + h[v] > cost + 1:",
-        "MDD levels hold vertices of no optimal path: cardinal conflicts misread",
+        "v in below and (u, v, t) not in motion and not (clear and table.blocked(u, v, t)) for v in adj[u] + [u]",
+        "v in below and not (clear and table.blocked(u, v, t)) for v in adj[u] + [u]",
+        "MDD levels keep vertices whose only way on is a forbidden move: cardinal conflicts misread",
     ),
 )
 BY_NAME = {m.name: m for m in MUTANTS}

@@ -13,7 +13,7 @@ linear ranker that imitates it (``search.selection``).
 (seeds apart from the sweeps' test instances), and at each of its first ``--nodes`` splits with
 two or more conflicts records every conflict's features and the oracle's score (each conflict's
 children built, scored by how much they raise the lower bound f that best-first search orders
-them by, or with ``--oracle cost`` their cost: ``ConflictBasedSearch.oracle_keys``). The search
+them by, or with ``--oracle cost`` their cost: ``search.choice.ConflictChoice.oracle_keys``). The search
 itself follows ICBS's rule, or with ``--ranker`` a ranker's choices (a DAgger round: the learned
 search's own nodes, labelled by the oracle). One record per instance is appended to
 ``DIR/labels.jsonl.gz`` as it finishes; ``--resume`` does the instances not there yet.
@@ -61,19 +61,19 @@ CONFIG = "labels.json"
 def label_one(task: dict) -> dict:
     """CBS on one training instance, labelling its first splits (module level: it pickles)."""
     from search.cbs import ConflictBasedSearch
+    from search.choice import ConflictLabels
     from search.instance import random_instance
 
     inst = random_instance(task["env"], task["agents"], task["seed"], task["vertices"])
-    s = ConflictBasedSearch(
+    labels = ConflictLabels(task["nodes"], task.get("oracle", "cost"))
+    r = ConflictBasedSearch(
         inst,
         options="strongest",
         conflict_ranker=task["ranker"] or "",
         node_limit=task["node_limit"],
         time_limit=task["time_limit"],
-    )
-    s.conflict_log, s.conflict_log_limit = [], task["nodes"]
-    s.conflict_oracle = task.get("oracle", "cost")
-    r = s.solve()
+        labels=labels,
+    ).solve()
     return {
         "env": task["env"],
         "agents": task["agents"],
@@ -89,7 +89,7 @@ def label_one(task: dict) -> dict:
                 "features": rec["features"].round(6).tolist(),
                 "oracle": [[_finite(v) for v in k] for k in rec["oracle"].tolist()],
             }
-            for rec in s.conflict_log
+            for rec in labels.records
         ],
     }
 

@@ -36,17 +36,18 @@ import numpy as np
 
 from search.astar import SearchStats
 from search.cat import path_conflicts
-from search.conflicts import NO_CONFLICT, Conflict, ConflictDetector, ConflictTable
+from search.choice import ConflictChoice, ConflictLabels
+from search.conflicts import Conflict, ConflictDetector, ConflictTable
 from search.constraints import ConstraintTable
 from search.errors import InputError
 from search.heuristics import Candidate, DepthConflicts, FocalHeuristic
-from search.joint import MAX_NODES, JointBudget, JointStats
+from search.joint import JointBudget
 from search.kernels import choose_kernels
 from search.lru import LRU
-from search.mdd import is_cardinal
+from search.merging import MetaAgents, Restart
 from search.options import CBSOptions, resolve
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
-from search.selection import best, conflict_features, load_ranker, oracle_choice, oracle_key
+from search.selection import load_ranker
 from search.splitting import DisjointSplitter, standard_constraints
 from search.tree import CTNode, FocalLog, SearchTree, collect
 from search.wdg import WeightedDependencyGraph
@@ -62,15 +63,6 @@ def arrival(path) -> int:
 
 class _Deadline(Exception):
     pass
-
-
-class _Restart(Exception):
-    """Merge and restart (MA-CBS): the search starts again from a root where ``members`` are one
-    meta-agent."""
-
-    def __init__(self, members: tuple[int, ...]):
-        super().__init__(members)
-        self.members = members
 
 
 class ConflictBasedSearch:
@@ -137,12 +129,16 @@ class ConflictBasedSearch:
         options: CBSOptions | str | None = None,
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
+        labels: ConflictLabels | None = None,
+        mdd_cache: int = 4096,
         _parts: tuple | None = None,
         **changes,
     ):
         """``options``: a ``search.options.CBSOptions`` or a preset's name (default: the preset of
         optimal CBS, ``strongest``, or of focal CBS, ``icbs``); ``changes``: fields of it to
-        replace, ``ConflictBasedSearch(inst, wdg=False)``."""
+        replace, ``ConflictBasedSearch(inst, wdg=False)``. ``labels``: collect each split node's
+        conflict features and oracle scores there (``search.choice.ConflictLabels``, for training
+        a conflict ranker); ``mdd_cache``: MDDs kept (least recently used dropped)."""
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         opts = resolve(self._planner_name(w), options, **changes)
@@ -180,25 +176,16 @@ class ConflictBasedSearch:
         self._pair_cat = opts.wdg_pair_cat
         # conflict selection: a learned ranker in place of ICBS's rule (search.selection); and,
         # for labelling, a list that collects each split node's features and oracle scores
-        self.ranker = load_ranker(opts.conflict_ranker) if opts.conflict_ranker else None
-        self.conflict_log: list | None = None
-        self.conflict_log_limit = 0
-        self.conflict_oracle = "cost"  # the labels' oracle (``oracle_keys``'s mode)
-        self._phantom = -1  # ids of the children the "f" oracle builds to score, never committed
+        ranker = load_ranker(opts.conflict_ranker) if opts.conflict_ranker else None
+        self.choice = ConflictChoice(self, ranker, labels, mdd_cache=mdd_cache)
         # meta-agents (``merge``): each agent's group (its members, sorted), and how often each pair
         # of groups has been split on
-        self.merge_bound = opts.merge
-        self._group: list[tuple[int, ...]] = [(a,) for a in range(self.m)]
-        self._split_counts: dict[tuple, int] = {}
-        self._no_merge: set[tuple[int, ...]] = set()  # meta-agents whose joint search ran out
-        self.joint_stats = JointStats()
+        self.meta = MetaAgents(self, opts.merge)
         # (i, j) or a meta-agent's members -> (their instance alone, its parts)
         self._pairs: dict[tuple[int, ...], tuple] = {}
         self.ll_stats = SearchStats()
         self.stats = Stats()
-        self._mdds: LRU = LRU(self.MDD_CACHE)  # (owner node id, agent) -> MDD
         self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if opts.sipp_cache else None
-        self._mdd_cache: LRU | None = LRU(self.MDD_CACHE) if opts.sipp_cache else None  # by content (_mdd)
         self._next_id = 0
         self.nodes: list[CTNode] = []
 
@@ -288,152 +275,18 @@ class ConflictBasedSearch:
             self.nodes.append(node)
         return node
 
-    # ---- meta-agents (merge) --------------------------------------------------------------
-    MERGE_MAX = 3  # the most agents in one meta-agent (its joint search grows as degree^size)
-    # a meta-agent is planned by CBS on its members alone, at most this many nodes, first (cheap
-    # where they are easy together), then, if that runs out, by the joint search (complete)
-    MERGE_CBS_NODES = 128
-    JOINT_NODES = MAX_NODES  # a joint search past this many nodes splits its meta-agent again
-
-    def _masked(self, table: ConflictTable) -> ConflictTable:
-        """``table`` without the pairs inside a meta-agent (its joint search keeps them apart)."""
-        groups = [g for g in set(self._group) if len(g) > 1]
-        if not groups:
-            return table
-        e, p = table.earliest.copy(), table.endpoint.copy()
-        for g in groups:
-            idx = np.array(g)
-            e[np.ix_(idx, idx)] = NO_CONFLICT
-            p[np.ix_(idx, idx)] = False
-        return ConflictTable(e, p)
-
-    def _row(self, paths, a: int) -> tuple[np.ndarray, np.ndarray]:
-        """Agent ``a``'s conflict row, without the other members of its meta-agent."""
-        e, p = self.kernels.row(paths, a)
-        group = self._group[a]
-        if len(group) > 1:
-            e, p = e.copy(), p.copy()
-            for b in group:
-                if b != a:
-                    e[b], p[b] = NO_CONFLICT, False
-        return e, p
-
-    def _group_low_level(self, group: tuple[int, ...], tables: dict[int, ConstraintTable], paths) -> dict | None:
-        """A meta-agent's optimal joint paths under its members' tables (``search.joint``), each
-        member's own optimum under its table as its lower bound: {member: (path, lower bound)},
-        or None when no joint plan exists."""
-        t, before = time.perf_counter(), self.stats.time_low_level_s
-        try:
-            inst = self.instance
-            lbs, alone = {}, {}
-            for b in group:
-                alone[b] = self._sipp(int(inst.starts[b]), int(inst.goals[b]), tables[b])
-                if alone[b] is None:
-                    return None
-                lbs[b] = float(arrival(alone[b]))
-            if self.MERGE_CBS_NODES:  # CBS on the members alone first
-                cons = {b: list(tables[b].source) for b in group}
-                first = [alone[b] for b in group]
-                solved, value, _, found = self._sub_search(group, cons, self.MERGE_CBS_NODES, first)
-                if solved:
-                    if value == INF:
-                        return None
-                    return {b: (found[k], lbs[b]) for k, b in enumerate(group)}
-            cats = None
-            if self._use_cat and self.m > len(group):
-                others = [None if k in group else p for k, p in enumerate(paths)]
-                cats = [self.kernels.cat(others, b) for b in group]
-            radii = [float(r) for r in inst.radii]
-            try:
-                out = self._joint(group, tables, cats, radii)
-            except JointBudget:
-                raise JointBudget(group) from None
-            if out is None:
-                return None
-            return {b: (out[k], lbs[b]) for k, b in enumerate(group)}
-        finally:  # the two-agent search's share included once
-            self.stats.time_low_level_s = before + time.perf_counter() - t
-
-    def _joint(self, group, tables, cats, radii):
-        inst = self.instance
-        return self.kernels.joint(
-            [int(inst.starts[b]) for b in group],
-            [int(inst.goals[b]) for b in group],
-            [tables[b] for b in group],
-            [radii[b] for b in group],
-            cats,
-            self.joint_stats,
-            self._check_deadline,
-            self.JOINT_NODES,
-        )
-
-    def _group_child(self, node: CTNode, a: int, new_cons, cons, paths, lbs, table: ConflictTable):
-        """The child of ``node`` that replans ``a``'s meta-agent under its members' constraints
-        and ``new_cons``: (child, its paths, its conflict table), or None."""
-        group = self._group[a]
-        goals = self.instance.goals
-        tables = {
-            b: ConstraintTable(cons.get(b, []) + [c for c in new_cons if c.agent == b], int(goals[b])) for b in group
-        }
-        joint = self._group_low_level(group, tables, paths)
-        if joint is None:
-            return None
-        new_paths = list(paths)
-        for b in group:
-            new_paths[b] = np.asarray(joint[b][0], dtype=np.int32)
-        t = time.perf_counter()
-        rows = {b: self._row(new_paths, b) for b in group}
-        child_table = table
-        for b in group:
-            child_table = child_table.with_row(b, *rows[b])
-        self.stats.time_conflicts_s += time.perf_counter() - t
-        cost = node.cost + sum(arrival(new_paths[b]) - arrival(paths[b]) for b in group)
-        lb = node.lb + sum(joint[b][1] - lbs[b] for b in group)
-        child = self._new_node(node, a, new_cons, new_paths[a], rows[a], joint[a][1], cost, lb, child_table, new_paths)
-        child.extra = tuple((b, new_paths[b], rows[b], joint[b][1]) for b in group if b != a)
-        return child, new_paths, child_table
-
-    def _count_split(self, c: Conflict) -> None:
-        """Count a split between two meta-agents (single agents included); past ``merge`` splits,
-        when the two together stay within ``MERGE_MAX`` agents, merge them and restart."""
-        gi, gj = self._group[c.i], self._group[c.j]
-        key = (gi, gj) if gi < gj else (gj, gi)
-        n = self._split_counts.get(key, 0) + 1
-        self._split_counts[key] = n
-        if n > self.merge_bound and len(gi) + len(gj) <= self.MERGE_MAX:
-            members = tuple(sorted(gi + gj))
-            if not any(set(bad) <= set(members) for bad in self._no_merge):
-                raise _Restart(members)
-
-    def _unmerge(self, members: tuple[int, ...]) -> None:
-        """Back to single agents for ``members`` (a joint search ran out of nodes), never merged
-        again; the search restarts (plain CBS stays complete and optimal)."""
-        for b in members:
-            self._group[b] = (b,)
-        self._no_merge.add(members)
-        self.stats.unmerges += 1
-        if self.record_tree:
-            self.nodes = []
-
-    def _merge(self, members: tuple[int, ...]) -> None:
-        for b in members:
-            self._group[b] = members
-        self.stats.merges += 1
-        if self.record_tree:
-            self.nodes = []  # the tree recorded is the last restart's
-
     def root(self) -> CTNode | None:
         paths: list = [None] * self.m
         lbs: list = [None] * self.m
         for a in range(self.m):
             if paths[a] is not None:  # planned with its meta-agent
                 continue
-            group = self._group[a]
+            group = self.meta.group[a]
             if self._initial_paths is not None:
                 r = (self._initial_paths[a], float(arrival(self._initial_paths[a])))
             elif len(group) > 1:
                 tables = {b: ConstraintTable(self._initial.get(b, ()), int(self.instance.goals[b])) for b in group}
-                joint = self._group_low_level(group, tables, paths)
+                joint = self.meta.plan(group, tables, paths)
                 if joint is None:
                     return None
                 for b in group:
@@ -448,7 +301,7 @@ class ConflictBasedSearch:
             paths[a] = r[0]
             lbs[a] = r[1]
         t = time.perf_counter()
-        table = self._masked(self.kernels.table(paths))
+        table = self.meta.masked(self.kernels.table(paths))
         self.stats.time_conflicts_s += time.perf_counter() - t
         cost = sum(arrival(p) for p in paths)
         given = tuple(c for a in sorted(self._initial) for c in self._initial[a])
@@ -479,7 +332,8 @@ class ConflictBasedSearch:
     def _own_optima(self, i: int, j: int, paths):
         """The two agents' paths as a two-agent search's root (each its own optimum), or None
         (the search plans them): a meta-agent member's path is jointly optimal, not its own."""
-        return [paths[i], paths[j]] if len(self._group[i]) == len(self._group[j]) == 1 else None
+        group = self.meta.group
+        return [paths[i], paths[j]] if len(group[i]) == len(group[j]) == 1 else None
 
     def _pair_search(self, i: int, j: int, cons: dict, paths, node_limit: int) -> tuple:
         """Two-agent CBS for agents i and j under their constraints here (WDG's weights): (solved,
@@ -513,7 +367,7 @@ class ConflictBasedSearch:
             self._pairs[agents] = (sub, (s.kernels, s._splitter, s.detector, self._h))
             s._h = self._h
         # keyed by start and goal: one cache of each for every search
-        s._sipp_cache, s._mdd_cache = self._sipp_cache, self._mdd_cache
+        s._sipp_cache, s.choice.by_content = self._sipp_cache, self.choice.by_content
         r = s.solve()
         st, sub_st = self.stats, s.stats
         st.pair_searches += 1
@@ -534,145 +388,6 @@ class ConflictBasedSearch:
         return False, s._final_lb, sub_st.nodes_expanded, None
 
     # ---- choosing and splitting a conflict ------------------------------------------------
-    MDD_CACHE = 4096  # MDDs kept (least recently used dropped): memory stays bounded
-
-    def _mdd(self, agent, owner, cons, paths):
-        """The agent's MDD (``singletons``) at its path's cost: by its constraints' owner node,
-        then, with ``sipp_cache``, by content, as SIPP's answers are (shared with WDG's
-        two-agent searches)."""
-        s, g, cost = int(self.instance.starts[agent]), int(self.instance.goals[agent]), arrival(paths[agent])
-
-        def build():
-            table = ConstraintTable(cons.get(agent, []), g)
-
-            def levels():
-                return self.kernels.mdd(s, g, table, cost)
-
-            if self._mdd_cache is None:
-                return levels()
-            return self._mdd_cache.get((s, g, table.content(), cost), levels)
-
-        return self._mdds.get((owner.id, agent), build)
-
-    def choose_conflict(
-        self, node: CTNode, table: ConflictTable, paths, cons, owners, lbs=None
-    ) -> tuple[Conflict, int]:
-        """The conflict to split on and how many of its two agents it is cardinal for (ICBS:
-        cardinal, then semi-cardinal, then the earliest; ties by time, then pair; with a
-        ``conflict_ranker``, the conflict it scores highest)."""
-        if not self.prioritize or node.num_conflicts <= 1:
-            return node.conflict, -1
-        labelling = self.conflict_log is not None and len(self.conflict_log) < self.conflict_log_limit
-        if self.ranker is not None or labelling:
-            return self._ranked_choice(node, table, paths, cons, owners, lbs)
-        best, best_rank = node.conflict, -1
-        for c in self._time_ordered(table, paths):
-            rank = self._cardinality(c, cons, paths, owners)[0]
-            if rank > best_rank:
-                best, best_rank = c, rank
-                if rank == 2:
-                    break
-        return best, best_rank
-
-    def _time_ordered(self, table: ConflictTable, paths):
-        """The node's conflicts, one per conflicting pair, by time, then pair."""
-        e = table.earliest
-        iu, ju = np.nonzero(np.triu(e < NO_CONFLICT, 1))
-        for k in np.lexsort((ju, iu, e[iu, ju])).tolist():
-            i, j = int(iu[k]), int(ju[k])
-            yield self.detector._conflict(paths, i, j, int(e[i, j]), bool(table.endpoint[i, j]))
-
-    def _cardinality(self, c: Conflict, cons, paths, owners) -> tuple[int, tuple]:
-        """How many of the conflict's two agents it is cardinal for, and their MDD singletons."""
-        rank, singles = 0, []
-        for con in standard_constraints(c):
-            levels = self._mdd(con.agent, owners[con.agent], cons, paths)
-            singles.append(levels)
-            rank += bool(levels) and is_cardinal(levels, con)
-        return rank, tuple(singles)
-
-    def conflict_features(self, node: CTNode, table: ConflictTable, paths, cons, owners):
-        """The node's conflicts in time order, how many agents each is cardinal for, and their
-        `[K, len(search.selection.FEATURES)]` features."""
-        conflicts, ranks, singles = [], [], []
-        for c in self._time_ordered(table, paths):
-            rank, single = self._cardinality(c, cons, paths, owners)
-            conflicts.append(c)
-            ranks.append(rank)
-            singles.append(single)
-        pair_splits: dict[tuple[int, int], int] = {}
-        agent_splits: dict[int, int] = {}
-        n = node
-        while n.parent is not None:
-            if n.pair is not None:
-                pair_splits[n.pair] = pair_splits.get(n.pair, 0) + 1
-            agent_splits[n.agent] = agent_splits.get(n.agent, 0) + 1
-            n = n.parent
-        x = conflict_features(
-            conflicts,
-            ranks,
-            singles,
-            table.earliest,
-            [arrival(p) for p in paths],
-            [int(g) for g in self.instance.goals],
-            self._hard,
-            pair_splits,
-            agent_splits,
-            node.depth,
-            paths,
-        )
-        return conflicts, ranks, x
-
-    def oracle_keys(self, node: CTNode, conflicts, paths, cons, lbs, table: ConflictTable, mode: str = "cost"):
-        """`[K, 2]` the oracle's score of each conflict (``search.selection.oracle_key``): its
-        children built, and their increases over ``node`` of the cost (``mode="cost"``) or, with
-        WDG, of the lower bound best-first search orders them by (``"f"``: each child's WDG h is
-        computed; its time and pair searches are not counted in the search's own stats)."""
-        f_mode = mode == "f" and self._wdg is not None and node.h is not None
-        if f_mode:
-            base = max(node.cost, node.lb + node.h)
-            saved = (self.stats.time_heuristic_s, self.stats.pair_searches)
-        keys = []
-        for c in conflicts:
-            kids, _, _, tried = self._children(node, c, paths, cons, lbs, table)
-            if not f_mode:
-                keys.append(oracle_key([k.cost - node.cost for k in kids], tried))
-                continue
-            inc = []
-            for k in kids:
-                self._phantom -= 1  # an id no tree node has: WDG's cache is keyed by node ids
-                k.id = self._phantom
-                h = self._node_h(k)[0]
-                if h != INF:
-                    inc.append(max(base, k.cost, k.lb + h) - base)
-            keys.append(oracle_key(inc, tried))
-        if f_mode:
-            self.stats.time_heuristic_s, self.stats.pair_searches = saved
-        return np.array(keys, dtype=np.float64)
-
-    def _ranked_choice(self, node, table, paths, cons, owners, lbs):
-        """The ranker's choice (its time: the features, every conflict's MDDs included, and the
-        scores); when labelling, each conflict's oracle score is logged too (timed apart)."""
-        t = time.perf_counter()
-        conflicts, ranks, x = self.conflict_features(node, table, paths, cons, owners)
-        if self.ranker is None:  # labelling under ICBS's rule: its choice
-            k = next((n for n, r in enumerate(ranks) if r == max(ranks)), 0)
-        elif getattr(self.ranker, "oracle", False):  # the oracle itself: the children's increases
-            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table, self.ranker.mode).tolist()
-            k = oracle_choice(keys, ranks)
-            self.stats.time_ranker_s += time.perf_counter() - t
-        else:
-            k = best(self.ranker.score(x))
-            self.stats.time_ranker_s += time.perf_counter() - t
-        if self.conflict_log is not None and len(self.conflict_log) < self.conflict_log_limit:
-            t = time.perf_counter()
-            keys = self.oracle_keys(node, conflicts, paths, cons, lbs, table, self.conflict_oracle)
-            f = node.cost if node.h is None or self._wdg is None else max(node.cost, node.lb + node.h)
-            record = {"node": node.id, "depth": node.depth, "cost": node.cost, "f": f, "features": x}
-            self.conflict_log.append({**record, "oracle": keys})
-            self.stats.time_oracle_s += time.perf_counter() - t
-        return conflicts[k], ranks[k]
-
     def split(self, c: Conflict, paths, node: CTNode | None = None) -> list[tuple[tuple, int]]:
         """``(new constraints, replanned agent)`` per child (``node``: the node split, whose
         branch ``hybrid`` counts)."""
@@ -706,8 +421,8 @@ class ConflictBasedSearch:
         splits = self.split(conflict, paths, node)
         for new_cons, a in splits:
             self._check_deadline()
-            if len(self._group[a]) > 1:
-                made = self._group_child(node, a, new_cons, cons, paths, lbs, table)
+            if len(self.meta.group[a]) > 1:
+                made = self.meta.child(node, a, new_cons, cons, paths, lbs, table)
                 if made is not None:
                     made[0].pair = pair
                     children.append(made[0])
@@ -723,7 +438,7 @@ class ConflictBasedSearch:
             new_paths = list(paths)
             new_paths[a] = path
             t = time.perf_counter()
-            row = self._row(new_paths, a)
+            row = self.meta.row(new_paths, a)
             child_table = table.with_row(a, *row)
             self.stats.time_conflicts_s += time.perf_counter() - t
             cost = node.cost - arrival(paths[a]) + arrival(path)
@@ -748,9 +463,9 @@ class ConflictBasedSearch:
                 t = time.perf_counter()
                 table = root.root_table.with_rows(rows)
                 self.stats.time_conflicts_s += time.perf_counter() - t
-            conflict, rank = self.choose_conflict(node, table, paths, cons, owners, lbs)
-            if self.merge_bound:
-                self._count_split(conflict)
+            conflict, rank = self.choice.choose(node, table, paths, cons, owners, lbs)
+            if self.meta.bound:
+                self.meta.count_split(conflict)
             children, child_paths, child_tables, _ = self._children(node, conflict, paths, cons, lbs, table)
             self.stats.nodes_expanded += 1
             if self.bypass and rank < 2:
@@ -830,16 +545,16 @@ class ConflictBasedSearch:
                                 self.psi.reset(self.instance, np.random.default_rng(self.seed))
                             status, node = self._best_first(root) if self.w is None else self._focal(root)
                         break
-                    except _Restart as r:  # merge and restart: a new root with the meta-agent
-                        self._merge(r.members)
+                    except Restart as r:  # merge and restart: a new root with the meta-agent
+                        self.meta.merge(r.members)
                     except JointBudget as b:  # a meta-agent too hard to plan jointly: split it again
-                        self._unmerge(b.args[0])
+                        self.meta.unmerge(b.args[0])
         except _Deadline:
             status = TIMEOUT
         s = self.stats
         s.time_s = time.perf_counter() - t0
         s.low_level_calls, s.low_level_expansions = self.ll_stats.calls, self.ll_stats.expansions
-        s.joint_calls, s.joint_expansions = self.joint_stats.calls, self.joint_stats.expansions
+        s.joint_calls, s.joint_expansions = self.meta.stats.calls, self.meta.stats.expansions
         s.time_other_s = max(0.0, s.time_s - s.time_low_level_s - s.time_conflicts_s - s.time_heuristic_s)
         tree = SearchTree(self.nodes, self.m, self._focal_log) if self.record_tree else None
         # the focal heuristic, where FOCAL is ordered by psi (ECBS and EECBS order it themselves)

@@ -1,6 +1,6 @@
 """Conflict selection for CBS: which of a node's conflicts to split on.
 
-By default CBS follows ICBS's rule (``ConflictBasedSearch.choose_conflict``): a cardinal
+By default CBS follows ICBS's rule (``search.choice.ConflictChoice.choose``): a cardinal
 conflict first, then a semi-cardinal one, else the earliest (ties by time, then pair). A
 ``ConflictRanker`` replaces that rule: it scores every conflict of the node from the features
 below and CBS splits on the highest (ties: the first in ICBS's order). Only the order of the
@@ -31,7 +31,7 @@ Features of a conflict between agents i and j at step t (``FEATURES``; each symm
 A ranker names the features it uses (any of these, in any order), so rankers fitted before a
 feature was added still load.
 
-``ConflictBasedSearch.oracle_keys`` labels a node's conflicts for imitation: each conflict's
+``search.choice.ConflictChoice.oracle_keys`` labels a node's conflicts for imitation: each conflict's
 children are built (depth 1) and scored by how much they raise the cost (``"cost"``) or, with
 WDG, the lower bound f = max(cost, sum of the agents' bounds + h) that best-first search orders
 them by (``"f"``): the smaller child's increase, then the larger's; a child that cannot exist
@@ -152,7 +152,7 @@ class OracleRanker:
         self.name = "oracle" if mode == "cost" else "oracle-" + mode
 
     def score(self, features: np.ndarray) -> np.ndarray:
-        raise TypeError("the oracle scores conflicts by their children (ConflictBasedSearch.oracle_keys)")
+        raise TypeError("the oracle scores conflicts by their children (search.choice.ConflictChoice.oracle_keys)")
 
 
 def load_ranker(spec: str) -> LinearConflictRanker | OracleRanker:

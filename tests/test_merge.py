@@ -132,7 +132,7 @@ def test_cbs_with_meta_agents_is_optimal_against_the_oracle(model):
                         record_tree=True,
                     )
                     if bound == 2:  # meta-agents planned by the joint search alone
-                        s.MERGE_CBS_NODES = 0
+                        s.meta.cbs_nodes = 0
                     r = s.solve()
                     if opt is None:
                         assert r.status == "infeasible", (options, bound)
@@ -169,7 +169,7 @@ def test_a_joint_search_out_of_nodes_splits_its_meta_agent(core):
             joint_search(rm.adjacency, rm.positions.tolist(), "swept", starts, goals, tables, hs, rs, None, max_nodes=3)
     opt = optimal_flowtime(inst)
     s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, merge=1, core=core)
-    s.MERGE_CBS_NODES, s.JOINT_NODES = 0, 3
+    s.meta.cbs_nodes, s.meta.joint_nodes = 0, 3
     r = s.solve()
     assert r.status == "solved" and r.flowtime == opt and validate(inst, r.paths).ok
     assert r.stats.merges >= 1 and r.stats.unmerges == r.stats.merges

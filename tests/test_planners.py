@@ -795,9 +795,8 @@ def test_cbs_caches_do_not_change_the_tree(monkeypatch, options):
     inst = random_instance("box", 6, 0, num_vertices=300)  # solved in 93 nodes
     opts = dict(time_limit=600, node_limit=300, options="icbs", **options)
     a = cbs(inst, **opts)
-    monkeypatch.setattr(ConflictBasedSearch, "MDD_CACHE", 1)
     monkeypatch.setattr(DisjointSplitter, "CHILDREN_CACHE", 1)
-    b = cbs(inst, **opts)
+    b = cbs(inst, mdd_cache=1, **opts)
     assert a.stats.nodes_expanded > 5
     assert (a.status, a.paths, a.stats.nodes_expanded, a.stats.low_level_expansions) == (
         b.status,

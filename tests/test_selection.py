@@ -12,6 +12,7 @@ from oracle import optimal_flowtime
 from test_planners import independent_lower_bound, tiny_cases
 
 from search.cbs import ConflictBasedSearch, cbs
+from search.choice import ConflictLabels
 from search.errors import InputError
 from search.instance import random_instance
 from search.options import CBSOptions
@@ -86,13 +87,13 @@ def test_oracle_scores_agree_with_cardinality_under_standard_splits():
     optimal path), and a semi-cardinal one raises exactly one."""
     seen = set()
     for seed in (5, 7):
+        labels = ConflictLabels(40)
         s = ConflictBasedSearch(
-            random_instance("maze", 12, seed), options="icbs", split="standard", cat=False, node_limit=40
+            random_instance("maze", 12, seed), options="icbs", split="standard", cat=False, node_limit=40, labels=labels
         )
-        s.conflict_log, s.conflict_log_limit = [], 40
         s.solve()
-        assert s.conflict_log
-        for rec in s.conflict_log:
+        assert labels.records
+        for rec in labels.records:
             x, keys = rec["features"], rec["oracle"]
             assert x.shape == (len(keys), len(FEATURES)) and keys.shape == (len(keys), 2)
             for row, (lo, hi) in zip(x, keys):
@@ -121,10 +122,9 @@ def test_lower_bound_oracle_never_claims_more_than_the_optimum(model):
             continue
         logs = {}
         for mode in ("f", "cost"):
-            s = ConflictBasedSearch(inst, options="strongest", node_limit=1, time_limit=600)
-            s.conflict_log, s.conflict_log_limit, s.conflict_oracle = [], 1, mode
-            s.solve()
-            logs[mode] = s.conflict_log
+            labels = ConflictLabels(1, mode)
+            ConflictBasedSearch(inst, options="strongest", node_limit=1, time_limit=600, labels=labels).solve()
+            logs[mode] = labels.records
         if not logs["f"]:
             continue  # at most one conflict at the root: nothing chosen
         rec_f, rec_c = logs["f"][0], logs["cost"][0]
@@ -165,10 +165,9 @@ def test_a_ranker_names_its_features_and_older_ones_still_load(tmp_path):
 def test_labelling_does_not_change_the_search():
     inst = random_instance("maze", 12, 5)
     a = ConflictBasedSearch(inst, options="strongest", node_limit=60).solve()
-    s = ConflictBasedSearch(inst, options="strongest", node_limit=60)
-    s.conflict_log, s.conflict_log_limit = [], 25
-    b = s.solve()
-    assert len(s.conflict_log) == 25 and b.stats.time_oracle_s > 0
+    labels = ConflictLabels(25)
+    b = ConflictBasedSearch(inst, options="strongest", node_limit=60, labels=labels).solve()
+    assert len(labels.records) == 25 and b.stats.time_oracle_s > 0
     assert a.status == b.status and a.lower_bound == b.lower_bound
     assert a.stats.nodes_expanded == b.stats.nodes_expanded and a.stats.bypasses == b.stats.bypasses
 
