@@ -21,19 +21,50 @@ brute-force search).
 
 Conflicts: the earliest one (``search.conflicts``); vertex constraints for endpoint overlaps,
 motion constraints otherwise; only the constrained agent is replanned, and only its conflict row
-is recomputed (O(M T)).
+is recomputed (O(M T)). The root's table and each child's row come from ``search.conflicts``
+with the NumPy backend by default (a row is screened by bounding circles first; at the sizes of
+a search this beats a jitted call, and nothing is compiled inside the clock);
+``detector_backend="jax"`` or ``"auto"`` use the vmapped kernels.
+
+How the options work:
+
+- ``cat``: the low level breaks ties among cost-optimal paths by fewest conflicts with the
+  other agents' current paths (``search.cat``); ``prioritize``: cardinal, then
+  semi-cardinal conflicts first (ICBS; MDDs from ``search.mdd``), else the earliest;
+  ``bypass``: a child that keeps the cost and has fewer conflicting pairs gives its path to
+  the parent instead of branching (ICBS).
+- ``split``: ``standard``; ``disjoint`` (a positive and a negative constraint,
+  ``search.splitting``); ``biclique`` (i avoids a set of places or moves, j a set each of
+  which conflicts with every one of i's); ``hybrid`` (disjoint, except that a pair already
+  split on ``HYBRID_AFTER`` times on a node's branch gets bicliques); ``adaptive`` (disjoint,
+  except for the pairs one of whose WDG two-agent searches ran out of nodes, which get
+  bicliques there and in their own two-agent searches: a pair that fills its search limit
+  most likely makes a plateau of equal-cost nodes). Every split is sound and complete, so
+  the search stays optimal.
+- ``target``: target reasoning (CBSH2-RTC): a conflict with an agent a resting at its goal
+  from t is split into "a arrives after t" and "the other agent avoids everything that
+  conflicts with a at its goal, for good from t" (``search.constraints.LengthConstraint``,
+  ``ClearFrom``); it takes precedence over ``split`` for the conflicts it applies to.
+- ``wdg``: the weighted-dependency-graph heuristic (CBSH2; ``search.wdg``): OPEN by cost + h,
+  h computed when a node is first taken from OPEN; optimal CBS only. Its two-agent searches
+  skip the conflict-avoidance tie-break unless ``wdg_pair_cat`` (1.5x to 12x the CT nodes
+  in 60 s on the Maze 12 timeouts with it) and answer a pair from an ancestor's optimal pair
+  of paths where they still fit unless not ``wdg_reuse``.
+- ``deeper``: nodes of equal f and equal conflicting pairs leave OPEN deepest first, which
+  reaches a solution sooner once the lower bound stands at the optimum over a plateau.
+- ``sipp_cache``: SIPP's answers and the MDDs kept by (start, goal, the constraints'
+  content), shared with WDG's two-agent searches; the tree is the same without it.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import heapq
 import math
 import time
 from collections.abc import Sequence
 
 import numpy as np
 
+from search import highlevel
 from search.astar import SearchStats
 from search.cat import path_conflicts
 from search.choice import ConflictChoice, ConflictLabels
@@ -46,9 +77,10 @@ from search.kernels import choose_kernels
 from search.lru import LRU
 from search.merging import MetaAgents, Restart
 from search.options import CBSOptions, resolve
-from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, TIMEOUT, PlanResult, Stats
+from search.result import INFEASIBLE, SOLVED, TIMEOUT, PlanResult, Stats
 from search.selection import load_ranker
 from search.splitting import DisjointSplitter, standard_constraints
+from search.subsearch import Deadline, SubSearches
 from search.tree import CTNode, FocalLog, SearchTree, collect
 from search.wdg import WeightedDependencyGraph
 
@@ -61,52 +93,12 @@ def arrival(path) -> int:
     return len(path) - 1  # low-level paths never end with a wait at the goal
 
 
-class _Deadline(Exception):
-    pass
-
-
 class ConflictBasedSearch:
     """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``, run with
-    the options of ``search.options.CBSOptions`` (each field's help says what it does; the
-    presets ``paper``, ``icbs`` and ``strongest`` name the configurations experiments report).
-    How the options work:
-
-    - ``cat``: the low level breaks ties among cost-optimal paths by fewest conflicts with the
-      other agents' current paths (``search.cat``); ``prioritize``: cardinal, then
-      semi-cardinal conflicts first (ICBS; MDDs from ``search.mdd``), else the earliest;
-      ``bypass``: a child that keeps the cost and has fewer conflicting pairs gives its path to
-      the parent instead of branching (ICBS).
-    - ``split``: ``standard``; ``disjoint`` (a positive and a negative constraint,
-      ``search.splitting``); ``biclique`` (i avoids a set of places or moves, j a set each of
-      which conflicts with every one of i's); ``hybrid`` (disjoint, except that a pair already
-      split on ``HYBRID_AFTER`` times on a node's branch gets bicliques); ``adaptive`` (disjoint,
-      except for the pairs one of whose WDG two-agent searches ran out of nodes, which get
-      bicliques there and in their own two-agent searches: a pair that fills its search limit
-      most likely makes a plateau of equal-cost nodes). Every split is sound and complete, so
-      the search stays optimal.
-    - ``target``: target reasoning (CBSH2-RTC): a conflict with an agent a resting at its goal
-      from t is split into "a arrives after t" and "the other agent avoids everything that
-      conflicts with a at its goal, for good from t" (``search.constraints.LengthConstraint``,
-      ``ClearFrom``); it takes precedence over ``split`` for the conflicts it applies to.
-    - ``wdg``: the weighted-dependency-graph heuristic (CBSH2; ``search.wdg``): OPEN by cost + h,
-      h computed when a node is first taken from OPEN; optimal CBS only. Its two-agent searches
-      skip the conflict-avoidance tie-break unless ``wdg_pair_cat`` (1.5x to 12x the CT nodes
-      in 60 s on the Maze 12 timeouts with it) and answer a pair from an ancestor's optimal pair
-      of paths where they still fit unless not ``wdg_reuse``.
-    - ``deeper``: nodes of equal f and equal conflicting pairs leave OPEN deepest first, which
-      reaches a solution sooner once the lower bound stands at the optimum over a plateau.
-    - ``sipp_cache``: SIPP's answers and the MDDs kept by (start, goal, the constraints'
-      content), shared with WDG's two-agent searches; the tree is the same without it.
-
+    the options of ``search.options.CBSOptions`` (how each works: this module's docstring).
     ``initial_constraints`` (agent -> constraints) bind every node of the search, and
     ``initial_paths`` (optimal under them) replace the root's low-level calls: the two-agent
-    searches of ``wdg`` use both.
-
-    Conflicts: the root's table and each child's row come from ``search.conflicts`` with the
-    NumPy backend by default (a row is screened by bounding circles first; at the sizes of a
-    search this beats a jitted call, and nothing is compiled inside the clock);
-    ``detector_backend="jax"`` or ``"auto"`` use the vmapped kernels.
-    """
+    searches of ``wdg`` use both."""
 
     name = "cbs"
     uses_psi = True  # FOCAL ordered by psi (ECBS and EECBS have their own order)
@@ -151,13 +143,7 @@ class ConflictBasedSearch:
         self.record_tree = record_tree
         self._focal_log: FocalLog | None = None  # set by a recorded focal search
         self.seed = seed
-        self.cat, self.prioritize, self.bypass = opts.cat, opts.prioritize, opts.bypass
-        self.split_mode = opts.split
-        self.target = opts.target
-        self.adaptive = opts.split == "adaptive"
         self._hard: set[tuple[int, int]] = set()  # the pairs split on bicliques (adaptive)
-        self.deeper = opts.deeper
-        self.detector_backend, self.low_level_name = opts.detector_backend, opts.low_level
         self._h: dict[int, list[int]] = {}  # hop distances to a vertex
         if _parts is not None:  # shared with an earlier search on the same instance
             self.kernels, self._splitter, self.detector, self._h = _parts
@@ -167,29 +153,25 @@ class ConflictBasedSearch:
             self.kernels = choose_kernels(instance, opts.core, self.detector, self.dist_to)
             splits = opts.split != "standard" or opts.target
             self._splitter = DisjointSplitter(instance, self.kernels) if splits else None
-        self._use_cat = opts.cat
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self._initial = initial_constraints or {}
         self._initial_paths = initial_paths
-        self._wdg = WeightedDependencyGraph(self._pair_search, reuse=opts.wdg_reuse) if opts.wdg else None
+        # two-agent searches for WDG's weights and a meta-agent's CBS, on sub-instances
+        self.subs = SubSearches(self, ConflictBasedSearch)
+        self._wdg = WeightedDependencyGraph(self.subs.pair, reuse=opts.wdg_reuse) if opts.wdg else None
         self._pair_cat = opts.wdg_pair_cat
-        # conflict selection: a learned ranker in place of ICBS's rule (search.selection); and,
-        # for labelling, a list that collects each split node's features and oracle scores
+        # its collaborators: conflict choice (ICBS's rule or a ranker; labelling) and meta-agents
         ranker = load_ranker(opts.conflict_ranker) if opts.conflict_ranker else None
         self.choice = ConflictChoice(self, ranker, labels, mdd_cache=mdd_cache)
-        # meta-agents (``merge``): each agent's group (its members, sorted), and how often each pair
-        # of groups has been split on
         self.meta = MetaAgents(self, opts.merge)
-        # (i, j) or a meta-agent's members -> (their instance alone, its parts)
-        self._pairs: dict[tuple[int, ...], tuple] = {}
         self.ll_stats = SearchStats()
         self.stats = Stats()
         self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if opts.sipp_cache else None
         self._next_id = 0
         self.nodes: list[CTNode] = []
+        self._final_lb: float | None = None  # the lower bound the loop proved (search.highlevel)
 
-    # ---- pieces -------------------------------------------------------------------------
     def _planner_name(self, w) -> str:
         """Which planner's options apply (``search.options``): subclasses name their own."""
         return self.name if self.name != "cbs" else ("cbs" if w is None else "focal")
@@ -208,8 +190,8 @@ class ConflictBasedSearch:
         agents' current paths (for the conflict-avoidance table)."""
         s, g = int(self.instance.starts[agent]), int(self.instance.goals[agent])
         k = self.kernels
-        cat = k.cat(paths, agent) if self._use_cat and self.m > 1 else None
-        if self.low_level_name == "astar":
+        cat = k.cat(paths, agent) if self.options.cat and self.m > 1 else None
+        if self.options.low_level == "astar":
             path = k.astar(s, g, table, self.ll_stats, cat)
         else:
             path = self._fewer_conflicts(
@@ -309,94 +291,15 @@ class ConflictBasedSearch:
         node.root_paths, node.root_table, node.root_lbs = paths, table, lbs
         return node
 
-    # ---- the high-level heuristic (wdg) ---------------------------------------------------
-    def _node_h(self, node: CTNode) -> tuple[float, tuple]:
-        """WDG's h for ``node`` and what it gathered (``collect`` and the conflict table), which
-        ``expand`` reuses when the node is expanded at once."""
-        assert self._wdg is not None
-        t = time.perf_counter()
-        try:
-            gathered = collect(node, self.m)
-            paths, rows, cons, lbs, root, owners = gathered
-            table = root.root_table.with_rows(rows)
-            ancestors, n = set(), node
-            while n is not None:
-                ancestors.add(n.id)
-                n = n.parent
-            h = self._wdg(table.earliest, paths, cons, owners, ancestors, lbs)
-            self.stats.pair_reuses = self._wdg.stats.pair_reuses
-            return h, (gathered, table)
-        finally:
-            self.stats.time_heuristic_s += time.perf_counter() - t
-
-    def _own_optima(self, i: int, j: int, paths):
-        """The two agents' paths as a two-agent search's root (each its own optimum), or None
-        (the search plans them): a meta-agent member's path is jointly optimal, not its own."""
-        group = self.meta.group
-        return [paths[i], paths[j]] if len(group[i]) == len(group[j]) == 1 else None
-
-    def _pair_search(self, i: int, j: int, cons: dict, paths, node_limit: int) -> tuple:
-        """Two-agent CBS for agents i and j under their constraints here (WDG's weights): (solved,
-        its optimum or a proven lower bound (inf when no solution exists), nodes expanded, the
-        optimal pair of paths when solved)."""
-        return self._sub_search((i, j), cons, node_limit, self._own_optima(i, j, paths))
-
-    def _sub_search(self, agents: tuple[int, ...], cons: dict, node_limit: int, initial=None) -> tuple:
-        """CBS for ``agents`` alone under their constraints here, as ``_pair_search`` answers;
-        ``initial``: their own optimal paths, or None (the search plans them)."""
-        pair = len(agents) == 2
-        i, j = agents[0], agents[1]
-        ctx = self._pairs.get(agents)
-        sub = ctx[0] if ctx is not None else self.instance.with_agent_subset(list(agents))
-        given = {
-            k: [dataclasses.replace(c, agent=k) for c in cons.get(a, [])] for k, a in enumerate(agents) if a in cons
-        }
-        pair_split = "biclique" if pair and (i, j) in self._hard else ("disjoint" if self.adaptive else self.split_mode)
-        s = ConflictBasedSearch(
-            sub,
-            time_limit=max(self._deadline - time.perf_counter(), 1e-6),
-            node_limit=node_limit,
-            options=self.options.replace(
-                cat=self.cat and self._pair_cat, wdg=False, deeper=False, split=pair_split, merge=0, conflict_ranker=""
-            ),
-            initial_constraints=given,
-            initial_paths=initial,
-            _parts=None if ctx is None else ctx[1],
-        )
-        if ctx is None:
-            self._pairs[agents] = (sub, (s.kernels, s._splitter, s.detector, self._h))
-            s._h = self._h
-        # keyed by start and goal: one cache of each for every search
-        s._sipp_cache, s.choice.by_content = self._sipp_cache, self.choice.by_content
-        r = s.solve()
-        st, sub_st = self.stats, s.stats
-        st.pair_searches += 1
-        st.low_level_reuses += sub_st.low_level_reuses
-        st.time_low_level_s += sub_st.time_low_level_s
-        st.time_conflicts_s += sub_st.time_conflicts_s
-        self.ll_stats.calls += s.ll_stats.calls
-        self.ll_stats.expansions += s.ll_stats.expansions
-        if r.status == TIMEOUT:
-            raise _Deadline
-        if self.adaptive and pair and r.status == NODE_LIMIT:
-            self._hard.add((i, j))  # a plateau of equal-cost nodes, most likely
-        if r.status == SOLVED:
-            assert r.flowtime is not None
-            return True, float(r.flowtime), sub_st.nodes_expanded, r.paths
-        if r.status == INFEASIBLE:
-            return True, INF, sub_st.nodes_expanded, None
-        return False, s._final_lb, sub_st.nodes_expanded, None
-
-    # ---- choosing and splitting a conflict ------------------------------------------------
     def split(self, c: Conflict, paths, node: CTNode | None = None) -> list[tuple[tuple, int]]:
         """``(new constraints, replanned agent)`` per child (``node``: the node split, whose
         branch ``hybrid`` counts)."""
-        if self.target and self._splitter is not None:
+        if self.options.target and self._splitter is not None:
             goals = self.instance.goals
             kids = self._splitter.target_children(c, arrival(paths[c.i]), arrival(paths[c.j]), goals[c.i], goals[c.j])
             if kids is not None:
                 return kids
-        mode, pair = self.split_mode, (min(c.i, c.j), max(c.i, c.j))
+        mode, pair = self.options.split, (min(c.i, c.j), max(c.i, c.j))
         if mode == "hybrid":
             n, times = node, 0
             while n is not None and times < self.HYBRID_AFTER:
@@ -453,7 +356,7 @@ class ConflictBasedSearch:
     def expand(self, node: CTNode, gathered=None) -> tuple[list[CTNode], list, list[ConflictTable]]:
         """The children of ``node``, their full solutions and conflict tables (with bypass, the
         children of the node that adopted the better paths). ``gathered``: ``node``'s collected
-        solution and table, when already at hand (``_node_h``)."""
+        solution and table, when already at hand (``SubSearches.node_h``)."""
         while True:
             if gathered is not None:
                 (paths, rows, cons, lbs, root, owners), table = gathered
@@ -468,7 +371,7 @@ class ConflictBasedSearch:
                 self.meta.count_split(conflict)
             children, child_paths, child_tables, _ = self._children(node, conflict, paths, cons, lbs, table)
             self.stats.nodes_expanded += 1
-            if self.bypass and rank < 2:
+            if self.options.bypass and rank < 2:
                 better = [
                     k for k, c in enumerate(children) if c.cost == node.cost and c.num_conflicts < node.num_conflicts
                 ]
@@ -489,7 +392,7 @@ class ConflictBasedSearch:
 
     def _check_deadline(self):
         if time.perf_counter() > self._deadline:
-            raise _Deadline
+            raise Deadline
 
     def score(self, nodes, paths_list, tables) -> list[tuple]:
         assert self.psi is not None  # focal searches only
@@ -518,7 +421,6 @@ class ConflictBasedSearch:
             raise InputError("heuristic", f"{name}.score gave {n} keys for {len(nodes)} candidates (one each)")
         return list(keys)
 
-    # ---- search -------------------------------------------------------------------------
     def warm_up(self) -> None:
         """One-time work before the clock: the focal heuristic's (compiling a model for this
         instance's shapes). The conflict detector runs NumPy by default and needs none (the JAX
@@ -549,7 +451,7 @@ class ConflictBasedSearch:
                         self.meta.merge(r.members)
                     except JointBudget as b:  # a meta-agent too hard to plan jointly: split it again
                         self.meta.unmerge(b.args[0])
-        except _Deadline:
+        except Deadline:
             status = TIMEOUT
         s = self.stats
         s.time_s = time.perf_counter() - t0
@@ -577,104 +479,19 @@ class ConflictBasedSearch:
                 heuristic=psi,
             )
         # unsolved: the lower bound the search proved (a timeout's optimality gap), if it got past the root
-        lb = None if status == INFEASIBLE else getattr(self, "_final_lb", None)
+        lb = None if status == INFEASIBLE else self._final_lb
         return PlanResult(status, self.name, None, s, self.w, lower_bound=lb, tree=tree, heuristic=psi)
 
-    def _limits(self):
+    def _limits(self) -> bool:
         self._check_deadline()
-        if self.node_limit is not None and self.stats.nodes_expanded >= self.node_limit:
-            return True
-        return False
+        return self.node_limit is not None and self.stats.nodes_expanded >= self.node_limit
 
-    def _best_first(self, root):
-        """Best-first on f = cost (+ h with ``wdg``, computed when a node is first popped; a
-        child's f starts at max(its cost, its parent's f), both lower bounds)."""
-        self._final_lb = float(root.cost)
-        heap = [(root.cost, root.num_conflicts, 0, root.id, root)]
-        deep = int(self.deeper)
-        while heap:
-            f, _, _, _, node = heapq.heappop(heap)
-            gathered = None
-            if self._wdg is not None and node.h is None and node.conflict is not None:
-                self._check_deadline()
-                node.h, gathered = self._node_h(node)
-                if node.h == INF:  # a pair of agents has no solution under these constraints
-                    continue
-                # WDG's h adds to the sum of the agents' own optima (the node's cost, but for a
-                # meta-agent's members, whose joint paths may cost more)
-                fh = max(node.cost, node.lb + node.h)
-                if fh > f:
-                    heapq.heappush(heap, (fh, node.num_conflicts, -node.depth * deep, node.id, node))
-                    continue
-            self._final_lb = float(f)
-            if node.conflict is None:
-                return SOLVED, node
-            if self._limits():
-                return NODE_LIMIT, None
-            children, _, _ = self.expand(node, gathered)
-            for c in children:
-                heapq.heappush(heap, (max(c.cost, f), c.num_conflicts, -c.depth * deep, c.id, c))
-        return INFEASIBLE, None
+    # the high-level loops (search.highlevel), as methods: a subclass may replace one
+    _best_first = highlevel.best_first
+    _focal = highlevel.focal
 
     def focal_key(self, nodes, paths_list, tables):
         return self.score(nodes, paths_list, tables)
-
-    def _focal(self, root):
-        """Focal search. A child that is conflict-free and within the bound when generated is
-        returned at once (its cost <= w * LB <= w * optimum). With w = inf, every
-        ``BEST_FIRST_EVERY``-th expansion takes the OPEN node of lowest lower bound instead of
-        the FOCAL choice: the nodes below the optimum are finite, so the search is complete
-        (a pure depth-first order need not be on an infinite constraint tree)."""
-        w = self.w
-        interleave = self.BEST_FIRST_EVERY if w == INF else 0
-        log = self._focal_log = FocalLog() if self.record_tree else None
-        open_heap = [(root.lb, root.cost, root.id, root)]
-        pending: list = []  # in OPEN but not (yet) in FOCAL, by cost
-        focal = [(self.focal_key([root], [root.root_paths], [root.root_table])[0], root.cost, root.id, root)]
-        if log is not None:
-            log.add(root)
-        lb = root.lb
-        while True:
-            while open_heap and open_heap[0][3].closed:
-                heapq.heappop(open_heap)
-            if not open_heap:
-                return INFEASIBLE, None
-            if open_heap[0][0] > lb:
-                lb = open_heap[0][0]
-                bound = w * lb
-                while pending and pending[0][0] <= bound:
-                    _, _, n, key = heapq.heappop(pending)
-                    heapq.heappush(focal, (key, n.cost, n.id, n))
-                    if log is not None:
-                        log.add(n)
-            self._final_lb = lb
-            while focal and focal[0][3].closed:
-                heapq.heappop(focal)
-            from_focal = bool(focal) and not (interleave and self.stats.nodes_expanded % interleave == interleave - 1)
-            node = heapq.heappop(focal)[3] if from_focal else open_heap[0][3]
-            if log is not None:
-                log.pick(node, from_focal)
-            if node.conflict is None:
-                return SOLVED, node
-            if self._limits():
-                return NODE_LIMIT, None
-            node.closed = True
-            children, child_paths, child_tables = self.expand(node)
-            if not children:
-                continue
-            bound = w * lb
-            for c in children:
-                if c.conflict is None and c.cost <= bound:
-                    return SOLVED, c
-            keys = self.focal_key(children, child_paths, child_tables)
-            for c, key in zip(children, keys):
-                heapq.heappush(open_heap, (c.lb, c.cost, c.id, c))
-                if c.cost <= bound:
-                    heapq.heappush(focal, (key, c.cost, c.id, c))
-                    if log is not None:
-                        log.add(c)
-                else:
-                    heapq.heappush(pending, (c.cost, c.id, c, key))
 
 
 def cbs(instance, **kw) -> PlanResult:

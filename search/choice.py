@@ -79,7 +79,7 @@ class ConflictChoice:
         """The conflict to split on and how many of its two agents it is cardinal for (ICBS:
         cardinal, then semi-cardinal, then the earliest; ties by time, then pair; with a ranker,
         the conflict it scores highest)."""
-        if not self.search.prioritize or node.num_conflicts <= 1:
+        if not self.search.options.prioritize or node.num_conflicts <= 1:
             return node.conflict, -1
         if self.ranker is not None or (self.labels is not None and self.labels.open):
             return self._ranked(node, table, paths, cons, owners, lbs)
@@ -161,7 +161,7 @@ class ConflictChoice:
             for k in kids:
                 self._phantom -= 1  # an id no tree node has: WDG's cache is keyed by node ids
                 k.id = self._phantom
-                h = s._node_h(k)[0]
+                h = s.subs.node_h(k)[0]
                 if h != math.inf:
                     inc.append(max(base, k.cost, k.lb + h) - base)
             keys.append(oracle_key(inc, tried))

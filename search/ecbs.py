@@ -15,8 +15,9 @@ import heapq
 
 from search.cbs import ConflictBasedSearch, FocalLog
 from search.heuristics import FocalHeuristic
+from search.highlevel import take
 from search.registry import default_w
-from search.result import INFEASIBLE, NODE_LIMIT, SOLVED
+from search.result import INFEASIBLE, SOLVED
 
 
 class ECBS(ConflictBasedSearch):
@@ -121,14 +122,9 @@ class EECBS(ECBS):
             else:
                 node = best_lb
                 self.stats.eecbs_cleanup += 1
-            if log is not None:
-                log.pick(node, from_focal)
-            if node.conflict is None:
-                return SOLVED, node
-            if self._limits():
-                return NODE_LIMIT, None
-            node.closed = True
-            children, child_paths, child_tables = self.expand(node)
+            status, children, child_paths, child_tables = take(self, node, log, from_focal)
+            if status is not None:
+                return status, node if status == SOLVED else None
             if not children:
                 continue
             keys = self.focal_key(children, child_paths, child_tables)

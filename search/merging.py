@@ -90,13 +90,13 @@ class MetaAgents:
             if self.cbs_nodes:  # CBS on the members alone first
                 cons = {b: list(tables[b].source) for b in group}
                 first = [alone[b] for b in group]
-                solved, value, _, found = s._sub_search(group, cons, self.cbs_nodes, first)
+                solved, value, _, found = s.subs.run(group, cons, self.cbs_nodes, first)
                 if solved:
                     if value == float("inf"):
                         return None
                     return {b: (found[k], lbs[b]) for k, b in enumerate(group)}
             cats = None
-            if s._use_cat and s.m > len(group):
+            if s.options.cat and s.m > len(group):
                 others = [None if k in group else p for k, p in enumerate(paths)]
                 cats = [s.kernels.cat(others, b) for b in group]
             radii = [float(r) for r in inst.radii]

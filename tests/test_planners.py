@@ -195,7 +195,7 @@ def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_orac
             assert validate(inst, r.paths).ok
             marked += bool(s._hard)
             # biclique splits made, at the high level or in the two-agent searches
-            splitters = [s._splitter] + [parts[1] for _, parts in s._pairs.values()]
+            splitters = [s._splitter] + [parts[1] for _, parts in s.subs._parts.values()]
             bicliques += sum(sp._bicliques.misses for sp in splitters if sp is not None)
         solved += 1
     assert solved >= 6 and marked >= 2 and bicliques >= 1
@@ -918,11 +918,11 @@ def test_wdg_reuse_of_ancestor_pair_solutions_is_exact():
         reused += s._wdg.stats.pair_reuses
         fresh = ConflictBasedSearch(inst, wdg=True, time_limit=600)
         fresh._deadline = time.perf_counter() + 600
-        fresh._wdg = WeightedDependencyGraph(fresh._pair_search, reuse=False)
+        fresh._wdg = WeightedDependencyGraph(fresh.subs.pair, reuse=False)
         for node in s.nodes:
             if node.h is None or node.h == math.inf:
                 continue
-            h, _ = fresh._node_h(node)
+            h, _ = fresh.subs.node_h(node)
             assert h <= node.h
             if fresh._wdg.stats.pair_cutoffs == 0:  # every weight at hand is exact
                 assert h == node.h
