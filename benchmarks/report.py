@@ -861,49 +861,6 @@ def both_eval(
     )
 
 
-# w = 1.2 at Maze 26: ECBS and EECBS, each with its own FOCAL order and the FOCAL labels' psi, in one sweep
-def w12_eval(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-maze26", "26", "1.2")
-
-
-# w = 1.1 at Maze 22, the lower end of the issue's counts (both planners in one sweep)
-def w11_maze22(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w11-maze22", "22", "1.1")
-
-
-def w11_maze30(planner: str) -> tuple[str, str]:
-    """Maze 30, past the FOCAL labels' agent counts (14 to 24)."""
-    return both_eval(planner, "focal-w11-maze30", "30", "1.1")
-
-
-def w12_maze22(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-maze22", "22", "1.2")
-
-
-def w12_maze30(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-maze30", "30", "1.2")
-
-
-def w12_box6(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-box6", "6", "1.2", env="box")
-
-
-def w12_box8(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-box8", "8", "1.2", env="box")
-
-
-def w11_box8(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w11-box8", "8", "1.1", env="box")
-
-
-def w11_box10(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w11-box10", "10", "1.1", env="box", first_pass=30)
-
-
-def w12_box10(planner: str) -> tuple[str, str]:
-    return both_eval(planner, "focal-w12-box10", "10", "1.2", env="box", first_pass=30)
-
-
 def dagger_ranking(data: str) -> tuple[str, str]:
     return (
         f"{ECBS_FOCAL}/dagger-ranking-{data}.json",
@@ -977,49 +934,64 @@ def t_eecbs_lists(d):
     return rows
 
 
-GRID_FILES = [
-    "ecbs_focal_w11_maze22",
-    "eecbs_focal_w11_maze22",
-    "ecbs_focal_eval_maze",
-    "eecbs_focal_eval_maze",
-    "ecbs_focal_labels_maze",
-    "eecbs_focal_labels_maze",
-    "ecbs_focal_labels_maze26",
-    "eecbs_focal_w11_maze26",
-    "ecbs_dagger_maze26",
-    "ecbs_focal_w12_maze26",
-    "eecbs_focal_w12_maze26",
-    "ecbs_focal_w12_maze22",
-    "eecbs_focal_w12_maze22",
-    "ecbs_focal_w12_box6",
-    "eecbs_focal_w12_box6",
-    "ecbs_focal_w12_maze30",
-    "eecbs_focal_w12_maze30",
-    "ecbs_focal_box6",
-    "eecbs_focal_box6",
-    "ecbs_focal_dense16",
-    "ecbs_focal_sparse",
-    "ecbs_focal_w11_maze30",
-    "eecbs_focal_w11_maze30",
-    "ecbs_focal_w11_box8",
-    "eecbs_focal_w11_box8",
-    "ecbs_focal_w12_box8",
-    "eecbs_focal_w12_box8",
-    "ecbs_focal_w11_box10",
-    "eecbs_focal_w11_box10",
-    "ecbs_focal_w12_box10",
-    "eecbs_focal_w12_box10",
-    "conflict_eval_maze12",
-    "conflict_eval_maze",
-    "conflict_eval_maze16",
-    "conflict_eval_maze18",
-    "conflict_eval_dense12",
-    "conflict_eval_dense14",
-    "conflict_eval_dense16",
-    "conflict_eval_dense_f16",
-    "conflict_eval_box",
-    "conflict_eval_box5",
+@dataclass(frozen=True)
+class Cell:
+    """One paired comparison of the learned-parts grid: its tables (``table`` per count and
+    ``table-sizes`` by tree size), rendered from ``source`` = (comparison file, the commands that
+    produced it)."""
+
+    table: str
+    source: tuple[str, str]
+
+    @property
+    def stem(self) -> str:
+        return os.path.basename(self.source[0]).removesuffix(".json")
+
+
+def both(run: str, agents: str, w: str, env: str = "maze", first_pass: int | None = None, ecbs: str = "") -> list:
+    """The two cells of a sweep that runs ECBS and EECBS with their own and the learned FOCAL
+    order (``both_eval``): tables ``ecbs-RUN`` (or ``ecbs``) and ``eecbs-RUN``."""
+    return [
+        Cell(ecbs or f"ecbs-{run}", both_eval("ecbs", run, agents, w, env, first_pass)),
+        Cell(f"eecbs-{run}", both_eval("eecbs", run, agents, w, env, first_pass)),
+    ]
+
+
+# the learned-parts grid, in its order: every comparison cell once (its grid file, its tables)
+CELLS: list[Cell] = [
+    *both("focal-w11-maze22", "22", "1.1", ecbs="focal-w11-maze22"),
+    Cell("ecbs-focal-eval-maze", EVAL_ECBS),
+    Cell("eecbs-focal-eval-maze", EVAL_EECBS),
+    Cell("ecbs-focal-labels-maze", FOCAL_ECBS),
+    Cell("eecbs-focal-labels-maze", FOCAL_EECBS),
+    Cell("ecbs-focal-labels-maze26", FOCAL_ECBS26),
+    Cell("eecbs-focal-w11-maze26", FOCAL_EECBS26),
+    Cell("ecbs-dagger-maze26", DAGGER_ECBS26),
+    *both("focal-w12-maze26", "26", "1.2", ecbs="focal-w12-maze26"),
+    *both("focal-w12-maze22", "22", "1.2"),
+    *both("focal-w12-box6", "6", "1.2", env="box"),
+    *both("focal-w12-maze30", "30", "1.2"),
+    Cell("ecbs-focal-box6", FOCAL_ECBS_BOX6),
+    Cell("eecbs-focal-box6", FOCAL_EECBS_BOX6),
+    Cell("ecbs-focal-dense16", FOCAL_ECBS_DENSE16),
+    Cell("ecbs-focal-sparse", FOCAL_ECBS_SPARSE),
+    *both("focal-w11-maze30", "30", "1.1"),  # past the FOCAL labels' agent counts (14 to 24)
+    *both("focal-w11-box8", "8", "1.1", env="box"),
+    *both("focal-w12-box8", "8", "1.2", env="box"),
+    *both("focal-w11-box10", "10", "1.1", env="box", first_pass=30),
+    *both("focal-w12-box10", "10", "1.2", env="box", first_pass=30),
+    Cell("conflict-eval-maze12", EVAL_MAZE12),
+    Cell("conflict-eval-maze", EVAL_MAZE),
+    Cell("conflict-eval-maze16", EVAL_MAZE16),
+    Cell("conflict-eval-maze18", EVAL_MAZE18),
+    Cell("conflict-eval-dense12", EVAL_DENSE12),
+    Cell("conflict-eval-dense14", EVAL_DENSE14),
+    Cell("conflict-eval-dense16", EVAL_DENSE16),
+    Cell("conflict-eval-dense-f16", EVAL_DENSE_F16),
+    Cell("conflict-eval-box", EVAL_BOX),
+    Cell("conflict-eval-box5", EVAL_BOX5),
 ]
+GRID_FILES = [c.stem for c in CELLS]
 LEARNED_GRID = (
     "benchmarks/results/learned_grid.json",
     "python -m experiments.grid " + " ".join(f"benchmarks/results/{f}.json" for f in GRID_FILES) + " --json FILE",
@@ -1032,6 +1004,7 @@ def compared(name: str, source: tuple[str, str]) -> dict[str, Table]:
 
 
 TABLES: dict[str, Table] = {
+    **{name: t for c in CELLS for name, t in compared(c.table, c.source).items()},
     "focal-psi-cost": Table(
         "benchmarks/results/focal_psi.json",
         f"python -m benchmarks.focal_psi --checkpoint {ECBS_FOCAL}/maze-ecbs-focal-linear --json FILE",
@@ -1193,17 +1166,6 @@ TABLES: dict[str, Table] = {
         t_conflict_picks,
     ),
     "ranker-maze-f-weights": Table(f"{CR}/maze-f.json", f_ranker_command("maze", "12 14 16", 16), t_ranker_weights),
-    "conflict-eval-maze": Table(*EVAL_MAZE, t_compare),
-    **compared("conflict-eval-maze12", EVAL_MAZE12),
-    **compared("conflict-eval-box5", EVAL_BOX5),
-    **compared("conflict-eval-maze16", EVAL_MAZE16),
-    **compared("conflict-eval-maze18", EVAL_MAZE18),
-    **compared("conflict-eval-dense12", EVAL_DENSE12),
-    **compared("conflict-eval-dense14", EVAL_DENSE14),
-    **compared("conflict-eval-dense16", EVAL_DENSE16),
-    **compared("conflict-eval-dense-f16", EVAL_DENSE_F16),
-    "conflict-eval-maze-sizes": Table(*EVAL_MAZE, t_compare_sizes),
-    **compared("conflict-eval-box", EVAL_BOX),
     "ecbs-focal-ranking": Table(
         "experiments/results/ecbs-focal/ranking.json",
         "python -m benchmarks.ranking_baselines data/maze-ecbs --split test [--equal-depth-pairs] --checkpoint "
@@ -1229,38 +1191,6 @@ TABLES: dict[str, Table] = {
     "ecbs-dagger-weights": Table(*dagger_ranking("maze-ecbs-dagger1"), t_linear_weights),
     "learned-grid": Table(*LEARNED_GRID, t_learned_grid),
     "eecbs-lists": Table(*LEARNED_GRID, t_eecbs_lists),
-    "ecbs-dagger-maze26": Table(*DAGGER_ECBS26, t_compare),
-    **compared("ecbs-focal-box6", FOCAL_ECBS_BOX6),
-    **compared("eecbs-focal-box6", FOCAL_EECBS_BOX6),
-    **compared("ecbs-focal-sparse", FOCAL_ECBS_SPARSE),
-    **compared("ecbs-focal-dense16", FOCAL_ECBS_DENSE16),
-    **compared("focal-w12-maze26", w12_eval("ecbs")),
-    **compared("eecbs-focal-w12-maze26", w12_eval("eecbs")),
-    **compared("ecbs-focal-w12-maze22", w12_maze22("ecbs")),
-    **compared("eecbs-focal-w12-maze22", w12_maze22("eecbs")),
-    **compared("ecbs-focal-w12-box6", w12_box6("ecbs")),
-    **compared("eecbs-focal-w12-box6", w12_box6("eecbs")),
-    **compared("ecbs-focal-w12-maze30", w12_maze30("ecbs")),
-    **compared("eecbs-focal-w12-maze30", w12_maze30("eecbs")),
-    **compared("ecbs-focal-w11-maze30", w11_maze30("ecbs")),
-    **compared("eecbs-focal-w11-maze30", w11_maze30("eecbs")),
-    **compared("ecbs-focal-w11-box8", w11_box8("ecbs")),
-    **compared("eecbs-focal-w11-box8", w11_box8("eecbs")),
-    **compared("ecbs-focal-w12-box8", w12_box8("ecbs")),
-    **compared("eecbs-focal-w12-box8", w12_box8("eecbs")),
-    **compared("ecbs-focal-w11-box10", w11_box10("ecbs")),
-    **compared("eecbs-focal-w11-box10", w11_box10("eecbs")),
-    **compared("ecbs-focal-w12-box10", w12_box10("ecbs")),
-    **compared("eecbs-focal-w12-box10", w12_box10("eecbs")),
-    **compared("focal-w11-maze22", w11_maze22("ecbs")),
-    **compared("eecbs-focal-w11-maze22", w11_maze22("eecbs")),
-    "ecbs-dagger-maze26-sizes": Table(*DAGGER_ECBS26, t_compare_sizes),
-    **compared("ecbs-focal-eval-maze", EVAL_ECBS),
-    **compared("eecbs-focal-eval-maze", EVAL_EECBS),
-    **compared("ecbs-focal-labels-maze", FOCAL_ECBS),
-    **compared("ecbs-focal-labels-maze26", FOCAL_ECBS26),
-    **compared("eecbs-focal-w11-maze26", FOCAL_EECBS26),
-    **compared("eecbs-focal-labels-maze", FOCAL_EECBS),
     "maze12-oracle-f": Table(
         "benchmarks/results/maze12_oracle_f.json",
         f"{BENCH} --sections timeouts --sweep experiments/results/paper-maze --sweep-agents 12 --sweep-runs all "
