@@ -159,13 +159,19 @@ def content_key(c: Constraint) -> Hashable:
     """What ``c`` requires or forbids, without its agent: equal for constraints that say the same
     (as the copy of a constraint made for another agent index does), so a set of them keys
     what a low-level search returns under them."""
-    if isinstance(c, VertexConstraint):
-        return (0, c.v, c.t, c.positive)
-    if isinstance(c, MotionConstraint):
-        return (1, c.u, c.v, c.t, c.positive)
-    if isinstance(c, LengthConstraint):
-        return (2, c.t)
-    return c.content
+    d = c.__dict__
+    k = d.get("_content")  # computed once per constraint: every low-level call keys its table
+    if k is None:
+        if isinstance(c, VertexConstraint):
+            k = (0, c.v, c.t, c.positive)
+        elif isinstance(c, MotionConstraint):
+            k = (1, c.u, c.v, c.t, c.positive)
+        elif isinstance(c, LengthConstraint):
+            k = (2, c.t)
+        else:
+            k = c.content
+        d["_content"] = k  # not a field: equality and hashing ignore it
+    return k
 
 
 class ConstraintTable:
