@@ -357,3 +357,51 @@ def test_hop_distances():
         assert ll.dist(v).tolist() == want
         cut += want.count(UNREACHABLE)
     assert cut > 0
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_both_kernels_answer_every_call_of_the_protocol_alike(model):
+    """``search.kernels``: the reference and the compiled core, through the one interface a
+    search uses, on random constraint tables and paths: the same SIPP, A* (plain and fewest
+    conflicts), A*-epsilon and MDD answers, the same CAT counts (as a path's conflicts), conflict
+    rows and tables, and the same move scans."""
+    from test_planners import random_table
+
+    from search.kernels import choose_kernels
+
+    inst = random_instance("box", 6, 8, 150 if model == "graph" else 300, conflict_model=model)
+    py, co = choose_kernels(inst, "python"), choose_kernels(inst, "compiled")
+    rm = inst.roadmap
+    rng = np.random.default_rng(11)
+    compared = 0
+    for _ in range(80):
+        if compared == 20:
+            break
+        s, g = (int(x) for x in rng.choice(rm.num_vertices, 2, replace=False))
+        if not rm.reachable(s, g):
+            continue
+        free = space_time_astar(rm.adjacency, rm.hop_distances_to(g).tolist(), s, g, ConstraintTable((), g))
+        table = random_table(rng, rm, free, g)
+        paths = _random_paths(inst, rng, 6, 20)
+        agent = int(rng.integers(6))
+        paths[agent] = free
+        answers = []
+        for k in (py, co):
+            a, b, c = SearchStats(), SearchStats(), SearchStats()
+            path = k.sipp(s, g, table, a)
+            cat = k.cat(paths, agent)
+            answer = [path, (a.calls, a.expansions), k.astar(s, g, table, b), k.astar(s, g, table, b, cat)]
+            lex = answer[-1]
+            answer.append(None if lex is None else path_conflicts(cat, lex))
+            r = k.focal(s, g, table, 1.3, cat, c)
+            answer.append(None if r is None else (list(r[0]), float(r[1])))
+            if path is not None:
+                answer.append(k.mdd(s, g, table, len(path) - 1))
+            e, p = k.row(paths, agent)
+            t = k.table(paths)
+            answer += [e.tolist(), p.tolist(), t.earliest.tolist(), k.summary(t)]
+            answer += [k.moves_conflicting(s, free[1], 0.3), k.moves_near(g, 0.3)]
+            answers.append(answer)
+        assert answers[0] == answers[1]
+        compared += 1
+    assert compared == 20
