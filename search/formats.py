@@ -144,6 +144,29 @@ def load_movingai(map_path: str, scen_path: str, num_agents: int, **kw) -> Insta
     return grid_instance(blocked, agents[:num_agents], meta=meta, source=os.path.basename(scen_path), **kw)
 
 
+def _yaml_agents(agents, vid) -> tuple[list[int], list[int], list[str]]:
+    """The agents' start and goal vertices (``vid``: a vertex name's index) and names."""
+    if not isinstance(agents, list) or not agents:
+        raise InputError("agents", "need a non-empty list of {name, start, goal}")
+    starts, goals, names = [], [], []
+    for i, a in enumerate(agents):
+        if not isinstance(a, dict) or "start" not in a or "goal" not in a:
+            raise InputError(f"agents[{i}]", "needs 'start' and 'goal'")
+        starts.append(vid(a["start"], f"agents[{i}].start"))
+        goals.append(vid(a["goal"], f"agents[{i}].goal"))
+        names.append(str(a.get("name", f"agent{i}")))
+    return starts, goals, names
+
+
+def _yaml_positions(coords, n: int, radius: float) -> np.ndarray:
+    """`[n, 2]` the given coordinates, or, without any, the vertices laid on a circle wide enough
+    for disks of ``radius`` (only the graph conflict model is meaningful there)."""
+    if coords is not None:
+        return np.array(coords, dtype=np.float64).reshape(-1, 2)
+    ang = 2 * np.pi * np.arange(n) / max(n, 1)
+    return np.stack([np.cos(ang), np.sin(ang)], 1) * max(1.0, n * 4 * radius / (2 * np.pi))
+
+
 def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: ConflictModel | None = None) -> Instance:
     """libMultiRobotPlanning roadmap YAML. Without vertex positions the vertices are laid on a
     circle and only the ``graph`` conflict model is meaningful."""
@@ -200,26 +223,12 @@ def load_lmrp_yaml(path: str, radius: float = 0.1, conflict_model: ConflictModel
         edges.append((u, v))
         if undirected:
             edges.append((v, u))
-    agents = doc.get("agents")
-    if not isinstance(agents, list) or not agents:
-        raise InputError("agents", "need a non-empty list of {name, start, goal}")
-    starts, goals, agent_names = [], [], []
-    for i, a in enumerate(agents):
-        if not isinstance(a, dict) or "start" not in a or "goal" not in a:
-            raise InputError(f"agents[{i}]", "needs 'start' and 'goal'")
-        starts.append(vid(a["start"], f"agents[{i}].start"))
-        goals.append(vid(a["goal"], f"agents[{i}].goal"))
-        agent_names.append(str(a.get("name", f"agent{i}")))
+    starts, goals, agent_names = _yaml_agents(doc.get("agents"), vid)
     n = len(names)
-    if verts is None:
-        ang = 2 * np.pi * np.arange(n) / max(n, 1)
-        pos = np.stack([np.cos(ang), np.sin(ang)], 1) * max(1.0, n * 4 * radius / (2 * np.pi))
-        model = conflict_model or "graph"
-        if model != "graph":
-            raise InputError("roadmap.vertices", f"conflict model {model!r} needs vertex positions")
-    else:
-        pos = np.array(coords, dtype=np.float64).reshape(-1, 2)
-        model = conflict_model or "graph"
+    pos = _yaml_positions(coords if verts is not None else None, n, radius)
+    model = conflict_model or "graph"
+    if verts is None and model != "graph":
+        raise InputError("roadmap.vertices", f"conflict model {model!r} needs vertex positions")
     lo, hi = pos.min(0) - 2 * radius, pos.max(0) + 2 * radius
     ws = Workspace((float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])))
     meta = {

@@ -32,6 +32,40 @@ def _waypoints(instance, agent: int, pred: np.ndarray) -> list[np.ndarray]:
     return out
 
 
+def _routes(instance) -> tuple[list, float]:
+    """Each agent's waypoints along its Euclidean shortest roadmap path (Dijkstra from its goal
+    on the reversed graph), and the speed: the mean edge length per step."""
+    rm = instance.roadmap
+    lengths = np.linalg.norm(rm.edge_features, axis=1)
+    w = rm.csr.copy()
+    w.data = lengths
+    reverse = w.T.tocsr()
+    waypoints = []
+    for a in range(instance.num_agents):
+        _, pred = scipy.sparse.csgraph.dijkstra(reverse, indices=int(instance.goals[a]), return_predecessors=True)
+        waypoints.append(_waypoints(instance, a, pred))
+    return waypoints, float(lengths.mean())
+
+
+def _simulator(pyrvo, instance, dt: float, speed: float, safety: float):
+    """The RVO2 simulator with the agents at their starts (radii enlarged by ``safety``) and the
+    workspace's obstacles."""
+    pos = instance.roadmap.positions
+    radii = np.asarray(instance.radii, dtype=np.float64)
+    rmax = float(radii.max())
+    sim = pyrvo.RVOSimulator(dt, 10 * rmax + 2 * speed, 10, 2.0, 1.0, rmax * safety, speed)
+    for a in range(instance.num_agents):
+        sim.add_agent(tuple(map(float, pos[instance.starts[a]])))
+        sim.set_agent_radius(a, float(radii[a]) * safety)
+    for ob in instance.workspace.obstacles:
+        poly = shapely.geometry.polygon.orient(shapely.Polygon(ob.exterior, ob.holes), 1.0)
+        sim.add_obstacle([tuple(p) for p in list(poly.exterior.coords)[:-1]])
+        for ring in poly.interiors:
+            sim.add_obstacle([tuple(p) for p in list(ring.coords)[:-1]])
+    sim.process_obstacles()
+    return sim
+
+
 def orca(
     instance,
     time_limit: float = 60.0,
@@ -53,33 +87,12 @@ def orca(
         return PlanResult(INFEASIBLE, "orca", None, stats)
     pos = rm.positions
     m = instance.num_agents
-    lengths = np.linalg.norm(rm.edge_features, axis=1)
-    w = rm.csr.copy()
-    w.data = lengths
-    # shortest paths towards each goal: run Dijkstra from the goal on the reversed graph
-    waypoints = []
-    hops = []
-    for a in range(m):
-        _, pred = scipy.sparse.csgraph.dijkstra(w.T.tocsr(), indices=int(instance.goals[a]), return_predecessors=True)
-        wp = _waypoints(instance, a, pred)
-        waypoints.append(wp)
-        hops.append(len(wp))
-    speed = float(lengths.mean())
+    waypoints, speed = _routes(instance)
     dt = 1.0 / substeps
     radii = np.asarray(instance.radii, dtype=np.float64)
-    rmax = float(radii.max())
     tol = 2.05 * float(radii.min()) if goal_tolerance is None else goal_tolerance
-    horizon = horizon or 2 * max(hops) + 20
-    sim = pyrvo.RVOSimulator(dt, 10 * rmax + 2 * speed, 10, 2.0, 1.0, rmax * safety, speed)
-    for a in range(m):
-        sim.add_agent(tuple(map(float, pos[instance.starts[a]])))
-        sim.set_agent_radius(a, float(radii[a]) * safety)
-    for ob in instance.workspace.obstacles:
-        poly = shapely.geometry.polygon.orient(shapely.Polygon(ob.exterior, ob.holes), 1.0)
-        sim.add_obstacle([tuple(p) for p in list(poly.exterior.coords)[:-1]])
-        for ring in poly.interiors:
-            sim.add_obstacle([tuple(p) for p in list(ring.coords)[:-1]])
-    sim.process_obstacles()
+    horizon = horizon or 2 * max(len(wp) for wp in waypoints) + 20
+    sim = _simulator(pyrvo, instance, dt, speed, safety)
     goals = pos[instance.goals]
     nxt = [0] * m
     traj = [pos[instance.starts].copy()]

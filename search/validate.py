@@ -43,32 +43,15 @@ def _shape(p, q):
     return shapely.Point(p) if tuple(p) == tuple(q) else shapely.LineString([p, q])
 
 
-def validate(instance, paths, max_errors: int = 20) -> Report:
-    """Check endpoints, moves along edges or waits, obstacles, and the inter-agent objective of
-    the instance's conflict model; recompute flowtime and makespan."""
-    errors: list[str] = []
-    pos = [tuple(map(float, p)) for p in instance.roadmap.positions.tolist()]
+def _agent_errors(instance, paths, pos, edge_set, add) -> None:
+    """Each path alone: its endpoints, its moves along edges, and (disk models) its disk inside
+    the bounds and off the obstacles, at rest and swept along each move."""
     n = len(pos)
-    edge_set = {(int(u), int(v)) for u, v in instance.roadmap.edges.tolist()}
-    m = instance.num_agents
-    radii = [float(r) for r in instance.radii]
     model = instance.conflict_model
-    if paths is None or len(paths) != m:
-        return Report(False, [f"expected {m} paths, got {None if paths is None else len(paths)}"])
-    paths = [[int(v) for v in p] for p in paths]
     ws = instance.workspace
     xmin, ymin, xmax, ymax = ws.bounds
     obstacles = ws.obstacle_union
     has_obstacles = not obstacles.is_empty
-
-    inter: list[tuple[int, int, int]] = []
-
-    def add(msg, tij=None):
-        if tij is not None:
-            inter.append(tij)
-        if len(errors) < max_errors:
-            errors.append(msg)
-
     for i, p in enumerate(paths):
         if not p:
             add(f"agent {i}: empty path")
@@ -85,7 +68,7 @@ def validate(instance, paths, max_errors: int = 20) -> Report:
                 add(f"agent {i}: move {p[t - 1]}->{p[t]} at step {t} is not an edge")
         if model == "graph":
             continue
-        r = radii[i]
+        r = float(instance.radii[i])
         for t, v in enumerate(p):
             x, y = pos[v]
             if x - r < xmin - TOL or x + r > xmax + TOL or y - r < ymin - TOL or y + r > ymax + TOL:
@@ -96,9 +79,14 @@ def validate(instance, paths, max_errors: int = 20) -> Report:
             if p[t] != p[t - 1] and has_obstacles:
                 if obstacles.distance(shapely.LineString([pos[p[t - 1]], pos[p[t]]])) < r - TOL:
                     add(f"agent {i}: swept disk of move {p[t - 1]}->{p[t]} at step {t} hits an obstacle")
-    if errors:
-        return Report(False, errors)
 
+
+def _pair_conflicts(instance, paths, pos, add) -> None:
+    """Every pair of agents at every time step up to the longest path (an agent stays at its
+    goal after its path ends), under the instance's conflict model."""
+    m = instance.num_agents
+    radii = [float(r) for r in instance.radii]
+    model = instance.conflict_model
     horizon = max(len(p) for p in paths) - 1
 
     def at(p, t):
@@ -128,6 +116,30 @@ def validate(instance, paths, max_errors: int = 20) -> Report:
                         add(f"agents {i},{j}: swept disks overlap at step {t}", (t, i, j))
                 elif _kinematic_distance(pos[ui], pos[vi], pos[uj], pos[vj]) < rs:
                     add(f"agents {i},{j}: disks touch while moving at step {t}", (t, i, j))
+
+
+def validate(instance, paths, max_errors: int = 20) -> Report:
+    """Check endpoints, moves along edges or waits, obstacles, and the inter-agent objective of
+    the instance's conflict model; recompute flowtime and makespan."""
+    errors: list[str] = []
+    pos = [tuple(map(float, p)) for p in instance.roadmap.positions.tolist()]
+    edge_set = {(int(u), int(v)) for u, v in instance.roadmap.edges.tolist()}
+    m = instance.num_agents
+    if paths is None or len(paths) != m:
+        return Report(False, [f"expected {m} paths, got {None if paths is None else len(paths)}"])
+    paths = [[int(v) for v in p] for p in paths]
+    inter: list[tuple[int, int, int]] = []
+
+    def add(msg, tij=None):
+        if tij is not None:
+            inter.append(tij)
+        if len(errors) < max_errors:
+            errors.append(msg)
+
+    _agent_errors(instance, paths, pos, edge_set, add)
+    if errors:
+        return Report(False, errors)
+    _pair_conflicts(instance, paths, pos, add)
     flowtime = sum(arrival_time(p) for p in paths)
     makespan = max(arrival_time(p) for p in paths)
     return Report(not errors, errors, flowtime, makespan, sorted(inter))
