@@ -13,6 +13,17 @@ import pytest
 from search.instance import random_instance
 
 
+EDITED = {
+    "mars": {"env": "mars"},
+    "nan": {"time_limit": float("nan")},
+    "tstr": {"time_limit": "60"},
+    "agents": {"agents": [2, "3"]},
+    "agents1": {"agents": 2},
+    "plstr": {"planners": "pp"},
+    "inst0": {"instances": 0},
+}
+
+
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad")
@@ -42,6 +53,12 @@ def files(tmp_path_factory):
     (d / "oneagent.json").write_text(json.dumps({**res, "paths": [[0]]}))
     starts = [[int(v)] for v in inst.starts]  # each agent stays at its start: cut short
     (d / "cut.json").write_text(json.dumps({**res, "paths": starts}))
+    # hand-edited sweep configurations (readers check them, not trust them)
+    good = {"env": "maze", "agents": [2], "planners": ["pp"], "instances": 1, "time_limit": 10.0}
+    for name, change in EDITED.items():
+        (d / name).mkdir()
+        (d / name / "sweep.json").write_text(json.dumps({**good, **change}))
+        (d / name / "runs.jsonl.gz").write_bytes(gzip.compress(b""))
     return d
 
 
@@ -226,6 +243,36 @@ CASES = [
 ]
 
 
+# every count a user types has a ceiling, and a value that is not a count in range is refused
+# before any work: (command, the other arguments, the flag)
+COUNT_FLAGS = [
+    ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o"], "--instances"),
+    ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--first-pass"),
+    ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--second-pass"),
+    ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--warm-steps"),
+    ("generate_data", ["--env", "maze", "--agents", "2", "3", "--out", "o"], "--instances"),
+    ("generate_data", ["--env", "maze", "--agents", "2", "3", "--out", "o", "--instances", "2"], "--node-limit"),
+    ("instances", ["--env", "maze", "--agents", "2", "--out-dir", "od"], "--count"),
+    ("solve", ["--env", "maze", "--agents", "2"], "--node-limit"),
+    ("conflict_ranker", ["label", "--env", "maze", "--agents", "2", "--out", "o"], "--instances"),
+    ("conflict_ranker", ["label", "--env", "maze", "--agents", "2", "--out", "o", "--instances", "1"], "--nodes"),
+    ("conflict_ranker", ["label", "--env", "maze", "--agents", "2", "--out", "o", "--instances", "1"], "--node-limit"),
+]
+NOT_COUNTS = ["0", "-3", "1.5", "x", "", "1e5", "10000000000000"]
+CASES += [(cmd, base + [flag, v], flag) for cmd, base, flag in COUNT_FLAGS for v in NOT_COUNTS]
+# an output that is an input, however it is spelled
+for out_flag in ("--out", "--png", "--gif"):
+    for spelling in ("{files}/i.json", "{files}/./i.json", "{files}/ds/../i.json"):
+        CASES.append(("solve", ["--instance", "{files}/i.json", out_flag, spelling], "is also the input --instance"))
+CASES.append(("grid", ["{files}/i.json", "--json", "{files}/i.json"], "is also the input FILE"))
+# hand-edited sweep configurations, for every reader
+for name, change in EDITED.items():
+    needle = next(iter(change))
+    CASES.append(("figures", ["{files}/" + name], needle))
+    CASES.append(("recheck", ["{files}/" + name], needle))
+    CASES.append(("compare", ["--run", "{files}/" + name, "pp", "--run", "{files}/" + name, "pp"], needle))
+
+
 def _snapshot(d):
     out = {}
     for root, _, names in os.walk(d):
@@ -255,7 +302,7 @@ def test_bad_input_is_one_line_and_exit_2(command, argv, needle, files, tmp_path
 
 
 def test_there_are_at_least_thirty_cases():
-    assert len(CASES) >= 90 and len({c for c, _, _ in CASES}) == 13
+    assert len(CASES) >= 190 and len({c for c, _, _ in CASES}) == 15
 
 
 @pytest.mark.parametrize(
