@@ -43,6 +43,15 @@ def _shape(p, q):
     return shapely.Point(p) if tuple(p) == tuple(q) else shapely.LineString([p, q])
 
 
+def _vertex(v) -> int:
+    """A path entry as a vertex id: a whole number (not a bool, not a fraction, not text)."""
+    import numbers
+
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+        raise TypeError(f"a vertex id must be a whole number, not {type(v).__name__} {v!r}")
+    return int(v)
+
+
 def _agent_errors(instance, paths, pos, edge_set, add) -> None:
     """Each path alone: its endpoints, its moves along edges, and (disk models) its disk inside
     the bounds and off the obstacles, at rest and swept along each move."""
@@ -121,13 +130,27 @@ def _pair_conflicts(instance, paths, pos, add) -> None:
 def validate(instance, paths, max_errors: int = 20) -> Report:
     """Check endpoints, moves along edges or waits, obstacles, and the inter-agent objective of
     the instance's conflict model; recompute flowtime and makespan."""
+    from search.errors import InputError
+    from search.instance import Instance
+
+    if not isinstance(instance, Instance):
+        raise InputError("instance", f"a search.Instance, not {type(instance).__name__}")
     errors: list[str] = []
     pos = [tuple(map(float, p)) for p in instance.roadmap.positions.tolist()]
     edge_set = {(int(u), int(v)) for u, v in instance.roadmap.edges.tolist()}
     m = instance.num_agents
-    if paths is None or len(paths) != m:
-        return Report(False, [f"expected {m} paths, got {None if paths is None else len(paths)}"])
-    paths = [[int(v) for v in p] for p in paths]
+    if paths is None or not hasattr(paths, "__len__") or isinstance(paths, (str, bytes)) or len(paths) != m:
+        if paths is None:
+            n: object = None
+        elif hasattr(paths, "__len__") and not isinstance(paths, (str, bytes)):
+            n = len(paths)
+        else:
+            n = f"a {type(paths).__name__}"
+        return Report(False, [f"expected {m} paths, got {n}"])
+    try:
+        paths = [[_vertex(v) for v in p] for p in paths]
+    except (TypeError, ValueError) as exc:
+        return Report(False, [f"paths: {exc}"])
     inter: list[tuple[int, int, int]] = []
 
     def add(msg, tij=None):

@@ -12,7 +12,6 @@ import pytest
 
 from search.instance import random_instance
 
-
 EDITED = {
     "mars": {"env": "mars"},
     "nan": {"time_limit": float("nan")},
@@ -248,7 +247,11 @@ CASES = [
 COUNT_FLAGS = [
     ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o"], "--instances"),
     ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--first-pass"),
-    ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--second-pass"),
+    (
+        "sweep",
+        ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"],
+        "--second-pass",
+    ),
     ("sweep", ["--env", "maze", "--agents", "2", "--planners", "pp", "--out", "o", "--instances", "2"], "--warm-steps"),
     ("generate_data", ["--env", "maze", "--agents", "2", "3", "--out", "o"], "--instances"),
     ("generate_data", ["--env", "maze", "--agents", "2", "3", "--out", "o", "--instances", "2"], "--node-limit"),

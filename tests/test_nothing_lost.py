@@ -510,3 +510,23 @@ def test_random_instance_and_loaders_take_any_argument_types_without_a_traceback
             pass
 
     check()
+
+
+@pytest.mark.parametrize(
+    "paths,needle",
+    [
+        ("ab", "got a str"),
+        (3, "got a int"),
+        (None, "got None"),
+        ([["a"], [1]], "whole number"),
+        ([[1.5], [1]], "float"),
+    ],
+)
+def test_the_validator_reports_paths_of_the_wrong_type(paths, needle):
+    from search.instance import random_instance
+    from search.validate import validate
+
+    rep = validate(random_instance("maze", 2, 0, num_vertices=100), paths)
+    assert not rep.ok and needle in rep.errors[0]
+    with pytest.raises(InputError, match="instance"):
+        validate("not an instance", [[0], [1]])
