@@ -66,6 +66,20 @@ def _simulator(pyrvo, instance, dt: float, speed: float, safety: float):
     return sim
 
 
+def _collision(cur, iu, ju, rs, obstacles, radii, step: int) -> str | None:
+    """Why the real disks at ``cur`` collide (two of them, or one with an obstacle), or None."""
+    if len(iu):
+        dd = np.linalg.norm(cur[iu] - cur[ju], axis=1)
+        if np.any(dd < rs - 1e-6):
+            k = int(np.argmax(dd < rs - 1e-6))
+            return f"agents {iu[k]} and {ju[k]} collide at step {step}"
+    if obstacles is not None:
+        hit = shapely.dwithin(obstacles, shapely.points(cur), radii - 1e-6)
+        if hit.any():
+            return f"agent {int(np.argmax(hit))} hits an obstacle at step {step}"
+    return None
+
+
 def orca(
     instance,
     time_limit: float = 60.0,
@@ -117,15 +131,7 @@ def orca(
                 sim.set_agent_pref_velocity(a, (float(v[0]), float(v[1])))
             sim.do_step()
             cur = np.array([sim.get_agent_position(a).to_tuple() for a in range(m)])
-            if m > 1:
-                dd = np.linalg.norm(cur[iu] - cur[ju], axis=1)
-                if np.any(dd < rs - 1e-6):
-                    k = int(np.argmax(dd < rs - 1e-6))
-                    collision = f"agents {iu[k]} and {ju[k]} collide at step {step}"
-            if collision is None and has_obs:
-                hit = shapely.dwithin(obstacles, shapely.points(cur), radii - 1e-6)
-                if hit.any():
-                    collision = f"agent {int(np.argmax(hit))} hits an obstacle at step {step}"
+            collision = _collision(cur, iu, ju, rs, obstacles if has_obs else None, radii, step)
             if collision:
                 break
         if collision:
