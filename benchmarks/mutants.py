@@ -46,16 +46,16 @@ class Mutant:
 MUTANTS = (
     Mutant(
         "focal-bound-return",
-        "search/cbs.py",
+        "search/highlevel.py",
         "if c.conflict is None and c.cost <= bound:",
         "if c.conflict is None and (c.cost <= bound or w > 1):",
         "focal search returns a conflict-free child above w x LB (focal CBS, ECBS)",
     ),
     Mutant(
         "focal-bound-admission",
-        "search/cbs.py",
-        "                if c.cost <= bound:\n",
-        "                if c.cost <= bound or w > 1:\n",
+        "search/highlevel.py",
+        "            if c.cost <= bound:\n",
+        "            if c.cost <= bound or w > 1:\n",
         "FOCAL admits children above w x LB (focal CBS, ECBS)",
     ),
     Mutant(
