@@ -2,6 +2,11 @@
 
     python -m benchmarks.same_trees --baseline REV [--repeats 3] [--cases maze12 box6 ...]
         [--json OUT.json]
+    python -m benchmarks.same_trees --baseline REV --nodes
+
+``--nodes`` compares every CT node (parent, replanned agent, cost, bound, conflicts, path) of
+small searches over the presets (paper, icbs, strongest, meta-agents), focal CBS, ECBS and EECBS,
+the three conflict models and both cores, for a change that rewrites search code.
 
 For a change meant to make the planners faster without changing what they do. Each case is one
 search with a node limit on a sweep test instance (``experiments.sweep``'s seeds, sweep seed 0).
@@ -61,6 +66,42 @@ print(json.dumps({"status": res.status, "flowtime": res.flowtime, "lower_bound":
 """
 
 
+# ``--nodes``: every CT node of small searches over the presets, the three conflict models and
+# both cores (what the tree holds, node for node: parent, agent, cost, bound, conflicts, path)
+NODES_WORKER = r"""
+import json
+from search.instance import random_instance
+from search.cbs import ConflictBasedSearch
+from search.ecbs import ECBS, EECBS
+out = {}
+runs = [("cbs-" + p, ConflictBasedSearch, dict(options=p)) for p in ("paper", "icbs", "strongest")]
+runs += [("cbs-merge", ConflictBasedSearch, dict(options="strongest", merge=1))]
+runs += [("focal", ConflictBasedSearch, dict(w=1.1)), ("ecbs", ECBS, dict(w=1.1)), ("eecbs", EECBS, dict(w=1.1))]
+for model in ("swept", "kinematic", "graph"):
+    for env, m, seed in (("maze", 8, 3), ("box", 4, 2)):
+        inst = random_instance(env, m, seed, num_vertices=300, conflict_model=model)
+        for core in ("python", "compiled"):
+            for name, cls, kw in runs:
+                s = cls(inst, record_tree=True, node_limit=60, time_limit=600, core=core, **kw)
+                r = s.solve()
+                nodes = [(n.id, -1 if n.parent is None else n.parent.id, n.agent, n.cost, n.lb, n.num_conflicts,
+                          None if n.path is None else [int(v) for v in n.path]) for n in s.nodes]
+                st = r.stats
+                out[f"{model}/{env}/{core}/{name}"] = [r.status, r.flowtime, r.lower_bound, st.nodes_expanded,
+                                                       st.low_level_calls, st.low_level_expansions, nodes]
+print(json.dumps(out))
+"""
+
+
+def _nodes(tree: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=tree)
+    p = subprocess.run([sys.executable, "-c", NODES_WORKER], cwd=tree, env=env, capture_output=True, text=True)
+    if p.returncode != 0:
+        last = (p.stderr.strip().splitlines() or ["no message"])[-1]
+        raise InputError("--baseline", f"the node comparison failed in {tree}: {last}")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def _run(tree: str, args: list) -> dict:
     env = dict(os.environ, PYTHONPATH=tree)
     p = subprocess.run(
@@ -79,6 +120,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     ap.add_argument("--json")
+    ap.add_argument(
+        "--nodes",
+        action="store_true",
+        help="instead: every CT node of small searches over the presets, the three conflict models and both cores",
+    )
     a = ap.parse_args(argv)
     if a.repeats < 1:
         raise InputError("--repeats", "must be at least 1")
@@ -102,6 +148,12 @@ def main(argv=None) -> int:
             ["git", "worktree", "add", "--detach", base, base_sha], cwd=here, check=True, capture_output=True
         )
         try:
+            if a.nodes:
+                old, new = _nodes(base), _nodes(here)
+                differ = sorted(k for k in old if old[k] != new.get(k))
+                count = sum(len(v[-1]) for v in old.values())
+                print(f"{len(old)} searches, {count} CT nodes: " + (f"DIFFER in {differ}" if differ else "identical"))
+                return 1 if differ else 0
             for name in a.cases:
                 env, m, k, planner, w, heuristic, nl = CASES[name]
                 args = [env, m, instance_seed(0, m, k), planner, w, heuristic, nl]
