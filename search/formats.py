@@ -32,7 +32,11 @@ def _read_text(path: str) -> str:
             return f.read()
     except FileNotFoundError:
         raise InputError(path, "no such file") from None
-    except UnicodeDecodeError:
+    except (IsADirectoryError, NotADirectoryError):
+        raise InputError(path, "a folder, not a file") from None
+    except PermissionError:
+        raise InputError(path, "not readable") from None
+    except (UnicodeDecodeError, ValueError):  # ValueError: a path with a NUL byte
         raise InputError(path, "not a text file") from None
 
 

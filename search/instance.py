@@ -220,8 +220,14 @@ def read_json(path: str):
             return json.load(f)
     except FileNotFoundError:
         raise InputError(path, "no such file") from None
+    except (IsADirectoryError, NotADirectoryError):
+        raise InputError(path, "a folder, not a file") from None
+    except PermissionError:
+        raise InputError(path, "not readable") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(path, f"malformed JSON ({exc})") from None
+    except ValueError as exc:  # a path with a NUL byte
+        raise InputError(repr(path), f"not a file name ({exc})") from None
 
 
 def load_instance(path: str) -> Instance:

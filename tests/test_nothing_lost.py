@@ -473,7 +473,7 @@ def test_plan_takes_any_argument_types_without_a_traceback():
     inst = random_instance("maze", 2, 1, num_vertices=100)
     fields = ("w", "heuristic", "time_limit", "node_limit", "seed", "record_tree", "options")
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
     @given(st.sampled_from(sorted(PLANNERS)), st.sampled_from(fields), _anything())
     def check(planner, field, value):
         kw = {field: value}
@@ -496,7 +496,7 @@ def test_random_instance_and_loaders_take_any_argument_types_without_a_traceback
     from search.formats import load_any
     from search.instance import random_instance
 
-    @settings(max_examples=80, deadline=None)
+    @settings(max_examples=80, deadline=None, derandomize=True)
     @given(st.sampled_from(["env", "num_agents", "seed", "num_vertices", "conflict_model"]), _anything())
     def check(field, value):
         kw = {"env": "maze", "num_agents": 2, "seed": 0, "num_vertices": 60, field: value}
@@ -510,6 +510,9 @@ def test_random_instance_and_loaders_take_any_argument_types_without_a_traceback
             pass
 
     check()
+    for name in ("tests", ".", "", "no\x00such"):  # a folder, the empty name, a NUL byte
+        with pytest.raises(InputError):
+            load_any(name)
 
 
 @pytest.mark.parametrize(
