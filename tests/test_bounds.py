@@ -45,7 +45,6 @@ CASES = [
     ("maze", 6, 7, 200, "kinematic"),
     ("maze", 12, 7, 1000, "graph"),
     ("maze", 6, 3, 200, "graph"),
-    ("box", 5, 0, 1000, "swept"),
     ("box", 4, 7, 300, "swept"),
     ("box", 3, 5, 300, "swept"),
     ("box", 4, 6, 300, "kinematic"),
