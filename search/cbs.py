@@ -7,7 +7,7 @@ chosen once when the search is built.
 
 Low level: SIPP by default (landmarks by segments), then, with ``cat`` and when SIPP's path has
 conflicts, the search for fewer among paths of SIPP's cost (space-time, states with as many
-conflicts as SIPP's path pruned, bounded by ``CAT_BUDGET``); or space-time A*
+conflicts as SIPP's path pruned, bounded by ``Budgets.cat_budget``); or space-time A*
 throughout (``low_level="astar"``: exact lexicographic (cost, conflicts), the reference). Both
 return cost-optimal paths under the node's constraints (tested against each other and a
 brute-force search).
@@ -36,7 +36,7 @@ How the options work:
 - ``split``: ``standard``; ``disjoint`` (a positive and a negative constraint,
   ``search.splitting``); ``biclique`` (i avoids a set of places or moves, j a set each of
   which conflicts with every one of i's); ``hybrid`` (disjoint, except that a pair already
-  split on ``HYBRID_AFTER`` times on a node's branch gets bicliques); ``adaptive`` (disjoint,
+  split on ``Budgets.hybrid_after`` times on a node's branch gets bicliques); ``adaptive`` (disjoint,
   except for the pairs one of whose WDG two-agent searches ran out of nodes, which get
   bicliques there and in their own two-agent searches: a pair that fills its search limit
   most likely makes a plateau of equal-cost nodes). Every split is sound and complete, so
@@ -58,6 +58,7 @@ How the options work:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -93,6 +94,26 @@ def arrival(path) -> int:
     return len(path) - 1  # low-level paths never end with a wait at the goal
 
 
+@dataclasses.dataclass(frozen=True)
+class Budgets:
+    """The search's sizes and budgets, given as ``ConflictBasedSearch(..., budgets=Budgets(...))``
+    (its sub-searches take the same). None is a ``CBSOptions`` field: whatever their values, CBS
+    stays optimal and the bounded searches within their bound."""
+
+    # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
+    # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
+    cat_budget: int = 2000
+    sipp_cache: int = 30_000  # SIPP's paths kept by (start, goal, constraints)
+    mdd_cache: int = 4096  # MDDs kept (least recently used dropped): memory stays bounded
+    children_cache: int = 2048  # disjoint and biclique splits' children kept (search.splitting)
+    hybrid_after: int = 8  # with ``hybrid``: splits of one pair on a node's branch before bicliques
+    best_first_every: int = 8  # focal search at w = inf: every n-th expansion takes OPEN's best
+    pair_node_limit: int = 64  # WDG's two-agent searches stop after this many CT nodes
+
+
+DEFAULT_BUDGETS = Budgets()
+
+
 class ConflictBasedSearch:
     """CBS (``w=None``) or focal CBS (``w`` in [1, inf]) with focal heuristic ``psi``, run with
     the options of ``search.options.CBSOptions`` (how each works: this module's docstring).
@@ -102,12 +123,6 @@ class ConflictBasedSearch:
 
     name = "cbs"
     uses_psi = True  # FOCAL ordered by psi (ECBS and EECBS have their own order)
-    BEST_FIRST_EVERY = 8  # at w = inf (see _focal)
-    # SIPP low level with ``cat``: the search for the fewest conflicts among the cost-optimal
-    # paths stops after this many expansions and keeps SIPP's path (optimal, not least-conflict)
-    CAT_BUDGET = 2000
-    SIPP_CACHE = 30_000  # SIPP's paths kept by (start, goal, constraints) (see _sipp)
-    HYBRID_AFTER = 8  # with ``hybrid``: splits of one pair on a node's branch before bicliques
 
     def __init__(
         self,
@@ -122,7 +137,7 @@ class ConflictBasedSearch:
         initial_constraints: dict[int, list] | None = None,
         initial_paths: list | None = None,
         labels: ConflictLabels | None = None,
-        mdd_cache: int = 4096,
+        budgets: Budgets = DEFAULT_BUDGETS,
         _parts: tuple | None = None,
         **changes,
     ):
@@ -130,11 +145,12 @@ class ConflictBasedSearch:
         optimal CBS, ``strongest``, or of focal CBS, ``icbs``); ``changes``: fields of it to
         replace, ``ConflictBasedSearch(inst, wdg=False)``. ``labels``: collect each split node's
         conflict features and oracle scores there (``search.choice.ConflictLabels``, for training
-        a conflict ranker); ``mdd_cache``: MDDs kept (least recently used dropped)."""
+        a conflict ranker); ``budgets``: the search's sizes and budgets (``Budgets``)."""
         if w is not None and not (w >= 1):
             raise ValueError(f"w must be in [1, inf], got {w}")
         opts = resolve(self._planner_name(w), options, **changes)
         self.options = opts
+        self.budgets = budgets
         self.instance = instance
         self.w = w
         self.psi = psi if psi is not None else (DepthConflicts() if w is not None else None)
@@ -152,22 +168,24 @@ class ConflictBasedSearch:
             # the low level, chosen once (search.kernels): the reference or the compiled core
             self.kernels = choose_kernels(instance, opts.core, self.detector, self.dist_to)
             splits = opts.split != "standard" or opts.target
-            self._splitter = DisjointSplitter(instance, self.kernels) if splits else None
+            self._splitter = DisjointSplitter(instance, self.kernels, budgets.children_cache) if splits else None
         self.m = instance.num_agents
         self.adj = instance.roadmap.adjacency
         self._initial = initial_constraints or {}
         self._initial_paths = initial_paths
         # two-agent searches for WDG's weights and a meta-agent's CBS, on sub-instances
         self.subs = SubSearches(self, ConflictBasedSearch)
-        self._wdg = WeightedDependencyGraph(self.subs.pair, reuse=opts.wdg_reuse) if opts.wdg else None
+        self._wdg = (
+            WeightedDependencyGraph(self.subs.pair, opts.wdg_reuse, budgets.pair_node_limit) if opts.wdg else None
+        )
         self._pair_cat = opts.wdg_pair_cat
         # its collaborators: conflict choice (ICBS's rule or a ranker; labelling) and meta-agents
         ranker = load_ranker(opts.conflict_ranker) if opts.conflict_ranker else None
-        self.choice = ConflictChoice(self, ranker, labels, mdd_cache=mdd_cache)
+        self.choice = ConflictChoice(self, ranker, labels, mdd_cache=budgets.mdd_cache)
         self.meta = MetaAgents(self, opts.merge)
         self.ll_stats = SearchStats()
         self.stats = Stats()
-        self._sipp_cache: LRU | None = LRU(self.SIPP_CACHE) if opts.sipp_cache else None
+        self._sipp_cache: LRU | None = LRU(budgets.sipp_cache) if opts.sipp_cache else None
         self._next_id = 0
         self.nodes: list[CTNode] = []
         self._final_lb: float | None = None  # the lower bound the loop proved (search.highlevel)
@@ -197,7 +215,7 @@ class ConflictBasedSearch:
             path = self._fewer_conflicts(
                 self._sipp(s, g, table),
                 cat,
-                lambda cost, have: k.astar(s, g, table, self.ll_stats, cat, self.CAT_BUDGET, cost, have),
+                lambda cost, have: k.astar(s, g, table, self.ll_stats, cat, self.budgets.cat_budget, cost, have),
             )
         return None if path is None else (path, float(arrival(path)))
 
@@ -218,7 +236,7 @@ class ConflictBasedSearch:
 
     def _sipp(self, s: int, g: int, table: ConstraintTable):
         """SIPP's path from ``s`` to ``g`` under ``table``, or None: a pure function of the
-        endpoints and of the constraints' content, so it is kept (``SIPP_CACHE`` entries, least
+        endpoints and of the constraints' content, so it is kept (``Budgets.sipp_cache`` entries, least
         recently used dropped) and shared with the two-agent searches of ``wdg``, which meet the
         same constraint sets again and again. The search is the same with or without it."""
 
@@ -302,10 +320,10 @@ class ConflictBasedSearch:
         mode, pair = self.options.split, (min(c.i, c.j), max(c.i, c.j))
         if mode == "hybrid":
             n, times = node, 0
-            while n is not None and times < self.HYBRID_AFTER:
+            while n is not None and times < self.budgets.hybrid_after:
                 times += n.pair == pair
                 n = n.parent
-            mode = "biclique" if times >= self.HYBRID_AFTER else "disjoint"
+            mode = "biclique" if times >= self.budgets.hybrid_after else "disjoint"
         elif mode == "adaptive":
             mode = "biclique" if pair in self._hard else "disjoint"
         if mode == "biclique" and self._splitter is not None:
@@ -509,6 +527,7 @@ def focal_cbs(instance, w: float = INF, psi: FocalHeuristic | None = None, **kw)
 
 
 __all__ = [
+    "Budgets",
     "CTNode",
     "ConflictBasedSearch",
     "FocalLog",

@@ -69,11 +69,11 @@ def best_first(self, root):
 def focal(self, root):
     """Focal search. A child that is conflict-free and within the bound when generated is
     returned at once (its cost <= w * LB <= w * optimum). With w = inf, every
-    ``BEST_FIRST_EVERY``-th expansion takes the OPEN node of lowest lower bound instead of
+    ``Budgets.best_first_every``-th expansion takes the OPEN node of lowest lower bound instead of
     the FOCAL choice: the nodes below the optimum are finite, so the search is complete
     (a pure depth-first order need not be on an infinite constraint tree)."""
     w = self.w
-    interleave = self.BEST_FIRST_EVERY if w == INF else 0
+    interleave = self.budgets.best_first_every if w == INF else 0
     log = self._focal_log = FocalLog() if self.record_tree else None
     open_heap = [(root.lb, root.cost, root.id, root)]
     pending: list = []  # in OPEN but not (yet) in FOCAL, by cost

@@ -27,7 +27,7 @@ class Stats:
     unmerges: int = 0  # and split again because their joint search ran out of nodes
     joint_calls: int = 0  # their joint searches (search.joint) and the full states those expanded
     joint_expansions: int = 0
-    cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see CAT_BUDGET)
+    cat_cutoffs: int = 0  # low-level calls whose fewest-conflicts search ran out (see search.cbs.Budgets.cat_budget)
     low_level_calls: int = 0
     low_level_expansions: int = 0
     low_level_reuses: int = 0  # CBS: SIPP's answers read from the cache instead of searched (see cbs._sipp)

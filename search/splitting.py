@@ -39,11 +39,10 @@ def standard_constraints(c: Conflict) -> tuple:
 class DisjointSplitter:
     """Positive constraints and the negative constraints they imply, for one instance."""
 
-    CHILDREN_CACHE = 2048
-
-    def __init__(self, instance, kernels):
+    def __init__(self, instance, kernels, cache: int = 2048):
         """``kernels``: the search's low level (``search.kernels``), whose scans over every move
-        this splitter keeps (the same moves, in the same order, on either core)."""
+        this splitter keeps (the same moves, in the same order, on either core); ``cache``: the
+        splits' children kept (least recently used dropped)."""
         rm = instance.roadmap
         self.kernels = kernels
         self.model = instance.conflict_model
@@ -54,8 +53,8 @@ class DisjointSplitter:
         self._conflicting_moves: dict = {}
         self._steps: dict = {}  # (moves key, step) -> the moves as (u, v, step) triples
         # (negative constraint on i, on j) -> ``children``'s answer, least recently used dropped
-        self._children: LRU = LRU(self.CHILDREN_CACHE)
-        self._bicliques: LRU = LRU(self.CHILDREN_CACHE)
+        self._children: LRU = LRU(cache)
+        self._bicliques: LRU = LRU(cache)
 
     def _vertices_near(self, v: int, rsum: float) -> list[int]:
         key = (v, rsum)

@@ -91,6 +91,7 @@ class SubSearches:
             ),
             initial_constraints=given,
             initial_paths=initial,
+            budgets=parent.budgets,
             _parts=None if ctx is None else ctx[1],
         )
         if ctx is None:

@@ -135,12 +135,14 @@ class WeightedDependencyGraph:
     its shared caches). ``reuse``: answer a pair from an ancestor's optimal pair of paths where
     they still satisfy the constraints (off only to measure what it saves)."""
 
-    PAIR_NODE_LIMIT = 64
     SOLUTIONS_KEPT = 8  # optimal pairs of paths kept per pair of agents (the newest)
 
-    def __init__(self, pair_search: Callable[..., tuple], reuse: bool = True):
+    def __init__(self, pair_search: Callable[..., tuple], reuse: bool = True, pair_node_limit: int = 64):
+        """``pair_node_limit``: a two-agent search stops after this many CT nodes (its bound
+        then is a lower bound, and h stays admissible)."""
         self.pair_search = pair_search
         self.reuse = reuse
+        self.pair_node_limit = pair_node_limit
         self.cache: dict[tuple[int, int, int, int], float] = {}
         # (i, j) -> [(owner id of i, owner id of j, optimum, path of i, path of j), ...]
         self.solutions: dict[tuple[int, int], list[tuple[int, int, float, list, list]]] = {}
@@ -196,7 +198,7 @@ class WeightedDependencyGraph:
         """The two-agent search's optimum (or proven lower bound; inf: no solution); an optimal
         pair of paths is kept for ``_reused``."""
         self.stats.pair_searches += 1
-        solved, value, nodes, pair_paths = self.pair_search(i, j, cons, paths, self.PAIR_NODE_LIMIT)
+        solved, value, nodes, pair_paths = self.pair_search(i, j, cons, paths, self.pair_node_limit)
         self.stats.pair_nodes += nodes
         self.stats.pair_cutoffs += not solved
         if solved and pair_paths is not None:

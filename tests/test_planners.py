@@ -11,7 +11,7 @@ from helpers import line_instance
 from oracle import optimal_flowtime
 
 from search.astar import space_time_astar
-from search.cbs import ConflictBasedSearch, cbs, focal_cbs
+from search.cbs import Budgets, ConflictBasedSearch, cbs, focal_cbs
 from search.constraints import ClearFrom, ConstraintTable, LengthConstraint, MotionConstraint, VertexConstraint
 from search.ecbs import ecbs, eecbs
 from search.errors import InputError
@@ -153,11 +153,11 @@ def test_a_stopped_search_reports_a_proven_lower_bound():
 
 
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
-def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypatch):
+def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model):
     """Disjoint and biclique splits mixed in one tree (a pair switches after one split here, so
     that the small puzzles see both kinds; counted in the whole search or on the node's branch):
     still optimal, alone and beside the other options."""
-    monkeypatch.setattr(ConflictBasedSearch, "HYBRID_AFTER", 1)
+    one = Budgets(hybrid_after=1)
     solved = 0
     for inst in tiny_cases(model, 14):
         opt = optimal_flowtime(inst)
@@ -165,23 +165,21 @@ def test_hybrid_splitting_is_optimal_against_joint_state_oracle(model, monkeypat
             continue
         hybrid = {"split": "hybrid"}
         for options in (hybrid, {**PAPER, **hybrid}, {**hybrid, "target": True}):
-            r = cbs(inst, time_limit=600, node_limit=20000, options="icbs", **options)
+            r = cbs(inst, time_limit=600, node_limit=20000, options="icbs", budgets=one, **options)
             assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
             assert validate(inst, r.paths).ok
-        r = focal_cbs(inst, w=1.2, split="hybrid", time_limit=600, node_limit=20000)
+        r = focal_cbs(inst, w=1.2, split="hybrid", time_limit=600, node_limit=20000, budgets=one)
         assert r.status == "solved" and r.flowtime <= 1.2 * opt and validate(inst, r.paths).ok
         solved += 1
     assert solved >= 6
 
 
 @pytest.mark.parametrize("model", ["swept", "kinematic", "graph"])
-def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_oracle(model, monkeypatch):
+def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_oracle(model):
     """``adaptive`` (biclique splits for the pairs whose two-agent WDG search ran out of nodes;
     the limit is 1 here, so that the small puzzles mark pairs) and ``deeper`` (ties in OPEN go
     to the deeper node): still optimal, and pairs do get marked."""
-    from search.wdg import WeightedDependencyGraph
-
-    monkeypatch.setattr(WeightedDependencyGraph, "PAIR_NODE_LIMIT", 1)
+    one = Budgets(pair_node_limit=1)
     solved = marked = bicliques = 0
     for inst in tiny_cases(model, 14):
         opt = optimal_flowtime(inst)
@@ -189,7 +187,9 @@ def test_adaptive_splitting_and_deeper_ties_are_optimal_against_joint_state_orac
             continue
         adaptive = {"split": "adaptive"}
         for options in (adaptive, {**adaptive, "target": True, "deeper": True}, {"deeper": True}):
-            s = ConflictBasedSearch(inst, time_limit=600, node_limit=20000, options="icbs", wdg=True, **options)
+            s = ConflictBasedSearch(
+                inst, time_limit=600, node_limit=20000, options="icbs", wdg=True, budgets=one, **options
+            )
             r = s.solve()
             assert r.status == "solved" and r.flowtime == opt, (model, options, r.status)
             assert validate(inst, r.paths).ok
@@ -787,16 +787,14 @@ def test_lru_keeps_the_most_recently_used():
 
 
 @pytest.mark.parametrize("options", [{}, {"split": "biclique"}])
-def test_cbs_caches_do_not_change_the_tree(monkeypatch, options):
+def test_cbs_caches_do_not_change_the_tree(options):
     """MDDs and split children (disjoint or biclique) cached in one-entry LRUs (rebuilt nearly
     every time) give the same tree, node for node, as the default caches."""
-    from search.splitting import DisjointSplitter
 
     inst = random_instance("box", 6, 0, num_vertices=300)  # solved in 93 nodes
     opts = dict(time_limit=600, node_limit=300, options="icbs", **options)
     a = cbs(inst, **opts)
-    monkeypatch.setattr(DisjointSplitter, "CHILDREN_CACHE", 1)
-    b = cbs(inst, mdd_cache=1, **opts)
+    b = cbs(inst, budgets=Budgets(mdd_cache=1, children_cache=1), **opts)
     assert a.stats.nodes_expanded > 5
     assert (a.status, a.paths, a.stats.nodes_expanded, a.stats.low_level_expansions) == (
         b.status,
