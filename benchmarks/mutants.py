@@ -68,8 +68,8 @@ MUTANTS = (
     Mutant(
         "low-level-bound",
         "search/astar_epsilon.py",
-        "bound = w * f_min\n            marked",
-        "bound = (w + 1.0) * f_min\n            marked",
+        "succ, counts, fs, w * f_min, counter)",
+        "succ, counts, fs, (w + 1.0) * f_min, counter)",
         "ECBS's low level (Python reference) accepts paths above w x f_min",
     ),
     Mutant(

@@ -148,6 +148,20 @@ class _NoConflicts:
         return 0
 
 
+def _successors(adj, h, table, by_time, u: int, nt: int, clear: bool, exact: bool, f_row):
+    """The moves out of u in step nt that the table allows (waiting included), and each one's
+    arrival bound f (``f_row`` where landmarks or clear constraints reach, else t + h)."""
+    blocked = by_time.get(nt)
+    if blocked is None:
+        succ = adj[u] + [u]
+    else:
+        bv, bm = blocked
+        succ = [v for v in adj[u] + [u] if v not in bv and (u, v) not in bm]
+    if clear:
+        succ = [v for v in succ if not table.blocked(u, v, nt)]
+    return succ, (f_row(succ, nt) if exact else [nt + h[v] for v in succ])
+
+
 def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat, dist_to, known_cost=None, below=None):
     if stats is not None:
         stats.calls += 1
@@ -197,18 +211,7 @@ def _lexicographic_astar(adj, h, start, goal, table, stats, max_expansions, cat,
                     stats.cutoffs += 1
                 return None
             nt = t + 1
-            blocked = by_time.get(nt)
-            if blocked is None:
-                succ = adj[u] + [u]
-            else:
-                bv, bm = blocked
-                succ = [v for v in adj[u] + [u] if v not in bv and (u, v) not in bm]
-            if clear:
-                succ = [v for v in succ if not table.blocked(u, v, nt)]
-            if nt <= last_mark or clear:
-                fs = f_row(succ, nt)
-            else:
-                fs = [nt + h[v] for v in succ]
+            succ, fs = _successors(adj, h, table, by_time, u, nt, clear, nt <= last_mark or clear, f_row)
             # only the moves that keep f within the cap are counted (the table is the hot spot)
             keep = [(v, fv) for v, fv in zip(succ, fs) if 0 <= fv <= cap]
             if not keep:

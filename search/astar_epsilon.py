@@ -21,6 +21,43 @@ from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
 
 
+def _settled_tail(adj, h, u: int, t: int, reservations) -> tuple[list[int], int]:
+    """Past every constraint: the rest of a shortest path from u (``descend``) and its
+    conflicts with the reservations, from time t on."""
+    rest = descend(adj, h, u)
+    extra = 0
+    prev = u
+    for k, v in enumerate(rest):
+        extra += int(reservations.move_conflicts(prev, [v], t + k + 1)[0])
+        prev = v
+    return rest, extra
+
+
+def _relax(info, open_heap, focal, pending, sid, c, nt, n, succ, counts, fs, bound, counter) -> int:
+    """The successors of state ``sid`` (``c`` conflicts so far): each into OPEN when new, its
+    record lowered when it has fewer conflicts, and into FOCAL when its f is within ``bound``
+    (else waiting by f); returns the FOCAL counter. An f below 0: a landmark out of reach."""
+    for v, k, nf in zip(succ, counts, fs):
+        if nf < 0:
+            continue
+        nid = nt * n + v
+        nc = c + k
+        old = info.get(nid)
+        if old is None:
+            info[nid] = [nc, sid, nf, False]
+            heapq.heappush(open_heap, (nf, nid))
+        elif not old[3] and nc < old[0]:
+            old[0], old[1] = nc, sid
+        else:
+            continue
+        if nf <= bound:
+            heapq.heappush(focal, (nc, nf, -nt, counter, nid))
+            counter += 1
+        elif old is None:
+            heapq.heappush(pending, (nf, nid))
+    return counter
+
+
 def focal_astar(
     adj,
     h,
@@ -82,12 +119,7 @@ def focal_astar(
             expansions += 1
             t, u = divmod(sid, n)
             if t >= settle:
-                rest = descend(adj, h, u)
-                extra = 0
-                prev = u
-                for k, v in enumerate(rest):
-                    extra += int(reservations.move_conflicts(prev, [v], t + k + 1)[0])
-                    prev = v
+                rest, extra = _settled_tail(adj, h, u, t, reservations)
                 return trace(sid, n, lambda k: info[k][1]) + rest, f_min, c + extra
             if u == goal and table.may_finish_at(t):
                 return trace(sid, n, lambda k: info[k][1]), f_min, c + reservations.rest_conflicts(u, t)
@@ -100,30 +132,8 @@ def focal_astar(
             if not succ:
                 continue
             counts = reservations.move_conflicts(u, succ, nt)
-            bound = w * f_min
-            marked = nt <= last_mark
-            for v, k in zip(succ, counts):
-                if marked:
-                    nf = f_of(v, nt)  # type: ignore[misc]  # set whenever there are landmarks
-                    if nf < 0:
-                        continue
-                else:
-                    nf = nt + h[v]
-                nid = nt * n + v
-                nc = c + k
-                old = info.get(nid)
-                if old is None:
-                    info[nid] = [nc, sid, nf, False]
-                    heapq.heappush(open_heap, (nf, nid))
-                elif not old[3] and nc < old[0]:
-                    old[0], old[1] = nc, sid
-                else:
-                    continue
-                if nf <= bound:
-                    heapq.heappush(focal, (nc, nf, -nt, counter, nid))
-                    counter += 1
-                elif old is None:
-                    heapq.heappush(pending, (nf, nid))
+            fs = [f_of(v, nt) for v in succ] if nt <= last_mark else [nt + h[v] for v in succ]  # type: ignore[misc]
+            counter = _relax(info, open_heap, focal, pending, sid, c, nt, n, succ, counts, fs, w * f_min, counter)
         return None
     finally:
         if stats is not None:

@@ -67,6 +67,68 @@ class JointStats:
         self.expansions = 0
 
 
+def _allowed(tb: ConstraintTable, h, mk: list, dist_to, u: int, v: int, t: int) -> bool:
+    """A member under table ``tb`` (hop distances ``h``, landmark times ``mk``) moving u -> v
+    during step t (there at time t)."""
+    if h[v] >= UNREACHABLE or (v, t) in tb.vertex or (u, v, t) in tb.motion:
+        return False
+    if tb.has_clear and tb.blocked(u, v, t):
+        return False
+    if mk:
+        lm = tb.landmarks
+        if t in lm:
+            return lm[t] == v
+        i = bisect.bisect_right(mk, t)
+        if i < len(mk):
+            tl = mk[i]
+            return dist_to(lm[tl])[v] <= tl - t
+    return True
+
+
+def _clash(graph: bool, model: str, pos, rsums, a: int, ua: int, va: int, b: int, ub: int, vb: int) -> bool:
+    """Member a's move ua -> va and member b's ub -> vb in one step conflict."""
+    if graph:
+        return va == vb or (ua == vb and ub == va and ua != va)
+    return _scalar_motion_conflict(model, pos[ua], pos[va], pos[ub], pos[vb], rsums[(a, b)])
+
+
+def _finish(heap, node, f, c, goals, tables, cats, counter: int, max_nodes: int) -> int:
+    """A full node's children that finish one member at its goal, at no cost (pushed); returns
+    the node counter. Raises ``JointBudget`` past ``max_nodes``."""
+    cfg, _, done, t, _, g, conflicts, arr, _ = node
+    m = len(cfg)
+    for a in range(m):
+        if not done >> a & 1 and cfg[a] == goals[a] and tables[a].may_finish_at(t):
+            extra = cats[a].rest_conflicts(cfg[a], t) if cats is not None else 0
+            na = arr[:a] + (t,) + arr[a + 1 :]
+            fin = (cfg, cfg, done | 1 << a, t, 0, g, conflicts + extra, na, node)
+            heapq.heappush(heap, (f, c + extra, -t * (m + 1), counter, fin))
+            counter += 1
+            if counter > max_nodes:
+                raise JointBudget
+    return counter
+
+
+def _push_moves(heap, node, c, resting: bool, moves, counter: int, max_nodes: int) -> int:
+    """The children of ``node`` that make member k's move: ``moves`` as (vertex, f, conflicts
+    added); returns the node counter. Raises ``JointBudget`` past ``max_nodes``."""
+    cfg, before, done, t, k, g, conflicts, arr, anc = node
+    m = len(cfg)
+    nt, ng = t + 1, g if resting else g + 1
+    depth = -(t * (m + 1) + k + 1)
+    for v, nf, extra in moves:
+        ncfg = cfg[:k] + (v,) + cfg[k + 1 :]
+        if k == m - 1:
+            child = (ncfg, ncfg, done, nt, 0, ng, conflicts + extra, arr, anc)
+        else:
+            child = (ncfg, before, done, t, k + 1, ng, conflicts + extra, arr, anc)
+        heapq.heappush(heap, (nf, c + extra, depth, counter, child))
+        counter += 1
+        if counter > max_nodes:
+            raise JointBudget
+    return counter
+
+
 def joint_search(
     adj: list[list[int]],
     positions: Sequence,
@@ -103,39 +165,13 @@ def joint_search(
         b = t + hs[k][v]
         return b if b > earliest[k] else earliest[k]
 
-    def allowed(k: int, u: int, v: int, t: int) -> bool:
-        """Member k moving u -> v during step t (there at time t)."""
-        tb = tables[k]
-        if hs[k][v] >= UNREACHABLE or (v, t) in tb.vertex or (u, v, t) in tb.motion:
-            return False
-        if tb.has_clear and tb.blocked(u, v, t):
-            return False
-        mk = marks[k]
-        if mk:
-            lm = tb.landmarks
-            if t in lm:
-                return lm[t] == v
-            i = bisect.bisect_right(mk, t)
-            if i < len(mk):
-                tl = mk[i]
-                return dist_to(lm[tl])[v] <= tl - t
-        return True
-
-    def clash(a: int, ua: int, va: int, b: int, ub: int, vb: int) -> bool:
-        if graph:
-            return va == vb or (ua == vb and ub == va and ua != va)
-        return _scalar_motion_conflict(model, pos[ua], pos[va], pos[ub], pos[vb], rsums[(a, b)])
-
     # a node: (cfg, cfg at time t, done mask, t, k, g, conflicts, arrivals, the last full node);
     # members < k have made their move of step t + 1 (cfg holds their new vertex)
-    first = tuple(starts)
-    root: tuple = (first, first, 0, 0, 0, 0, 0, (0,) * m, None)
+    root: tuple = (tuple(starts), tuple(starts), 0, 0, 0, 0, 0, (0,) * m, None)
     f0 = sum(arrival_bound(k, starts[k], 0) for k in range(m))
     heap: list[tuple] = [(f0, 0, 0, 0, root)]
-    counter = 1
+    counter, expansions, full = 1, 0, (1 << m) - 1
     closed: set = set()
-    expansions = 0
-    full = (1 << m) - 1
     while heap:
         f, c, _, _, node = heapq.heappop(heap)
         cfg, before, done, t, k, g, conflicts, arr, anc = node
@@ -152,42 +188,23 @@ def joint_search(
             expansions += 1
             if check is not None and expansions % 256 == 0:
                 check()
-            # finishing: one member at a time, at no cost
-            for a in range(m):
-                if not done >> a & 1 and cfg[a] == goals[a] and tables[a].may_finish_at(t):
-                    extra = cats[a].rest_conflicts(cfg[a], t) if cats is not None else 0
-                    na = arr[:a] + (t,) + arr[a + 1 :]
-                    fin = (cfg, cfg, done | 1 << a, t, 0, g, conflicts + extra, na, node)
-                    heapq.heappush(heap, (f, c + extra, -t * (m + 1), counter, fin))
-                    counter += 1
-                    if counter > max_nodes:
-                        raise JointBudget
+            counter = _finish(heap, node, f, c, goals, tables, cats, counter, max_nodes)
         # member k's move of step t + 1 (a finished member rests at its goal)
         nt = t + 1
         u = cfg[k]
-        last = k == m - 1
         resting = bool(done >> k & 1)
-        depth = -(t * (m + 1) + k + 1)
+        moves = []
         for v in (u,) if resting else adj[u] + [u]:
-            if not resting and not allowed(k, u, v, nt):
+            if not resting and not _allowed(tables[k], hs[k], marks[k], dist_to, u, v, nt):
                 continue
-            if any(clash(b, before[b], cfg[b], k, u, v) for b in range(k)):
+            if any(_clash(graph, model, pos, rsums, b, before[b], cfg[b], k, u, v) for b in range(k)):
                 continue
-            ncfg = cfg[:k] + (v,) + cfg[k + 1 :]
-            ng, nf, extra = g, f, 0
-            if not resting:
-                ng = g + 1
-                nf = f - arrival_bound(k, u, t) + arrival_bound(k, v, nt)
-                if cats is not None:
-                    extra = cats[k].move_conflicts(u, [v], nt)[0]
-            if last:
-                child = (ncfg, ncfg, done, nt, 0, ng, conflicts + extra, arr, anc)
-            else:
-                child = (ncfg, before, done, t, k + 1, ng, conflicts + extra, arr, anc)
-            heapq.heappush(heap, (nf, c + extra, depth, counter, child))
-            counter += 1
-            if counter > max_nodes:
-                raise JointBudget
+            nf = f if resting else f - arrival_bound(k, u, t) + arrival_bound(k, v, nt)
+            extra = cats[k].move_conflicts(u, [v], nt)[0] if cats is not None and not resting else 0
+            moves.append((v, nf, extra))
+        counter = _push_moves(
+            heap, (cfg, before, done, t, k, g, conflicts, arr, anc), c, resting, moves, counter, max_nodes
+        )
     if stats is not None:
         stats.expansions += expansions
     return None

@@ -139,12 +139,7 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
     """SIPP from ``start`` at time ``t0``: to ``target = (v, t)`` (there at exactly t), or, when
     ``target`` is None, to ``goal`` where the agent may stay for good (arriving by ``cap`` when
     given). ``h``: hop distances to the segment's end vertex. Vertices from t0 on, or None."""
-    if cap is not None:
-        target_cap = cap
-    elif target is not None:
-        target_cap = target[1]
-    else:
-        target_cap = INF
+    target_cap = cap if cap is not None else (target[1] if target is not None else INF)
     motion = table.motion
     whole = [(0, INF)]
     # the final segment: exact cost-to-go once the clear constraints hold (``cost_to_go``)
@@ -211,24 +206,33 @@ def _segment(adj, h, start, t0, iv, table, target, counter, max_expansions, goal
                 _push(info, closed, heap, (v, 0), a, key, hv, pushed)
                 pushed += 1
                 continue
-            j = max(0, bisect.bisect_right(ivs, (t + 1, INF)) - 1)
-            for idx in range(j, len(ivs)):
-                c, d = ivs[idx]
-                if c > last_leave:
-                    break
-                if d < t + 1:
-                    continue
-                a = max(t + 1, c)
-                hi = min(last_leave, d)
-                while a <= hi and (u, v, a) in motion:
-                    a += 1
-                if cm is not None and a >= cm:
-                    break  # later intervals arrive later still
-                ha = dist[v] if static is not None and a >= static else hv
-                if a <= hi and ha < UNREACHABLE and a + ha <= target_cap:
-                    _push(info, closed, heap, (v, idx), a, key, ha, pushed)
-                    pushed += 1
+            pushed = _into_intervals(
+                info, closed, heap, key, u, v, t, ivs, hv, last_leave, motion, cm, static, dist, target_cap, pushed
+            )
     return None
+
+
+def _into_intervals(info, closed, heap, key, u, v, t, ivs, hv, last_leave, motion, cm, static, dist, cap, pushed):
+    """The moves from state ``key`` (at u, time t) into each safe interval ``ivs`` of v that it
+    can reach (the earliest arrival in each, past forbidden moves); returns the push counter."""
+    j = max(0, bisect.bisect_right(ivs, (t + 1, INF)) - 1)
+    for idx in range(j, len(ivs)):
+        c, d = ivs[idx]
+        if c > last_leave:
+            break
+        if d < t + 1:
+            continue
+        a = max(t + 1, c)
+        hi = min(last_leave, d)
+        while a <= hi and (u, v, a) in motion:
+            a += 1
+        if cm is not None and a >= cm:
+            break  # later intervals arrive later still
+        ha = dist[v] if static is not None and a >= static else hv
+        if a <= hi and ha < UNREACHABLE and a + ha <= cap:
+            _push(info, closed, heap, (v, idx), a, key, ha, pushed)
+            pushed += 1
+    return pushed
 
 
 def _push(info, closed, heap, nkey, a, parent, hv, counter):
