@@ -82,16 +82,12 @@ from search.result import INFEASIBLE, SOLVED, TIMEOUT, PlanResult, Stats
 from search.selection import load_ranker
 from search.splitting import DisjointSplitter, standard_constraints
 from search.subsearch import Deadline, SubSearches
-from search.tree import CTNode, FocalLog, SearchTree, collect
+from search.tree import CTNode, FocalLog, SearchTree, arrival, collect
 from search.wdg import WeightedDependencyGraph
 
 INF = math.inf
 # the options (``search.options.CBSOptions``; the low levels, SIPP and space-time A*, both
 # cost-optimal under the same constraints) and their presets are declared in search.options
-
-
-def arrival(path) -> int:
-    return len(path) - 1  # low-level paths never end with a wait at the goal
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,11 +22,7 @@ from search.lru import LRU
 from search.mdd import is_cardinal
 from search.selection import OracleRanker, best, conflict_features, oracle_choice, oracle_key
 from search.splitting import standard_constraints
-from search.tree import CTNode
-
-
-def arrival(path) -> int:
-    return len(path) - 1  # low-level paths never end with a wait at the goal
+from search.tree import CTNode, arrival
 
 
 @dataclasses.dataclass

@@ -18,11 +18,7 @@ import numpy as np
 from search.conflicts import NO_CONFLICT, Conflict, ConflictTable
 from search.constraints import ConstraintTable
 from search.joint import MAX_NODES, JointBudget, JointStats
-from search.tree import CTNode
-
-
-def arrival(path) -> int:
-    return len(path) - 1  # low-level paths never end with a wait at the goal
+from search.tree import CTNode, arrival
 
 
 class Restart(Exception):

@@ -178,6 +178,11 @@ class SearchTree:
         return out
 
 
+def arrival(path) -> int:
+    """A low-level path's arrival time (its paths never end with a wait at the goal)."""
+    return len(path) - 1
+
+
 def collect(node: CTNode, m: int):
     """One walk to the root: the node's paths, the conflict rows to apply (oldest first), each
     agent's constraints and lower bound, the root, and per agent the node holding its MDD cache
@@ -220,4 +225,4 @@ def collect(node: CTNode, m: int):
     return paths, rows, cons, lbs, n, owners
 
 
-__all__ = ["CTNode", "FocalLog", "SearchTree", "collect"]
+__all__ = ["CTNode", "FocalLog", "SearchTree", "arrival", "collect"]
