@@ -22,6 +22,9 @@ class Table:
     clear: bool
     def __init__(self, table, n: int, goal: int, h: np.ndarray, dist_to: Callable[[int], np.ndarray]) -> None: ...
 
+def reserved_astar(
+    g: Graph, cat: Cat, h: np.ndarray, start: int, goal: int, unreachable: int, deadline: float
+) -> tuple[list[int] | None, int]: ...
 def lex_astar(
     g: Graph,
     tb: Table,

@@ -25,6 +25,7 @@ from libcpp.set cimport set as cset
 from libcpp.utility cimport pair
 
 import numpy as np
+from time import perf_counter as _now
 
 cdef double EPS = 1e-6
 cdef int64_t BIG = 1LL << 60
@@ -658,6 +659,59 @@ def lex_astar(Graph g, Table tb, Cat cat, const int64_t[::1] h, const int64_t[::
     if end < 0:
         return None, expansions, cutoff
     return _trace(g, end), expansions, False
+
+
+def reserved_astar(Graph g, Cat cat, const int64_t[::1] h, int64_t start, int64_t goal, int64_t unreachable,
+                   double deadline):
+    """``search.astar.reserved_astar``, state for state: (path or None, expansions). Space-time A*
+    whose moves conflict with none of ``cat``'s paths; time is folded at the paths' horizon + 1,
+    where an agent may stop at its goal once resting there meets no later move. Raises
+    TimeoutError when ``time.perf_counter()`` passes ``deadline`` (tested every 1024 expansions)."""
+    if h[start] >= unreachable:
+        return None, 0
+    cdef int64_t n = g.n, after = cat.horizon + 1
+    cdef int64_t stamp = g.open_start(start, 0)
+    cdef vector[E5] heap
+    cdef vector[int64_t] near
+    push5(heap, h[start], 0, 0, 0, start)  # payload: the unfolded state t * n + v
+    cdef int64_t counter = 1, expansions = 0, real, key, t, u, nt, j, v, nk
+    cdef E5 e
+    while heap.size() > 0:
+        e = pop5(heap)
+        real = e.s
+        t = real // n
+        u = real - t * n
+        key = (t if t < after else after) * n + u
+        if g.closed[key]:
+            continue
+        g.closed[key] = 1
+        expansions += 1
+        if expansions % 1024 == 0 and _now() > deadline:
+            raise TimeoutError
+        if u == goal and cat.rest_count(u, t, g.ptr[u + 1] - 1) == 0:
+            return _trace(g, key), expansions
+        nt = t + 1
+        cat.near_agents(u, nt, near)
+        for j in range(g.ptr[u], g.ptr[u + 1]):
+            v = g.succ[j]
+            if h[v] >= unreachable:
+                continue
+            nk = (nt if nt < after else after) * n + v
+            g.ensure(nk)
+            if g.stamp[nk] == stamp and g.closed[nk]:
+                continue
+            if cat.move_count(u, j, v, nt, near) != 0:
+                continue
+            if g.stamp[nk] != stamp:
+                g.stamp[nk] = stamp
+                g.closed[nk] = 0
+            elif g.cval[nk] <= nt:
+                continue
+            g.cval[nk] = nt
+            g.par[nk] = key
+            push5(heap, nt + h[v], -nt, counter, 0, nt * n + v)
+            counter += 1
+    return None, expansions
 
 
 cdef list _trace(Graph g, int64_t sid):

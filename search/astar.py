@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import bisect
 import heapq
+import time
 
 from search.constraints import ConstraintTable
 from search.roadmap import UNREACHABLE
@@ -306,3 +307,55 @@ def trace(sid: int, n: int, parent_of) -> list[int]:
         sid = parent_of(sid)
     out.reverse()
     return out
+
+
+def reserved_astar(adj, h, start, goal, res, stats: SearchStats, deadline: float):
+    """Prioritized planning's space-time A*: a shortest path whose moves conflict with none of
+    the paths in ``res`` (a ``search.conflicts.ReservationTable``). After the last reserved step
+    the others rest at their goals, the world is static, and states fold to (vertex, "after"),
+    so the search is finite; the agent may stop at its goal once resting there meets no later
+    move. TimeoutError past ``deadline``, tested every 1024 expansions."""
+    stats.calls += 1
+    if h[start] >= UNREACHABLE:
+        return None
+    after = res.horizon + 1
+    n = len(adj)
+    key0 = start
+    parent = {key0: (-1, 0)}
+    heap = [(h[start], 0, 0, start, 0)]
+    counter = 1
+    closed = set()
+    static_cache: dict[tuple[int, int], bool] = {}
+    while heap:
+        _, _, _, u, t = heapq.heappop(heap)
+        k = min(t, after) * n + u
+        if k in closed:
+            continue
+        closed.add(k)
+        stats.expansions += 1
+        if stats.expansions % 1024 == 0 and time.perf_counter() > deadline:
+            raise TimeoutError
+        if u == goal and res.rest_conflicts(u, t) == 0:
+            return trace(min(t, after) * n + u, n, lambda k: parent[k][0])
+        nt = t + 1
+        succ = [v for v in adj[u] + [u] if h[v] < UNREACHABLE and min(nt, after) * n + v not in closed]
+        if not succ:
+            continue
+        if nt > after:
+            ok = []
+            for v in succ:
+                if (u, v) not in static_cache:
+                    static_cache[(u, v)] = res.move_conflicts(u, [v], nt)[0] == 0
+                ok.append(static_cache[(u, v)])
+        else:
+            ok = [c == 0 for c in res.move_conflicts(u, succ, nt)]
+        for v, good in zip(succ, ok):
+            if not good:
+                continue
+            nk = min(nt, after) * n + v
+            if nk in parent and parent[nk][1] <= nt:
+                continue
+            parent[nk] = (k, nt)
+            heapq.heappush(heap, (nt + h[v], -nt, counter, v, nt))
+            counter += 1
+    return None

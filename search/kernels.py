@@ -19,6 +19,9 @@ The operations (``s``, ``g``: start and goal vertices; ``table``: a ``Constraint
 - ``mdd(s, g, table, cost)``: the singleton levels of the agent's MDD at arrival ``cost``;
 - ``joint(starts, goals, tables, radii, cats, stats, check, max_nodes)``: a meta-agent's joint
   optimal paths (``search.joint``);
+- ``reserved(s, g, paths, agent, stats, deadline)``: prioritized planning's space-time A*, a
+  shortest path that conflicts with none of the other agents' ``paths`` (``None`` entries are
+  ignored), or None; TimeoutError past ``deadline`` (``search.astar.reserved_astar``);
 - ``moves_near(v, rsum)``, ``moves_conflicting(u, v, rsum)``: disjoint splitting's scans over
   every move;
 - ``row(paths, k)``, ``table(paths)``, ``summary(table)``: conflict rows and tables (the
@@ -31,14 +34,23 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from search.astar import space_time_astar
+from search.astar import reserved_astar, space_time_astar
 from search.astar_epsilon import focal_astar
 from search.cat import CATFactory
-from search.conflicts import EPS, ConflictDetector, ConflictTable, motion_conflicts, point_segment_dist2
+from search.conflicts import (
+    EPS,
+    ConflictDetector,
+    ConflictTable,
+    ReservationTable,
+    motion_conflicts,
+    point_segment_dist2,
+    vertex_reach,
+)
 from search.constraints import ConstraintTable
 from search.errors import InputError
 from search.joint import MAX_NODES, joint_search
 from search.mdd import mdd_levels, singletons
+from search.registry import CORES
 from search.sipp import sipp
 
 
@@ -54,6 +66,7 @@ class PythonKernels:
         self.detector = detector
         self._cat_factory: CATFactory | None = None
         self._positions: list | None = None
+        self._reach: tuple | None = None
         rm = instance.roadmap
         self.pos = rm.positions
         n = rm.num_vertices
@@ -78,6 +91,15 @@ class PythonKernels:
         if self._cat_factory is None:
             self._cat_factory = CATFactory(self.instance)
         return self._cat_factory(paths, agent)
+
+    def reserved(self, s: int, g: int, paths: Sequence, agent: int, stats, deadline: float):
+        if self._reach is None:
+            rm = self.instance.roadmap
+            reach = vertex_reach(rm)
+            self._reach = (reach, (rm.positions.tolist(), reach.tolist()), np.asarray(self.instance.radii, float))
+        reach, lists, radii = self._reach
+        res = ReservationTable(self.pos, radii, self.model, paths, agent, reach, lists)
+        return reserved_astar(self.adj, self.dist_to(g), s, g, res, stats, deadline)
 
     def mdd(self, s: int, g: int, table: ConstraintTable, cost: int) -> tuple[int, ...]:
         return singletons(mdd_levels(self.adj, self.dist_to(g), s, g, table, cost, self.dist_to))
@@ -171,6 +193,9 @@ class CompiledKernels(PythonKernels):
     def cat(self, paths, agent):
         return self.ll.cat(paths, agent)
 
+    def reserved(self, s, g, paths, agent, stats, deadline):
+        return self.ll.reserved(s, g, paths, agent, stats, deadline)
+
     def mdd(self, s, g, table, cost):
         return self.ll.mdd(s, g, table, cost)
 
@@ -193,11 +218,29 @@ class CompiledKernels(PythonKernels):
         return self.ll.summary(table) if self._compiled_rows else super().summary(table)
 
 
-def compiled_available() -> bool:
-    """Whether the compiled core was built (``pip install -e .`` builds it)."""
-    from search import native
+def compiled_available(module: str = "_core") -> bool:
+    """Whether the compiled extension ``search.<module>`` was built (``pip install -e .`` builds
+    ``_core``, the low level, and ``_lacam``, LaCAM's generator and search)."""
+    import importlib
 
-    return native.available()
+    try:
+        importlib.import_module(f"search.{module}")
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_core(core: str, *modules: str) -> str:
+    """``core`` as ``compiled`` or ``python``: ``auto`` is compiled when ``_core`` and every one of
+    ``modules`` is built; ``compiled`` when one is not is refused (InputError)."""
+    if core not in CORES:
+        raise InputError("core", f"unknown {core!r}; choose from {', '.join(CORES)}")
+    built = all(compiled_available(m) for m in ("_core", *modules))
+    if core == "auto":
+        return "compiled" if built else "python"
+    if core == "compiled" and not built:
+        raise InputError("core", "the compiled extensions are not built: run pip install -e . again")
+    return core
 
 
 def table_counts(earliest: np.ndarray, endpoint: np.ndarray, agent: int = -1) -> tuple[int, int, int, int, int]:
@@ -228,4 +271,4 @@ def choose_kernels(instance, core: str = "python", detector: ConflictDetector | 
     return PythonKernels(instance, dist_to, detector)
 
 
-__all__ = ["CompiledKernels", "PythonKernels", "choose_kernels", "compiled_available", "table_counts"]
+__all__ = ["CompiledKernels", "PythonKernels", "choose_kernels", "compiled_available", "resolve_core", "table_counts"]

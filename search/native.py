@@ -134,6 +134,18 @@ class LowLevel:
         """The other agents' paths as the compiled conflict-avoidance table."""
         return _core.Cat(self.graph, paths, agent, self.radii, self.model)
 
+    def reserved(self, start: int, goal: int, paths: Sequence, agent: int, stats: SearchStats, deadline: float):
+        """``search.astar.reserved_astar`` against the other agents' ``paths``: the same path, or None."""
+        stats.calls += 1
+        cat = _core.Cat(self.graph, paths, agent, self.radii, self.model)
+        try:
+            path, expansions = _core.reserved_astar(self.graph, cat, self.dist(goal), start, goal, _U, deadline)
+        except TimeoutError:
+            stats.expansions += 1
+            raise
+        stats.expansions += expansions
+        return path
+
     def _table(self, table: ConstraintTable, goal: int, h: np.ndarray):
         """The compiled form of ``table`` (built once per table and roadmap)."""
         kept = table._compiled

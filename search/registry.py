@@ -193,7 +193,18 @@ register(
         splits=("standard", "disjoint"),
     )
 )
-register(PlannerSpec("pp", "search.pp:prioritized_planning", "none", "a quick feasible answer", options_help="-"))
+CORES = ("auto", "compiled", "python")  # a planner's own core setting (``search.kernels.resolve_core``)
+_CORE = Setting("core", "auto", CORES, "the compiled kernel or the Python reference")
+register(
+    PlannerSpec(
+        "pp",
+        "search.pp:prioritized_planning",
+        "none",
+        "a quick feasible answer",
+        settings=(_CORE,),
+        options_help="`core`",
+    )
+)
 register(
     PlannerSpec(
         "orca",
@@ -214,11 +225,22 @@ register(
         settings=(
             Setting("anytime", True, bool, "go on after the first solution (LaCAM*), else stop there (LaCAM)"),
             Setting("refine", True, bool, "large-neighbourhood refinement of the incumbent between search slices"),
-            Setting("core", "auto", ("auto", "compiled", "python"), "the compiled kernel or the Python reference"),
+            _CORE,
         ),
         options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`",
     )
 )
 
 
-__all__ = ["GUARANTEES", "PLANNERS", "PlannerSpec", "Setting", "default_w", "get", "names", "register", "unregister"]
+__all__ = [
+    "CORES",
+    "GUARANTEES",
+    "PLANNERS",
+    "PlannerSpec",
+    "Setting",
+    "default_w",
+    "get",
+    "names",
+    "register",
+    "unregister",
+]

@@ -14,16 +14,17 @@ from test_planners import tiny_cases
 
 from search.errors import InputError
 from search.instance import random_instance
+from search.kernels import compiled_available
 from search.lacam import relax
 from search.lacam.highlevel import Search, flowtime_of
 from search.lacam.pibt import Generator
-from search.lacam.planner import compiled_available, lacam, paths_of
+from search.lacam.planner import lacam, paths_of
 from search.lacam.tables import build_tables, disks_meet, initial_priorities
 from search.planners import plan
 from search.validate import validate
 
 MODELS = ["swept", "kinematic", "graph"]
-CORES = ["python", "compiled"] if compiled_available() else ["python"]
+CORES = ["python", "compiled"] if compiled_available("_lacam") else ["python"]
 
 
 def searches(inst, seed=3, code=None, anytime=True):
@@ -32,7 +33,7 @@ def searches(inst, seed=3, code=None, anytime=True):
         t = t.relaxation()
     pr = initial_priorities(t, seed)
     out = [Search(t, pr, anytime)]
-    if compiled_available():
+    if compiled_available("_lacam"):
         from search._lacam import Search as Compiled
 
         out.append(Compiled(t, pr, anytime))
@@ -51,7 +52,7 @@ def test_pairwise_move_test_matches_the_oracle_geometry():
         rsum = float(rng.uniform(0.05, 0.4))
         for kin in (False, True):
             got = disks_meet(kin, *p[0], *p[1], *p[2], *p[3], rsum)
-            if compiled_available():
+            if compiled_available("_lacam"):
                 from search._lacam import moves_conflict_test
 
                 assert moves_conflict_test(kin, *p[0], *p[1], *p[2], *p[3], rsum) == got
@@ -138,7 +139,7 @@ def test_unsolvable_instance_is_reported_infeasible(model):
             assert r.status == "infeasible" and r.paths is None and r.anytime["stopped"] == "infeasible"
 
 
-@pytest.mark.skipif(not compiled_available(), reason="the compiled kernel is not built")
+@pytest.mark.skipif(not compiled_available("_lacam"), reason="the compiled kernel is not built")
 @pytest.mark.parametrize("model", MODELS + ["serialisable"])
 def test_compiled_kernel_generates_the_same_configurations(model):
     """Same counters (constraint nodes, configurations, PIBT calls, pair tests), same nodes and

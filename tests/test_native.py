@@ -4,6 +4,8 @@ node, under all three conflict models."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -363,8 +365,8 @@ def test_hop_distances():
 def test_both_kernels_answer_every_call_of_the_protocol_alike(model):
     """``search.kernels``: the reference and the compiled core, through the one interface a
     search uses, on random constraint tables and paths: the same SIPP, A* (plain and fewest
-    conflicts), A*-epsilon and MDD answers, the same CAT counts (as a path's conflicts), conflict
-    rows and tables, and the same move scans."""
+    conflicts), A*-epsilon, MDD and reserved (prioritized planning's) answers, the same CAT
+    counts (as a path's conflicts), conflict rows and tables, and the same move scans."""
     from test_planners import random_table
 
     from search.kernels import choose_kernels
@@ -401,7 +403,30 @@ def test_both_kernels_answer_every_call_of_the_protocol_alike(model):
             t = k.table(paths)
             answer += [e.tolist(), p.tolist(), t.earliest.tolist(), k.summary(t)]
             answer += [k.moves_conflicting(s, free[1], 0.3), k.moves_near(g, 0.3)]
+            d = SearchStats()
+            answer += [k.reserved(s, g, paths, agent, d, math.inf), (d.calls, d.expansions)]
             answers.append(answer)
         assert answers[0] == answers[1]
         compared += 1
     assert compared == 20
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_prioritized_planning_is_the_same_on_both_cores(model):
+    """PP's every low-level call through either core: the same paths (or the same failure) and the
+    same expansions, on instances dense enough that agents must wait for each other."""
+    from search.pp import prioritized_planning
+
+    detours = 0
+    for env, m, seed in (("maze", 20, 1), ("box", 10, 2), ("maze", 30, 3)):
+        inst = random_instance(env, m, seed, 100 if model == "graph" else 300, conflict_model=model)
+        a, b = (prioritized_planning(inst, core=c) for c in ("python", "compiled"))
+        assert (a.status, a.paths) == (b.status, b.paths)
+        assert (a.stats.low_level_calls, a.stats.low_level_expansions) == (
+            b.stats.low_level_calls,
+            b.stats.low_level_expansions,
+        )
+        rm = inst.roadmap
+        free = sum(int(rm.hop_distances_to(int(g))[int(s)]) for s, g in zip(inst.starts, inst.goals))
+        detours += a.paths is None or a.flowtime > free
+    assert detours >= 2  # the reservations bit: agents waited, went round or found no way

@@ -29,6 +29,7 @@ import math
 import time
 
 from search.errors import InputError
+from search.kernels import choose_kernels, resolve_core
 from search.lacam.highlevel import EXHAUSTED, TIMEOUT, Search, flowtime_of
 from search.lacam.refine import Refiner
 from search.lacam.relax import serialise
@@ -38,27 +39,13 @@ from search.result import TIMEOUT as TIMED_OUT
 
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
-CORES = ("auto", "compiled", "python")
-
-
-def compiled_available() -> bool:
-    try:
-        import search._lacam  # noqa: F401
-    except ImportError:
-        return False
-    return True
 
 
 def make_search(core: str, tables, priorities, anytime: bool):
-    """The high-level search on ``core``: the compiled kernel or the Python reference."""
-    if core not in CORES:
-        raise InputError("core", f"unknown {core!r}; choose from {', '.join(CORES)}")
-    if core == "auto":
-        core = "compiled" if compiled_available() else "python"
+    """The high-level search on ``core`` (``compiled`` or ``python``, as ``resolve_core`` gives it):
+    the compiled kernel or the Python reference."""
     if core == "python":
         return Search(tables, priorities, anytime)
-    if not compiled_available():
-        raise InputError("core", "the compiled kernel search._lacam is not built (pip install -e .)")
     from search._lacam import Search as Compiled
 
     return Compiled(tables, priorities, anytime)
@@ -92,8 +79,7 @@ def lacam(
             "w", "a bound needs the anytime search (anytime=True): LaCAM alone stops at its first solution"
         )
     instance.check()
-    if core not in CORES:  # before the clock: make_search would refuse it only after
-        raise InputError("core", f"unknown {core!r}; choose from {', '.join(CORES)}")
+    core = resolve_core(core, "_lacam")  # before the clock: bad input costs nothing
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     stats = Stats()
@@ -102,6 +88,7 @@ def lacam(
         stats.time_s = time.perf_counter() - t0
         return PlanResult(INFEASIBLE, "lacam", None, stats, w, anytime=log | {"stopped": "infeasible"})
     tables = build_tables(instance, seed)
+    kernels = choose_kernels(instance, core) if refine and anytime else None  # the refiner's low level
     priorities = initial_priorities(tables, seed)
     search = make_search(core, tables, priorities, anytime)
     relaxed = None  # swept: the serialisable relaxation's search, until it gives a first solution
@@ -113,7 +100,7 @@ def lacam(
     paths = None
     best = math.inf
     stopped = "time_limit"
-    refiner = Refiner(instance, tables, seed) if refine and anytime else None
+    refiner = Refiner(instance, tables, kernels, seed) if kernels is not None else None
     t_refine = 0.0
 
     def take(new_paths, cost):

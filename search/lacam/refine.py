@@ -2,8 +2,9 @@
 
 Each round takes a few agents (the neighbourhood), forgets their paths and replans them one by
 one in a random order, each with space-time A* against every other agent's path, kept or new
-(``search.pp.reserved_astar``: the moves conflict under the instance's model, and an agent can
-rest at its goal only once no later move of another reaches it). The new paths replace the old
+(the low level's ``reserved``, compiled or the reference ``search.astar.reserved_astar``: no move
+conflicts under the instance's model, and an agent can rest at its goal only once no later move
+of another reaches it). The new paths replace the old
 ones when their flowtime is not larger; a round that fails to replan an agent changes nothing.
 
 Neighbourhoods alternate between two kinds: an agent that is late (its path is longer than its
@@ -16,21 +17,20 @@ from __future__ import annotations
 import numpy as np
 
 from search.astar import SearchStats
-from search.conflicts import EPS, ReservationTable, vertex_reach
-from search.pp import reserved_astar
+from search.conflicts import EPS, vertex_reach
 
 NEIGHBOURHOOD = 8
 
 
 class Refiner:
-    def __init__(self, instance, tables, seed: int, size: int = NEIGHBOURHOOD):
+    def __init__(self, instance, tables, kernels, seed: int, size: int = NEIGHBOURHOOD):
+        """``kernels``: the low level (``search.kernels.choose_kernels``)."""
         self.instance = instance
         self.t = tables
+        self.kernels = kernels
         self.rng = np.random.default_rng([seed, 7])
         self.size = max(1, min(size, instance.num_agents))
-        rm = instance.roadmap
-        self.max_edge = vertex_reach(rm)
-        self.lists = (rm.positions.tolist(), self.max_edge.tolist())
+        self.max_edge = vertex_reach(instance.roadmap)
         self.radii = np.asarray(instance.radii, dtype=np.float64)
         self.rounds = 0
         self.accepted = 0
@@ -76,13 +76,9 @@ class Refiner:
         trial = list(paths)
         for a in group:
             trial[a] = None
-        inst = self.instance
-        rm = inst.roadmap
         for a in group:
-            res = ReservationTable(rm.positions, self.radii, inst.conflict_model, trial, a, self.max_edge, self.lists)
-            h = self.t.dist[a]
             try:
-                p = reserved_astar(rm.adjacency, h, self.t.starts[a], self.t.goals[a], res, self.stats, deadline)
+                p = self.kernels.reserved(self.t.starts[a], self.t.goals[a], trial, a, self.stats, deadline)
             except TimeoutError:
                 return None
             if p is None:
