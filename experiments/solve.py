@@ -79,6 +79,9 @@ def load_from_args(p, a):
     return inst
 
 
+SHARED_FLAGS = ("core",)  # settings whose flag the CBS options declare too
+
+
 def add_setting_flags(p) -> None:
     """``--NAME/--no-NAME`` for the planners' own switches (``search.registry.Setting``);
     ``--core`` is shared with the CBS options' flag of the same name."""
@@ -87,6 +90,8 @@ def add_setting_flags(p) -> None:
     for x in _settings().values():
         if x.values is bool:
             p.add_argument(f"--{x.name}", action=argparse.BooleanOptionalAction, default=None, help=x.help)
+        elif x.name not in SHARED_FLAGS:
+            p.add_argument(f"--{x.name}", choices=list(x.values), default=None, help=x.help)
 
 
 def _settings() -> dict:
@@ -101,13 +106,13 @@ def _settings() -> dict:
 def settings_from(a, spec) -> dict:
     """The planner's own settings that the flags give (refused where the planner has none)."""
     out = {}
-    for name, x in _settings().items():
+    for name in _settings():
         value = getattr(a, name, None)
         if value is None:
             continue
         if spec.setting(name) is not None:
             out[name] = value
-        elif x.values is bool:
+        elif name not in SHARED_FLAGS:
             raise InputError(f"--{name}", f"does not apply to {spec.name}")
     return out
 

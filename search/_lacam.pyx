@@ -101,6 +101,7 @@ cdef class Search:
     cdef vector[int64_t] indptr
     cdef vector[int32_t] indices, starts, goals, noise
     cdef vector[int32_t] dist  # m * n
+    cdef vector[int64_t] guide  # m * n: the key candidates are ordered by (search.lacam.guide)
     # generator state
     cdef vector[int32_t] cur, nxt, fixed, occupied
     cdef vector[int32_t] taken  # who moves to each vertex next
@@ -142,6 +143,11 @@ cdef class Search:
             row = tables.dist[a]
             for v in range(self.n):
                 self.dist[a * self.n + v] = min(row[v], 2**30)
+        self.guide.resize(self.m * self.n)
+        for a in range(self.m):
+            row = tables.guide[a]
+            for v in range(self.n):
+                self.guide[a * self.n + v] = min(row[v], 2**30)
         self.cur.resize(self.m)
         self.nxt.resize(self.m)
         self.occupied.assign(self.n, -1)
@@ -307,7 +313,7 @@ cdef class Search:
         return out
 
     cdef vector[int32_t] candidates(self, int a, int u):
-        # keys (distance, occupied by another, noise, vertex), sorted lexicographically
+        # keys (guide, occupied by another, noise, vertex), sorted lexicographically
         cdef vector[pair[pair[int64_t, int64_t], pair[int64_t, int64_t]]] keyed
         cdef pair[pair[int64_t, int64_t], pair[int64_t, int64_t]] k
         cdef int64_t j
@@ -316,7 +322,7 @@ cdef class Search:
         for j in range(self.indptr[u], self.indptr[u + 1] + 1):
             v = self.indices[j] if j < self.indptr[u + 1] else u
             occ = 1 if (self.occupied[v] >= 0 and self.occupied[v] != a) else 0
-            k.first.first = self.dist[a * self.n + v]
+            k.first.first = self.guide[a * self.n + v]
             k.first.second = occ
             k.second.first = self.noise[(v + 7 * a + 13 * self.salt) % NOISE_SIZE]
             k.second.second = v

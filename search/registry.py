@@ -226,8 +226,14 @@ register(
             Setting("anytime", True, bool, "go on after the first solution (LaCAM*), else stop there (LaCAM)"),
             Setting("refine", True, bool, "large-neighbourhood refinement of the incumbent between search slices"),
             _CORE,
+            Setting(
+                "guide",
+                "distance",
+                ("distance", "congestion"),
+                "the order PIBT tries moves in: distance to the goal, or congestion-aware distance",
+            ),
         ),
-        options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`",
+        options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`, `guide`",
     )
 )
 

@@ -16,6 +16,7 @@ from search.errors import InputError
 from search.instance import random_instance
 from search.kernels import compiled_available
 from search.lacam import relax
+from search.lacam.guide import CONGESTION_WEIGHT, SCALE, congestion_guide, guide_of, shortest_paths
 from search.lacam.highlevel import Search, flowtime_of
 from search.lacam.pibt import Generator
 from search.lacam.planner import lacam, paths_of
@@ -27,8 +28,10 @@ MODELS = ["swept", "kinematic", "graph"]
 CORES = ["python", "compiled"] if compiled_available("_lacam") else ["python"]
 
 
-def searches(inst, seed=3, code=None, anytime=True):
+def searches(inst, seed=3, code=None, anytime=True, guide="distance"):
     t = build_tables(inst, seed)
+    if guide != "distance":
+        t = t.guided(guide_of(guide, inst, t))
     if code is not None:
         t = t.relaxation()
     pr = initial_priorities(t, seed)
@@ -154,6 +157,47 @@ def test_compiled_kernel_generates_the_same_configurations(model):
         assert a == b
         assert py.counters() == cc.counters()
         assert py.best_cost == cc.best_cost and py.best_configs == cc.best_configs
+    # under the congestion guide too (a different order of moves: different configurations)
+    inst = cases[0]
+    runs = []
+    for guide in ("distance", "congestion"):
+        _, (py, cc) = searches(inst, code=3 if model == "serialisable" else None, guide=guide)
+        assert py.run(200) == cc.run(200) and py.counters() == cc.counters() and py.best_configs == cc.best_configs
+        runs.append(py.counters())
+    assert runs[0] != runs[1]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_congestion_guide(model):
+    """The congestion guide: zero at the goal, at least the hop distance (in thousandths), a
+    consistent cost-to-go on the raised move costs, and raised somewhere; LaCAM* under it still
+    proves the oracle's optimum on tiny instances."""
+    inst = random_instance("maze", 30, 4, conflict_model=model)
+    t = build_tables(inst, 0)
+    guide = congestion_guide(inst, t)
+    use = {}
+    for p in shortest_paths(t):
+        for u, v in zip(p, p[1:]):
+            use[frozenset((u, v))] = use.get(frozenset((u, v)), 0) + 1
+    raised = 0
+    for a, g in enumerate(t.goals):
+        k, d = guide[a], t.dist[a]
+        assert k[g] == 0
+        for v in range(0, len(t.adj), 7):
+            if d[v] >= 10**6:
+                continue
+            assert k[v] >= SCALE * d[v]
+            raised += k[v] > SCALE * d[v]
+            for x in t.adj[v]:
+                step = SCALE * (1 + CONGESTION_WEIGHT * use.get(frozenset((v, x)), 0))
+                assert k[v] <= step + k[x] + 1  # rounding
+    assert raised > 0
+    for inst in tiny_cases(model, 4):
+        opt = optimal_flowtime(inst)
+        for core in CORES:
+            r = plan(inst, "lacam", core=core, guide="congestion", time_limit=120, refine=False)
+            assert (r.flowtime if r.solved else None) == opt
+            assert opt is None or (r.anytime["proven"] and validate(inst, r.paths).ok)
 
 
 def test_serialised_relaxation_solutions_are_valid_swept_solutions():
@@ -208,4 +252,4 @@ def test_settings_are_checked_and_recorded():
     with pytest.raises(InputError):
         lacam(inst, anytime=False, w=1.5)
     r = plan(inst, "lacam", anytime=False, refine=False, time_limit=5)
-    assert r.options == {"anytime": False, "refine": False, "core": "auto"} and r.w == math.inf
+    assert r.options == {"anytime": False, "refine": False, "core": "auto", "guide": "distance"} and r.w == math.inf

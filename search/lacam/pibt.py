@@ -2,14 +2,15 @@
 
 Given a configuration ``C`` (one vertex per agent) it fixes one move per agent for the next
 step so that no two fixed moves conflict (``Tables.moves_conflict``). Agents are taken in
-priority order; each tries its candidate moves, nearest to its goal first (ties: a vertex no
-agent stands on, then the seeded ``noise``). A candidate is available only if it conflicts with
-no move already fixed. Fixing it may block the waits of agents not yet fixed: under a disk
-model every agent whose disk the move sweeps, not only the one on the wanted vertex. Each of
-those is pushed (priority inheritance): it must find a move of its own, recursively. If one
-cannot, everything fixed since the candidate is undone, the stuck agent is fixed at its wait
-when that wait is still free (as PIBT leaves a failed agent in place) and the next candidate
-is tried. An agent whose every candidate fails leaves the step as it found it.
+priority order; each tries its candidate moves, nearest to its goal first (or in a guide's
+order, ``search.lacam.guide``; ties: a vertex no agent stands on, then the seeded ``noise``). A
+candidate is available only if it conflicts with no move already fixed. Fixing it may block the
+waits of agents not yet fixed: under a disk model every agent whose disk the move sweeps, not
+only the one on the wanted vertex. Each of those is pushed (priority inheritance): it must find
+a move of its own, recursively. If one cannot, everything fixed since the candidate is undone,
+the stuck agent is fixed at its wait when that wait is still free (as PIBT leaves a failed
+agent in place) and the next candidate is tried. An agent whose every candidate fails leaves
+the step as it found it.
 
 Invariant: the wait of every agent not yet fixed conflicts with no fixed move, so an agent
 taken in order (not pushed) always succeeds when nothing is imposed on it. What LaCAM's
@@ -28,8 +29,9 @@ from search.lacam.tables import NOISE_SIZE, Tables
 
 
 def candidates(tables: Tables, occupied: list[int], i: int, u: int, salt: int) -> list[int]:
-    """Agent i's next vertices from ``u`` (neighbours and ``u`` itself), in the order tried."""
-    d = tables.dist[i]
+    """Agent i's next vertices from ``u`` (neighbours and ``u`` itself), in the order tried: by
+    the guide (the hop distance to the goal by default), then unoccupied first, then noise."""
+    d = tables.guide[i]
     noise = tables.noise
     out = list(tables.adj[u])
     out.append(u)

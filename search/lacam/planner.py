@@ -1,7 +1,8 @@
 """``plan(instance, "lacam")``: LaCAM* under the instance's conflict model, anytime.
 
-The clock starts before anything per instance is built (the generator's tables, ``tables``),
-so every figure it reports includes them; nothing is precomputed off the clock. Then:
+The clock starts before anything per instance is built (the generator's tables, ``tables``,
+and its guide, ``guide``), so every figure it reports includes them; nothing is precomputed
+off the clock. Then:
 
 1. LaCAM until the first solution (or a proof that none exists, or the time limit). Under the
    swept model a second LaCAM runs beside it, slice for slice, on the serialisable relaxation
@@ -30,6 +31,7 @@ import time
 
 from search.errors import InputError
 from search.kernels import choose_kernels, resolve_core
+from search.lacam.guide import GUIDES, guide_of
 from search.lacam.highlevel import EXHAUSTED, TIMEOUT, Search, flowtime_of
 from search.lacam.refine import Refiner
 from search.lacam.relax import serialise
@@ -70,6 +72,7 @@ def lacam(
     anytime: bool = True,
     refine: bool = True,
     core: str = "auto",
+    guide: str = "distance",
 ) -> PlanResult:
     for name, flag in (("anytime", anytime), ("refine", refine)):
         if not isinstance(flag, bool):
@@ -78,6 +81,8 @@ def lacam(
         raise InputError(
             "w", "a bound needs the anytime search (anytime=True): LaCAM alone stops at its first solution"
         )
+    if guide not in GUIDES:
+        raise InputError("guide", f"unknown {guide!r}; choose from {', '.join(GUIDES)}")
     instance.check()
     core = resolve_core(core, "_lacam")  # before the clock: bad input costs nothing
     t0 = time.perf_counter()
@@ -88,6 +93,8 @@ def lacam(
         stats.time_s = time.perf_counter() - t0
         return PlanResult(INFEASIBLE, "lacam", None, stats, w, anytime=log | {"stopped": "infeasible"})
     tables = build_tables(instance, seed)
+    if guide != "distance":
+        tables = tables.guided(guide_of(guide, instance, tables))
     kernels = choose_kernels(instance, core) if refine and anytime else None  # the refiner's low level
     priorities = initial_priorities(tables, seed)
     search = make_search(core, tables, priorities, anytime)

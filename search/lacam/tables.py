@@ -17,8 +17,9 @@ edge leaving it): two moves from ``u`` and ``x`` cannot meet when ``|p_u - p_x|`
 
 ``Tables`` holds, per instance: positions, adjacency, ``reach``, each agent's hop distances to
 its goal (``dist[i][v]``; these are per-instance work and count on the search's clock), the
-radii, and ``noise``, a seeded integer table used to break ties between equally near moves
-(both implementations read the same one).
+radii, ``noise``, a seeded integer table used to break ties between equally near moves
+(both implementations read the same one), and ``guide``, the key PIBT orders an agent's moves by
+(``search.lacam.guide``; the hop distances unless a guide replaces them).
 """
 
 from __future__ import annotations
@@ -91,6 +92,7 @@ class Tables:
     goals: list[int]
     dist: list[list[int]]  # dist[i][v]: hop distance from v to agent i's goal
     noise: list[int]
+    guide: list[list[int]]  # guide[i][v]: the key PIBT orders agent i's moves by (search.lacam.guide)
 
     @property
     def num_agents(self) -> int:
@@ -131,6 +133,10 @@ class Tables:
         """The same tables under the serialisable relaxation (``search.lacam.relax``)."""
         return dataclasses.replace(self, model="serialisable", code=MODEL_CODES["serialisable"])
 
+    def guided(self, guide: list[list[int]]) -> Tables:
+        """The same tables with PIBT's moves ordered by ``guide`` (``search.lacam.guide``)."""
+        return dataclasses.replace(self, guide=guide)
+
     def lower_bound(self) -> int:
         """The sum of the agents' shortest-path lengths (every plan's flowtime is at least this)."""
         return sum(self.dist[i][s] for i, s in enumerate(self.starts))
@@ -154,6 +160,7 @@ def build_tables(instance, seed: int) -> Tables:
         goals=[int(g) for g in instance.goals],
         dist=dist,
         noise=noise,
+        guide=dist,
     )
 
 
