@@ -889,6 +889,18 @@ def sweep_times(specs: list[str] | None = None):
 
 
 SWEEP = "python -m experiments.sweep"  # the full command comes from the folder's sweep.json
+# the success runs of LaCAM (first solution, swept, 10 s): file name, environment, agent counts
+LACAM_SUCCESS = (
+    ("maze-low", "maze", "10 14 20 26 30 40"),
+    ("maze", "maze", "50 100"),
+    ("maze-dense", "maze", "150 200 --n 30"),
+    ("box-low", "box", "4 6 8 10"),
+    ("box", "box", "12 14"),
+    ("box-dense", "box", "16 20"),
+    ("box-18", "box", "18"),
+)
+
+
 HEADLINE = {
     "cbs:icbs": "CBS (icbs)",
     "ecbs@1.1": "ECBS w=1.1",
@@ -1191,12 +1203,7 @@ TABLES: dict[str, Table] = {
             + " --time-limit 10 --json FILE",
             t_lacam_success,
         )
-        for name, env, agents in (
-            ("maze", "maze", "50 100"),
-            ("box", "box", "12 14"),
-            ("maze-dense", "maze", "150 200 --n 30"),
-            ("box-dense", "box", "16 20"),
-        )
+        for name, env, agents in LACAM_SUCCESS
     },
     "lacam-grid": Table(
         "benchmarks/results/lacam-grid.json",
@@ -1453,6 +1460,19 @@ def differing(files=DOCS, root: str = ROOT) -> list[str]:
     return out
 
 
+def lacam_success_points(env: str) -> list[tuple[int, float, float, float]]:
+    """(agents, success rate, Wilson 95% low, high) of every committed LaCAM success cell of
+    ``env`` (``LACAM_SUCCESS``), by agent count."""
+    points = {}
+    for name, e, _ in LACAM_SUCCESS:
+        path = os.path.join(ROOT, "benchmarks", "results", f"lacam-{name}.json")
+        if e != env or not os.path.exists(path):
+            continue
+        for c in json.load(open(path))["cells"]:
+            points[int(c["agents"])] = (c["solved"] / c["n"], *c["wilson95"])
+    return [(m, *points[m]) for m in sorted(points)]
+
+
 def headline_figure(path: str) -> None:
     """Success against agents on Maze and Box for the planners of ``HEADLINE``, the Wilson 95%
     interval as a shaded band."""
@@ -1479,13 +1499,27 @@ def headline_figure(path: str) -> None:
                 ms_, rate, label=label, color=st["color"], marker=st["marker"], markersize=3, linestyle=st["linestyle"]
             )
             ax.fill_between(ms_, lo, hi, color=st["color"], alpha=0.15, linewidth=0)
-        ax.set_title(f"{env} (60 s per run)", fontsize=10)
+        pts = [p for p in lacam_success_points(env.lower()) if p[0] >= start]
+        if pts:
+            st = planner_style("lacam")
+            ms_, rate, lo, hi = (list(x) for x in zip(*pts))
+            ax.plot(
+                ms_,
+                rate,
+                label="LaCAM, first solution (10 s)",
+                color=st["color"],
+                marker=st["marker"],
+                markersize=3,
+                linestyle=st["linestyle"],
+            )
+            ax.fill_between(ms_, lo, hi, color=st["color"], alpha=0.15, linewidth=0)
+        ax.set_title(f"{env} (60 s per run; LaCAM 10 s)", fontsize=10)
         ax.set_xlabel("agents")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("success rate (Wilson 95% band)")
     axes[0].set_ylim(-0.02, 1.02)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, bbox_to_anchor=(0.5, -0.08))
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, bbox_to_anchor=(0.5, -0.16))
     fig.tight_layout()
     os.makedirs(os.path.dirname(path), exist_ok=True)
     fig.savefig(path, dpi=110, bbox_inches="tight")

@@ -90,6 +90,8 @@ def add_setting_flags(p) -> None:
     for x in _settings().values():
         if x.values is bool:
             p.add_argument(f"--{x.name}", action=argparse.BooleanOptionalAction, default=None, help=x.help)
+        elif x.values is float:
+            p.add_argument(f"--{x.name}", type=float, default=None, help=x.help)
         elif x.name not in SHARED_FLAGS:
             p.add_argument(f"--{x.name}", choices=list(x.values), default=None, help=x.help)
 

@@ -98,6 +98,11 @@ def parse_spec(spec: str, checkpoints: dict) -> dict:
                 if text.lower() not in ("true", "false"):
                     raise InputError("--planners", f"{spec!r}: {key} is true or false, not {text!r}")
                 value = text.lower() == "true"
+            elif x.values is float:
+                try:
+                    value = float(text)
+                except ValueError:
+                    raise InputError("--planners", f"{spec!r}: {key} is a number, not {text!r}") from None
             try:
                 option_changes[key] = x.check(value, name)
             except InputError as exc:

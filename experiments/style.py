@@ -17,8 +17,9 @@ _FAMILIES = [
     "linear",
     "pp",
     "orca",
+    "lacam",
 ]
-_MARKERS = "osD^v<>ph*XP"
+_MARKERS = "osD^v<>ph*XPd"
 
 
 _COLORS = [
@@ -34,6 +35,7 @@ _COLORS = [
     "#7f7f7f",
     "#393b79",
     "#637939",
+    "#000000",
 ]  # one per family in _FAMILIES
 _EXTRA = ["#e7298a", "#66a61e", "#a6761d", "#1b9e77", "#d95f02", "#7570b3", "#e6ab02", "#666666"]
 

@@ -24,8 +24,12 @@ from libcpp.vector cimport vector
 import math
 import time
 
+from search.lacam.highlevel import ENTRY_WORDS as _ENTRY_WORDS
+from search.lacam.highlevel import held_words
+
 cdef double EPS = 1e-6
 cdef int NOISE_SIZE = 4096
+cdef int64_t ENTRY_WORDS = _ENTRY_WORDS
 cdef int RESTART_PER_MILLE = 100  # graph model: see search.lacam.highlevel.RESTART_PER_MILLE
 
 cdef struct Node:
@@ -116,6 +120,7 @@ cdef class Search:
     cdef vector[int64_t] open_
     cdef bint anytime
     cdef public int64_t iterations, generated, rewires
+    cdef int64_t succ_edges, tree_words  # for counters()["held"] (search.lacam.highlevel.held_words)
     cdef public object best_cost
     cdef int64_t best_node  # -1: none, or the incumbent is not the search's own
     cdef public object best_configs
@@ -542,6 +547,7 @@ cdef class Search:
         for k in range(<size_t>self.m):
             nd.corder.push_back(near[k].second)
         nd.tree.push_back(empty)
+        self.tree_words += ENTRY_WORDS
         self.nodes.push_back(nd)
         self.explored[self.key(config, finished)] = idx
         if config == self.goals:
@@ -584,7 +590,7 @@ cdef class Search:
         cdef int a = nd.corder[cons.size() // 3], u = nd.config[a], v
         cdef vector[int32_t] c
         cdef vector[pair[int64_t, int64_t]] keyed
-        cdef int64_t j
+        cdef int64_t j, words = <int64_t>cons.size() + 3 + ENTRY_WORDS
         cdef size_t k
         if self.is_finished(node, a):
             c = cons
@@ -592,6 +598,7 @@ cdef class Search:
             c.push_back(u)
             c.push_back(1)
             nd.tree.push_back(c)
+            self.tree_words += words
             return
         for j in range(self.indptr[u], self.indptr[u + 1] + 1):
             v = self.indices[j] if j < self.indptr[u + 1] else u
@@ -604,9 +611,11 @@ cdef class Search:
             c.push_back(v)
             c.push_back(0)
             nd.tree.push_back(c)
+            self.tree_words += words
             if v == self.goals[a]:
                 c[c.size() - 1] = 1
                 nd.tree.push_back(c)
+                self.tree_words += words
 
     cdef void rewire(self, int64_t node, int64_t known):
         cdef priority_queue[pair[int64_t, int64_t]] heap
@@ -614,6 +623,7 @@ cdef class Search:
         cdef int64_t x, y, ng, g
         cdef size_t k
         self.nodes[node].succ.push_back(known)
+        self.succ_edges += 1
         if self.nodes[node].g + (self.m - <int64_t>self.nodes[node].finished.size()) >= self.nodes[known].g:
             return
         self.rewires += 1
@@ -663,6 +673,7 @@ cdef class Search:
             self.iterations += 1
             cons = nd.tree.front()
             nd.tree.pop_front()
+            self.tree_words -= <int64_t>cons.size() + ENTRY_WORDS
             if cons.size() // 3 < <size_t>self.m:
                 self.children(node, cons)
             if not self.generate(node, cons):
@@ -696,6 +707,7 @@ cdef class Search:
                 pr.push_back(p + 1.0 if nxt[a] != self.goals[a] else p - floor(p))
             child = self._node(nxt, finished, node, nd.g + (self.m - <int64_t>nd.finished.size()), pr)
             self.nodes[node].succ.push_back(child)
+            self.succ_edges += 1
             self.open_.push_back(child)
         if self.open_.empty():
             self.exhausted = True
@@ -712,4 +724,5 @@ cdef class Search:
             "rewires": self.rewires,
             "pibt_calls": self.calls,
             "checks": self.checks,
+            "held": held_words(self.m, self.nodes.size(), self.succ_edges, self.open_.size(), self.tree_words),
         }

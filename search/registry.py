@@ -41,7 +41,7 @@ _OPTIMAL_CBS_ONLY = ("wdg", "deeper", "wdg_reuse", "wdg_pair_cat", "merge")
 @dataclasses.dataclass(frozen=True)
 class Setting:
     """A planner's own option (not a CBS one): its name, default, the values it takes (a
-    tuple of choices; ``bool`` for a switch) and what it does."""
+    tuple of choices; ``bool`` for a switch; ``float`` for a positive number) and what it does."""
 
     name: str
     default: object
@@ -49,6 +49,11 @@ class Setting:
     help: str
 
     def check(self, value, planner: str):
+        if self.values is float:
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if not number or not math.isfinite(value) or value <= 0:
+                raise InputError(self.name, f"{planner}: must be a positive number, not {value!r}")
+            return float(value)
         ok = isinstance(value, bool) if self.values is bool else value in self.values  # type: ignore[operator]
         if not ok:
             what = "true or false" if self.values is bool else "one of " + ", ".join(map(str, self.values))  # type: ignore[arg-type]
@@ -232,8 +237,14 @@ register(
                 ("distance", "congestion"),
                 "the order PIBT tries moves in: distance to the goal, or congestion-aware distance",
             ),
+            Setting(
+                "memory",
+                4.0,
+                float,
+                "GiB the search may hold; past it, no new configurations (refinement goes on)",
+            ),
         ),
-        options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`, `guide`",
+        options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`, `guide`, `memory`",
     )
 )
 

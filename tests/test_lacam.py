@@ -19,7 +19,7 @@ from search.lacam import relax
 from search.lacam.guide import CONGESTION_WEIGHT, SCALE, congestion_guide, guide_of, shortest_paths
 from search.lacam.highlevel import Search, flowtime_of
 from search.lacam.pibt import Generator
-from search.lacam.planner import lacam, paths_of
+from search.lacam.planner import SLICE, lacam, paths_of
 from search.lacam.tables import build_tables, disks_meet, initial_priorities
 from search.planners import plan
 from search.validate import validate
@@ -245,11 +245,37 @@ def test_a_bound_not_met_in_time_returns_the_best_marked_as_timeout():
 
 def test_settings_are_checked_and_recorded():
     inst = random_instance("maze", 6, 0)
-    for bad, field in ((dict(anytime=1), "anytime"), (dict(core="gpu"), "core"), (dict(split="disjoint"), "split")):
+    bad_ones = [(dict(anytime=1), "anytime"), (dict(core="gpu"), "core"), (dict(split="disjoint"), "split")]
+    bad_ones += [(dict(guide="learned"), "guide")] + [
+        (dict(memory=x), "memory") for x in (0, -1.0, True, "4", math.inf)
+    ]
+    for bad, field in bad_ones:
         with pytest.raises(InputError) as e:
             plan(inst, "lacam", **bad)
         assert e.value.field == field
     with pytest.raises(InputError):
         lacam(inst, anytime=False, w=1.5)
     r = plan(inst, "lacam", anytime=False, refine=False, time_limit=5)
-    assert r.options == {"anytime": False, "refine": False, "core": "auto", "guide": "distance"} and r.w == math.inf
+    want = {"anytime": False, "refine": False, "core": "auto", "guide": "distance", "memory": 4.0}
+    assert r.options == want and r.w == math.inf
+
+
+@pytest.mark.parametrize("core", CORES)
+def test_memory_cap_stops_the_search_growing(core):
+    """Past ``memory`` the search adds no configuration: with a solution, refinement goes on
+    alone (and still improves it); without one, the run ends ``node_limit``, ``stopped: memory``."""
+    from experiments.runs import instance_seed
+
+    hard = random_instance("maze", 50, instance_seed(0, 50, 5))  # no first solution within seconds
+    r = plan(hard, "lacam", core=core, time_limit=20, memory=1e-9)
+    assert r.status == "node_limit" and r.paths is None and r.anytime["stopped"] == "memory"
+    assert r.anytime["nodes"] <= 1 + SLICE and r.stats.time_s < 20
+    inst = random_instance("box", 10, 1)
+    free = plan(inst, "lacam", core=core, time_limit=1.0)
+    capped = plan(inst, "lacam", core=core, time_limit=1.0, memory=1e-6)  # 268 words: the first slice's
+    a = capped.anytime
+    assert capped.solved and validate(inst, capped.paths).ok and a["stopped"] == "time_limit"
+    assert a["nodes"] <= 2 * (1 + SLICE) and a["nodes"] < free.anytime["nodes"]
+    assert a["refine_rounds"] > 0 and "memory_full_s" in a
+    if core == "compiled":  # the reference's refinement is too slow to improve within 1 s
+        assert capped.flowtime < a["first_flowtime"]

@@ -43,6 +43,16 @@ SOLVED, EXHAUSTED, PAUSED, TIMEOUT = "solved", "exhausted", "paused", "timeout"
 # random grids it turns most 400-agent failures into solutions; under the disk models it only
 # loses the progress made, so they keep the known node.
 RESTART_PER_MILLE = 100
+# What the search holds, in 4-byte words (``counters()["held"]``, the planner's memory cap): per
+# node its configuration, priorities, two agent orders and its key (``NODE_WORDS_PER_AGENT``
+# words an agent) plus ``NODE_WORDS``; per constraint node three words a constraint plus
+# ``ENTRY_WORDS``; two per successor edge and per OPEN entry. The compiled kernel's layout; the
+# Python reference holds the same structures in Python objects, several times larger.
+NODE_WORDS_PER_AGENT, NODE_WORDS, ENTRY_WORDS = 6, 32, 8
+
+
+def held_words(m: int, nodes: int, edges: int, open_len: int, tree_words: int) -> int:
+    return nodes * (NODE_WORDS_PER_AGENT * m + NODE_WORDS) + 2 * edges + 2 * open_len + tree_words
 
 
 class Node:
@@ -94,6 +104,8 @@ class Search:
         self.iterations = 0  # constraint nodes taken
         self.generated = 0  # configurations the generator returned
         self.rewires = 0
+        self.edges = 0  # successor edges kept
+        self.tree_words = 0  # the constraint trees' size (``held``)
         self.best_cost = math.inf  # the incumbent's flowtime (a goal's, or offered)
         self.best_configs: list | None = None
         self.exhausted = False
@@ -118,6 +130,7 @@ class Search:
 
         n.corder = sorted(n.order, key=near)
         self.nodes += 1
+        self.tree_words += ENTRY_WORDS  # its tree's root, the empty constraint
         self.explored[(tuple(config), finished)] = n
         if config == self.goals:
             self._found(n)
@@ -155,19 +168,24 @@ class Search:
     def _children(self, node: Node, cons: tuple) -> None:
         a = node.corder[len(cons)]
         u = node.config[a]
+        words = 3 * (len(cons) + 1) + ENTRY_WORDS
         if a in node.finished:
             node.tree.append(cons + ((a, u, 1),))
+            self.tree_words += words
             return
         noise, salt = self.t.noise, node.id
         moves = sorted(self.t.adj[u] + [u], key=lambda v: (noise[(v + 7 * a + 13 * salt) % NOISE_SIZE], v))
         goal = self.goals[a]
         for v in moves:
             node.tree.append(cons + ((a, v, 0),))
+            self.tree_words += words
             if v == goal:
                 node.tree.append(cons + ((a, v, 1),))
+                self.tree_words += words
 
     def _rewire(self, node: Node, known: Node) -> None:
         node.succ.append(known)
+        self.edges += 1
         if node.g + node.cost >= known.g:
             return
         self.rewires += 1
@@ -204,6 +222,7 @@ class Search:
                 continue
             self.iterations += 1
             cons = node.tree.popleft()
+            self.tree_words -= 3 * len(cons) + ENTRY_WORDS
             if len(cons) < m:
                 self._children(node, cons)
             fixed = [(a, node.config[a]) for a in node.finished]
@@ -229,6 +248,7 @@ class Search:
                 continue
             child = self._node(nxt, finished, node, node.g + node.cost, self._next_priorities(node, nxt))
             node.succ.append(child)
+            self.edges += 1
             open_.append(child)
         if not open_:
             self.exhausted = True
@@ -245,4 +265,5 @@ class Search:
             "rewires": self.rewires,
             "pibt_calls": self.gen.calls,
             "checks": self.gen.checks,
+            "held": held_words(self.t.num_agents, self.nodes, self.edges, len(self.open), self.tree_words),
         }

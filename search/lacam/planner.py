@@ -17,11 +17,16 @@ off the clock. Then:
    ``proven``), or, with a finite ``w``, as soon as the flowtime is at most ``w`` times the
    lower bound (the sum of the agents' shortest-path lengths, or the optimum once proven).
 
+Memory: the searches' nodes, edges and constraint trees are counted as they grow
+(``counters()["held"]``, in 4-byte words of the compiled layout); once they reach ``memory``
+GiB the search stops growing. Refinement then goes on alone until the time limit; with no
+solution yet the run ends ``node_limit`` (``stopped: memory``).
+
 ``PlanResult.anytime`` records the first solution's time and flowtime, every improvement
 ``[time_s, flowtime]``, the lower bound, ``proven`` and why it stopped (``first``, ``proven``,
-``bound``, ``time_limit``). A run stopped by its time limit returns its best solution so far
-as ``solved`` with ``stopped: time_limit``; with a finite ``w`` whose bound it had not met, as
-``timeout`` (its paths attached): the bound was not certified.
+``bound``, ``time_limit``, ``memory``). A run stopped by its time limit returns its best
+solution so far as ``solved`` with ``stopped: time_limit``; with a finite ``w`` whose bound it
+had not met, as ``timeout`` (its paths attached): the bound was not certified.
 """
 
 from __future__ import annotations
@@ -36,11 +41,12 @@ from search.lacam.highlevel import EXHAUSTED, TIMEOUT, Search, flowtime_of
 from search.lacam.refine import Refiner
 from search.lacam.relax import serialise
 from search.lacam.tables import build_tables, initial_priorities
-from search.result import INFEASIBLE, SOLVED, PlanResult, Stats
+from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, PlanResult, Stats
 from search.result import TIMEOUT as TIMED_OUT
 
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
+WORD = 4  # bytes per word of ``Search.counters()["held"]``
 
 
 def make_search(core: str, tables, priorities, anytime: bool):
@@ -51,6 +57,11 @@ def make_search(core: str, tables, priorities, anytime: bool):
     from search._lacam import Search as Compiled
 
     return Compiled(tables, priorities, anytime)
+
+
+def held(*searches) -> int:
+    """The words the searches hold (``counters()["held"]``; None entries are skipped)."""
+    return sum(s.counters()["held"] for s in searches if s is not None)
 
 
 def paths_of(configs, goals) -> list[list[int]]:
@@ -73,6 +84,7 @@ def lacam(
     refine: bool = True,
     core: str = "auto",
     guide: str = "distance",
+    memory: float = 4.0,
 ) -> PlanResult:
     for name, flag in (("anytime", anytime), ("refine", refine)):
         if not isinstance(flag, bool):
@@ -81,6 +93,9 @@ def lacam(
         raise InputError(
             "w", "a bound needs the anytime search (anytime=True): LaCAM alone stops at its first solution"
         )
+    if isinstance(memory, bool) or not isinstance(memory, (int, float)) or not memory > 0 or math.isinf(memory):
+        raise InputError("memory", f"must be a positive number of GiB, not {memory!r}")
+    cap = int(memory * 2**30) // WORD  # the words the searches may hold together (``held``)
     if guide not in GUIDES:
         raise InputError("guide", f"unknown {guide!r}; choose from {', '.join(GUIDES)}")
     instance.check()
@@ -118,6 +133,7 @@ def lacam(
             log["first_time_s"], log["first_flowtime"] = now, cost
         log["improvements"].append([now, cost])
 
+    searching = True  # until the memory cap: then refinement alone goes on
     while True:
         if relaxed is not None and paths is None:
             rstatus = relaxed.run(SLICE, deadline)
@@ -133,7 +149,7 @@ def lacam(
                 stopped = "infeasible"
                 break
         s0 = time.perf_counter()
-        status = search.run(SLICE, deadline)
+        status = search.run(SLICE, deadline) if searching else TIMEOUT
         slice_s = time.perf_counter() - s0
         if search.best_configs is not None and search.best_cost < best:
             configs = search.best_configs
@@ -144,7 +160,13 @@ def lacam(
             stopped = "proven" if paths is not None else "infeasible"
             log["proven"] = paths is not None
             break
-        if status == TIMEOUT or time.perf_counter() > deadline:
+        if searching and held(search, relaxed) >= cap:
+            searching = False
+            log["memory_full_s"] = time.perf_counter() - t0
+            if paths is None or refiner is None or not anytime:
+                stopped = "memory"
+                break
+        if time.perf_counter() > deadline or (searching and status == TIMEOUT):
             break
         if paths is None:
             continue
@@ -156,7 +178,7 @@ def lacam(
             break
         if refiner is not None:
             r0 = time.perf_counter()
-            stop = min(deadline, r0 + REFINE_SHARE * max(slice_s, 1e-3))
+            stop = deadline if not searching else min(deadline, r0 + REFINE_SHARE * max(slice_s, 1e-3))
             while time.perf_counter() < stop:
                 new = refiner.step(paths, deadline)
                 if new is not None:
@@ -166,6 +188,8 @@ def lacam(
                         search.offer(cost)
                     else:
                         paths = new
+                if best <= w_lb:
+                    break
             t_refine += time.perf_counter() - r0
             if best <= w_lb:
                 stopped = "bound"
@@ -181,7 +205,7 @@ def lacam(
     if refiner is not None:
         log.update(refine_rounds=refiner.rounds, refine_accepted=refiner.accepted)
     if paths is None:
-        status_ = INFEASIBLE if stopped == "infeasible" else TIMED_OUT
+        status_ = {"infeasible": INFEASIBLE, "memory": NODE_LIMIT}.get(stopped, TIMED_OUT)
         return PlanResult(status_, "lacam", None, stats, w, lower_bound=lower, anytime=log)
     flow = [len(p) - 1 for p in paths]
     bound_met = not math.isinf(w) and best <= w * lower
