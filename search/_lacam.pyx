@@ -24,6 +24,8 @@ from libcpp.vector cimport vector
 import math
 import time
 
+import numpy as np
+
 from search.lacam.highlevel import ENTRY_WORDS as _ENTRY_WORDS
 from search.lacam.highlevel import held_words
 
@@ -106,6 +108,10 @@ cdef class Search:
     cdef vector[int32_t] indices, starts, goals, noise
     cdef vector[int32_t] dist  # m * n
     cdef vector[int64_t] guide  # m * n: the key candidates are ordered by (search.lacam.guide)
+    cdef object prefer  # a MovePreference, or None
+    cdef vector[double] scores  # its scores of the configuration being generated from: m * width
+    cdef int64_t width, scored  # candidates per agent in ``scores``; the node they are of (-1: none)
+    cdef public int64_t preference_calls
     # generator state
     cdef vector[int32_t] cur, nxt, fixed, occupied
     cdef vector[int32_t] taken  # who moves to each vertex next
@@ -126,8 +132,11 @@ cdef class Search:
     cdef public object best_configs
     cdef public bint exhausted
 
-    def __init__(self, tables, priorities, bint anytime=True):
+    def __init__(self, tables, priorities, bint anytime=True, prefer=None):
         cdef int a, v
+        self.prefer = prefer
+        self.scored = -1
+        self.preference_calls = 0
         self.code = tables.code
         self.m = tables.num_agents
         self.n = len(tables.adj)
@@ -318,16 +327,21 @@ cdef class Search:
         return out
 
     cdef vector[int32_t] candidates(self, int a, int u):
-        # keys (guide, occupied by another, noise, vertex), sorted lexicographically
-        cdef vector[pair[pair[int64_t, int64_t], pair[int64_t, int64_t]]] keyed
-        cdef pair[pair[int64_t, int64_t], pair[int64_t, int64_t]] k
+        # keys (guide or preference score, occupied by another, noise, vertex), sorted
+        # lexicographically; the wait is candidate indptr[u + 1] - indptr[u], the last
+        cdef vector[pair[pair[double, int64_t], pair[int64_t, int64_t]]] keyed
+        cdef pair[pair[double, int64_t], pair[int64_t, int64_t]] k
         cdef int64_t j
         cdef int v, occ
         cdef vector[int32_t] out
+        cdef bint scored = self.scored >= 0
         for j in range(self.indptr[u], self.indptr[u + 1] + 1):
             v = self.indices[j] if j < self.indptr[u + 1] else u
             occ = 1 if (self.occupied[v] >= 0 and self.occupied[v] != a) else 0
-            k.first.first = self.guide[a * self.n + v]
+            if scored:
+                k.first.first = self.scores[a * self.width + (j - self.indptr[u])]
+            else:
+                k.first.first = <double>self.guide[a * self.n + v]
             k.first.second = occ
             k.second.first = self.noise[(v + 7 * a + 13 * self.salt) % NOISE_SIZE]
             k.second.second = v
@@ -336,6 +350,25 @@ cdef class Search:
         for j in range(<int64_t>keyed.size()):
             out.push_back(<int32_t>keyed[j].second.second)
         return out
+
+    cdef int score(self, int64_t node) except -1:
+        """The preference's scores of node's configuration, once per node in a row."""
+        cdef int64_t i, j
+        if self.prefer is None or self.scored == node:
+            return 0
+        config = [int(x) for x in self.nodes[node].config]
+        got = np.asarray(self.prefer.scores(config), dtype=np.float64)
+        self.preference_calls += 1
+        if got.ndim != 2 or got.shape[0] != self.m:
+            raise ValueError(f"a move preference returned shape {got.shape}, not ({self.m}, candidates)")
+        cdef double[:, ::1] view = np.ascontiguousarray(got)
+        self.width = view.shape[1]
+        self.scores.resize(self.m * self.width)
+        for i in range(self.m):
+            for j in range(self.width):
+                self.scores[i * self.width + j] = view[i, j]
+        self.scored = node
+        return 0
 
     cdef bint shove(self, int a, int u, int v):
         cdef vector[int32_t] blockers
@@ -455,8 +488,9 @@ cdef class Search:
                 self.fix(stuck, wb)
         return False
 
-    cdef bint generate(self, int64_t node, const vector[int32_t]& cons):
+    cdef bint generate(self, int64_t node, const vector[int32_t]& cons) except -1:
         """Fills ``nxt`` with the next configuration from node's; False when there is none."""
+        self.score(node)
         cdef Node* nd = &self.nodes[node]
         cdef int a, v
         cdef size_t k
@@ -724,5 +758,6 @@ cdef class Search:
             "rewires": self.rewires,
             "pibt_calls": self.calls,
             "checks": self.checks,
+            "preference_calls": self.preference_calls,
             "held": held_words(self.m, self.nodes.size(), self.succ_edges, self.open_.size(), self.tree_words),
         }

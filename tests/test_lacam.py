@@ -5,6 +5,7 @@ configuration, every solution validated, the anytime record and the bound's cert
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -16,7 +17,14 @@ from search.errors import InputError
 from search.instance import random_instance
 from search.kernels import compiled_available
 from search.lacam import relax
-from search.lacam.guide import CONGESTION_WEIGHT, SCALE, congestion_guide, guide_of, shortest_paths
+from search.lacam.guide import (
+    CONGESTION_WEIGHT,
+    SCALE,
+    DistancePreference,
+    congestion_guide,
+    guide_of,
+    shortest_paths,
+)
 from search.lacam.highlevel import Search, flowtime_of
 from search.lacam.pibt import Generator
 from search.lacam.planner import SLICE, lacam, paths_of
@@ -279,3 +287,71 @@ def test_memory_cap_stops_the_search_growing(core):
     assert a["refine_rounds"] > 0 and "memory_full_s" in a
     if core == "compiled":  # the reference's refinement is too slow to improve within 1 s
         assert capped.flowtime < a["first_flowtime"]
+
+
+class _RandomPreference:
+    """A move preference that scores moves at random, the same for the same configuration."""
+
+    def begin(self, instance, tables):
+        self.m = tables.num_agents
+        self.width = 1 + max(len(a) for a in tables.adj)
+
+    def scores(self, config):
+        rng = np.random.default_rng(zlib.crc32(np.asarray(config, np.int64).tobytes()))
+        return rng.integers(0, 4, (self.m, self.width)).astype(float)  # ties left to the usual rules
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_move_preference_protocol(model):
+    """The guide's order through the protocol changes nothing (one call per node in a row); a
+    random preference gives the same configurations on both cores, different ones from PIBT's
+    own order, and LaCAM* under it still proves the oracle's optimum."""
+    inst = random_instance("maze", 26, 1, conflict_model=model)
+    t = build_tables(inst, 3)
+    pr = initial_priorities(t, 3)
+    for make in [Search] + ([_compiled()] if compiled_available("_lacam") else []):
+        plain = make(t, pr, True)
+        plain.run(300)
+        own = DistancePreference()
+        own.begin(inst, t)
+        same = make(t, pr, True, own)
+        same.run(300)
+        c = same.counters()
+        assert 0 < c.pop("preference_calls") <= c["iterations"]
+        want = plain.counters()
+        want.pop("preference_calls")
+        assert c == want
+        assert same.best_configs == plain.best_configs
+    runs = []
+    for make in [Search] + ([_compiled()] if compiled_available("_lacam") else []):
+        rand = _RandomPreference()
+        rand.begin(inst, t)
+        s = make(t, pr, True, rand)
+        s.run(300)
+        runs.append((s.counters(), s.best_configs))
+    assert all(r == runs[0] for r in runs)
+    assert runs[0][0]["checks"] != plain.counters()["checks"]
+    for tiny in tiny_cases(model, 4):
+        opt = optimal_flowtime(tiny)
+        for core in CORES:
+            r = lacam(tiny, core=core, time_limit=120, refine=False, prefer=_RandomPreference())
+            assert (r.flowtime if r.solved else None) == opt
+            assert opt is None or (r.anytime["proven"] and validate(tiny, r.paths).ok)
+            assert r.anytime["preference_calls"] > 0 or opt is None
+
+
+def test_a_preference_of_the_wrong_shape_is_refused():
+    class Bad(_RandomPreference):
+        def scores(self, config):
+            return np.zeros((self.m + 1, self.width))
+
+    inst = random_instance("maze", 6, 0)
+    for core in CORES:
+        with pytest.raises(ValueError, match="shape"):
+            lacam(inst, core=core, time_limit=5, prefer=Bad())
+
+
+def _compiled():
+    from search._lacam import Search as Compiled
+
+    return Compiled

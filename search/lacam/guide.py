@@ -8,6 +8,12 @@ compiled kernel and the reference stay step for step equal under every guide. On
 the candidates changes: priorities, pushes, shoves and the search's costs keep the hop distances.
 
 - ``distance`` (the default): the hop distance to the agent's goal, PIBT's own order.
+A ``MovePreference`` goes further: asked once per configuration (``scores(config)``, one
+batched call, not one per agent), it scores every agent's candidates, and PIBT tries them in
+that order instead. It is what a learned policy implements (in ``jgt``, which may import
+``search``, not the other way round); ``DistancePreference`` is the guide's own order through
+that interface. Construct it (and compile what it runs) before the clock; ``begin`` runs on it.
+
 - ``congestion``: the distance on a roadmap whose moves cost more where many agents' shortest
   paths run. Every agent's shortest path is traced (down its distances, ties to the lower
   vertex id); a move along edge {u, v} then costs ``1 + CONGESTION_WEIGHT * k``, ``k`` the number
@@ -18,11 +24,53 @@ the candidates changes: priorities, pushes, shoves and the search's costs keep t
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 SCALE = 1000  # keys are weighted distances in thousandths of a step
 CONGESTION_WEIGHT = 0.5
 GUIDES = ("distance", "congestion")
+
+
+class MovePreference(Protocol):
+    def begin(self, instance, tables) -> None:
+        """Per instance, before its search (on the search's clock)."""
+
+    def scores(self, config: list[int]) -> np.ndarray:
+        """``[M, D]`` floats, ``D`` at least the largest out-degree + 1: agent i's score of its
+        j-th candidate move from ``config[i]`` (``tables.adj[config[i]]`` in order, then the
+        wait), lower tried first; ties as without a preference (unoccupied, then noise)."""
+        ...
+
+
+def candidate_table(tables) -> tuple[np.ndarray, np.ndarray]:
+    """Per vertex its candidates as a padded array: ``[N, D]`` target vertices (neighbours in
+    order, then the vertex itself; padding -1) and ``[N]`` counts, ``D`` the largest out-degree + 1."""
+    n = len(tables.adj)
+    width = 1 + max((len(a) for a in tables.adj), default=0)
+    out = np.full((n, width), -1, dtype=np.int64)
+    count = np.zeros(n, dtype=np.int64)
+    for v, nb in enumerate(tables.adj):
+        out[v, : len(nb)] = nb
+        out[v, len(nb)] = v
+        count[v] = len(nb) + 1
+    return out, count
+
+
+class DistancePreference:
+    """The tables' guide (PIBT's own order by default) as a move preference: the same order,
+    the same configurations, one call per configuration (``tests/test_lacam.py``)."""
+
+    def begin(self, instance, tables) -> None:
+        self.cands, _ = candidate_table(tables)
+        big = float(2**30)
+        self.keys = np.array([[min(float(x), big) for x in row] + [big] for row in tables.guide])  # [M, N + 1]
+        self.rows = np.arange(tables.num_agents)[:, None]
+
+    def scores(self, config: list[int]) -> np.ndarray:
+        c = self.cands[np.asarray(config)]  # [M, D]; padding -1 reads the last column
+        return self.keys[self.rows, c]
 
 
 def shortest_paths(tables) -> list[list[int]]:
@@ -80,4 +128,14 @@ def guide_of(name: str, instance, tables) -> list[list[int]]:
     raise ValueError(f"unknown guide {name!r}")
 
 
-__all__ = ["CONGESTION_WEIGHT", "GUIDES", "SCALE", "congestion_guide", "guide_of", "shortest_paths"]
+__all__ = [
+    "CONGESTION_WEIGHT",
+    "GUIDES",
+    "SCALE",
+    "DistancePreference",
+    "MovePreference",
+    "candidate_table",
+    "congestion_guide",
+    "guide_of",
+    "shortest_paths",
+]

@@ -34,6 +34,8 @@ import math
 import time
 from collections import deque
 
+import numpy as np
+
 from search.lacam.pibt import Generator
 from search.lacam.tables import NOISE_SIZE, Tables
 
@@ -94,9 +96,14 @@ def flowtime_of(configs, goals) -> int:
 class Search:
     """LaCAM (``anytime=False``: stop at the first goal) or LaCAM* over ``tables``."""
 
-    def __init__(self, tables: Tables, priorities: list[float], anytime: bool = True):
+    def __init__(self, tables: Tables, priorities: list[float], anytime: bool = True, prefer=None):
+        """``prefer``: a ``search.lacam.guide.MovePreference`` asked once per node in a row for
+        the order of the moves (None: the tables' guide)."""
         self.t = tables
         self.gen = Generator(tables)
+        self.prefer = prefer
+        self.scored: tuple[int, object] = (-1, None)  # (node id, its scores)
+        self.preference_calls = 0
         self.anytime = anytime
         self.goals = list(tables.goals)
         self.explored: dict = {}
@@ -227,7 +234,7 @@ class Search:
                 self._children(node, cons)
             fixed = [(a, node.config[a]) for a in node.finished]
             fixed.extend((a, v) for a, v, _ in cons)
-            nxt = self.gen.generate(node.config, node.order, fixed, node.id)
+            nxt = self.gen.generate(node.config, node.order, fixed, node.id, self._scores(node))
             if nxt is None:
                 continue
             self.generated += 1
@@ -257,6 +264,17 @@ class Search:
             return SOLVED
         return PAUSED
 
+    def _scores(self, node: Node):
+        if self.prefer is None:
+            return None
+        if self.scored[0] != node.id:
+            got = np.asarray(self.prefer.scores(list(node.config)), dtype=np.float64)
+            self.preference_calls += 1
+            if got.ndim != 2 or got.shape[0] != len(node.config):
+                raise ValueError(f"a move preference returned shape {got.shape}, not ({len(node.config)}, candidates)")
+            self.scored = (node.id, got.tolist())
+        return self.scored[1]
+
     def counters(self) -> dict:
         return {
             "nodes": self.nodes,
@@ -265,5 +283,6 @@ class Search:
             "rewires": self.rewires,
             "pibt_calls": self.gen.calls,
             "checks": self.gen.checks,
+            "preference_calls": self.preference_calls,
             "held": held_words(self.t.num_agents, self.nodes, self.edges, len(self.open), self.tree_words),
         }

@@ -28,16 +28,22 @@ from search.conflicts import EPS
 from search.lacam.tables import NOISE_SIZE, Tables
 
 
-def candidates(tables: Tables, occupied: list[int], i: int, u: int, salt: int) -> list[int]:
+def candidates(tables: Tables, occupied: list[int], i: int, u: int, salt: int, scores=None) -> list[int]:
     """Agent i's next vertices from ``u`` (neighbours and ``u`` itself), in the order tried: by
-    the guide (the hop distance to the goal by default), then unoccupied first, then noise."""
-    d = tables.guide[i]
+    the guide (the hop distance to the goal by default), or by ``scores`` (agent i's row of a
+    move preference's, one per candidate in this order) when given; then unoccupied first,
+    then noise."""
     noise = tables.noise
     out = list(tables.adj[u])
     out.append(u)
+    if scores is None:
+        d = tables.guide[i]
+        first = [float(d[v]) for v in out]
+    else:
+        first = [float(scores[j]) for j in range(len(out))]
     keyed = [
-        (d[v], 1 if occupied[v] >= 0 and occupied[v] != i else 0, noise[(v + 7 * i + 13 * salt) % NOISE_SIZE], v)
-        for v in out
+        (first[j], 1 if occupied[v] >= 0 and occupied[v] != i else 0, noise[(v + 7 * i + 13 * salt) % NOISE_SIZE], v)
+        for j, v in enumerate(out)
     ]
     keyed.sort()
     return [k[3] for k in keyed]
@@ -53,6 +59,7 @@ class Generator:
         self.taken = [-1] * n  # who moves to each vertex next
         self.calls = 0
         self.checks = 0
+        self.scores = None  # a move preference's scores of the configuration being generated from
 
     # ---- the fixed set ---------------------------------------------------------------
     def _blocked(self, a: int, u: int, v: int) -> bool:
@@ -227,7 +234,7 @@ class Generator:
         self.calls += 1
         u = self.cur[a]
         d = self.t.dist[a]
-        cands = candidates(self.t, self.occupied, a, u, self.salt)
+        cands = candidates(self.t, self.occupied, a, u, self.salt, None if self.scores is None else self.scores[a])
         partner = -1
         if self.t.code == 2:
             partner = self._swap_partner(a, u, cands[0])
@@ -266,10 +273,12 @@ class Generator:
                 self._fix(stuck, wb)
         return False
 
-    def generate(self, config: list[int], order: list[int], constraints, salt: int) -> list[int] | None:
+    def generate(self, config: list[int], order: list[int], constraints, salt: int, scores=None) -> list[int] | None:
         """The next configuration from ``config``, or None. ``order``: agents by priority;
         ``constraints``: (agent, vertex) pairs fixed first, in that order; ``salt``: varies the
-        tie-breaks between nodes."""
+        tie-breaks between nodes; ``scores``: a move preference's ``[M, D]`` scores of ``config``
+        (``search.lacam.guide.MovePreference``), None for the guide's order."""
+        self.scores = scores
         m = self.t.num_agents
         self.cur = config
         self.nxt = [-1] * m

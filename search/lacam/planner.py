@@ -49,14 +49,14 @@ REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution e
 WORD = 4  # bytes per word of ``Search.counters()["held"]``
 
 
-def make_search(core: str, tables, priorities, anytime: bool):
+def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
     """The high-level search on ``core`` (``compiled`` or ``python``, as ``resolve_core`` gives it):
-    the compiled kernel or the Python reference."""
+    the compiled kernel or the Python reference; ``prefer``: a move preference or None."""
     if core == "python":
-        return Search(tables, priorities, anytime)
+        return Search(tables, priorities, anytime, prefer)
     from search._lacam import Search as Compiled
 
-    return Compiled(tables, priorities, anytime)
+    return Compiled(tables, priorities, anytime, prefer)
 
 
 def held(*searches) -> int:
@@ -85,7 +85,10 @@ def lacam(
     core: str = "auto",
     guide: str = "distance",
     memory: float = 4.0,
+    prefer=None,
 ) -> PlanResult:
+    """``prefer``: a ``search.lacam.guide.MovePreference`` ordering PIBT's moves (in place of
+    ``guide``'s table); built, and compiled, by the caller before the call."""
     for name, flag in (("anytime", anytime), ("refine", refine)):
         if not isinstance(flag, bool):
             raise InputError(name, f"must be true or false, not {type(flag).__name__}")
@@ -112,10 +115,12 @@ def lacam(
         tables = tables.guided(guide_of(guide, instance, tables))
     kernels = choose_kernels(instance, core) if refine and anytime else None  # the refiner's low level
     priorities = initial_priorities(tables, seed)
-    search = make_search(core, tables, priorities, anytime)
+    if prefer is not None:
+        prefer.begin(instance, tables)
+    search = make_search(core, tables, priorities, anytime, prefer)
     relaxed = None  # swept: the serialisable relaxation's search, until it gives a first solution
     if tables.model == "swept":
-        relaxed = make_search(core, tables.relaxation(), priorities, False)
+        relaxed = make_search(core, tables.relaxation(), priorities, False, prefer)
     lb = tables.lower_bound()
     w_lb = w * lb if not math.isinf(w) else -1.0  # the flowtime that certifies w
     goals = tables.goals
@@ -202,6 +207,8 @@ def lacam(
     stats.low_level_expansions = refiner.stats.expansions if refiner else 0
     lower = best if log["proven"] else lb
     log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"])
+    if prefer is not None:
+        log.update(preference_calls=c["preference_calls"])
     if refiner is not None:
         log.update(refine_rounds=refiner.rounds, refine_accepted=refiner.accepted)
     if paths is None:
