@@ -297,6 +297,14 @@ cdef class Search:
         self.fixed.push_back(a)
         self.added.push_back(added)
 
+    cdef inline void release(self, size_t mark) noexcept:
+        """The move fixed at ``mark`` alone taken back (search.lacam.pibt.Generator._release)."""
+        cdef int a = self.fixed[mark]
+        self.fixed.erase(self.fixed.begin() + mark)
+        self.added.erase(self.added.begin() + mark)
+        self.taken[self.nxt[a]] = -1
+        self.nxt[a] = -1
+
     cdef inline void undo(self, size_t mark) noexcept:
         cdef int a, e
         while self.fixed.size() > mark:
@@ -337,7 +345,7 @@ cdef class Search:
         cdef bint scored = self.scored >= 0
         for j in range(self.indptr[u], self.indptr[u + 1] + 1):
             v = self.indices[j] if j < self.indptr[u + 1] else u
-            occ = 1 if (self.occupied[v] >= 0 and self.occupied[v] != a) else 0
+            occ = 1 if (self.code != 2 and self.occupied[v] >= 0 and self.occupied[v] != a) else 0
             if scored:
                 k.first.first = self.scores[a * self.width + (j - self.indptr[u])]
             else:
@@ -480,7 +488,10 @@ cdef class Search:
                     if not self.blocked(partner, x, u):
                         self.fix(partner, u)
                 return True
-            self.undo(mark)
+            if self.code == 2:
+                self.release(mark)
+            else:
+                self.undo(mark)
             if shove_target == -1 and dv < du:
                 shove_target = v
             wb = self.cur[stuck]

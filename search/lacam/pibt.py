@@ -12,6 +12,12 @@ the stuck agent is fixed at its wait when that wait is still free (as PIBT leave
 agent in place) and the next candidate is tried. An agent whose every candidate fails leaves
 the step as it found it.
 
+Under the graph model two details follow PIBT as published instead: a failed push takes back
+only the pusher's own move (the moves fixed by the pushes that succeeded stay), and ties between
+equally near moves are broken by the noise alone, not first towards free vertices. On the
+random 32 x 32 grids with 400 agents the undo and the preference for free vertices each left a
+crowd of agents livelocked next to their goals that PIBT alone clears (``benchmarks.lacam grid``).
+
 Invariant: the wait of every agent not yet fixed conflicts with no fixed move, so an agent
 taken in order (not pushed) always succeeds when nothing is imposed on it. What LaCAM's
 low-level search imposes (``constraints``: agent, vertex) is fixed first; an agent that can
@@ -41,8 +47,14 @@ def candidates(tables: Tables, occupied: list[int], i: int, u: int, salt: int, s
         first = [float(d[v]) for v in out]
     else:
         first = [float(scores[j]) for j in range(len(out))]
+    disk = tables.code != 2  # the graph model breaks ties by noise alone (see the module's note)
     keyed = [
-        (first[j], 1 if occupied[v] >= 0 and occupied[v] != i else 0, noise[(v + 7 * i + 13 * salt) % NOISE_SIZE], v)
+        (
+            first[j],
+            1 if disk and occupied[v] >= 0 and occupied[v] != i else 0,
+            noise[(v + 7 * i + 13 * salt) % NOISE_SIZE],
+            v,
+        )
         for j, v in enumerate(out)
     ]
     keyed.sort()
@@ -131,6 +143,13 @@ class Generator:
         self.taken[v] = a
         self.fixed.append(a)
         self.added.append(added)
+
+    def _release(self, mark: int) -> None:
+        """Take back the move fixed at ``mark`` alone; the moves fixed after it stay."""
+        a = self.fixed.pop(mark)
+        self.added.pop(mark)  # 0: the serialisable model never releases
+        self.taken[self.nxt[a]] = -1
+        self.nxt[a] = -1
 
     def _undo(self, mark: int) -> None:
         while len(self.fixed) > mark:
@@ -265,7 +284,10 @@ class Generator:
                     if not self._blocked(partner, x, u):
                         self._fix(partner, u)  # pulled along into the vertex a left
                 return True
-            self._undo(mark)
+            if self.t.code == 2:
+                self._release(mark)  # PIBT's own rule: the pushes that succeeded stay
+            else:
+                self._undo(mark)
             if shove_target == -1 and d[v] < d[u]:
                 shove_target = v
             wb = self.cur[stuck]
