@@ -172,6 +172,22 @@ def grid_cell(lacam3: str, agents: int, seed: int, time_limit: float, tmp: str) 
     return {"agents": agents, "seed": seed, "jgt": mine, "lacam3": theirs}
 
 
+def _cells(path: str) -> list:
+    """The success cells a result file holds (InputError when it is not one)."""
+    import json
+
+    from search.errors import InputError
+
+    try:
+        with open(path) as f:
+            cells = json.load(f)["cells"]
+        for c in cells:
+            c["env"], c["agents"], c["model"], c["n"], c["time_limit"]  # noqa: B018  (every key there)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InputError("--json", f"{path}: not a success result to resume ({type(exc).__name__}: {exc})") from None
+    return cells
+
+
 @main_guard
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.lacam", description=__doc__.split("\n\n")[0])
@@ -183,6 +199,11 @@ def main(argv=None) -> int:
     s.add_argument("--n", type=int, default=100)
     s.add_argument("--time-limit", type=float, default=10.0)
     s.add_argument("--json", required=True)
+    s.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the cells FILE holds already (same environment, agents, model, n and limit); run the rest",
+    )
     g = sub.add_parser("grid")
     g.add_argument("--lacam3", required=True, help="lacam3's built binary (build/main)")
     g.add_argument("--agents", type=AGENTS, nargs="+", default=[100, 200, 300, 400])
@@ -192,10 +213,16 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.what == "success":
         cells = []
+        if a.resume and os.path.exists(a.json):
+            cells = _cells(a.json)
+        have = {(c["env"], c["agents"], c["model"], c["n"], c["time_limit"]) for c in cells}
         for model in a.models:
             for m in a.agents:
+                if (a.env, m, model, a.n, a.time_limit) in have:
+                    continue
                 c = success_cell(a.env, m, model, a.n, a.time_limit)
                 cells.append(c)
+                cells.sort(key=lambda c: (c["env"], c["model"], c["agents"]))
                 print(
                     f"{a.env} {m} {model}: {c['solved']}/{a.n} in {a.time_limit:g} s "
                     f"[{c['wilson95'][0]:.2f}, {c['wilson95'][1]:.2f}], median first {c['median_first_s']}",

@@ -890,14 +890,12 @@ def sweep_times(specs: list[str] | None = None):
 
 SWEEP = "python -m experiments.sweep"  # the full command comes from the folder's sweep.json
 # the success runs of LaCAM (first solution, swept, 10 s): file name, environment, agent counts
+# (each file grown cell by cell with --resume)
 LACAM_SUCCESS = (
-    ("maze-low", "maze", "10 14 20 26 30 40"),
-    ("maze", "maze", "50 100"),
+    ("maze", "maze", "10 14 20 26 30 40 50 100"),
     ("maze-dense", "maze", "150 200 --n 30"),
-    ("box-low", "box", "4 6 8 10"),
-    ("box", "box", "12 14"),
-    ("box-dense", "box", "16 20"),
-    ("box-18", "box", "18"),
+    ("box", "box", "4 6 8 10 12 14"),
+    ("box-dense", "box", "16 18"),
 )
 
 
@@ -1200,7 +1198,7 @@ TABLES: dict[str, Table] = {
             f"benchmarks/results/lacam-{name}.json",
             f"python -m benchmarks.lacam success --env {env} --agents {agents} --models swept"
             + ("" if "--n" in agents else " --n 100")
-            + " --time-limit 10 --json FILE",
+            + " --time-limit 10 --json FILE --resume",
             t_lacam_success,
         )
         for name, env, agents in LACAM_SUCCESS

@@ -64,6 +64,11 @@ def held(*searches) -> int:
     return sum(s.counters()["held"] for s in searches if s is not None)
 
 
+def preference_calls_of(*searches) -> int:
+    """The move preference's calls the searches made (None entries are skipped)."""
+    return sum(s.counters()["preference_calls"] for s in searches if s is not None)
+
+
 def paths_of(configs, goals) -> list[list[int]]:
     """Per agent, its vertices up to its last arrival at its goal."""
     out = []
@@ -139,6 +144,7 @@ def lacam(
         log["improvements"].append([now, cost])
 
     searching = True  # until the memory cap: then refinement alone goes on
+    relaxed_calls = 0  # the relaxation's calls of the preference, once it is dropped
     while True:
         if relaxed is not None and paths is None:
             rstatus = relaxed.run(SLICE, deadline)
@@ -149,6 +155,7 @@ def lacam(
                     take(paths_of(swept, goals), cost)
                     log["first_from"] = "relaxation"
                     search.offer(cost)
+                relaxed_calls = relaxed.counters()["preference_calls"]
                 relaxed = None
             elif rstatus == EXHAUSTED:  # every swept step is a step of the relaxation: none exists
                 stopped = "infeasible"
@@ -208,7 +215,7 @@ def lacam(
     lower = best if log["proven"] else lb
     log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"])
     if prefer is not None:
-        log.update(preference_calls=c["preference_calls"])
+        log.update(preference_calls=preference_calls_of(search, relaxed) + relaxed_calls)
     if refiner is not None:
         log.update(refine_rounds=refiner.rounds, refine_accepted=refiner.accepted)
     if paths is None:

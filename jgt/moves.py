@@ -1,0 +1,273 @@
+"""Learned move preferences for LaCAM's configuration generator.
+
+A ``MovePreference`` (``search.lacam.guide``) scores every agent's candidate moves from a
+configuration; PIBT tries them lowest first. ``LearnedPreference`` is one learned by imitation:
+``MovePolicy`` scores each candidate from what it does (features below), in the context of the
+agents around it (one attention layer over the agents near each other), and is trained so the
+move an expert solution takes next scores below every other candidate (the paper's hinge
+contrastive loss, ``pair_loss``; or cross-entropy, ``choice_loss``).
+
+Features (``Features``, computed by ``features`` for a configuration, the same function in
+training and in search, so the two cannot drift apart):
+
+- per candidate (agent i at u, candidate v: the neighbours of u in order, then the wait), `[M,
+  D, F]`: the change of i's hop distance to its goal (clipped to +-3), whether it is the wait,
+  the cosine between the move and the direction to the goal, the move's length over the
+  roadmap's median edge, how many other agents' disks overlap i's disk at v (and whether one
+  stands on v), the distance from v to the nearest other agent over the radius sum (clipped at
+  4), whether v is the goal;
+- per agent, `[M, A]`: at its goal, its distance to go over the roadmap's median distance, the
+  unit direction to its goal, how many agents are within 4 radius sums;
+- ``near`` `[M, M]`: the agents whose positions are within ``NEAR`` radius sums (attention mask).
+
+Shapes are padded (agents to a multiple of 8, candidates to a multiple of 8) so one compiled
+function serves every configuration of a run; ``LearnedPreference.warm`` compiles it before the
+clock. Per-instance work (the candidate table, the distances) runs in ``begin``, on the clock.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jgt.model import MLP
+from search.lacam.guide import candidate_table
+
+F_CAND, F_AGENT = 8, 5
+NEAR = 8.0  # attention reaches agents within this many radius sums
+BIG = 1e9  # the score of a padding candidate
+
+
+def pad_to(x: int, k: int = 8) -> int:
+    return max(k, -(-x // k) * k)
+
+
+@dataclasses.dataclass
+class Context:
+    """Per instance: what ``features`` reads besides the configuration."""
+
+    pos: np.ndarray  # [N, 2]
+    cands: np.ndarray  # [N, D] candidate targets, -1 padding
+    dist: np.ndarray  # [M, N] hop distances to each agent's goal
+    goals: np.ndarray  # [M]
+    radii: np.ndarray  # [M]
+    edge: float  # the median edge length
+    scale: float  # the median start-to-goal distance (at least 1)
+
+    @staticmethod
+    def of(tables) -> Context:
+        cands, _ = candidate_table(tables)
+        pos = np.stack([np.asarray(tables.xs), np.asarray(tables.ys)], axis=1)
+        dist = np.minimum(np.asarray(tables.dist, dtype=np.float64), 1e6)
+        lengths = [math.dist(pos[u], pos[v]) for u, nb in enumerate(tables.adj) for v in nb]
+        d0 = [dist[a, s] for a, s in enumerate(tables.starts)]
+        return Context(
+            pos=pos,
+            cands=cands,
+            dist=dist,
+            goals=np.asarray(tables.goals, dtype=np.int64),
+            radii=np.asarray(tables.radii, dtype=np.float64),
+            edge=float(np.median(lengths)) if lengths else 1.0,
+            scale=max(1.0, float(np.median(d0)) if d0 else 1.0),
+        )
+
+
+@dataclasses.dataclass
+class Features:
+    cand: np.ndarray  # [M, D, F_CAND] float32
+    valid: np.ndarray  # [M, D] bool
+    agent: np.ndarray  # [M, F_AGENT] float32
+    near: np.ndarray  # [M, M] bool
+
+
+def features(ctx: Context, config) -> Features:
+    """The model's inputs for ``config`` (one vertex per agent), unpadded."""
+    cfg = np.asarray(config, dtype=np.int64)
+    m = len(cfg)
+    c = ctx.cands[cfg]  # [M, D]
+    valid = c >= 0
+    v = np.where(valid, c, cfg[:, None])
+    rows = np.arange(m)[:, None]
+    du = ctx.dist[np.arange(m), cfg]  # [M]
+    dv = ctx.dist[rows, v]  # [M, D]
+    pu, pv, pg = ctx.pos[cfg], ctx.pos[v], ctx.pos[ctx.goals]
+    move = pv - pu[:, None]
+    to_goal = pg - pu
+    mlen = np.linalg.norm(move, axis=-1)
+    glen = np.linalg.norm(to_goal, axis=-1)
+    cos = np.where(
+        (mlen > 0) & (glen[:, None] > 0),
+        np.einsum("mdk,mk->md", move, to_goal) / np.maximum(mlen * glen[:, None], 1e-12),
+        0.0,
+    )
+    rsum = ctx.radii[:, None] + ctx.radii[None, :]  # [M, M]
+    gap = np.linalg.norm(pv[:, :, None, :] - pu[None, None, :, :], axis=-1)  # [M, D, M]: v to agent b
+    gap[rows, :, rows] = np.inf  # not oneself
+    over = gap < rsum[:, None, :]
+    on = gap < 1e-9
+    nearest = np.min(gap / rsum[:, None, :], axis=-1)
+    cand = np.stack(
+        [
+            np.clip(dv - du[:, None], -3, 3),
+            (v == cfg[:, None]).astype(np.float64),
+            cos,
+            mlen / ctx.edge,
+            over.sum(-1) / 4.0,
+            on.any(-1).astype(np.float64),
+            np.minimum(nearest, 4.0),
+            (dv == 0).astype(np.float64),
+        ],
+        axis=-1,
+    )
+    apart = np.linalg.norm(pu[:, None] - pu[None, :], axis=-1) / rsum  # [M, M]
+    unit = np.where(glen[:, None] > 0, to_goal / np.maximum(glen[:, None], 1e-12), 0.0)
+    agent = np.concatenate(
+        [
+            (cfg == ctx.goals).astype(np.float64)[:, None],
+            (du / ctx.scale)[:, None],
+            unit,
+            ((apart < 4.0).sum(-1) - 1)[:, None] / 8.0,
+        ],
+        axis=1,
+    )
+    return Features(cand.astype(np.float32), valid, agent.astype(np.float32), apart < NEAR)
+
+
+def padded(f: Features, m: int, d: int) -> Features:
+    """``f`` padded to ``m`` agents and ``d`` candidates (padding invalid, attending to nothing
+    but itself)."""
+    m0, d0 = f.valid.shape
+    cand = np.zeros((m, d, F_CAND), np.float32)
+    cand[:m0, :d0] = f.cand
+    valid = np.zeros((m, d), bool)
+    valid[:m0, :d0] = f.valid
+    agent = np.zeros((m, F_AGENT), np.float32)
+    agent[:m0] = f.agent
+    near = np.eye(m, dtype=bool)
+    near[:m0, :m0] = f.near
+    return Features(cand, valid, agent, near)
+
+
+class MovePolicy(nn.Module):
+    """Scores `[M, D]` (lower: tried first) of one configuration's features, or of a batch."""
+
+    width: int = 64
+    heads: int = 4
+
+    @nn.compact
+    def __call__(self, cand, valid, agent, near):
+        c = MLP((self.width, self.width))(cand)  # [..., M, D, H]
+        pooled = jnp.max(jnp.where(valid[..., None], c, -1e4), axis=-2)  # [..., M, H]
+        a = MLP((self.width, self.width))(jnp.concatenate([agent, pooled], axis=-1))
+        ctx = nn.MultiHeadDotProductAttention(num_heads=self.heads, qkv_features=self.width)(
+            a, a, mask=near[..., None, :, :]
+        )
+        a = a + ctx
+        both = jnp.concatenate([c, jnp.broadcast_to(a[..., None, :], c.shape)], axis=-1)
+        s = MLP((self.width, 1))(both)[..., 0]
+        return jnp.where(valid, s, BIG)
+
+
+def pair_loss(scores, valid, expert, mask, gamma: float = 0.1):
+    """The hinge contrastive loss: the expert's move (index ``expert`` `[..., M]`) should score
+    at least ``gamma`` below every other valid candidate; over agents where ``mask``.
+    Returns (loss, accuracy: the expert scored lowest)."""
+    s_e = jnp.take_along_axis(scores, expert[..., None], axis=-1)  # [..., M, 1]
+    d = scores.shape[-1]
+    other = valid & (jnp.arange(d) != expert[..., None])
+    hinge = jnp.where(other, jnp.maximum(0.0, gamma + s_e - scores), 0.0)
+    pairs = jnp.maximum(other.sum(-1), 1)
+    per = hinge.sum(-1) / pairs
+    n = jnp.maximum(mask.sum(), 1)
+    best = jnp.all(jnp.where(other, s_e < scores, True), axis=-1)
+    return jnp.sum(jnp.where(mask, per, 0.0)) / n, jnp.sum(mask & best) / n
+
+
+def choice_loss(scores, valid, expert, mask):
+    """Cross-entropy of the expert's move under softmax(-scores) over the valid candidates."""
+    logits = jnp.where(valid, -scores, -1e9)
+    logp = jax.nn.log_softmax(logits, axis=-1)
+    nll = -jnp.take_along_axis(logp, expert[..., None], axis=-1)[..., 0]
+    n = jnp.maximum(mask.sum(), 1)
+    best = jnp.argmax(logits, axis=-1) == expert
+    return jnp.sum(jnp.where(mask, nll, 0.0)) / n, jnp.sum(mask & best) / n
+
+
+def expert_samples(tables, configs):
+    """(configuration, expert index `[M]`, mask `[M]`) for every step of a solution ``configs``:
+    the index of each agent's next vertex among its candidates; the mask leaves out agents that
+    rest at their goals from there on (their move is not a choice)."""
+    cands, _ = candidate_table(tables)
+    goals = np.asarray(tables.goals)
+    arr = np.asarray(configs, dtype=np.int64)  # [T + 1, M]
+    out = []
+    for t in range(len(arr) - 1):
+        c, nxt = arr[t], arr[t + 1]
+        row = cands[c]  # [M, D]
+        hit = row == nxt[:, None]
+        if not hit.any(axis=1).all():
+            raise ValueError(f"step {t}: a move that is not a candidate")
+        done = np.all(arr[t:] == goals[None, :], axis=0)
+        out.append((c, hit.argmax(axis=1), ~done))
+    return out
+
+
+class LearnedPreference:
+    """A trained ``MovePolicy`` as a ``search.lacam.guide.MovePreference``."""
+
+    def __init__(self, params, width: int = 64, heads: int = 4):
+        self.model = MovePolicy(width, heads)
+        self.params = params
+        self._apply = jax.jit(self.model.apply)
+        self.ctx: Context | None = None
+        self.calls = 0
+        self.seconds = 0.0
+
+    def warm(self, num_agents: int, width: int) -> None:
+        """Compile for ``num_agents`` agents and candidates of up to ``width`` (off the clock)."""
+        m, d = pad_to(num_agents), pad_to(width)
+        z = padded(
+            Features(
+                np.zeros((1, 1, F_CAND), np.float32),
+                np.ones((1, 1), bool),
+                np.zeros((1, F_AGENT), np.float32),
+                np.ones((1, 1), bool),
+            ),
+            m,
+            d,
+        )
+        jax.block_until_ready(self._apply(self.params, z.cand, z.valid, z.agent, z.near))
+
+    def begin(self, instance, tables) -> None:
+        self.ctx = Context.of(tables)
+        self.m = tables.num_agents
+        self.shape = (pad_to(self.m), pad_to(self.ctx.cands.shape[1]))
+
+    def scores(self, config) -> np.ndarray:
+        import time
+
+        t0 = time.perf_counter()
+        assert self.ctx is not None, "begin() first"
+        f = padded(features(self.ctx, config), *self.shape)
+        s = np.asarray(self._apply(self.params, f.cand, f.valid, f.agent, f.near))
+        self.calls += 1
+        self.seconds += time.perf_counter() - t0
+        return s[: self.m, : self.ctx.cands.shape[1]].astype(np.float64)
+
+
+__all__ = [
+    "Context",
+    "Features",
+    "LearnedPreference",
+    "MovePolicy",
+    "choice_loss",
+    "expert_samples",
+    "features",
+    "padded",
+    "pair_loss",
+]
