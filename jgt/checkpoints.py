@@ -62,6 +62,29 @@ def latest_step(directory: str) -> int | None:
         return mngr.latest_step()
 
 
+def checkpoint_config(directory: str) -> dict:
+    """The JSON configuration saved with the latest checkpoint in ``directory``."""
+    import orbax.checkpoint as ocp
+
+    if not os.path.isdir(directory):
+        raise InputError("checkpoint", f"{directory}: no such checkpoint directory")
+    try:
+        with _manager(directory, False) as mngr:
+            step = mngr.latest_step()
+            if step is None:
+                raise InputError("checkpoint", f"{directory}: no checkpoint in it")
+            config = mngr.restore(step, args=ocp.args.Composite(config=ocp.args.JsonRestore()))["config"]
+    except InputError:
+        raise
+    except Exception as exc:
+        if not _unreadable(exc):
+            raise
+        raise InputError("checkpoint", f"{directory}: unreadable configuration ({_first_message(exc)[:200]})") from None
+    if not isinstance(config, dict):
+        raise InputError("checkpoint", f"{directory}: the configuration is not an object")
+    return config
+
+
 def restore_checkpoint(directory: str, params_like, opt_state_like=None, step: int | None = None):
     """Returns (params, opt_state or None, step, config). Clear errors for missing or corrupt
     checkpoints."""

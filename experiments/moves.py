@@ -1,0 +1,315 @@
+"""Learned move preferences for LaCAM: expert solutions, training, and the side-by-side study.
+
+    python -m experiments.moves data --env maze --agents 26 50 --instances 40 --time-limit 10
+        --out DIR [--seed S] [--resume]
+    python -m experiments.moves train --data DIR [DIR ...] --out CKPT [--steps N] [--loss pair|choice]
+    python -m experiments.moves eval --checkpoint CKPT --env maze --agents 50 --instances 100
+        --time-limit 10 --json FILE [--resume]
+
+``data``: training instance k (``experiments.runs.task_seed(seed, k)``, never a sweep's test
+instance) gets the agent count ``agents[k % len(agents)]``; LaCAM* with refinement runs on it
+for ``--time-limit`` seconds and its solution is kept as the configurations it passes through,
+one ``k.npz`` per instance written atomically (an instance without a solution leaves a
+``k.skip`` marker), so ``--resume`` runs only the instances not yet done. The files hold the
+instance's recipe and its configurations only; the features are computed from them by
+``jgt.moves.features``, the function the search calls, when training.
+
+``train``: every step of every kept solution is a sample (``jgt.moves.expert_samples``); the
+last fifth of the instances is held out. The report: the held-out share of agents whose expert
+move the model scores lowest, beside the share where PIBT's own order (the hop distance, ties
+by the seeded noise) puts it first. The checkpoint (orbax, ``jgt.checkpoints``) records the
+model's width and heads.
+
+``eval``: on the sweeps' test instances (``instance_seed(0, agents, k)``), LaCAM's first
+solution under PIBT's own order, the congestion guide and the learned preference, side by side
+on each instance; per run: solved, the time to the first solution, its flowtime, the nodes and
+the learned part's calls and seconds. ``--resume`` keeps the runs FILE holds.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+from experiments.cli import AGENTS, INSTANCES, Parser, main_guard, seed_int, time_limit
+from experiments.runs import instance_seed, task_seed, wilson
+
+GUIDES = ("distance", "congestion", "learned")
+
+
+def solution_configs(paths) -> np.ndarray:
+    """`[T + 1, M]` the configurations of a solution (each agent resting at its goal at the end)."""
+    horizon = max(len(p) for p in paths)
+    return np.array([[p[min(s, len(p) - 1)] for p in paths] for s in range(horizon)], dtype=np.int32)
+
+
+def cmd_data(a) -> int:
+    from search.instance import random_instance, write_bytes_atomic
+    from search.planners import plan
+    from search.validate import validate
+
+    os.makedirs(a.out, exist_ok=True)
+    for k in range(a.instances):
+        stem = os.path.join(a.out, str(k))
+        if a.resume and (os.path.exists(stem + ".npz") or os.path.exists(stem + ".skip")):
+            continue
+        m = a.agents[k % len(a.agents)]
+        seed = task_seed(a.seed, k)
+        inst = random_instance(a.env, m, seed, a.vertices)
+        r = plan(inst, "lacam", time_limit=a.time_limit, seed=k)
+        if not r.solved or not validate(inst, r.paths).ok:
+            write_bytes_atomic(stem + ".skip", b"")
+            print(f"{k}: {m} agents, no solution in {a.time_limit:g} s", flush=True)
+            continue
+        import io
+
+        buf = io.BytesIO()
+        np.savez_compressed(
+            buf,
+            env=a.env,
+            agents=m,
+            seed=seed,
+            vertices=a.vertices,
+            configs=solution_configs(r.paths),
+            flowtime=r.flowtime,
+            lower_bound=r.anytime["lower_bound"],
+        )
+        write_bytes_atomic(stem + ".npz", buf.getvalue())
+        print(f"{k}: {m} agents, flowtime {r.flowtime} (LB {r.anytime['lower_bound']})", flush=True)
+    return 0
+
+
+def load_samples(folders: list[str]):
+    """Per kept instance (in order): (features of every step, expert indices, masks, PIBT's
+    own first choice per agent: nearest to the goal, then a free vertex, then the noise as the
+    root node draws it; deeper nodes draw it differently, so this is PIBT's order up to ties)."""
+    from jgt.moves import Context, features
+    from search.errors import InputError
+    from search.instance import random_instance
+    from search.lacam.tables import build_tables
+
+    out = []
+    files = sorted(
+        (f for d in folders for f in glob.glob(os.path.join(d, "*.npz"))),
+        key=lambda f: (os.path.dirname(f), int(os.path.basename(f)[:-4])),
+    )
+    if not files:
+        raise InputError("--data", f"no solutions (*.npz) in {', '.join(folders)}")
+    for path in files:
+        try:
+            z = np.load(path)
+            env, m, seed, n = str(z["env"]), int(z["agents"]), int(z["seed"]), int(z["vertices"])
+            configs = z["configs"].tolist()
+        except (OSError, ValueError, KeyError) as exc:
+            raise InputError("--data", f"{path}: not a solution file ({exc})") from None
+        from jgt.moves import expert_samples
+
+        inst = random_instance(env, m, seed, n)
+        t = build_tables(inst, 0)
+        ctx = Context.of(t)
+        rows = []
+        for c, e, mask in expert_samples(t, configs):
+            f = features(ctx, c)
+            d = np.where(f.valid, ctx.dist[np.arange(m)[:, None], np.where(f.valid, ctx.cands[c], 0)], np.inf)
+            noise = np.asarray(t.noise)
+            ties = noise[(np.where(f.valid, ctx.cands[c], 0) + 7 * np.arange(m)[:, None]) % len(noise)]
+            occ = f.cand[..., 5] if t.code != 2 else np.zeros_like(d)  # another agent on v
+            own = np.lexsort((ties, occ, d), axis=-1)[:, 0]
+            rows.append((f, e, mask, own))
+        out.append(rows)
+    return out
+
+
+def _stack(rows, m_pad: int, d_pad: int):
+    from jgt.moves import padded
+
+    fs = [padded(f, m_pad, d_pad) for f, *_ in rows]
+    n = len(rows)
+    e = np.zeros((n, m_pad), np.int32)
+    mask = np.zeros((n, m_pad), bool)
+    own = np.zeros((n, m_pad), np.int32)
+    for i, (_, ex, mk, ow) in enumerate(rows):
+        k = len(ex)
+        e[i, :k], mask[i, :k], own[i, :k] = ex, mk, ow
+    return (
+        np.stack([f.cand for f in fs]),
+        np.stack([f.valid for f in fs]),
+        np.stack([f.agent for f in fs]),
+        np.stack([f.near for f in fs]),
+        e,
+        mask,
+        own,
+    )
+
+
+def cmd_train(a) -> int:
+    import jax
+    import optax
+
+    from jgt.checkpoints import save_checkpoint
+    from jgt.moves import MovePolicy, choice_loss, pad_to, pair_loss
+
+    per = load_samples(a.data)
+    cut = max(1, int(round(0.8 * len(per)))) if len(per) > 1 else len(per)
+    train_rows = [r for rows in per[:cut] for r in rows]
+    test_rows = [r for rows in per[cut:] for r in rows] or train_rows
+    m_pad = pad_to(max(len(r[1]) for r in train_rows + test_rows))
+    d_pad = pad_to(max(r[0].valid.shape[1] for r in train_rows + test_rows))
+    tr, te = _stack(train_rows, m_pad, d_pad), _stack(test_rows, m_pad, d_pad)
+    model = MovePolicy(a.width, a.heads)
+    params = model.init(jax.random.PRNGKey(a.seed), *(x[0] for x in tr[:4]))
+    opt = optax.adam(a.lr)
+    state = opt.init(params)
+
+    def loss(p, b):
+        s = model.apply(p, b[0], b[1], b[2], b[3])
+        return pair_loss(s, b[1], b[4], b[5]) if a.loss == "pair" else choice_loss(s, b[1], b[4], b[5])
+
+    @jax.jit
+    def step(p, st, b):
+        (value, acc), g = jax.value_and_grad(loss, has_aux=True)(p, b)
+        u, st = opt.update(g, st, p)
+        return optax.apply_updates(p, u), st, value, acc
+
+    evaluate = jax.jit(loss)
+    rng = np.random.default_rng(a.seed)
+    t0 = time.perf_counter()
+    for it in range(a.steps):
+        pick = rng.integers(0, len(tr[0]), min(a.batch, len(tr[0])))
+        params, state, value, acc = step(params, state, tuple(x[pick] for x in tr))
+        if it % max(1, a.steps // 10) == 0 or it == a.steps - 1:
+            print(f"step {it}: loss {float(value):.4f}, top-1 {float(acc):.3f}", flush=True)
+    _, held = evaluate(params, te)
+    own = float((te[6] == te[4])[te[5]].mean())
+    config = {
+        "kind": "move-preference",
+        "width": a.width,
+        "heads": a.heads,
+        "loss": a.loss,
+        "steps": a.steps,
+        "data": a.data,
+        "instances": {"train": cut, "held_out": len(per) - cut},
+        "samples": {"train": len(train_rows), "held_out": len(test_rows)},
+        "held_out_top1": {"learned": float(held), "pibt_order": own},
+        "train_seconds": time.perf_counter() - t0,
+    }
+    save_checkpoint(a.out, a.steps, params, state, config)
+    print(json.dumps(config["held_out_top1"]))
+    return 0
+
+
+def load_preference(path: str):
+    import jax
+    import optax
+
+    from jgt.checkpoints import checkpoint_config, restore_checkpoint
+    from jgt.moves import F_AGENT, F_CAND, LearnedPreference, MovePolicy
+    from jgt.pretrained import resolve
+    from search.errors import InputError
+
+    path = resolve(path)
+    config = checkpoint_config(path)
+    if config.get("kind") != "move-preference":
+        raise InputError("--checkpoint", f"{path}: not a move-preference model")
+    model = MovePolicy(config["width"], config["heads"])
+    z = np.zeros
+    like = model.init(
+        jax.random.PRNGKey(0),
+        z((8, 8, F_CAND), np.float32),
+        np.ones((8, 8), bool),
+        z((8, F_AGENT), np.float32),
+        np.ones((8, 8), bool),
+    )
+    params, _, _, _ = restore_checkpoint(path, like, optax.adam(1e-3).init(like))
+    return LearnedPreference(params, config["width"], config["heads"]), config
+
+
+def cmd_eval(a) -> int:
+    from search.instance import random_instance, write_json_atomic
+    from search.lacam.planner import lacam
+    from search.lacam.tables import build_tables
+    from search.validate import validate
+
+    pref, _ = load_preference(a.checkpoint)
+    runs = []
+    if a.resume and os.path.exists(a.json):
+        runs = json.load(open(a.json))["runs"]
+    done = {(r["k"], r["guide"]) for r in runs}
+    for k in range(a.instances):
+        inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))
+        width = 1 + max(len(x) for x in build_tables(inst, k).adj)
+        pref.warm(a.agents, width)  # off the clock: compiled for this instance's shapes
+        for guide in GUIDES:
+            if (k, guide) in done:
+                continue
+            pref.calls, pref.seconds = 0, 0.0
+            kw = {"prefer": pref} if guide == "learned" else {"guide": guide}
+            r = lacam(inst, time_limit=a.time_limit, seed=k, anytime=False, **kw)
+            ok = r.solved and validate(inst, r.paths).ok
+            runs.append(
+                {
+                    "k": k,
+                    "guide": guide,
+                    "solved": bool(ok),
+                    "first_time_s": r.anytime["first_time_s"] if ok else None,
+                    "flowtime": r.flowtime if ok else None,
+                    "lower_bound": r.anytime["lower_bound"],
+                    "nodes": r.anytime["nodes"],
+                    "time_s": r.stats.time_s,
+                    "learned_calls": pref.calls if guide == "learned" else 0,
+                    "learned_s": pref.seconds if guide == "learned" else 0.0,
+                }
+            )
+            write_json_atomic(a.json, {"env": a.env, "agents": a.agents, "time_limit": a.time_limit, "runs": runs})
+        line = " ".join(f"{r['guide']}:{'ok' if r['solved'] else '-'}" for r in runs if r["k"] == k)
+        print(f"{k}: {line}", flush=True)
+    for guide in GUIDES:
+        got = [r for r in runs if r["guide"] == guide]
+        s = sum(r["solved"] for r in got)
+        lo, hi = wilson(s, len(got)) if got else (0.0, 0.0)
+        print(f"{guide}: {s}/{len(got)} [{lo:.2f}, {hi:.2f}]")
+    return 0
+
+
+@main_guard(resumable=True)
+def main(argv=None) -> int:
+    p = Parser(prog="python -m experiments.moves", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="what", required=True)
+    d = sub.add_parser("data")
+    d.add_argument("--env", required=True, choices=["maze", "box"])
+    d.add_argument("--agents", type=AGENTS, nargs="+", required=True)
+    d.add_argument("--instances", type=INSTANCES, required=True)
+    d.add_argument("--time-limit", type=time_limit, default=10.0)
+    d.add_argument("--vertices", type=int, default=1000)
+    d.add_argument("--seed", type=seed_int, default=7)
+    d.add_argument("--out", required=True)
+    d.add_argument("--resume", action="store_true")
+    t = sub.add_parser("train")
+    t.add_argument("--data", nargs="+", required=True)
+    t.add_argument("--out", required=True)
+    t.add_argument("--steps", type=int, default=2000)
+    t.add_argument("--batch", type=int, default=64)
+    t.add_argument("--lr", type=float, default=1e-3)
+    t.add_argument("--width", type=int, default=64)
+    t.add_argument("--heads", type=int, default=4)
+    t.add_argument("--loss", choices=["pair", "choice"], default="pair")
+    t.add_argument("--seed", type=seed_int, default=0)
+    e = sub.add_parser("eval")
+    e.add_argument("--checkpoint", required=True)
+    e.add_argument("--env", required=True, choices=["maze", "box"])
+    e.add_argument("--agents", type=AGENTS, required=True)
+    e.add_argument("--instances", type=INSTANCES, required=True)
+    e.add_argument("--time-limit", type=time_limit, default=10.0)
+    e.add_argument("--json", required=True)
+    e.add_argument("--resume", action="store_true")
+    a = p.parse_args(argv)
+    return {"data": cmd_data, "train": cmd_train, "eval": cmd_eval}[a.what](a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
