@@ -38,6 +38,7 @@ import numpy as np
 
 from search.lacam.pibt import Generator
 from search.lacam.tables import NOISE_SIZE, Tables
+from search.validate import arrival_time
 
 SOLVED, EXHAUSTED, PAUSED, TIMEOUT = "solved", "exhausted", "paused", "timeout"
 # Under the graph model, when a known configuration is generated again, one time in ten the
@@ -83,14 +84,9 @@ class Node:
 
 
 def flowtime_of(configs, goals) -> int:
-    """The flowtime of a configuration sequence: each agent's last arrival at its goal."""
-    total = 0
-    for a, g in enumerate(goals):
-        t = len(configs) - 1
-        while t > 0 and configs[t - 1][a] == g:
-            t -= 1
-        total += t
-    return total
+    """The flowtime of a solution's configurations (the last one is ``goals``): each agent's
+    last arrival at its goal (``search.validate.arrival_time``)."""
+    return sum(arrival_time([c[a] for c in configs]) for a in range(len(goals)))
 
 
 class Search:

@@ -43,6 +43,7 @@ from search.lacam.relax import serialise
 from search.lacam.tables import build_tables, initial_priorities
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, PlanResult, Stats
 from search.result import TIMEOUT as TIMED_OUT
+from search.validate import arrival_time
 
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
@@ -70,13 +71,12 @@ def preference_calls_of(*searches) -> int:
 
 
 def paths_of(configs, goals) -> list[list[int]]:
-    """Per agent, its vertices up to its last arrival at its goal."""
+    """Per agent, its vertices up to its last arrival at its goal (the last configuration is
+    ``goals``)."""
     out = []
-    for a, g in enumerate(goals):
+    for a in range(len(goals)):
         p = [c[a] for c in configs]
-        while len(p) > 1 and p[-1] == g and p[-2] == g:
-            p.pop()
-        out.append(p)
+        out.append(p[: arrival_time(p) + 1])
     return out
 
 
