@@ -242,8 +242,8 @@ def cmd_eval(a) -> int:
     done = {(r["k"], r["guide"]) for r in runs}
     for k in range(a.instances):
         inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))
-        width = 1 + max(len(x) for x in build_tables(inst, k).adj)
-        pref.warm(a.agents, width)  # off the clock: compiled for this instance's shapes
+        adj = build_tables(inst, k).adj
+        pref.warm(a.agents, 1 + max(len(x) for x in adj), len(adj))  # off the clock: this instance's shapes
         for guide in GUIDES:
             if (k, guide) in done:
                 continue

@@ -20,9 +20,11 @@ training and in search, so the two cannot drift apart):
   unit direction to its goal, how many agents are within 4 radius sums;
 - ``near`` `[M, M]`: the agents whose positions are within ``NEAR`` radius sums (attention mask).
 
-Shapes are padded (agents to a multiple of 8, candidates to a multiple of 8) so one compiled
-function serves every configuration of a run; ``LearnedPreference.warm`` compiles it before the
-clock. Per-instance work (the candidate table, the distances) runs in ``begin``, on the clock.
+Shapes are padded (agents and candidates to multiples of 8, vertices to multiples of 256) so one
+compiled function serves every configuration of a run; ``LearnedPreference.warm`` compiles it
+before the clock. Per-instance work (the candidate table, the distances) runs in ``begin``, on
+the clock. In search the features are computed inside that compiled call (``features_jax``);
+training computes them with ``features`` (NumPy): the tests hold the two equal.
 """
 
 from __future__ import annotations
@@ -135,6 +137,7 @@ def features(ctx: Context, config) -> Features:
         ],
         axis=1,
     )
+    cand = np.where(valid[..., None], cand, 0.0)
     return Features(cand.astype(np.float32), valid, agent.astype(np.float32), apart < NEAR)
 
 
@@ -151,6 +154,56 @@ def padded(f: Features, m: int, d: int) -> Features:
     near = np.eye(m, dtype=bool)
     near[:m0, :m0] = f.near
     return Features(cand, valid, agent, near)
+
+
+def features_jax(pos, cands, dist, goals, radii, real, edge, scale, cfg):
+    """``padded(features(ctx, config), M, D)`` in JAX, for one compiled call per configuration:
+    ``cfg`` `[M]` (padding agents anywhere, ``real`` False), the context's arrays padded the same
+    way (``LearnedPreference.begin``). The search's features; ``features`` is their reference."""
+    m = cfg.shape[0]
+    c = jnp.where(real[:, None], cands[cfg], -1)  # [M, D]
+    valid = c >= 0
+    v = jnp.where(valid, c, cfg[:, None])
+    ids = jnp.arange(m)
+    du = dist[ids, cfg]
+    dv = dist[ids[:, None], v]
+    pu, pv, pg = pos[cfg], pos[v], pos[goals]
+    move = pv - pu[:, None]
+    to_goal = pg - pu
+    mlen = jnp.linalg.norm(move, axis=-1)
+    glen = jnp.linalg.norm(to_goal, axis=-1)
+    dot = jnp.einsum("mdk,mk->md", move, to_goal)
+    ok = (mlen > 0) & (glen[:, None] > 0)
+    cos = jnp.where(ok, dot / jnp.maximum(mlen * glen[:, None], 1e-12), 0.0)
+    rsum = radii[:, None] + radii[None, :]
+    gap = jnp.linalg.norm(pv[:, :, None, :] - pu[None, None, :, :], axis=-1)
+    other = (ids[:, None] != ids[None, :]) & real[None, :]  # [M, M]: b is another real agent
+    gap = jnp.where(other[:, None, :], gap, jnp.inf)
+    over = gap < rsum[:, None, :]
+    on = gap < 1e-9
+    nearest = jnp.min(gap / rsum[:, None, :], axis=-1)
+    cand = jnp.stack(
+        [
+            jnp.clip(dv - du[:, None], -3, 3),
+            (v == cfg[:, None]).astype(jnp.float32),
+            cos,
+            mlen / edge,
+            over.sum(-1) / 4.0,
+            on.any(-1).astype(jnp.float32),
+            jnp.minimum(nearest, 4.0),
+            (dv == 0).astype(jnp.float32),
+        ],
+        axis=-1,
+    )
+    cand = jnp.where(valid[..., None], cand, 0.0)
+    apart = jnp.linalg.norm(pu[:, None] - pu[None, :], axis=-1) / rsum
+    unit = jnp.where(glen[:, None] > 0, to_goal / jnp.maximum(glen[:, None], 1e-12), 0.0)
+    crowd = (jnp.where(other, apart < 4.0, False).sum(-1)) / 8.0
+    agent = jnp.concatenate([(cfg == goals)[:, None], (du / scale)[:, None], unit, crowd[:, None]], axis=1)
+    agent = jnp.where(real[:, None], agent, 0.0).astype(jnp.float32)
+    both = real[:, None] & real[None, :]
+    near = jnp.where(both, apart < NEAR, ids[:, None] == ids[None, :])
+    return cand.astype(jnp.float32), valid, agent, near
 
 
 class MovePolicy(nn.Module):
@@ -218,46 +271,74 @@ def expert_samples(tables, configs):
 
 
 class LearnedPreference:
-    """A trained ``MovePolicy`` as a ``search.lacam.guide.MovePreference``."""
+    """A trained ``MovePolicy`` as a ``search.lacam.guide.MovePreference``: one compiled call
+    per configuration computes the features (``features_jax``) and the scores."""
 
     def __init__(self, params, width: int = 64, heads: int = 4):
         self.model = MovePolicy(width, heads)
         self.params = params
-        self._apply = jax.jit(self.model.apply)
+
+        def run(params, ctx, cfg):
+            cand, valid, agent, near = features_jax(*ctx, cfg)
+            return self.model.apply(params, cand, valid, agent, near)
+
+        self._apply = jax.jit(run)
         self.ctx: Context | None = None
         self.calls = 0
         self.seconds = 0.0
 
-    def warm(self, num_agents: int, width: int) -> None:
-        """Compile for ``num_agents`` agents and candidates of up to ``width`` (off the clock)."""
-        m, d = pad_to(num_agents), pad_to(width)
-        z = padded(
-            Features(
-                np.zeros((1, 1, F_CAND), np.float32),
-                np.ones((1, 1), bool),
-                np.zeros((1, F_AGENT), np.float32),
-                np.ones((1, 1), bool),
-            ),
-            m,
-            d,
+    @staticmethod
+    def _arrays(ctx: Context, m: int, d: int, n: int):
+        """The context's arrays padded to ``m`` agents, ``d`` candidates, ``n`` vertices."""
+        m0, n0 = ctx.dist.shape
+        pos = np.full((n, 2), 1e3, np.float32)
+        pos[:n0] = ctx.pos
+        cands = np.full((n, d), -1, np.int32)
+        cands[:n0, : ctx.cands.shape[1]] = ctx.cands
+        dist = np.zeros((m, n), np.float32)
+        dist[:m0, :n0] = ctx.dist
+        goals = np.zeros(m, np.int32)
+        goals[:m0] = ctx.goals
+        radii = np.ones(m, np.float32)
+        radii[:m0] = ctx.radii
+        real = np.zeros(m, bool)
+        real[:m0] = True
+        return pos, cands, dist, goals, radii, real, np.float32(ctx.edge), np.float32(ctx.scale)
+
+    def warm(self, num_agents: int, width: int, num_vertices: int) -> None:
+        """Compile for ``num_agents`` agents, candidates of up to ``width`` and roadmaps of up to
+        ``num_vertices`` vertices (off the clock)."""
+        m, d, n = pad_to(num_agents), pad_to(width), pad_to(num_vertices, 256)
+        ctx = Context(
+            pos=np.zeros((1, 2)),
+            cands=np.zeros((1, 1), np.int64),
+            dist=np.zeros((1, 1)),
+            goals=np.zeros(1, np.int64),
+            radii=np.ones(1),
+            edge=1.0,
+            scale=1.0,
         )
-        jax.block_until_ready(self._apply(self.params, z.cand, z.valid, z.agent, z.near))
+        arrays = self._arrays(ctx, m, d, n)
+        jax.block_until_ready(self._apply(self.params, arrays, np.zeros(m, np.int32)))
 
     def begin(self, instance, tables) -> None:
         self.ctx = Context.of(tables)
         self.m = tables.num_agents
-        self.shape = (pad_to(self.m), pad_to(self.ctx.cands.shape[1]))
+        self.d = self.ctx.cands.shape[1]
+        m, d, n = pad_to(self.m), pad_to(self.d), pad_to(len(tables.adj), 256)
+        self.arrays = self._arrays(self.ctx, m, d, n)
+        self.cfg = np.zeros(m, np.int32)
 
     def scores(self, config) -> np.ndarray:
         import time
 
         t0 = time.perf_counter()
         assert self.ctx is not None, "begin() first"
-        f = padded(features(self.ctx, config), *self.shape)
-        s = np.asarray(self._apply(self.params, f.cand, f.valid, f.agent, f.near))
+        self.cfg[: self.m] = config
+        s = np.asarray(self._apply(self.params, self.arrays, self.cfg))
         self.calls += 1
         self.seconds += time.perf_counter() - t0
-        return s[: self.m, : self.ctx.cands.shape[1]].astype(np.float64)
+        return s[: self.m, : self.d].astype(np.float64)
 
 
 __all__ = [
@@ -268,6 +349,7 @@ __all__ = [
     "choice_loss",
     "expert_samples",
     "features",
+    "features_jax",
     "padded",
     "pair_loss",
 ]

@@ -26,6 +26,7 @@ from jgt.moves import (
     choice_loss,
     expert_samples,
     features,
+    features_jax,
     pad_to,
     padded,
     pair_loss,
@@ -357,14 +358,16 @@ def test_losses_exact_values():
     assert float(none) == 0.0
 
 
+@pytest.mark.slow
 def test_search_features_equal_training_features_and_compile_once():
     """``LearnedPreference.scores`` on a configuration is the model on the features a dataset
-    holds for it, padded as training pads; after ``warm`` no call compiles again."""
+    holds for it (the compiled features equal the NumPy ones training uses), padded as training
+    pads; after ``warm`` no call compiles again."""
     params = _move_params()
     pref = LearnedPreference(params, width=16, heads=2)
     inst = random_instance("box", 6, 3)
     t = build_tables(inst, 0)
-    pref.warm(6, Context.of(t).cands.shape[1])
+    pref.warm(6, Context.of(t).cands.shape[1], len(t.adj))
     compiled = pref._apply._cache_size()
     pref.begin(inst, t)
     rng = np.random.default_rng(0)
@@ -375,7 +378,10 @@ def test_search_features_equal_training_features_and_compile_once():
         m, d = pad_to(6), pad_to(f.valid.shape[1])
         g = padded(f, m, d)
         want = np.asarray(pref.model.apply(params, g.cand, g.valid, g.agent, g.near))[:6, : f.valid.shape[1]]
-        assert got.shape == f.valid.shape and np.allclose(got, want)
+        assert got.shape == f.valid.shape and np.allclose(got, want, atol=1e-4)
+        jf = features_jax(*pref.arrays, pref.cfg)  # the search's features against training's
+        for x, y in zip(jf, (g.cand, g.valid, g.agent, g.near)):
+            assert np.allclose(np.asarray(x), y, atol=1e-5)
         assert np.all(got[~f.valid] >= 1e8) and np.all(got[f.valid] < 1e8)
     assert pref._apply._cache_size() == compiled == 1 and pref.calls == 3
 
