@@ -2,6 +2,7 @@
 
     python -m experiments.moves data --env maze --agents 26 50 --instances 40 --time-limit 10
         --out DIR [--seed S] [--resume]
+    python -m experiments.moves data ... --dagger CKPT [--states K] --out DIR2
     python -m experiments.moves train --data DIR [DIR ...] --out CKPT [--steps N] [--loss pair|choice]
     python -m experiments.moves eval --checkpoint CKPT --env maze --agents 50 --instances 100
         --time-limit 10 --json FILE [--resume]
@@ -13,6 +14,11 @@ one ``k.npz`` per instance written atomically (an instance without a solution le
 ``k.skip`` marker), so ``--resume`` runs only the instances not yet done. The files hold the
 instance's recipe and its configurations only; the features are computed from them by
 ``jgt.moves.features``, the function the search calls, when training.
+
+``data --dagger CKPT`` (DAgger): LaCAM with CKPT's learned preference runs on each training
+instance; ``--states`` configurations along its own first solution are each labelled by a
+refined LaCAM* solution from there (``k.dJ.npz``), so training sees the states the learned
+generator reaches and what an expert does from them. Train on both folders together.
 
 ``train``: every step of every kept solution is a sample (``jgt.moves.expert_samples``); the
 last fifth of the instances is held out. The report: the held-out share of agents whose expert
@@ -48,11 +54,70 @@ def solution_configs(paths) -> np.ndarray:
     return np.array([[p[min(s, len(p) - 1)] for p in paths] for s in range(horizon)], dtype=np.int32)
 
 
+def _save(path: str, a, m: int, seed: int, configs, r) -> None:
+    import io
+
+    from search.instance import write_bytes_atomic
+
+    buf = io.BytesIO()
+    np.savez_compressed(
+        buf,
+        env=a.env,
+        agents=m,
+        seed=seed,
+        vertices=a.vertices,
+        configs=configs,
+        flowtime=r.flowtime,
+        lower_bound=r.anytime["lower_bound"],
+    )
+    write_bytes_atomic(path, buf.getvalue())
+
+
+def cmd_dagger(a) -> int:
+    """On-policy labels: along the learned generator's own first solution, ``--states`` of its
+    configurations, each labelled by a refined LaCAM* solution from there (``k.dJ.npz``)."""
+    import dataclasses
+
+    from search.instance import random_instance, write_bytes_atomic
+    from search.lacam.planner import lacam
+    from search.lacam.tables import build_tables
+    from search.planners import plan
+    from search.validate import validate
+
+    pref, _ = load_preference(a.dagger)
+    os.makedirs(a.out, exist_ok=True)
+    for k in range(a.instances):
+        stem = os.path.join(a.out, f"{k}.d")
+        if a.resume and glob.glob(stem + "*"):
+            continue
+        m = a.agents[k % len(a.agents)]
+        seed = task_seed(a.seed, k)
+        inst = random_instance(a.env, m, seed, a.vertices)
+        adj = build_tables(inst, k).adj
+        pref.warm(m, 1 + max(len(x) for x in adj), len(adj))
+        own = lacam(inst, time_limit=a.time_limit, seed=k, anytime=False, prefer=pref)
+        if not own.solved:
+            write_bytes_atomic(stem + "skip", b"")
+            print(f"{k}: the learned generator found no solution in {a.time_limit:g} s", flush=True)
+            continue
+        visited = solution_configs(own.paths)
+        picks = sorted({int(x) for x in np.linspace(0, len(visited) - 2, a.states)})
+        for j, t in enumerate(picks):
+            sub = dataclasses.replace(inst, starts=np.asarray(visited[t], dtype=inst.starts.dtype))
+            r = plan(sub, "lacam", time_limit=a.time_limit / len(picks), seed=k)
+            if r.solved and validate(sub, r.paths).ok:
+                _save(f"{stem}{j}.npz", a, m, seed, solution_configs(r.paths), r)
+        print(f"{k}: {len(picks)} of the learned run's configurations relabelled", flush=True)
+    return 0
+
+
 def cmd_data(a) -> int:
     from search.instance import random_instance, write_bytes_atomic
     from search.planners import plan
     from search.validate import validate
 
+    if a.dagger:
+        return cmd_dagger(a)
     os.makedirs(a.out, exist_ok=True)
     for k in range(a.instances):
         stem = os.path.join(a.out, str(k))
@@ -66,20 +131,7 @@ def cmd_data(a) -> int:
             write_bytes_atomic(stem + ".skip", b"")
             print(f"{k}: {m} agents, no solution in {a.time_limit:g} s", flush=True)
             continue
-        import io
-
-        buf = io.BytesIO()
-        np.savez_compressed(
-            buf,
-            env=a.env,
-            agents=m,
-            seed=seed,
-            vertices=a.vertices,
-            configs=solution_configs(r.paths),
-            flowtime=r.flowtime,
-            lower_bound=r.anytime["lower_bound"],
-        )
-        write_bytes_atomic(stem + ".npz", buf.getvalue())
+        _save(stem + ".npz", a, m, seed, solution_configs(r.paths), r)
         print(f"{k}: {m} agents, flowtime {r.flowtime} (LB {r.anytime['lower_bound']})", flush=True)
     return 0
 
@@ -94,10 +146,12 @@ def load_samples(folders: list[str]):
     from search.lacam.tables import build_tables
 
     out = []
-    files = sorted(
-        (f for d in folders for f in glob.glob(os.path.join(d, "*.npz"))),
-        key=lambda f: (os.path.dirname(f), int(os.path.basename(f)[:-4])),
-    )
+
+    def order(f):  # k.npz, then its relabelled states k.dJ.npz
+        k, _, rest = os.path.basename(f)[:-4].partition(".d")
+        return (os.path.dirname(f), int(k), -1 if not rest else int(rest))
+
+    files = sorted((f for d in folders for f in glob.glob(os.path.join(d, "*.npz"))), key=order)
     if not files:
         raise InputError("--data", f"no solutions (*.npz) in {', '.join(folders)}")
     for path in files:
@@ -289,6 +343,10 @@ def main(argv=None) -> int:
     d.add_argument("--seed", type=seed_int, default=7)
     d.add_argument("--out", required=True)
     d.add_argument("--resume", action="store_true")
+    d.add_argument(
+        "--dagger", metavar="CKPT", help="on-policy labels: the states a learned preference's own runs reach"
+    )
+    d.add_argument("--states", type=int, default=4, help="with --dagger: states relabelled per instance")
     t = sub.add_parser("train")
     t.add_argument("--data", nargs="+", required=True)
     t.add_argument("--out", required=True)

@@ -426,5 +426,16 @@ def test_the_study_pipeline_runs_and_resumes(tmp_path, capsys):
     runs = json.loads(out.read_text())["runs"]
     assert sorted(r["guide"] for r in runs) == ["congestion", "distance", "learned"]
     assert all(r["solved"] for r in runs) and runs[-1]["learned_calls"] > 0
+    dag = tmp_path / "dagger"
+    on_policy = ["data", "--instances", "1", *common[:-1], str(dag), "--dagger", str(ckpt), "--states", "2"]
+    on_policy[on_policy.index("0.5")] = "4"  # the learned run, then two relabelled states
+    assert moves.main(on_policy) == 0
+    labelled = sorted(p.name for p in dag.iterdir())
+    assert labelled == ["0.d0.npz", "0.d1.npz"] or labelled == ["0.dskip"]
+    if labelled != ["0.dskip"]:
+        start = np.load(dag / "0.d1.npz")["configs"][0]
+        assert not np.array_equal(start, np.load(dag / "0.d0.npz")["configs"][0])  # a later state
+        both = ["train", "--data", str(data), str(dag), "--out", str(tmp_path / "c2"), "--steps", "5", "--width", "16"]
+        assert moves.main(both) == 0
     assert moves.main(["train", "--data", str(tmp_path / "none"), "--out", str(ckpt)]) == 2
     assert "no solutions" in capsys.readouterr().err
