@@ -280,7 +280,7 @@ def test_memory_cap_stops_the_search_growing(core):
     assert r.anytime["nodes"] <= 1 + SLICE and r.stats.time_s < 20
     inst = random_instance("box", 10, 1)
     free = plan(inst, "lacam", core=core, time_limit=1.0)
-    capped = plan(inst, "lacam", core=core, time_limit=1.0, memory=1e-6)  # 268 words: the first slice's
+    capped = plan(inst, "lacam", core=core, time_limit=1.0, memory=1e-6)  # 134 words: full after the first slice
     a = capped.anytime
     assert capped.solved and validate(inst, capped.paths).ok and a["stopped"] == "time_limit"
     assert a["nodes"] <= 2 * (1 + SLICE) and a["nodes"] < free.anytime["nodes"]

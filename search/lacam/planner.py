@@ -18,9 +18,9 @@ off the clock. Then:
    lower bound (the sum of the agents' shortest-path lengths, or the optimum once proven).
 
 Memory: the searches' nodes, edges and constraint trees are counted as they grow
-(``counters()["held"]``, in 4-byte words of the compiled layout); once they reach ``memory``
-GiB the search stops growing. Refinement then goes on alone until the time limit; with no
-solution yet the run ends ``node_limit`` (``stopped: memory``).
+(``counters()["held"]``, in words of the compiled layout, charged ``WORD`` bytes each); once
+they reach ``memory`` GiB the search stops growing. Refinement then goes on alone until the
+time limit; with no solution yet the run ends ``node_limit`` (``stopped: memory``).
 
 ``PlanResult.anytime`` records the first solution's time and flowtime, every improvement
 ``[time_s, flowtime]``, the lower bound, ``proven`` and why it stopped (``first``, ``proven``,
@@ -47,7 +47,9 @@ from search.validate import arrival_time
 
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
-WORD = 4  # bytes per word of ``Search.counters()["held"]``
+# bytes charged per word of ``Search.counters()["held"]``: its words are 4 bytes in the compiled
+# layout, and resident memory grew 1.9x (compiled) to 2.9x (Python) that count on Maze 50
+WORD = 8
 
 
 def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
