@@ -61,12 +61,17 @@ def checked(inst, paths) -> bool:
 
 def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -> dict:
     from experiments.runs import instance_seed, wilson
+    from search.errors import InputError
     from search.instance import random_instance
     from search.planners import plan
 
     runs = []
     for k in range(n):
-        inst = random_instance(env, agents, instance_seed(0, agents, k), conflict_model=model)
+        try:
+            inst = random_instance(env, agents, instance_seed(0, agents, k), conflict_model=model)
+        except InputError:  # the generator could not place every agent: no instance k
+            runs.append({"k": k, "placed": False, "solved": False})
+            continue
         r = plan(inst, "lacam", anytime=False, time_limit=time_limit, seed=k)
         ok = r.solved and checked(inst, r.paths)
         runs.append(
@@ -80,7 +85,8 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -
             }
         )
     solved = [x for x in runs if x["solved"]]
-    lo, hi = wilson(len(solved), n)
+    placed = sum(x.get("placed", True) for x in runs)
+    lo, hi = wilson(len(solved), placed)
     times = sorted(x["first_time_s"] for x in solved)
     ratio = [x["flowtime"] / x["lower_bound"] for x in solved]
     return {
@@ -88,6 +94,7 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -
         "agents": agents,
         "model": model,
         "n": n,
+        "placed": placed,
         "time_limit": time_limit,
         "solved": len(solved),
         "wilson95": [lo, hi],

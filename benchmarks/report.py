@@ -299,7 +299,7 @@ def t_lacam_success(d):
                 c["env"],
                 str(c["agents"]),
                 c["model"],
-                f"{c['solved']}/{c['n']} in {c['time_limit']:g} s",
+                f"{c['solved']}/{c.get('placed', c['n'])} in {c['time_limit']:g} s",
                 f"[{lo:.2f}, {hi:.2f}]",
                 first,
                 ratio,
@@ -895,7 +895,7 @@ LACAM_SUCCESS = (
     ("maze", "maze", "10 14 20 26 30 40 50 100"),
     ("maze-dense", "maze", "150 200 --n 30"),
     ("box", "box", "4 6 8 10 12 14"),
-    ("box-dense", "box", "16 18"),
+    ("box-dense", "box", "16 18 20"),
 )
 
 
@@ -1467,7 +1467,7 @@ def lacam_success_points(env: str) -> list[tuple[int, float, float, float]]:
         if e != env or not os.path.exists(path):
             continue
         for c in json.load(open(path))["cells"]:
-            points[int(c["agents"])] = (c["solved"] / c["n"], *c["wilson95"])
+            points[int(c["agents"])] = (c["solved"] / c.get("placed", c["n"]), *c["wilson95"])
     return [(m, *points[m]) for m in sorted(points)]
 
 
