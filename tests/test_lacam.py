@@ -268,7 +268,7 @@ def test_settings_are_checked_and_recorded():
     assert r.options == want and r.w == math.inf
 
 
-@pytest.mark.parametrize("core", CORES)
+@pytest.mark.parametrize("core", [pytest.param(c, marks=pytest.mark.slow) if c == "python" else c for c in CORES])
 def test_memory_cap_stops_the_search_growing(core):
     """Past ``memory`` the search adds no configuration: with a solution, refinement goes on
     alone (and still improves it); without one, the run ends ``node_limit``, ``stopped: memory``."""

@@ -341,6 +341,7 @@ def test_expert_labels_are_the_next_moves():
         expert_samples(t, [configs[0], [t.goals[0]] * len(configs[0])])
 
 
+@pytest.mark.slow
 def test_losses_exact_values():
     scores = jnp.array([[[0.0, 0.05, 1.0, 9.0]]])  # one config, one agent, four candidates
     valid = jnp.array([[[True, True, True, False]]])
@@ -386,6 +387,7 @@ def test_search_features_equal_training_features_and_compile_once():
     assert pref._apply._cache_size() == compiled == 1 and pref.calls == 3
 
 
+@pytest.mark.slow
 def test_a_learned_preference_inside_lacam():
     """Untrained weights: a different order of moves, still complete and valid, the same
     configurations on both cores, one call per node in a row."""
