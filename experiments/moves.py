@@ -140,7 +140,7 @@ def load_samples(folders: list[str]):
     """Per kept instance (in order): (features of every step, expert indices, masks, PIBT's
     own first choice per agent: nearest to the goal, then a free vertex, then the noise as the
     root node draws it; deeper nodes draw it differently, so this is PIBT's order up to ties)."""
-    from jgt.moves import Context, features
+    from jgt.moves import Context, expert_samples, features
     from search.errors import InputError
     from search.instance import random_instance
     from search.lacam.tables import build_tables
@@ -161,8 +161,6 @@ def load_samples(folders: list[str]):
             configs = z["configs"].tolist()
         except (OSError, ValueError, KeyError) as exc:
             raise InputError("--data", f"{path}: not a solution file ({exc})") from None
-        from jgt.moves import expert_samples
-
         inst = random_instance(env, m, seed, n)
         t = build_tables(inst, 0)
         ctx = Context.of(t)
@@ -292,7 +290,14 @@ def cmd_eval(a) -> int:
     pref, _ = load_preference(a.checkpoint)
     runs = []
     if a.resume and os.path.exists(a.json):
-        runs = json.load(open(a.json))["runs"]
+        from search.errors import InputError
+
+        try:
+            with open(a.json) as f:
+                runs = json.load(f)["runs"]
+            done = {(r["k"], r["guide"]) for r in runs}
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise InputError("--json", f"{a.json}: not an eval result to resume ({type(exc).__name__})") from None
     done = {(r["k"], r["guide"]) for r in runs}
     for k in range(a.instances):
         inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))

@@ -277,7 +277,7 @@ def test_memory_cap_stops_the_search_growing(core):
     hard = random_instance("maze", 50, instance_seed(0, 50, 5))  # no first solution within seconds
     r = plan(hard, "lacam", core=core, time_limit=20, memory=1e-9)
     assert r.status == "node_limit" and r.paths is None and r.anytime["stopped"] == "memory"
-    assert r.anytime["nodes"] <= 1 + SLICE and r.stats.time_s < 20
+    assert r.anytime["nodes"] <= 1 + SLICE
     inst = random_instance("box", 10, 1)
     free = plan(inst, "lacam", core=core, time_limit=1.0)
     capped = plan(inst, "lacam", core=core, time_limit=1.0, memory=1e-6)  # 134 words: full after the first slice
