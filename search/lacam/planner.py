@@ -62,14 +62,9 @@ def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
     return Compiled(tables, priorities, anytime, prefer)
 
 
-def held(*searches) -> int:
-    """The words the searches hold (``counters()["held"]``; None entries are skipped)."""
-    return sum(s.counters()["held"] for s in searches if s is not None)
-
-
-def preference_calls_of(*searches) -> int:
-    """The move preference's calls the searches made (None entries are skipped)."""
-    return sum(s.counters()["preference_calls"] for s in searches if s is not None)
+def counted(name: str, *searches) -> int:
+    """A counter (``held``, ``preference_calls``) summed over the searches (None entries skipped)."""
+    return sum(s.counters()[name] for s in searches if s is not None)
 
 
 def paths_of(configs, goals) -> list[list[int]]:
@@ -174,7 +169,7 @@ def lacam(
             stopped = "proven" if paths is not None else "infeasible"
             log["proven"] = paths is not None
             break
-        if searching and held(search, relaxed) >= cap:
+        if searching and counted("held", search, relaxed) >= cap:
             searching = False
             log["memory_full_s"] = time.perf_counter() - t0
             if paths is None or refiner is None or not anytime:
@@ -217,7 +212,7 @@ def lacam(
     lower = best if log["proven"] else lb
     log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"])
     if prefer is not None:
-        log.update(preference_calls=preference_calls_of(search, relaxed) + relaxed_calls)
+        log.update(preference_calls=counted("preference_calls", search, relaxed) + relaxed_calls)
     if refiner is not None:
         log.update(refine_rounds=refiner.rounds, refine_accepted=refiner.accepted)
     if paths is None:
