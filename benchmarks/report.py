@@ -310,6 +310,110 @@ def t_lacam_success(d):
     return rows
 
 
+def _moves_verdict(c) -> str:
+    """Whether learning wins a cell of the move-preference study: against both hand-made orders,
+    significantly (Bonferroni p < 0.05) and by at least 10 points of success at 1 s or 10 s or
+    10% of first-solution flowtime; "loses" where one of them beats it so."""
+    n, g = c["n"], c["guides"]
+    won, lost = [], []
+    for other in ("distance", "congestion"):
+        pair = c["pairs"][f"learned/{other}"]
+        win = loss = False
+        for name, key in (("1s", "solved_1s"), ("limit", "solved")):
+            gap = (g["learned"][key] - g[other][key]) / max(1, n)
+            if pair[name]["bonferroni_p"] < 0.05:
+                win |= gap >= 0.10
+                loss |= gap <= -0.10
+        f = pair["flowtime"]
+        if f["median_ratio"] is not None and f["bonferroni_p"] < 0.05:
+            win |= f["median_ratio"] <= 0.90
+            loss |= f["median_ratio"] >= 1.10
+        won.append(win)
+        lost.append(loss)
+    if all(won):
+        return "learning wins"
+    if any(lost):
+        return "learning loses"
+    return "no significant difference"
+
+
+def t_lacam_moves(d):
+    """``experiments.moves summary``: per cell, LaCAM's first solution under PIBT's own order
+    (D), the congestion guide (C) and the learned preference (L), side by side on each instance."""
+    rows = [["env", "agents", "n", "solved in 1 s D / C / L", "solved in 10 s D / C / L", "L Wilson 95% (10 s)"]]
+    rows[0] += ["L vs D: only D / only L (10 s), p", "L vs C: only C / only L (10 s), p", "C vs D (10 s), p"]
+    rows[0] += ["p at 1 s: L vs D / L vs C", "verdict"]
+    for c in d["cells"]:
+        g, pr = c["guides"], c["pairs"]
+        lo, hi = g["learned"]["wilson95"]
+
+        def pair(name):
+            x = pr[name]["limit"]
+            return f"{x['only'][0]} / {x['only'][1]}, {x['bonferroni_p']:.3g}"
+
+        at1 = " / ".join(f"{pr[k]['1s']['bonferroni_p']:.3g}" for k in ("learned/distance", "learned/congestion"))
+        rows.append(
+            [
+                c["env"],
+                str(c["agents"]),
+                str(c["n"]),
+                " / ".join(str(g[k]["solved_1s"]) for k in ("distance", "congestion", "learned")),
+                " / ".join(str(g[k]["solved"]) for k in ("distance", "congestion", "learned")),
+                f"[{lo:.2f}, {hi:.2f}]",
+                pair("learned/distance"),
+                pair("learned/congestion"),
+                pair("congestion/distance"),
+                at1,
+                _moves_verdict(c),
+            ]
+        )
+    return rows
+
+
+def t_lacam_moves_cost(d):
+    """The same cells: first-solution flowtime over the lower bound, paired flowtimes where both
+    solved (Wilcoxon, Bonferroni), configurations a second, the share of generated
+    configurations that met a known one again, the learned part's share of the search's time."""
+    rows = [["env", "agents", "median first flowtime / LB D / C / L", "L vs D: both, L lower / higher, median L/D, p"]]
+    rows[0] += ["configurations / s D / C / L", "met again D / C / L", "learned share of time"]
+    for c in d["cells"]:
+        g, f = c["guides"], c["pairs"]["learned/distance"]["flowtime"]
+        order = ("distance", "congestion", "learned")
+        med = " / ".join("-" if g[k]["median_first_ratio"] is None else f2(g[k]["median_first_ratio"]) for k in order)
+        ratio = "-" if f["median_ratio"] is None else f"{f['median_ratio']:.3f}"
+        rows.append(
+            [
+                c["env"],
+                str(c["agents"]),
+                med,
+                f"{f['both_solved']}, {f['b_lower']} / {f['b_higher']}, {ratio}, {f['bonferroni_p']:.3g}",
+                " / ".join("-" if g[k]["configs_per_s"] is None else f"{g[k]['configs_per_s']:.0f}" for k in order),
+                " / ".join("-" if g[k]["repeated_share"] is None else pct(g[k]["repeated_share"]) for k in order),
+                pct(g["learned"]["learned_share"]),
+            ]
+        )
+    return rows
+
+
+def t_moves_agreement(d):
+    """The model's training record: held-out agreement with the expert's move."""
+    m = d["model"]
+    top = m["held_out_top1"]
+    return [
+        ["training data", "instances train / held out", "samples train / held out", "loss", "steps"]
+        + ["held-out top-1: learned", "PIBT's own order"],
+        [
+            ", ".join(os.path.basename(x.rstrip("/")) for x in m["data"]),
+            f"{m['instances']['train']} / {m['instances']['held_out']}",
+            f"{m['samples']['train']} / {m['samples']['held_out']}",
+            m["loss"],
+            str(m["steps"]),
+            pct(top["learned"]),
+            pct(top["pibt_order"]),
+        ],
+    ]
+
+
 def t_lacam_grid(d):
     """``benchmarks.lacam grid``: jgt's LaCAM* and the C++ lacam3 on the same scenarios."""
     rows = [
@@ -891,6 +995,11 @@ def sweep_times(specs: list[str] | None = None):
 SWEEP = "python -m experiments.sweep"  # the full command comes from the folder's sweep.json
 # the success runs of LaCAM (first solution, swept, 10 s): file name, environment, agent counts
 # (each file grown cell by cell with --resume)
+MOVES_CMD = (
+    "python -m experiments.moves eval --checkpoint lacam-moves --env ENV --agents M --instances 100 "
+    "--time-limit 10 --json CELL --resume, then python -m experiments.moves summary CELL ... "
+    "--checkpoint lacam-moves --json FILE"
+)
 LACAM_SUCCESS = (
     ("maze", "maze", "10 14 20 26 30 40 50 100"),
     ("maze-dense", "maze", "150 200 --n 30"),
@@ -1202,6 +1311,14 @@ TABLES: dict[str, Table] = {
             t_lacam_success,
         )
         for name, env, agents in LACAM_SUCCESS
+    },
+    **{
+        name: Table("benchmarks/results/lacam-moves.json", MOVES_CMD, fn)
+        for name, fn in (
+            ("lacam-moves", t_lacam_moves),
+            ("lacam-moves-cost", t_lacam_moves_cost),
+            ("lacam-moves-model", t_moves_agreement),
+        )
     },
     "lacam-grid": Table(
         "benchmarks/results/lacam-grid.json",

@@ -4,8 +4,10 @@
         --out DIR [--seed S] [--resume]
     python -m experiments.moves data ... --dagger CKPT [--states K] --out DIR2
     python -m experiments.moves train --data DIR [DIR ...] --out CKPT [--steps N] [--loss pair|choice]
+        (a DIR may be a packed archive, DIR.tar.gz: its solutions, in every folder it holds)
     python -m experiments.moves eval --checkpoint CKPT --env maze --agents 50 --instances 100
         --time-limit 10 --json FILE [--resume]
+    python -m experiments.moves summary FILE [FILE ...] --checkpoint CKPT --json OUT
 
 ``data``: training instance k (``experiments.runs.task_seed(seed, k)``, never a sweep's test
 instance) gets the agent count ``agents[k % len(agents)]``; LaCAM* with refinement runs on it
@@ -20,8 +22,9 @@ instance; ``--states`` configurations along its own first solution are each labe
 refined LaCAM* solution from there (``k.dJ.npz``), so training sees the states the learned
 generator reaches and what an expert does from them. Train on both folders together.
 
-``train``: every step of every kept solution is a sample (``jgt.moves.expert_samples``); the
-last fifth of the instances is held out. The report: the held-out share of agents whose expert
+``train``: every step of every kept solution is a sample (``jgt.moves.expert_samples``), a
+solution above ``--max-ratio`` (2) times its lower bound left out as no expert's; the last
+fifth of the instances is held out. The report: the held-out share of agents whose expert
 move the model scores lowest, beside the share where PIBT's own order (the hop distance, ties
 by the seeded noise) puts it first. The checkpoint (orbax, ``jgt.checkpoints``) records the
 model's width and heads.
@@ -29,13 +32,18 @@ model's width and heads.
 ``eval``: on the sweeps' test instances (``instance_seed(0, agents, k)``), LaCAM's first
 solution under PIBT's own order, the congestion guide and the learned preference, side by side
 on each instance; per run: solved, the time to the first solution, its flowtime, the nodes and
-the learned part's calls and seconds. ``--resume`` keeps the runs FILE holds.
+the learned part's calls and seconds, the configurations generated and how many were new.
+``--resume`` keeps the runs FILE holds.
+
+``summary``: the cells in one file (``cell_summary`` per cell, the runs kept), p-values
+Bonferroni-corrected over every cell and comparison.
 """
 
 from __future__ import annotations
 
 import glob
 import json
+import math
 import os
 import sys
 import time
@@ -44,8 +52,18 @@ import numpy as np
 
 from experiments.cli import AGENTS, INSTANCES, Parser, main_guard, seed_int, time_limit
 from experiments.runs import instance_seed, task_seed, wilson
+from search.environments import ENV_NAMES
 
 GUIDES = ("distance", "congestion", "learned")
+NIN = 4  # the model's inputs (``jgt.moves.Features.inputs``), then expert, mask, PIBT's choice
+
+
+def ratio(text: str) -> float:
+    """A ratio of at least 1 (the command line's ``--max-ratio``)."""
+    x = float(text)
+    if not x >= 1.0:
+        raise ValueError(text)
+    return x
 
 
 def solution_configs(paths) -> np.ndarray:
@@ -136,10 +154,12 @@ def cmd_data(a) -> int:
     return 0
 
 
-def load_samples(folders: list[str]):
+def load_samples(folders: list[str], max_ratio: float = math.inf):
     """Per kept instance (in order): (features of every step, expert indices, masks, PIBT's
     own first choice per agent: nearest to the goal, then a free vertex, then the noise as the
-    root node draws it; deeper nodes draw it differently, so this is PIBT's order up to ties)."""
+    root node draws it; deeper nodes draw it differently, so this is PIBT's order up to ties).
+    A solution whose flowtime is above ``max_ratio`` times its lower bound is not an expert's
+    and is left out."""
     from jgt.moves import Context, expert_samples, features
     from search.errors import InputError
     from search.instance import random_instance
@@ -151,7 +171,10 @@ def load_samples(folders: list[str]):
         k, _, rest = os.path.basename(f)[:-4].partition(".d")
         return (os.path.dirname(f), int(k), -1 if not rest else int(rest))
 
-    files = sorted((f for d in folders for f in glob.glob(os.path.join(d, "*.npz"))), key=order)
+    from jgt.pretrained import ARCHIVE, unpacked
+
+    roots = [unpacked(d) if d.endswith(ARCHIVE) and os.path.isfile(d) else d for d in folders]
+    files = sorted((f for d in roots for f in glob.glob(os.path.join(d, "**", "*.npz"), recursive=True)), key=order)
     if not files:
         raise InputError("--data", f"no solutions (*.npz) in {', '.join(folders)}")
     for path in files:
@@ -159,14 +182,17 @@ def load_samples(folders: list[str]):
             z = np.load(path)
             env, m, seed, n = str(z["env"]), int(z["agents"]), int(z["seed"]), int(z["vertices"])
             configs = z["configs"].tolist()
+            ratio = float(z["flowtime"]) / max(1.0, float(z["lower_bound"]))
         except (OSError, ValueError, KeyError) as exc:
             raise InputError("--data", f"{path}: not a solution file ({exc})") from None
+        if ratio > max_ratio:
+            continue
         inst = random_instance(env, m, seed, n)
         t = build_tables(inst, 0)
         ctx = Context.of(t)
         rows = []
-        for c, e, mask in expert_samples(t, configs):
-            f = features(ctx, c)
+        for c, prev, e, mask in expert_samples(t, configs):
+            f = features(ctx, c, prev)
             d = np.where(f.valid, ctx.dist[np.arange(m)[:, None], np.where(f.valid, ctx.cands[c], 0)], np.inf)
             noise = np.asarray(t.noise)
             ties = noise[(np.where(f.valid, ctx.cands[c], 0) + 7 * np.arange(m)[:, None]) % len(noise)]
@@ -178,9 +204,11 @@ def load_samples(folders: list[str]):
 
 
 def _stack(rows, m_pad: int, d_pad: int):
+    """The model's inputs of ``rows`` stacked (one tuple of arrays, ``MovePolicy``'s order),
+    then the expert indices, masks and PIBT's own choices."""
     from jgt.moves import padded
 
-    fs = [padded(f, m_pad, d_pad) for f, *_ in rows]
+    ins = [padded(f, m_pad, d_pad).inputs() for f, *_ in rows]
     n = len(rows)
     e = np.zeros((n, m_pad), np.int32)
     mask = np.zeros((n, m_pad), bool)
@@ -188,15 +216,7 @@ def _stack(rows, m_pad: int, d_pad: int):
     for i, (_, ex, mk, ow) in enumerate(rows):
         k = len(ex)
         e[i, :k], mask[i, :k], own[i, :k] = ex, mk, ow
-    return (
-        np.stack([f.cand for f in fs]),
-        np.stack([f.valid for f in fs]),
-        np.stack([f.agent for f in fs]),
-        np.stack([f.near for f in fs]),
-        e,
-        mask,
-        own,
-    )
+    return (*(np.stack(x) for x in zip(*ins)), e, mask, own)
 
 
 def cmd_train(a) -> int:
@@ -206,7 +226,11 @@ def cmd_train(a) -> int:
     from jgt.checkpoints import save_checkpoint
     from jgt.moves import MovePolicy, choice_loss, pad_to, pair_loss
 
-    per = load_samples(a.data)
+    per = load_samples(a.data, a.max_ratio)
+    if not per:
+        from search.errors import InputError
+
+        raise InputError("--max-ratio", f"every solution in {', '.join(a.data)} is above {a.max_ratio:g} x its bound")
     cut = max(1, int(round(0.8 * len(per)))) if len(per) > 1 else len(per)
     train_rows = [r for rows in per[:cut] for r in rows]
     test_rows = [r for rows in per[cut:] for r in rows] or train_rows
@@ -214,13 +238,14 @@ def cmd_train(a) -> int:
     d_pad = pad_to(max(r[0].valid.shape[1] for r in train_rows + test_rows))
     tr, te = _stack(train_rows, m_pad, d_pad), _stack(test_rows, m_pad, d_pad)
     model = MovePolicy(a.width, a.heads)
-    params = model.init(jax.random.PRNGKey(a.seed), *(x[0] for x in tr[:4]))
+    params = model.init(jax.random.PRNGKey(a.seed), *(x[0] for x in tr[:NIN]))
     opt = optax.adam(a.lr)
     state = opt.init(params)
 
     def loss(p, b):
-        s = model.apply(p, b[0], b[1], b[2], b[3])
-        return pair_loss(s, b[1], b[4], b[5]) if a.loss == "pair" else choice_loss(s, b[1], b[4], b[5])
+        s = model.apply(p, *b[:NIN])
+        e, mask = b[NIN], b[NIN + 1]
+        return pair_loss(s, b[1], e, mask) if a.loss == "pair" else choice_loss(s, b[1], e, mask)
 
     @jax.jit
     def step(p, st, b):
@@ -237,7 +262,7 @@ def cmd_train(a) -> int:
         if it % max(1, a.steps // 10) == 0 or it == a.steps - 1:
             print(f"step {it}: loss {float(value):.4f}, top-1 {float(acc):.3f}", flush=True)
     _, held = evaluate(params, te)
-    own = float((te[6] == te[4])[te[5]].mean())
+    own = float((te[NIN + 2] == te[NIN])[te[NIN + 1]].mean())
     config = {
         "kind": "move-preference",
         "width": a.width,
@@ -245,6 +270,7 @@ def cmd_train(a) -> int:
         "loss": a.loss,
         "steps": a.steps,
         "data": a.data,
+        "max_ratio": a.max_ratio,
         "instances": {"train": cut, "held_out": len(per) - cut},
         "samples": {"train": len(train_rows), "held_out": len(test_rows)},
         "held_out_top1": {"learned": float(held), "pibt_order": own},
@@ -260,7 +286,7 @@ def load_preference(path: str):
     import optax
 
     from jgt.checkpoints import checkpoint_config, restore_checkpoint
-    from jgt.moves import F_AGENT, F_CAND, LearnedPreference, MovePolicy
+    from jgt.moves import F_AGENT, F_CAND, Features, LearnedPreference, MovePolicy
     from jgt.pretrained import resolve
     from search.errors import InputError
 
@@ -269,14 +295,9 @@ def load_preference(path: str):
     if config.get("kind") != "move-preference":
         raise InputError("--checkpoint", f"{path}: not a move-preference model")
     model = MovePolicy(config["width"], config["heads"])
-    z = np.zeros
-    like = model.init(
-        jax.random.PRNGKey(0),
-        z((8, 8, F_CAND), np.float32),
-        np.ones((8, 8), bool),
-        z((8, F_AGENT), np.float32),
-        np.ones((8, 8), bool),
-    )
+    z, yes = np.zeros, np.ones((8, 8), bool)  # the parameters' shapes do not depend on these sizes
+    blank = Features(z((8, 8, F_CAND), np.float32), yes, z((8, F_AGENT), np.float32), yes)
+    like = model.init(jax.random.PRNGKey(0), *blank.inputs())
     params, _, _, _ = restore_checkpoint(path, like, optax.adam(1e-3).init(like))
     return LearnedPreference(params, config["width"], config["heads"]), config
 
@@ -319,6 +340,8 @@ def cmd_eval(a) -> int:
                     "flowtime": r.flowtime if ok else None,
                     "lower_bound": r.anytime["lower_bound"],
                     "nodes": r.anytime["nodes"],
+                    "generated": r.anytime["generated"],
+                    "new_configs": r.anytime["new_configs"],
                     "time_s": r.stats.time_s,
                     "learned_calls": pref.calls if guide == "learned" else 0,
                     "learned_s": pref.seconds if guide == "learned" else 0.0,
@@ -335,12 +358,103 @@ def cmd_eval(a) -> int:
     return 0
 
 
+PAIRS = (("learned", "distance"), ("learned", "congestion"), ("congestion", "distance"))
+
+
+def cell_summary(runs: list[dict], time_limit: float) -> dict:
+    """One cell's runs (``eval``): per guide, success at 1 s and at the time limit, the first
+    solution's flowtime over the lower bound, configurations a second, the share that met a
+    known configuration again, the learned part's share of the search's time; per pair of
+    guides (``PAIRS``, B against A), the discordant instances at each limit with their exact
+    McNemar p, and the paired first-solution flowtimes (Wilcoxon signed-rank)."""
+    from scipy.stats import wilcoxon
+
+    from experiments.compare import mcnemar_exact
+
+    by = {g: {r["k"]: r for r in runs if r["guide"] == g} for g in GUIDES}
+    ks = sorted(set.intersection(*(set(v) for v in by.values())))
+
+    def solved(r, limit):
+        return r["solved"] and r["first_time_s"] <= limit
+
+    out: dict = {"n": len(ks), "guides": {}, "pairs": {}}
+    for g in GUIDES:
+        rs = [by[g][k] for k in ks]
+        s1, s10 = sum(solved(r, 1.0) for r in rs), sum(solved(r, time_limit) for r in rs)
+        ratio = [r["flowtime"] / max(1, r["lower_bound"]) for r in rs if r["solved"]]
+        secs = sum(r["time_s"] for r in rs)
+        gen = sum(r["generated"] for r in rs)
+        out["guides"][g] = {
+            "solved_1s": s1,
+            "solved": s10,
+            "wilson95": list(wilson(s10, len(rs))) if rs else [0.0, 0.0],
+            "wilson95_1s": list(wilson(s1, len(rs))) if rs else [0.0, 0.0],
+            "median_first_ratio": float(np.median(ratio)) if ratio else None,
+            "configs_per_s": gen / secs if secs > 0 else None,
+            "repeated_share": 1.0 - sum(r["new_configs"] for r in rs) / gen if gen else None,
+            "learned_share": sum(r["learned_s"] for r in rs) / secs if secs > 0 else 0.0,
+        }
+    for b, a in PAIRS:
+        cell = {}
+        for name, limit in (("1s", 1.0), ("limit", time_limit)):
+            only_a = sum(solved(by[a][k], limit) and not solved(by[b][k], limit) for k in ks)
+            only_b = sum(solved(by[b][k], limit) and not solved(by[a][k], limit) for k in ks)
+            cell[name] = {"only": [only_a, only_b], "mcnemar_p": mcnemar_exact(only_a, only_b)}
+        both = [k for k in ks if by[a][k]["solved"] and by[b][k]["solved"]]
+        fa = np.array([by[a][k]["flowtime"] for k in both], dtype=float)
+        fb = np.array([by[b][k]["flowtime"] for k in both], dtype=float)
+        diff = fb - fa
+        p = float(wilcoxon(fb, fa).pvalue) if np.any(diff != 0) else 1.0
+        cell["flowtime"] = {
+            "both_solved": len(both),
+            "b_lower": int((diff < 0).sum()),
+            "b_higher": int((diff > 0).sum()),
+            "median_ratio": float(np.median(fb / fa)) if both else None,
+            "wilcoxon_p": p,
+        }
+        out["pairs"][f"{b}/{a}"] = cell
+    return out
+
+
+def cmd_summary(a) -> int:
+    """The study's cells (``eval`` result files) in one file, with each cell's summary and the
+    Bonferroni-corrected p-values over every cell and comparison."""
+    from search.errors import InputError
+    from search.instance import read_json, write_json_atomic
+
+    cells = []
+    for path in a.files:
+        try:
+            d = read_json(path)
+            env, agents, limit, runs = d["env"], int(d["agents"]), float(d["time_limit"]), list(d["runs"])
+        except (OSError, ValueError, KeyError, TypeError, InputError) as exc:
+            raise InputError("summary", f"{path}: not an eval result ({type(exc).__name__})") from None
+        cells.append({"env": env, "agents": agents, "time_limit": limit, **cell_summary(runs, limit), "runs": runs})
+    tests = len(cells) * len(PAIRS) * 2  # success at 1 s and at the limit, per pair and cell
+    for c in cells:
+        for cell in c["pairs"].values():
+            for name in ("1s", "limit"):
+                cell[name]["bonferroni_p"] = min(1.0, cell[name]["mcnemar_p"] * tests)
+            cell["flowtime"]["bonferroni_p"] = min(1.0, cell["flowtime"]["wilcoxon_p"] * len(cells) * len(PAIRS))
+    out = {"checkpoint": a.checkpoint, "tests": tests, "cells": cells}
+    if a.checkpoint:
+        from jgt.checkpoints import checkpoint_config
+        from jgt.pretrained import resolve
+
+        out["model"] = checkpoint_config(resolve(a.checkpoint))
+    write_json_atomic(a.json, out)
+    for c in cells:
+        line = " ".join(f"{g} {v['solved']}/{c['n']}" for g, v in c["guides"].items())
+        print(f"{c['env']} {c['agents']}: {line}")
+    return 0
+
+
 @main_guard(resumable=True)
 def main(argv=None) -> int:
     p = Parser(prog="python -m experiments.moves", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="what", required=True)
     d = sub.add_parser("data")
-    d.add_argument("--env", required=True, choices=["maze", "box"])
+    d.add_argument("--env", required=True, choices=ENV_NAMES)
     d.add_argument("--agents", type=AGENTS, nargs="+", required=True)
     d.add_argument("--instances", type=INSTANCES, required=True)
     d.add_argument("--time-limit", type=time_limit, default=10.0)
@@ -362,16 +476,23 @@ def main(argv=None) -> int:
     t.add_argument("--heads", type=int, default=4)
     t.add_argument("--loss", choices=["pair", "choice"], default="pair")
     t.add_argument("--seed", type=seed_int, default=0)
+    t.add_argument(
+        "--max-ratio", type=ratio, default=2.0, help="leave out solutions above this many times their lower bound"
+    )
     e = sub.add_parser("eval")
     e.add_argument("--checkpoint", required=True)
-    e.add_argument("--env", required=True, choices=["maze", "box"])
+    e.add_argument("--env", required=True, choices=ENV_NAMES)
     e.add_argument("--agents", type=AGENTS, required=True)
     e.add_argument("--instances", type=INSTANCES, required=True)
     e.add_argument("--time-limit", type=time_limit, default=10.0)
     e.add_argument("--json", required=True)
     e.add_argument("--resume", action="store_true")
+    m = sub.add_parser("summary")
+    m.add_argument("files", nargs="+", help="eval result files, one per cell")
+    m.add_argument("--checkpoint", help="the model the cells ran (its training record is kept)")
+    m.add_argument("--json", required=True)
     a = p.parse_args(argv)
-    return {"data": cmd_data, "train": cmd_train, "eval": cmd_eval}[a.what](a)
+    return {"data": cmd_data, "train": cmd_train, "eval": cmd_eval, "summary": cmd_summary}[a.what](a)
 
 
 if __name__ == "__main__":

@@ -2,25 +2,36 @@
 
 A ``MovePreference`` (``search.lacam.guide``) scores every agent's candidate moves from a
 configuration; PIBT tries them lowest first. ``LearnedPreference`` is one learned by imitation:
-``MovePolicy`` scores each candidate from what it does (features below), in the context of the
-agents around it (one attention layer over the agents near each other), and is trained so the
-move an expert solution takes next scores below every other candidate (the paper's hinge
-contrastive loss, ``pair_loss``; or cross-entropy, ``choice_loss``).
+``MovePolicy`` scores each candidate from what it does and what the roadmap around its vertex
+holds (features below), in the context of the agents around it (one attention layer over the
+agents near each other), and is trained so the move an expert solution takes next scores below
+every other candidate (the paper's hinge contrastive loss,
+``pair_loss``; or cross-entropy, ``choice_loss``).
 
-Features (``Features``, computed by ``features`` for a configuration, the same function in
-training and in search, so the two cannot drift apart):
+Features (``Features``, computed by ``features`` for a configuration and the one the search
+reached it from, the same function in training and in search, so the two cannot drift apart):
 
 - per candidate (agent i at u, candidate v: the neighbours of u in order, then the wait), `[M,
   D, F]`: the change of i's hop distance to its goal (clipped to +-3), whether it is the wait,
   the cosine between the move and the direction to the goal, the move's length over the
   roadmap's median edge, how many other agents' disks overlap i's disk at v (and whether one
   stands on v), the distance from v to the nearest other agent over the radius sum (clipped at
-  4), whether v is the goal;
+  4), whether v is the goal, whether v is where i just came from (its last move undone), and
+  v's roadmap features (below);
 - per agent, `[M, A]`: at its goal, its distance to go over the roadmap's median distance, the
-  unit direction to its goal, how many agents are within 4 radius sums;
+  unit direction to its goal, how many agents are within 4 radius sums, whether it moved in the
+  last step, and its vertex's roadmap features;
+- roadmap features of a vertex: how many agents' disks overlap a disk of theirs placed there,
+  the vertex's degree, whether it is the goal of an agent not yet on it, and these averaged
+  over its neighbourhood once and twice (``propagate``: message passing on the roadmap with a
+  fixed mean aggregation, as simplified graph convolutions do; a learned aggregation trained
+  through the gathers' gradients trained about five times slower);
 - ``near`` `[M, M]`: the agents whose positions are within ``NEAR`` radius sums (attention mask).
 
-Shapes are padded (agents and candidates to multiples of 8, vertices to multiples of 256) so one
+The time an agent has is its last move and its distance to go (its plan: the hop distances
+down to its goal); agents carry no identifier, so the scores do not depend on their numbering.
+
+Shapes are padded (agents and candidates to multiples of 8; in search, vertices to multiples of 256) so one
 compiled function serves every configuration of a run; ``LearnedPreference.warm`` compiles it
 before the clock. Per-instance work (the candidate table, the distances) runs in ``begin``, on
 the clock. In search the features are computed inside that compiled call (``features_jax``);
@@ -40,7 +51,10 @@ import numpy as np
 from jgt.model import MLP
 from search.lacam.guide import candidate_table
 
-F_CAND, F_AGENT = 8, 5
+F_VERT = 3  # per roadmap vertex, before propagation
+HOPS = 2  # the vertex features propagated over the roadmap this many times (0, 1, ... HOPS hops)
+F_ROAD = F_VERT * (HOPS + 1)
+F_CAND, F_AGENT = 9 + F_ROAD, 6 + F_ROAD
 NEAR = 8.0  # attention reaches agents within this many radius sums
 BIG = 1e9  # the score of a padding candidate
 
@@ -86,10 +100,30 @@ class Features:
     agent: np.ndarray  # [M, F_AGENT] float32
     near: np.ndarray  # [M, M] bool
 
+    def inputs(self) -> tuple:
+        """The model's arguments, in ``MovePolicy``'s order."""
+        return (self.cand, self.valid, self.agent, self.near)
 
-def features(ctx: Context, config) -> Features:
-    """The model's inputs for ``config`` (one vertex per agent), unpadded."""
+
+def propagate(vert, cands):
+    """``[N, F_VERT * (HOPS + 1)]``: the vertex features, then their mean over each vertex's
+    candidates (its neighbours and itself, ``cands`` `[N, D]`, -1 padding) once, twice, ...:
+    message passing on the roadmap with a fixed mean aggregation (NumPy or JAX arrays alike)."""
+    xp = jnp if isinstance(vert, jax.Array) else np
+    edge = cands >= 0
+    count = xp.maximum(edge.sum(-1, keepdims=True), 1)
+    out, h = [vert], vert
+    for _ in range(HOPS):
+        h = xp.where(edge[..., None], h[xp.maximum(cands, 0)], 0.0).sum(-2) / count
+        out.append(h)
+    return xp.concatenate(out, axis=-1)
+
+
+def features(ctx: Context, config, previous=None) -> Features:
+    """The model's inputs for ``config`` (one vertex per agent) reached from ``previous`` (the
+    configuration before it; ``config`` itself when None), unpadded."""
     cfg = np.asarray(config, dtype=np.int64)
+    prev = cfg if previous is None else np.asarray(previous, dtype=np.int64)
     m = len(cfg)
     c = ctx.cands[cfg]  # [M, D]
     valid = c >= 0
@@ -113,6 +147,7 @@ def features(ctx: Context, config) -> Features:
     over = gap < rsum[:, None, :]
     on = gap < 1e-9
     nearest = np.min(gap / rsum[:, None, :], axis=-1)
+    moved = prev != cfg
     cand = np.stack(
         [
             np.clip(dv - du[:, None], -3, 3),
@@ -123,6 +158,7 @@ def features(ctx: Context, config) -> Features:
             on.any(-1).astype(np.float64),
             np.minimum(nearest, 4.0),
             (dv == 0).astype(np.float64),
+            ((v == prev[:, None]) & moved[:, None]).astype(np.float64),  # back where it came from
         ],
         axis=-1,
     )
@@ -134,10 +170,21 @@ def features(ctx: Context, config) -> Features:
             (du / ctx.scale)[:, None],
             unit,
             ((apart < 4.0).sum(-1) - 1)[:, None] / 8.0,
+            moved.astype(np.float64)[:, None],
         ],
         axis=1,
     )
+    # per vertex: how many agents' disks overlap a disk of theirs placed there, its degree,
+    # whether it is the goal of an agent not on it; propagated over the roadmap
+    span = np.linalg.norm(ctx.pos[:, None, :] - pu[None, :, :], axis=-1)  # [N, M]
+    crowd = (span < 2.0 * ctx.radii[None, :]).sum(-1)
+    degree = (ctx.cands >= 0).sum(-1) - 1
+    waiting = np.zeros(len(ctx.pos))
+    np.add.at(waiting, ctx.goals[cfg != ctx.goals], 1.0)
+    road = propagate(np.stack([crowd / 4.0, degree / 8.0, np.minimum(waiting, 1.0)], axis=1), ctx.cands)
+    cand = np.concatenate([cand, road[v]], axis=-1)
     cand = np.where(valid[..., None], cand, 0.0)
+    agent = np.concatenate([agent, road[cfg]], axis=1)
     return Features(cand.astype(np.float32), valid, agent.astype(np.float32), apart < NEAR)
 
 
@@ -156,10 +203,11 @@ def padded(f: Features, m: int, d: int) -> Features:
     return Features(cand, valid, agent, near)
 
 
-def features_jax(pos, cands, dist, goals, radii, real, edge, scale, cfg):
-    """``padded(features(ctx, config), M, D)`` in JAX, for one compiled call per configuration:
-    ``cfg`` `[M]` (padding agents anywhere, ``real`` False), the context's arrays padded the same
-    way (``LearnedPreference.begin``). The search's features; ``features`` is their reference."""
+def features_jax(pos, cands, dist, goals, radii, real, edge, scale, cfg, prev):
+    """``padded(features(ctx, config, previous), M, D, N).inputs()`` in JAX, for one compiled
+    call per configuration: ``cfg`` and ``prev`` `[M]` (padding agents anywhere, ``real``
+    False), the context's arrays padded the same way (``LearnedPreference.begin``; padding
+    vertices far away). The search's features; ``features`` is their reference."""
     m = cfg.shape[0]
     c = jnp.where(real[:, None], cands[cfg], -1)  # [M, D]
     valid = c >= 0
@@ -182,6 +230,7 @@ def features_jax(pos, cands, dist, goals, radii, real, edge, scale, cfg):
     over = gap < rsum[:, None, :]
     on = gap < 1e-9
     nearest = jnp.min(gap / rsum[:, None, :], axis=-1)
+    moved = prev != cfg
     cand = jnp.stack(
         [
             jnp.clip(dv - du[:, None], -3, 3),
@@ -192,22 +241,37 @@ def features_jax(pos, cands, dist, goals, radii, real, edge, scale, cfg):
             on.any(-1).astype(jnp.float32),
             jnp.minimum(nearest, 4.0),
             (dv == 0).astype(jnp.float32),
+            ((v == prev[:, None]) & moved[:, None]).astype(jnp.float32),
         ],
         axis=-1,
     )
-    cand = jnp.where(valid[..., None], cand, 0.0)
     apart = jnp.linalg.norm(pu[:, None] - pu[None, :], axis=-1) / rsum
     unit = jnp.where(glen[:, None] > 0, to_goal / jnp.maximum(glen[:, None], 1e-12), 0.0)
     crowd = (jnp.where(other, apart < 4.0, False).sum(-1)) / 8.0
-    agent = jnp.concatenate([(cfg == goals)[:, None], (du / scale)[:, None], unit, crowd[:, None]], axis=1)
-    agent = jnp.where(real[:, None], agent, 0.0).astype(jnp.float32)
+    agent = jnp.concatenate(
+        [(cfg == goals)[:, None], (du / scale)[:, None], unit, crowd[:, None], moved[:, None]], axis=1
+    )
     both = real[:, None] & real[None, :]
     near = jnp.where(both, apart < NEAR, ids[:, None] == ids[None, :])
+    span = jnp.linalg.norm(pos[:, None, :] - pu[None, :, :], axis=-1)  # [N, M]
+    crowd_v = jnp.sum((span < 2.0 * radii[None, :]) & real[None, :], axis=-1)
+    degree = jnp.maximum((cands >= 0).sum(-1) - 1, 0)
+    n = pos.shape[0]
+    waiting = jnp.zeros(n).at[jnp.where(real & (cfg != goals), goals, n)].add(1.0, mode="drop")
+    vert = jnp.stack([crowd_v / 4.0, degree / 8.0, jnp.minimum(waiting, 1.0)], axis=1)
+    road = propagate(vert.astype(jnp.float32), cands)  # padding vertices: no candidates, no edges
+    cand = jnp.concatenate([cand, road[v]], axis=-1)
+    cand = jnp.where(valid[..., None], cand, 0.0)
+    agent = jnp.concatenate([agent, road[cfg]], axis=1)
+    agent = jnp.where(real[:, None], agent, 0.0).astype(jnp.float32)
     return cand.astype(jnp.float32), valid, agent, near
 
 
 class MovePolicy(nn.Module):
-    """Scores `[M, D]` (lower: tried first) of one configuration's features, or of a batch."""
+    """Scores `[M, D]` (lower: tried first) of one configuration's features, or of a batch:
+    each candidate from its features (its vertex's roadmap features among them), each agent from
+    its features and its best candidate, one attention layer over the agents near each other,
+    and a score per candidate from both."""
 
     width: int = 64
     heads: int = 4
@@ -252,9 +316,10 @@ def choice_loss(scores, valid, expert, mask):
 
 
 def expert_samples(tables, configs):
-    """(configuration, expert index `[M]`, mask `[M]`) for every step of a solution ``configs``:
-    the index of each agent's next vertex among its candidates; the mask leaves out agents that
-    rest at their goals from there on (their move is not a choice)."""
+    """(configuration, the one before it, expert index `[M]`, mask `[M]`) for every step of a
+    solution ``configs`` (the first step's "before" is itself, as at the search's root): the
+    index of each agent's next vertex among its candidates; the mask leaves out agents that rest
+    at their goals from there on (their move is not a choice)."""
     cands, _ = candidate_table(tables)
     goals = np.asarray(tables.goals)
     arr = np.asarray(configs, dtype=np.int64)  # [T + 1, M]
@@ -266,7 +331,7 @@ def expert_samples(tables, configs):
         if not hit.any(axis=1).all():
             raise ValueError(f"step {t}: a move that is not a candidate")
         done = np.all(arr[t:] == goals[None, :], axis=0)
-        out.append((c, hit.argmax(axis=1), ~done))
+        out.append((c, arr[max(t - 1, 0)], hit.argmax(axis=1), ~done))
     return out
 
 
@@ -278,9 +343,8 @@ class LearnedPreference:
         self.model = MovePolicy(width, heads)
         self.params = params
 
-        def run(params, ctx, cfg):
-            cand, valid, agent, near = features_jax(*ctx, cfg)
-            return self.model.apply(params, cand, valid, agent, near)
+        def run(params, ctx, cfg, prev):
+            return self.model.apply(params, *features_jax(*ctx, cfg, prev))
 
         self._apply = jax.jit(run)
         self.ctx: Context | None = None
@@ -319,7 +383,7 @@ class LearnedPreference:
             scale=1.0,
         )
         arrays = self._arrays(ctx, m, d, n)
-        jax.block_until_ready(self._apply(self.params, arrays, np.zeros(m, np.int32)))
+        jax.block_until_ready(self._apply(self.params, arrays, np.zeros(m, np.int32), np.zeros(m, np.int32)))
 
     def begin(self, instance, tables) -> None:
         self.ctx = Context.of(tables)
@@ -328,14 +392,16 @@ class LearnedPreference:
         m, d, n = pad_to(self.m), pad_to(self.d), pad_to(len(tables.adj), 256)
         self.arrays = self._arrays(self.ctx, m, d, n)
         self.cfg = np.zeros(m, np.int32)
+        self.prev = np.zeros(m, np.int32)
 
-    def scores(self, config) -> np.ndarray:
+    def scores(self, config, previous=None) -> np.ndarray:
         import time
 
         t0 = time.perf_counter()
         assert self.ctx is not None, "begin() first"
         self.cfg[: self.m] = config
-        s = np.asarray(self._apply(self.params, self.arrays, self.cfg))
+        self.prev[: self.m] = config if previous is None else previous
+        s = np.asarray(self._apply(self.params, self.arrays, self.cfg, self.prev))
         self.calls += 1
         self.seconds += time.perf_counter() - t0
         return s[: self.m, : self.d].astype(np.float64)
@@ -352,4 +418,5 @@ __all__ = [
     "features_jax",
     "padded",
     "pair_loss",
+    "propagate",
 ]

@@ -361,11 +361,13 @@ cdef class Search:
 
     cdef int score(self, int64_t node) except -1:
         """The preference's scores of node's configuration, once per node in a row."""
-        cdef int64_t i, j
+        cdef int64_t i, j, up
         if self.prefer is None or self.scored == node:
             return 0
         config = [int(x) for x in self.nodes[node].config]
-        got = np.asarray(self.prefer.scores(config), dtype=np.float64)
+        up = self.nodes[node].parent
+        previous = [int(x) for x in self.nodes[up].config] if up >= 0 else config
+        got = np.asarray(self.prefer.scores(config, previous), dtype=np.float64)
         self.preference_calls += 1
         if got.ndim != 2 or got.shape[0] != self.m:
             raise ValueError(f"a move preference returned shape {got.shape}, not ({self.m}, candidates)")

@@ -13,9 +13,9 @@ def test_committed_docs_equal_their_rendering():
 
 
 def test_a_number_changed_by_hand_is_caught(tmp_path):
-    for rel in report.DOCS:
-        os.makedirs(tmp_path / os.path.dirname(rel), exist_ok=True)
-        shutil.copy(os.path.join(report.ROOT, rel), tmp_path / rel)
+    rel = os.path.join("docs", "planners.md")
+    os.makedirs(tmp_path / "docs")
+    shutil.copy(os.path.join(report.ROOT, rel), tmp_path / rel)
     path = tmp_path / "docs" / "planners.md"
     text = path.read_text()
     m = next(report.MARK.finditer(text))
@@ -25,7 +25,7 @@ def test_a_number_changed_by_hand_is_caught(tmp_path):
     pos = m.start(3) + len(body.split("\n", 2)[0]) + len(body.split("\n", 2)[1]) + 2 + digit.start(1)
     changed = text[:pos] + str((int(text[pos]) + 1) % 10) + text[pos + 1 :]
     path.write_text(changed)
-    assert report.differing(root=str(tmp_path)) == [f"docs/planners.md: table {m.group(2)}"]
+    assert report.differing([rel], root=str(tmp_path)) == [f"docs/planners.md: table {m.group(2)}"]
 
 
 def test_every_doc_table_is_marked_and_known():

@@ -296,7 +296,7 @@ class _RandomPreference:
         self.m = tables.num_agents
         self.width = 1 + max(len(a) for a in tables.adj)
 
-    def scores(self, config):
+    def scores(self, config, previous):
         rng = np.random.default_rng(zlib.crc32(np.asarray(config, np.int64).tobytes()))
         return rng.integers(0, 4, (self.m, self.width)).astype(float)  # ties left to the usual rules
 
@@ -342,7 +342,7 @@ def test_move_preference_protocol(model):
 
 def test_a_preference_of_the_wrong_shape_is_refused():
     class Bad(_RandomPreference):
-        def scores(self, config):
+        def scores(self, config, previous):
             return np.zeros((self.m + 1, self.width))
 
     inst = random_instance("maze", 6, 0)

@@ -20,6 +20,8 @@ from jgt.model import (
     temporal_encoding,
 )
 from jgt.moves import (
+    F_VERT,
+    HOPS,
     Context,
     LearnedPreference,
     MovePolicy,
@@ -30,6 +32,7 @@ from jgt.moves import (
     pad_to,
     padded,
     pair_loss,
+    propagate,
 )
 from search.conflicts import quarter_bucket
 from search.instance import random_instance
@@ -319,7 +322,7 @@ def test_arrival_flags_and_features():
 def _move_params(seed=0):
     model = MovePolicy(width=16, heads=2)
     f = padded(features(Context.of(build_tables(random_instance("maze", 4, 0, 200), 0)), [0, 1, 2, 3]), 8, 16)
-    return model.init(jax.random.PRNGKey(seed), f.cand, f.valid, f.agent, f.near)
+    return model.init(jax.random.PRNGKey(seed), *f.inputs())
 
 
 def test_expert_labels_are_the_next_moves():
@@ -332,13 +335,28 @@ def test_expert_labels_are_the_next_moves():
     ctx = Context.of(t)
     samples = expert_samples(t, configs)
     assert len(samples) == horizon - 1
-    for step, (c, e, mask) in enumerate(samples):
+    for step, (c, prev, e, mask) in enumerate(samples):
         nxt = configs[step + 1]
+        assert list(prev) == configs[max(step - 1, 0)]
         assert [int(ctx.cands[c[a], e[a]]) for a in range(len(c))] == nxt
         for a in range(len(c)):  # masked out exactly the agents resting at their goals from here on
             assert mask[a] == any(configs[s][a] != t.goals[a] for s in range(step, horizon))
     with pytest.raises(ValueError, match="not a candidate"):
         expert_samples(t, [configs[0], [t.goals[0]] * len(configs[0])])
+
+
+def test_roadmap_propagation_is_the_neighbourhood_mean_in_numpy_and_jax():
+    """On the path 0 - 1 - 2 (each vertex's candidates: its neighbours, then itself), one hop
+    averages a vertex with its neighbours, the next averages those averages."""
+    cands = np.array([[1, 0, -1], [0, 2, 1], [1, 2, -1]])
+    vert = np.array([[6.0], [0.0], [3.0]])
+    hop1 = np.array([3.0, 3.0, 1.5])  # (0 + 6) / 2, (6 + 3 + 0) / 3, (0 + 3) / 2
+    hop2 = np.array([3.0, 2.5, 2.25])
+    want = np.stack([vert[:, 0], hop1, hop2], axis=1)[:, : HOPS + 1]
+    np.testing.assert_allclose(propagate(vert, cands), want)
+    got = propagate(jnp.asarray(vert, jnp.float32), jnp.asarray(cands))
+    np.testing.assert_allclose(np.asarray(got), want, rtol=1e-6)
+    assert F_VERT == 3
 
 
 @pytest.mark.slow
@@ -372,36 +390,48 @@ def test_search_features_equal_training_features_and_compile_once():
     compiled = pref._apply._cache_size()
     pref.begin(inst, t)
     rng = np.random.default_rng(0)
+    ctx = Context.of(t)
     for _ in range(3):
         config = [int(v) for v in rng.choice(len(t.adj), 6, replace=False)]
-        got = pref.scores(config)
-        f = features(Context.of(t), config)
-        m, d = pad_to(6), pad_to(f.valid.shape[1])
-        g = padded(f, m, d)
-        want = np.asarray(pref.model.apply(params, g.cand, g.valid, g.agent, g.near))[:6, : f.valid.shape[1]]
+        # the configuration before: each agent on one of its candidates (some waited, some moved)
+        previous = [int(ctx.cands[v, rng.integers(0, len(t.adj[v]) + 1)]) for v in config]
+        got = pref.scores(config, previous)
+        f = features(ctx, config, previous)
+        assert f.cand[..., 8].any() and f.agent[:, 5].any()  # back where it came from; moved
+        assert f.cand[..., 9].any() and f.cand[..., 9 + F_VERT].any()  # crowds, here and a hop on
+        g = padded(f, pad_to(6), pad_to(f.valid.shape[1]))
+        want = np.asarray(pref.model.apply(params, *g.inputs()))[:6, : f.valid.shape[1]]
         assert got.shape == f.valid.shape and np.allclose(got, want, atol=1e-4)
-        jf = features_jax(*pref.arrays, pref.cfg)  # the search's features against training's
-        for x, y in zip(jf, (g.cand, g.valid, g.agent, g.near)):
-            assert np.allclose(np.asarray(x), y, atol=1e-5)
+        jf = features_jax(*pref.arrays, pref.cfg, pref.prev)  # the search's features against training's
+        for x, y in zip(jf, g.inputs(), strict=True):
+            assert x.shape == y.shape and np.allclose(np.asarray(x), y, atol=1e-5)
         assert np.all(got[~f.valid] >= 1e8) and np.all(got[f.valid] < 1e8)
     assert pref._apply._cache_size() == compiled == 1 and pref.calls == 3
 
 
 @pytest.mark.slow
-def test_a_learned_preference_inside_lacam():
-    """Untrained weights: a different order of moves, still complete and valid, the same
-    configurations on both cores, one call per node in a row."""
-    inst = random_instance("maze", 5, 5, 200)
+def test_the_shipped_move_preference_inside_lacam():
+    """The shipped model loads by name and, compiled before the search, orders the moves: a
+    solution that validates, the same configurations on both cores, one call per node in a row,
+    and a different order from PIBT's own (another solution or another search)."""
+    from experiments.moves import load_preference
+
+    inst = random_instance("maze", 12, 5, 300)
     runs = []
     for core in ["python"] + (["compiled"] if compiled_available("_lacam") else []):
-        pref = LearnedPreference(_move_params(1), width=16, heads=2)
+        pref, config = load_preference("lacam-moves")
+        assert config["kind"] == "move-preference"
+        t = build_tables(inst, 0)
+        pref.warm(12, 1 + max(len(a) for a in t.adj), len(t.adj))
+        compiled = pref._apply._cache_size()
         r = lacam(inst, time_limit=120, anytime=False, core=core, prefer=pref)
         assert r.solved and validate(inst, r.paths).ok
         assert 0 < r.anytime["preference_calls"] == pref.calls
+        assert pref._apply._cache_size() == compiled  # nothing compiled on the clock
         runs.append((r.flowtime, r.anytime["nodes"], r.paths))
     assert all(x == runs[0] for x in runs)
     plain = lacam(inst, time_limit=30, anytime=False)
-    assert (plain.flowtime, plain.paths) != runs[0][::2]
+    assert (plain.flowtime, plain.anytime["nodes"], plain.paths) != runs[0]
 
 
 @pytest.mark.slow

@@ -111,3 +111,32 @@ def test_ranks_siblings_on_fresh_cbs_trees(shipped):
     print(f"{name}: {good} of {total} sibling pairs ordered correctly")
     assert total >= 30
     assert good / total > 0.6, (good, total)
+
+
+def test_a_packed_model_is_the_same_bytes_each_time_and_loads_by_name(tmp_path, monkeypatch):
+    """``pretrained.pack`` gives the same archive for the same folder; a shipped archive
+    (``NAME.tar.gz``) is listed and resolves, unpacked, to a folder with the files it packed."""
+    import hashlib
+    import os
+
+    src = tmp_path / "model"
+    (src / "7" / "state").mkdir(parents=True)
+    (src / "7" / "state" / "a").write_bytes(b"weights")
+    (src / "7" / "config").write_text("{}")
+    first = pretrained.pack(str(src))
+    os.utime(src / "7" / "config", (1, 1))  # a different time changes nothing
+    (tmp_path / "again").mkdir()
+    second = pretrained.pack(str(src), str(tmp_path / "again" / "model.tar.gz"))
+    with pytest.raises(ValueError, match="must be named model.tar.gz"):
+        pretrained.pack(str(src), str(tmp_path / "other.tar.gz"))
+    digest = [hashlib.sha256(open(p, "rb").read()).hexdigest() for p in (first, second)]
+    assert digest[0] == digest[1]
+    monkeypatch.setattr(pretrained, "HERE", str(tmp_path))
+    monkeypatch.setenv("JGT_CACHE", str(tmp_path / "cache"))
+    import shutil
+
+    shutil.rmtree(src)  # only the archive is left here
+    assert "model" in pretrained.names()
+    got = pretrained.resolve("model")
+    assert got != str(src)
+    assert open(os.path.join(got, "7", "state", "a"), "rb").read() == b"weights"

@@ -4,8 +4,9 @@ Anywhere a checkpoint directory is asked for (``--checkpoint``), the name of a s
 be given instead. ``README.md`` in this folder says how each was trained and how well it ranks.
 
 A checkpoint may also be kept as one archive, ``DIR.tar.gz`` (the side studies' models under
-``experiments/results`` are): giving ``DIR`` (or the archive itself) unpacks it once into
-``$JGT_CACHE`` (default ``~/.cache/jgt``), keyed by the archive's content, and uses that copy.
+``experiments/results`` are, and so are some shipped ones: ``NAME.tar.gz`` here): giving ``DIR``
+(or the archive itself, or the shipped name) unpacks it once into ``$JGT_CACHE`` (default
+``~/.cache/jgt``), keyed by the archive's content, and uses that copy. ``pack`` writes one.
 """
 
 from __future__ import annotations
@@ -15,8 +16,52 @@ import os
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
+ARCHIVE = ".tar.gz"
+
+
 def names() -> list[str]:
-    return sorted(d for d in os.listdir(HERE) if os.path.isdir(os.path.join(HERE, d)) and not d.startswith("_"))
+    """The shipped models' names: folders here, and archives ``NAME.tar.gz``."""
+    out = set()
+    for d in os.listdir(HERE):
+        if d.startswith("_"):
+            continue
+        if os.path.isdir(os.path.join(HERE, d)):
+            out.add(d)
+        elif d.endswith(ARCHIVE):
+            out.add(d[: -len(ARCHIVE)])
+    return sorted(out)
+
+
+def pack(folder: str, archive: str | None = None) -> str:
+    """``folder`` as one archive (``folder.tar.gz`` unless named) holding that one folder; the
+    same folder always gives the same bytes (sorted members, no times or owners), so the cache
+    key of ``unpacked`` follows the content. Written atomically."""
+    import gzip
+    import io
+    import tarfile
+
+    from search.instance import write_bytes_atomic
+
+    folder = folder.rstrip(os.sep)
+    archive = archive or folder + ARCHIVE
+    name = os.path.basename(folder)
+    if os.path.basename(archive) != name + ARCHIVE:
+        raise ValueError(f"{archive}: the archive of folder {name}/ must be named {name}{ARCHIVE}")
+    buf = io.BytesIO()
+
+    def clean(info: tarfile.TarInfo) -> tarfile.TarInfo:
+        info.mtime, info.uid, info.gid, info.uname, info.gname = 0, 0, 0, "", ""
+        return info
+
+    with tarfile.open(fileobj=buf, mode="w") as tar:
+        for root, dirs, files in os.walk(folder):
+            dirs.sort()
+            rel = os.path.relpath(root, os.path.dirname(folder))
+            tar.add(root, arcname=rel, recursive=False, filter=clean)
+            for f in sorted(files):
+                tar.add(os.path.join(root, f), arcname=os.path.join(rel, f), filter=clean)
+    write_bytes_atomic(archive, gzip.compress(buf.getvalue(), mtime=0))
+    return archive
 
 
 def unpacked(archive: str) -> str:
@@ -30,7 +75,7 @@ def unpacked(archive: str) -> str:
 
     with open(archive, "rb") as f:
         digest = hashlib.sha256(f.read()).hexdigest()[:16]
-    name = os.path.basename(archive)[: -len(".tar.gz")]
+    name = os.path.basename(archive)[: -len(ARCHIVE)]
     root = os.path.join(os.environ.get("JGT_CACHE") or os.path.expanduser("~/.cache/jgt"), "checkpoints")
     dest = os.path.join(root, f"{name}-{digest}")
     if not os.path.isdir(dest):
@@ -74,4 +119,8 @@ def resolve(name_or_dir: str) -> str:
             )
         return name_or_dir
     shipped = os.path.join(HERE, name_or_dir)
-    return shipped if os.path.isdir(shipped) else name_or_dir
+    if os.path.isdir(shipped):
+        return shipped
+    if name_or_dir and os.path.isfile(shipped + ARCHIVE):
+        return unpacked(shipped + ARCHIVE)
+    return name_or_dir

@@ -8,7 +8,7 @@ compiled kernel and the reference stay step for step equal under every guide. On
 the candidates changes: priorities, pushes, shoves and the search's costs keep the hop distances.
 
 - ``distance`` (the default): the hop distance to the agent's goal, PIBT's own order.
-A ``MovePreference`` goes further: asked once per configuration (``scores(config)``, one
+A ``MovePreference`` goes further: asked once per configuration (``scores(config, previous)``, one
 batched call, not one per agent), it scores every agent's candidates, and PIBT tries them in
 that order instead. It is what a learned policy implements (in ``jgt``, which may import
 ``search``, not the other way round); ``DistancePreference`` is the guide's own order through
@@ -37,10 +37,12 @@ class MovePreference(Protocol):
     def begin(self, instance, tables) -> None:
         """Per instance, before its search (on the search's clock)."""
 
-    def scores(self, config: list[int]) -> np.ndarray:
+    def scores(self, config: list[int], previous: list[int]) -> np.ndarray:
         """``[M, D]`` floats, ``D`` at least the largest out-degree + 1: agent i's score of its
         j-th candidate move from ``config[i]`` (``tables.adj[config[i]]`` in order, then the
-        wait), lower tried first; ties as without a preference (unoccupied, then noise)."""
+        wait), lower tried first; ties as without a preference (unoccupied, then noise).
+        ``previous``: the configuration the search reached ``config`` from (its node's parent
+        at the time of the call; ``config`` itself at the root), each agent's last move."""
         ...
 
 
@@ -68,7 +70,7 @@ class DistancePreference:
         self.keys = np.array([[min(float(x), big) for x in row] + [big] for row in tables.guide])  # [M, N + 1]
         self.rows = np.arange(tables.num_agents)[:, None]
 
-    def scores(self, config: list[int]) -> np.ndarray:
+    def scores(self, config: list[int], previous: list[int] | None = None) -> np.ndarray:
         c = self.cands[np.asarray(config)]  # [M, D]; padding -1 reads the last column
         return self.keys[self.rows, c]
 

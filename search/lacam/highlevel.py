@@ -264,7 +264,8 @@ class Search:
         if self.prefer is None:
             return None
         if self.scored[0] != node.id:
-            got = np.asarray(self.prefer.scores(list(node.config)), dtype=np.float64)
+            previous = node.parent.config if node.parent is not None else node.config
+            got = np.asarray(self.prefer.scores(list(node.config), list(previous)), dtype=np.float64)
             self.preference_calls += 1
             if got.ndim != 2 or got.shape[0] != len(node.config):
                 raise ValueError(f"a move preference returned shape {got.shape}, not ({len(node.config)}, candidates)")

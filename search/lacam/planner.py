@@ -90,7 +90,15 @@ def lacam(
     prefer=None,
 ) -> PlanResult:
     """``prefer``: a ``search.lacam.guide.MovePreference`` ordering PIBT's moves (in place of
-    ``guide``'s table); built, and compiled, by the caller before the call."""
+    ``guide``'s table); built, and compiled, by the caller before the call.
+
+    The result's ``anytime`` record: ``first_time_s`` and ``first_flowtime`` (the first
+    solution), ``improvements`` ([seconds, flowtime] each time the incumbent improved),
+    ``proven``, ``stopped`` (why the run ended), ``lower_bound``, ``first_from`` (the swept
+    model's relaxation or the search itself), the searches' ``nodes`` and ``rewires``,
+    ``generated`` and ``new_configs`` (the configurations the generator returned over both
+    searches, and how many were new: the rest met a known configuration again), with a
+    preference ``preference_calls``, with refinement ``refine_rounds`` and ``refine_accepted``."""
     for name, flag in (("anytime", anytime), ("refine", refine)):
         if not isinstance(flag, bool):
             raise InputError(name, f"must be true or false, not {type(flag).__name__}")
@@ -141,7 +149,7 @@ def lacam(
         log["improvements"].append([now, cost])
 
     searching = True  # until the memory cap: then refinement alone goes on
-    relaxed_calls = 0  # the relaxation's calls of the preference, once it is dropped
+    dropped = {}  # the relaxation's counters, once it is dropped
     while True:
         if relaxed is not None and paths is None:
             rstatus = relaxed.run(SLICE, deadline)
@@ -152,7 +160,7 @@ def lacam(
                     take(paths_of(swept, goals), cost)
                     log["first_from"] = "relaxation"
                     search.offer(cost)
-                relaxed_calls = relaxed.counters()["preference_calls"]
+                dropped = relaxed.counters()
                 relaxed = None
             elif rstatus == EXHAUSTED:  # every swept step is a step of the relaxation: none exists
                 stopped = "infeasible"
@@ -211,8 +219,12 @@ def lacam(
     stats.low_level_expansions = refiner.stats.expansions if refiner else 0
     lower = best if log["proven"] else lb
     log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"])
+    # over both searches (the swept model's relaxation too): configurations the generator
+    # returned, and how many of them were new (the rest: known configurations met again)
+    both = {k: counted(k, search, relaxed) + dropped.get(k, 0) for k in ("generated", "nodes", "preference_calls")}
+    log.update(generated=both["generated"], new_configs=both["nodes"])
     if prefer is not None:
-        log.update(preference_calls=counted("preference_calls", search, relaxed) + relaxed_calls)
+        log.update(preference_calls=both["preference_calls"])
     if refiner is not None:
         log.update(refine_rounds=refiner.rounds, refine_accepted=refiner.accepted)
     if paths is None:
