@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import platform
 import statistics
 import time
+
+from experiments.runs import machine  # noqa: F401  (the benchmarks record it)
 
 
 def timeit(fn, repeat: int = 20, number: int = 1, warmup: int = 2) -> float:
@@ -18,20 +19,6 @@ def timeit(fn, repeat: int = 20, number: int = 1, warmup: int = 2) -> float:
             fn()
         runs.append((time.perf_counter() - t) / number)
     return statistics.median(runs)
-
-
-def machine() -> dict:
-    import os
-
-    import jax
-
-    return {
-        "python": platform.python_version(),
-        "jax": jax.__version__,
-        "device": str(jax.devices()[0]),
-        "cpus": os.cpu_count(),
-        "processor": platform.processor() or platform.machine(),
-    }
 
 
 # the CBS switches of the benchmarks' tables, written before search.options: on top of each

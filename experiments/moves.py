@@ -436,7 +436,9 @@ def cmd_summary(a) -> int:
             for name in ("1s", "limit"):
                 cell[name]["bonferroni_p"] = min(1.0, cell[name]["mcnemar_p"] * tests)
             cell["flowtime"]["bonferroni_p"] = min(1.0, cell["flowtime"]["wilcoxon_p"] * len(cells) * len(PAIRS))
-    out = {"checkpoint": a.checkpoint, "tests": tests, "cells": cells}
+    from experiments.runs import machine
+
+    out = {"machine": machine(), "checkpoint": a.checkpoint, "tests": tests, "cells": cells}
     if a.checkpoint:
         from jgt.checkpoints import checkpoint_config
         from jgt.pretrained import resolve

@@ -358,6 +358,21 @@ def paired_difference_interval(n: int, only_a: int, only_b: int, z: float = 1.95
     return max(-1.0, min(lower, est)), min(1.0, max(upper, est))
 
 
+def machine() -> dict:
+    """What a result was measured on: Python, JAX and its device, the CPUs."""
+    import platform
+
+    import jax
+
+    return {
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "device": str(jax.devices()[0]),
+        "cpus": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+    }
+
+
 def pack_folder(folder: str, relabel: dict[str, str] | None = None, options: dict[str, dict] | None = None) -> int:
     """Turn a sweep folder's per-run files (``runs/SPEC/AGENTS-K.json``) into ``runs.jsonl.gz``
     and remove them; returns the runs packed. ``relabel``: old spec -> new spec (in the runs

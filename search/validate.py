@@ -118,8 +118,13 @@ def _pair_conflicts(instance, paths, pos, add) -> None:
                     elif ui == vj and uj == vi and ui != vi:
                         add(f"agents {i},{j}: swap along edge {ui}-{vi} at step {t}", (t, i, j))
                     continue
-                if math.dist(pos[vi], pos[vj]) < rs:
+                gap = math.dist(pos[vi], pos[vj])
+                if gap < rs:
                     add(f"agents {i},{j}: disks overlap at time {t}", (t, i, j))
+                elif gap >= rs + math.dist(pos[ui], pos[vi]) + math.dist(pos[uj], pos[vj]):
+                    # no two points of the two moves are nearer than the ends' distance less
+                    # both moves' lengths (triangle inequality): neither check below can fire
+                    continue
                 elif model == "swept":
                     if _shape(pos[ui], pos[vi]).distance(_shape(pos[uj], pos[vj])) < rs:
                         add(f"agents {i},{j}: swept disks overlap at step {t}", (t, i, j))
