@@ -35,7 +35,8 @@ on each instance; per run: solved, the time to the first solution, its flowtime,
 the learned part's calls and seconds, the configurations generated and how many were new.
 ``--resume`` keeps the runs FILE holds.
 
-``summary``: the cells in one file (``cell_summary`` per cell, the runs kept), p-values
+``summary``: the cells in one file (``cell_summary`` per cell, the runs kept; the files of one
+cell split with ``eval --first`` are joined), p-values
 Bonferroni-corrected over every cell and comparison.
 """
 
@@ -50,7 +51,7 @@ import time
 
 import numpy as np
 
-from experiments.cli import AGENTS, INSTANCES, Parser, main_guard, seed_int, time_limit
+from experiments.cli import AGENTS, INSTANCES, MAX_INSTANCES, Parser, count, main_guard, seed_int, time_limit
 from experiments.runs import instance_seed, task_seed, wilson
 from search.environments import ENV_NAMES
 
@@ -320,7 +321,7 @@ def cmd_eval(a) -> int:
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError("--json", f"{a.json}: not an eval result to resume ({type(exc).__name__})") from None
     done = {(r["k"], r["guide"]) for r in runs}
-    for k in range(a.instances):
+    for k in range(a.first, a.instances):
         inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))
         adj = build_tables(inst, k).adj
         pref.warm(a.agents, 1 + max(len(x) for x in adj), len(adj))  # off the clock: this instance's shapes
@@ -422,13 +423,19 @@ def cmd_summary(a) -> int:
     from search.errors import InputError
     from search.instance import read_json, write_json_atomic
 
-    cells = []
+    parts: dict = {}  # (env, agents, time limit) -> runs: the files of one cell (``--first``) joined
     for path in a.files:
         try:
             d = read_json(path)
             env, agents, limit, runs = d["env"], int(d["agents"]), float(d["time_limit"]), list(d["runs"])
         except (OSError, ValueError, KeyError, TypeError, InputError) as exc:
             raise InputError("summary", f"{path}: not an eval result ({type(exc).__name__})") from None
+        got = parts.setdefault((env, agents, limit), {})
+        for r in runs:
+            got.setdefault((r["k"], r["guide"]), r)
+    cells = []
+    for (env, agents, limit), got in parts.items():
+        runs = sorted(got.values(), key=lambda r: (r["k"], GUIDES.index(r["guide"])))
         cells.append({"env": env, "agents": agents, "time_limit": limit, **cell_summary(runs, limit), "runs": runs})
     tests = len(cells) * len(PAIRS) * 2  # success at 1 s and at the limit, per pair and cell
     for c in cells:
@@ -489,6 +496,12 @@ def main(argv=None) -> int:
     e.add_argument("--time-limit", type=time_limit, default=10.0)
     e.add_argument("--json", required=True)
     e.add_argument("--resume", action="store_true")
+    e.add_argument(
+        "--first",
+        type=count(0, MAX_INSTANCES, "first"),
+        default=0,
+        help="start at this instance (one cell split over processes, one file each)",
+    )
     m = sub.add_parser("summary")
     m.add_argument("files", nargs="+", help="eval result files, one per cell")
     m.add_argument("--checkpoint", help="the model the cells ran (its training record is kept)")

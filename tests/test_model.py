@@ -458,6 +458,18 @@ def test_the_study_pipeline_runs_and_resumes(tmp_path, capsys):
     runs = json.loads(out.read_text())["runs"]
     assert sorted(r["guide"] for r in runs) == ["congestion", "distance", "learned"]
     assert all(r["solved"] for r in runs) and runs[-1]["learned_calls"] > 0
+    # a second instance in its own file (--first), joined with the first by the summary
+    assert (
+        moves.main([*args[:-2], "--instances", "2", "--first", "1", "--time-limit", "5", "--json", str(out) + "2"]) == 0
+    )
+    assert {r["k"] for r in json.loads((tmp_path / "eval.json2").read_text())["runs"]} == {1}
+    summary = tmp_path / "summary.json"
+    assert moves.main(["summary", str(out), str(out) + "2", "--checkpoint", str(ckpt), "--json", str(summary)]) == 0
+    (cell,) = json.loads(summary.read_text())["cells"]
+    assert cell["n"] == 2 and len(cell["runs"]) == 6 and cell["guides"]["learned"]["solved"] == 2
+    assert 0 < cell["guides"]["learned"]["learned_share"] <= 1 and cell["guides"]["distance"]["learned_share"] == 0
+    for pair in cell["pairs"].values():  # 1 cell, 3 pairs, 2 limits: 6 tests
+        assert pair["limit"]["bonferroni_p"] == min(1.0, 6 * pair["limit"]["mcnemar_p"])
     dag = tmp_path / "dagger"
     on_policy = ["data", "--instances", "1", *common[:-1], str(dag), "--dagger", str(ckpt), "--states", "2"]
     on_policy[on_policy.index("0.5")] = "4"  # the learned run, then two relabelled states
