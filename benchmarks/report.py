@@ -375,7 +375,8 @@ def t_lacam_moves_cost(d):
     solved (Wilcoxon, Bonferroni), configurations a second, the share of generated
     configurations that met a known one again, the learned part's share of the search's time."""
     rows = [["env", "agents", "median first flowtime / LB D / C / L", "L vs D: both, L lower / higher, median L/D, p"]]
-    rows[0] += ["configurations / s D / C / L", "met again D / C / L", "learned share of time"]
+    rows[0] += ["configurations to the first solution, median L/D", "configurations / s D / C / L"]
+    rows[0] += ["met again D / C / L", "learned share of time"]
     for c in d["cells"]:
         g, f = c["guides"], c["pairs"]["learned/distance"]["flowtime"]
         order = ("distance", "congestion", "learned")
@@ -387,6 +388,7 @@ def t_lacam_moves_cost(d):
                 str(c["agents"]),
                 med,
                 f"{f['both_solved']}, {f['b_lower']} / {f['b_higher']}, {ratio}, {f['bonferroni_p']:.3g}",
+                "-" if f["median_configs_ratio"] is None else f2(f["median_configs_ratio"]),
                 " / ".join("-" if g[k]["configs_per_s"] is None else f"{g[k]['configs_per_s']:.0f}" for k in order),
                 " / ".join("-" if g[k]["repeated_share"] is None else pct(g[k]["repeated_share"]) for k in order),
                 pct(g["learned"]["learned_share"]),

@@ -304,25 +304,35 @@ def load_preference(path: str):
 
 
 def cmd_eval(a) -> int:
+    from search.errors import InputError
     from search.instance import random_instance, write_json_atomic
     from search.lacam.planner import lacam
     from search.lacam.tables import build_tables
     from search.validate import validate
 
     pref, _ = load_preference(a.checkpoint)
-    runs = []
+    header = {"env": a.env, "agents": a.agents, "time_limit": a.time_limit}
+    runs: list[dict] = []
+    unplaced: list[int] = []  # instances the generator cannot place this many agents on
     if a.resume and os.path.exists(a.json):
-        from search.errors import InputError
-
         try:
             with open(a.json) as f:
-                runs = json.load(f)["runs"]
+                old = json.load(f)
+            runs, unplaced = list(old["runs"]), [int(k) for k in old.get("unplaced", [])]
             done = {(r["k"], r["guide"]) for r in runs}
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError("--json", f"{a.json}: not an eval result to resume ({type(exc).__name__})") from None
     done = {(r["k"], r["guide"]) for r in runs}
     for k in range(a.first, a.instances):
-        inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))
+        if k in unplaced:
+            continue
+        try:
+            inst = random_instance(a.env, a.agents, instance_seed(0, a.agents, k))
+        except InputError as exc:  # the generator cannot place this many agents on instance k
+            unplaced.append(k)
+            write_json_atomic(a.json, {**header, "unplaced": unplaced, "runs": runs})
+            print(f"{k}: not placed ({exc})", flush=True)
+            continue
         adj = build_tables(inst, k).adj
         pref.warm(a.agents, 1 + max(len(x) for x in adj), len(adj))  # off the clock: this instance's shapes
         for guide in GUIDES:
@@ -348,7 +358,7 @@ def cmd_eval(a) -> int:
                     "learned_s": pref.seconds if guide == "learned" else 0.0,
                 }
             )
-            write_json_atomic(a.json, {"env": a.env, "agents": a.agents, "time_limit": a.time_limit, "runs": runs})
+            write_json_atomic(a.json, {**header, "unplaced": unplaced, "runs": runs})
         line = " ".join(f"{r['guide']}:{'ok' if r['solved'] else '-'}" for r in runs if r["k"] == k)
         print(f"{k}: {line}", flush=True)
     for guide in GUIDES:
@@ -367,7 +377,8 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
     solution's flowtime over the lower bound, configurations a second, the share that met a
     known configuration again, the learned part's share of the search's time; per pair of
     guides (``PAIRS``, B against A), the discordant instances at each limit with their exact
-    McNemar p, and the paired first-solution flowtimes (Wilcoxon signed-rank)."""
+    McNemar p, and the paired first-solution flowtimes (Wilcoxon signed-rank) and the
+    configurations each generated to get there."""
     from scipy.stats import wilcoxon
 
     from experiments.compare import mcnemar_exact
@@ -412,6 +423,12 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
             "b_higher": int((diff > 0).sum()),
             "median_ratio": float(np.median(fb / fa)) if both else None,
             "wilcoxon_p": p,
+            # the configurations each generated to its first solution: B's over A's
+            "median_configs_ratio": (
+                float(np.median([by[b][k]["generated"] / max(1, by[a][k]["generated"]) for k in both]))
+                if both
+                else None
+            ),
         }
         out["pairs"][f"{b}/{a}"] = cell
     return out
@@ -424,6 +441,7 @@ def cmd_summary(a) -> int:
     from search.instance import read_json, write_json_atomic
 
     parts: dict = {}  # (env, agents, time limit) -> runs: the files of one cell (``--first``) joined
+    unplaced: dict = {}  # the same -> the instances the generator could not place
     for path in a.files:
         try:
             d = read_json(path)
@@ -433,10 +451,12 @@ def cmd_summary(a) -> int:
         got = parts.setdefault((env, agents, limit), {})
         for r in runs:
             got.setdefault((r["k"], r["guide"]), r)
+        unplaced.setdefault((env, agents, limit), set()).update(d.get("unplaced", []))
     cells = []
     for (env, agents, limit), got in parts.items():
         runs = sorted(got.values(), key=lambda r: (r["k"], GUIDES.index(r["guide"])))
-        cells.append({"env": env, "agents": agents, "time_limit": limit, **cell_summary(runs, limit), "runs": runs})
+        cell = {"env": env, "agents": agents, "time_limit": limit, **cell_summary(runs, limit)}
+        cells.append({**cell, "unplaced": sorted(unplaced[(env, agents, limit)]), "runs": runs})
     tests = len(cells) * len(PAIRS) * 2  # success at 1 s and at the limit, per pair and cell
     for c in cells:
         for cell in c["pairs"].values():
