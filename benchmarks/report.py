@@ -311,30 +311,35 @@ def t_lacam_success(d):
 
 
 def _moves_verdict(c) -> str:
-    """Whether learning wins a cell of the move-preference study: against both hand-made orders,
-    significantly (Bonferroni p < 0.05) and by at least 10 points of success at 1 s or 10 s or
-    10% of first-solution flowtime; "loses" where one of them beats it so."""
+    """Whether learning wins a cell of the move-preference study, and on what: against both
+    hand-made orders, significantly (Bonferroni p < 0.05) and by at least 10 points of success
+    at 1 s or 10 s or 10% of first-solution flowtime; it loses where either beats it so."""
     n, g = c["n"], c["guides"]
-    won, lost = [], []
+    won: dict[str, list[str]] = {}
+    lost: set[str] = set()
     for other in ("distance", "congestion"):
         pair = c["pairs"][f"learned/{other}"]
-        win = loss = False
-        for name, key in (("1s", "solved_1s"), ("limit", "solved")):
+        w = won.setdefault(other, [])
+        for name, key, what in (("1s", "solved_1s", "success at 1 s"), ("limit", "solved", "success at 10 s")):
             gap = (g["learned"][key] - g[other][key]) / max(1, n)
             if pair[name]["bonferroni_p"] < 0.05:
-                win |= gap >= 0.10
-                loss |= gap <= -0.10
+                if gap >= 0.10:
+                    w.append(what)
+                if gap <= -0.10:
+                    lost.add(what)
         f = pair["flowtime"]
         if f["median_ratio"] is not None and f["bonferroni_p"] < 0.05:
-            win |= f["median_ratio"] <= 0.90
-            loss |= f["median_ratio"] >= 1.10
-        won.append(win)
-        lost.append(loss)
-    if all(won):
-        return "learning wins"
-    if any(lost):
-        return "learning loses"
-    return "no significant difference"
+            if f["median_ratio"] <= 0.90:
+                w.append("first-solution cost")
+            if f["median_ratio"] >= 1.10:
+                lost.add("first-solution cost")
+    both = [x for x in won["distance"] if x in won["congestion"]]
+    out = []
+    if both:
+        out.append("wins: " + ", ".join(both))
+    if lost:
+        out.append("loses: " + ", ".join(sorted(lost)))
+    return "; ".join(out) or "no significant difference"
 
 
 def t_lacam_moves(d):

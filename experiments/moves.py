@@ -403,7 +403,8 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
             "wilson95_1s": list(wilson(s1, len(rs))) if rs else [0.0, 0.0],
             "median_first_ratio": float(np.median(ratio)) if ratio else None,
             "configs_per_s": gen / secs if secs > 0 else None,
-            "repeated_share": 1.0 - sum(r["new_configs"] for r in rs) / gen if gen else None,
+            # each search's root is held but not generated: at 0 when nearly nothing repeated
+            "repeated_share": max(0.0, 1.0 - sum(r["new_configs"] for r in rs) / gen) if gen else None,
             "learned_share": sum(r["learned_s"] for r in rs) / secs if secs > 0 else 0.0,
         }
     for b, a in PAIRS:

@@ -97,7 +97,8 @@ def lacam(
     ``proven``, ``stopped`` (why the run ended), ``lower_bound``, ``first_from`` (the swept
     model's relaxation or the search itself), the searches' ``nodes`` and ``rewires``,
     ``generated`` and ``new_configs`` (the configurations the generator returned over both
-    searches, and how many were new: the rest met a known configuration again), with a
+    searches, and the configurations they hold, each search's root included: the generated
+    ones that were not new met a known configuration again), with a
     preference ``preference_calls``, with refinement ``refine_rounds`` and ``refine_accepted``."""
     for name, flag in (("anytime", anytime), ("refine", refine)):
         if not isinstance(flag, bool):
