@@ -26,20 +26,11 @@ import sys
 import numpy as np
 
 from experiments.cli import Parser, check_output, main_guard
-from experiments.runs import load_runs, wilson
+from experiments.runs import load_runs, mcnemar_exact, wilson
 from experiments.summary import PROBE_TOLERANCE, comparison_cells, probe_seconds
 from search.errors import InputError
 
 SAME = ("env", "seed", "vertices", "time_limit")
-
-
-def mcnemar_exact(b: int, c: int) -> float:
-    """Two-sided exact McNemar p-value for ``b`` and ``c`` discordant pairs (binomial, p = 1/2)."""
-    n = b + c
-    if n == 0:
-        return 1.0
-    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2**n
-    return min(1.0, 2 * tail)
 
 
 def pair_up(runs_a: list[dict], runs_b: list[dict]) -> dict[int, list[tuple[dict, dict]]]:

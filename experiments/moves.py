@@ -381,7 +381,7 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
     configurations each generated to get there."""
     from scipy.stats import wilcoxon
 
-    from experiments.compare import mcnemar_exact
+    from experiments.runs import mcnemar_exact
 
     by = {g: {r["k"]: r for r in runs if r["guide"] == g} for g in GUIDES}
     ks = sorted(set.intersection(*(set(v) for v in by.values())))

@@ -358,6 +358,15 @@ def paired_difference_interval(n: int, only_a: int, only_b: int, z: float = 1.95
     return max(-1.0, min(lower, est)), min(1.0, max(upper, est))
 
 
+def mcnemar_exact(b: int, c: int) -> float:
+    """Two-sided exact McNemar p-value for ``b`` and ``c`` discordant pairs (binomial, p = 1/2)."""
+    n = b + c
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(b, c) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
 def machine() -> dict:
     """What a result was measured on: Python, JAX and its device, the CPUs."""
     import platform

@@ -509,7 +509,7 @@ def test_sweep_drops_a_planner_whose_first_pass_failed_at_two_counts(tmp_path):
 
 
 def test_mcnemar_exact_known_values():
-    from experiments.compare import mcnemar_exact
+    from experiments.runs import mcnemar_exact
 
     assert mcnemar_exact(0, 0) == 1.0
     assert mcnemar_exact(0, 3) == 0.25  # 2 x (1/2)^3
