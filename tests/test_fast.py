@@ -194,79 +194,51 @@ def test_linear_ranker_learns_a_synthetic_task_and_matches_search_features(tmp_p
         np.testing.assert_allclose(candidate_features(c), shard.node_features()[k], rtol=1e-6)
 
 
-def _skip_sources(tmp_path):
-    """Two source checkpoints with random (non-zero) parameters, written without training: a
-    fast model and a linear ranker; and the frozen fine-tune settings."""
+@pytest.mark.slow
+def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
+    """A fast model fine-tuned with ``linear_skip`` from a model without one starts as that model
+    (the skip at zero), with ``init_skip_from`` as that model plus the linear ranker, and with the
+    network gate as well as the linear ranker alone, to float tolerance (the gate then moves when
+    trained); the wrong sources are refused."""
+    import dataclasses
+
     from jgt.checkpoints import save_checkpoint
     from jgt.config import make_optimizer
+    from jgt.dataset import batches
+    from jgt.train import batch_phi, load_model, loader_options, overlay_params
+    from search.errors import InputError
 
+    tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
+    # two source checkpoints with random (non-zero) parameters, written without training
     for name, cfg, seed in (("src", CFG, 5), ("lin", ModelConfig(arch="linear"), 6)):
         p = init_params(cfg, jax.random.PRNGKey(seed))
         opt = make_optimizer(TrainConfig()).init(p)
         save_checkpoint(str(tmp_path / name), 0, p, opt, {"model": cfg.to_json(), "best": {"step": 0}}, best=True)
+    skip = dataclasses.replace(CFG, linear_skip=True)
     frozen = TrainConfig(learning_rate=0.0, weight_decay=0.0, steps=2, eval_every=2, checkpoint_every=2)
-    return str(tmp_path / "src"), str(tmp_path / "lin"), frozen
-
-
-def _skip_scores(va):
-    from jgt.dataset import batches
-    from jgt.train import batch_phi, loader_options
-
+    src, lin = str(tmp_path / "src"), str(tmp_path / "lin")
+    train(tr, va, str(tmp_path / "both"), skip, frozen, progress=False, init_from=src, init_skip_from=lin)
     b = next(batches(va, np.random.default_rng(0), 3, 32, **loader_options("fast")))
 
     def score(model, params):
         return np.asarray(jax.jit(lambda p: batch_phi(model, p, b))(params))
 
-    return score, b["sample_mask"]
-
-
-@pytest.mark.slow
-def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
-    """A fast model fine-tuned with ``linear_skip`` from a model without one starts as that model
-    (the skip at zero), and with ``init_skip_from`` as that model plus the linear ranker, to
-    float tolerance; a skip cannot be taken away."""
-    import dataclasses
-
-    from jgt.train import load_model, overlay_params
-    from search.errors import InputError
-
-    tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
-    src, lin, frozen = _skip_sources(tmp_path)
-    skip = dataclasses.replace(CFG, linear_skip=True)
-    train(tr, va, str(tmp_path / "both"), skip, frozen, progress=False, init_from=src, init_skip_from=lin)
-    score, keep = _skip_scores(va)
     phi = {k: score(*load_model(str(tmp_path / k))[:2]) for k in ("src", "lin", "both")}
     # the skip added without a linear source: the source model's parameters, the skip at zero
     phi["zero"] = score(
         FastRanker(skip), overlay_params(init_params(skip, jax.random.PRNGKey(3)), load_model(src)[1], src)
     )
+    keep = b["sample_mask"]
     assert np.abs(phi["lin"][keep]).max() > 1e-3  # the linear ranker is not zero
     np.testing.assert_allclose(phi["zero"][keep], phi["src"][keep], atol=1e-5)
     np.testing.assert_allclose(phi["both"][keep], phi["src"][keep] + phi["lin"][keep], atol=1e-4)
     assert load_model(str(tmp_path / "both"))[2]["init_skip_from"]["checkpoint"] == os.path.join("..", "lin")
-    with pytest.raises(InputError, match="differs"):  # a skip cannot be taken away
-        train(tr, va, str(tmp_path / "w"), CFG, frozen, progress=False, init_from=str(tmp_path / "both"))
-
-
-@pytest.mark.slow
-def test_the_network_gate_starts_at_the_linear_ranker_and_opens_when_trained(tmp_path):
-    """With the network gate (at zero) as well as the linear skip, a fine-tune starts exactly at
-    the linear ranker alone; trained with a learning rate, the gate moves; the wrong sources are
-    refused."""
-    import dataclasses
-
-    from jgt.train import load_model
-    from search.errors import InputError
-
-    tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
-    src, lin, frozen = _skip_sources(tmp_path)
-    skip = dataclasses.replace(CFG, linear_skip=True)
+    # with the network gate (at zero) as well, the fine-tune starts exactly at the linear ranker
     gated = dataclasses.replace(skip, network_gate=True)
     train(tr, va, str(tmp_path / "gated"), gated, frozen, progress=False, init_from=src, init_skip_from=lin)
-    score, keep = _skip_scores(va)
-    np.testing.assert_allclose(
-        score(*load_model(str(tmp_path / "gated"))[:2])[keep], score(*load_model(lin)[:2])[keep], atol=1e-5
-    )
+    phi["gated"] = score(*load_model(str(tmp_path / "gated"))[:2])
+    np.testing.assert_allclose(phi["gated"][keep], phi["lin"][keep], atol=1e-5)
+    # and the gate lets the network in: a step with a learning rate moves phi off the linear ranker
     moving = dataclasses.replace(frozen, learning_rate=0.05)
     train(tr, va, str(tmp_path / "moved"), gated, moving, progress=False, init_from=src, init_skip_from=lin)
     gate = load_model(str(tmp_path / "moved"))[1]["params"]["interaction"]["gate"]
@@ -275,6 +247,8 @@ def test_the_network_gate_starts_at_the_linear_ranker_and_opens_when_trained(tmp
         train(tr, va, str(tmp_path / "x"), CFG, frozen, progress=False, init_from=src, init_skip_from=lin)
     with pytest.raises(InputError, match="not a linear model"):
         train(tr, va, str(tmp_path / "y"), skip, frozen, progress=False, init_from=src, init_skip_from=src)
+    with pytest.raises(InputError, match="differs"):  # a skip cannot be taken away
+        train(tr, va, str(tmp_path / "w"), CFG, frozen, progress=False, init_from=str(tmp_path / "both"))
 
 
 @pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
