@@ -314,15 +314,15 @@ def cmd_eval(a) -> int:
     header = {"env": a.env, "agents": a.agents, "time_limit": a.time_limit}
     runs: list[dict] = []
     unplaced: list[int] = []  # instances the generator cannot place this many agents on
+    done: set = set()
     if a.resume and os.path.exists(a.json):
         try:
             with open(a.json) as f:
                 old = json.load(f)
             runs, unplaced = list(old["runs"]), [int(k) for k in old.get("unplaced", [])]
-            done = {(r["k"], r["guide"]) for r in runs}
+            done = {(r["k"], r["guide"]) for r in runs}  # inside: a damaged run is refused here
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise InputError("--json", f"{a.json}: not an eval result to resume ({type(exc).__name__})") from None
-    done = {(r["k"], r["guide"]) for r in runs}
     for k in range(a.first, a.instances):
         if k in unplaced:
             continue
