@@ -6,7 +6,7 @@
     python -m experiments.moves train --data DIR [DIR ...] --out CKPT [--steps N] [--loss pair|choice]
         (a DIR may be a packed archive, DIR.tar.gz: its solutions, in every folder it holds)
     python -m experiments.moves eval --checkpoint CKPT --env maze --agents 50 --instances 100
-        --time-limit 10 --json FILE [--resume]
+        --time-limit 10 --json FILE [--resume] [--first K] [--anytime]
     python -m experiments.moves summary FILE [FILE ...] --checkpoint CKPT --json OUT
 
 ``data``: training instance k (``experiments.runs.task_seed(seed, k)``, never a sweep's test
@@ -33,7 +33,9 @@ model's width and heads.
 solution under PIBT's own order, the congestion guide and the learned preference, side by side
 on each instance; per run: solved, the time to the first solution, its flowtime, the nodes and
 the learned part's calls and seconds, the configurations generated and how many were new.
-``--resume`` keeps the runs FILE holds.
+``--resume`` keeps the runs FILE holds (a file of another cell is refused). ``--anytime`` runs
+LaCAM* with refinement to the time limit and records the incumbent there as well (``final_flowtime``,
+``proven``): the cost at the limit, at the full limit's time per run.
 
 ``summary``: the cells in one file (``cell_summary`` per cell, the runs kept; the files of one
 cell split with ``eval --first`` are joined), p-values
@@ -311,7 +313,7 @@ def cmd_eval(a) -> int:
     from search.validate import validate
 
     pref, _ = load_preference(a.checkpoint)
-    header = {"env": a.env, "agents": a.agents, "time_limit": a.time_limit}
+    header = {"env": a.env, "agents": a.agents, "time_limit": a.time_limit, "anytime": a.anytime}
     runs: list[dict] = []
     unplaced: list[int] = []  # instances the generator cannot place this many agents on
     done: set = set()
@@ -321,8 +323,12 @@ def cmd_eval(a) -> int:
                 old = json.load(f)
             runs, unplaced = list(old["runs"]), [int(k) for k in old.get("unplaced", [])]
             done = {(r["k"], r["guide"]) for r in runs}  # inside: a damaged run is refused here
-        except (OSError, ValueError, KeyError, TypeError) as exc:
+            was = {key: old.get(key, False if key == "anytime" else None) for key in header}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
             raise InputError("--json", f"{a.json}: not an eval result to resume ({type(exc).__name__})") from None
+        if was != header:
+            differ = ", ".join(f"{key} {was[key]} (asked {header[key]})" for key in header if was[key] != header[key])
+            raise InputError("--json", f"{a.json}: holds another cell's runs: {differ}")
     for k in range(a.first, a.instances):
         if k in unplaced:
             continue
@@ -340,24 +346,25 @@ def cmd_eval(a) -> int:
                 continue
             pref.calls, pref.seconds = 0, 0.0
             kw = {"prefer": pref} if guide == "learned" else {"guide": guide}
-            r = lacam(inst, time_limit=a.time_limit, seed=k, anytime=False, **kw)
+            r = lacam(inst, time_limit=a.time_limit, seed=k, anytime=a.anytime, **kw)
             ok = r.solved and validate(inst, r.paths).ok
-            runs.append(
-                {
-                    "k": k,
-                    "guide": guide,
-                    "solved": bool(ok),
-                    "first_time_s": r.anytime["first_time_s"] if ok else None,
-                    "flowtime": r.flowtime if ok else None,
-                    "lower_bound": r.anytime["lower_bound"],
-                    "nodes": r.anytime["nodes"],
-                    "generated": r.anytime["generated"],
-                    "new_configs": r.anytime["new_configs"],
-                    "time_s": r.stats.time_s,
-                    "learned_calls": pref.calls if guide == "learned" else 0,
-                    "learned_s": pref.seconds if guide == "learned" else 0.0,
-                }
-            )
+            run = {
+                "k": k,
+                "guide": guide,
+                "solved": bool(ok),
+                "first_time_s": r.anytime["first_time_s"] if ok else None,
+                "flowtime": r.anytime["first_flowtime"] if ok else None,
+                "lower_bound": r.anytime["lower_bound"],
+                "nodes": r.anytime["nodes"],
+                "generated": r.anytime["generated"],
+                "new_configs": r.anytime["new_configs"],
+                "time_s": r.stats.time_s,
+                "learned_calls": pref.calls if guide == "learned" else 0,
+                "learned_s": pref.seconds if guide == "learned" else 0.0,
+            }
+            if a.anytime:  # the incumbent at the time limit (or once proven optimal)
+                run |= {"final_flowtime": r.flowtime if ok else None, "proven": bool(ok and r.anytime["proven"])}
+            runs.append(run)
             write_json_atomic(a.json, {**header, "unplaced": unplaced, "runs": runs})
         line = " ".join(f"{r['guide']}:{'ok' if r['solved'] else '-'}" for r in runs if r["k"] == k)
         print(f"{k}: {line}", flush=True)
@@ -372,24 +379,41 @@ def cmd_eval(a) -> int:
 PAIRS = (("learned", "distance"), ("learned", "congestion"), ("congestion", "distance"))
 
 
+def paired_flowtimes(fb: np.ndarray, fa: np.ndarray) -> dict:
+    """B's flowtimes against A's on the instances both solved: how many lower and higher, the
+    median ratio, and the Wilcoxon signed-rank p (1 when they never differ)."""
+    from scipy.stats import wilcoxon
+
+    diff = fb - fa
+    return {
+        "both_solved": len(fa),
+        "b_lower": int((diff < 0).sum()),
+        "b_higher": int((diff > 0).sum()),
+        "median_ratio": float(np.median(fb / fa)) if len(fa) else None,
+        "wilcoxon_p": float(wilcoxon(fb, fa).pvalue) if np.any(diff != 0) else 1.0,
+    }
+
+
 def cell_summary(runs: list[dict], time_limit: float) -> dict:
     """One cell's runs (``eval``): per guide, success at 1 s and at the time limit, the first
     solution's flowtime over the lower bound, configurations a second, the share that met a
     known configuration again, the learned part's share of the search's time; per pair of
     guides (``PAIRS``, B against A), the discordant instances at each limit with their exact
     McNemar p, and the paired first-solution flowtimes (Wilcoxon signed-rank) and the
-    configurations each generated to get there."""
-    from scipy.stats import wilcoxon
-
+    configurations each generated to get there. Runs of ``eval --anytime`` add the incumbent at
+    the time limit: its flowtime over the lower bound per guide, and paired per pair of guides
+    (``final``); their generator counters cover the whole run, so the configurations to the first
+    solution are not compared."""
     from experiments.runs import mcnemar_exact
 
     by = {g: {r["k"]: r for r in runs if r["guide"] == g} for g in GUIDES}
     ks = sorted(set.intersection(*(set(v) for v in by.values())))
+    anytime = bool(runs) and all("final_flowtime" in r for r in runs)
 
     def solved(r, limit):
         return r["solved"] and r["first_time_s"] <= limit
 
-    out: dict = {"n": len(ks), "guides": {}, "pairs": {}}
+    out: dict = {"n": len(ks), "anytime": anytime, "guides": {}, "pairs": {}}
     for g in GUIDES:
         rs = [by[g][k] for k in ks]
         s1, s10 = sum(solved(r, 1.0) for r in rs), sum(solved(r, time_limit) for r in rs)
@@ -407,6 +431,10 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
             "repeated_share": max(0.0, 1.0 - sum(r["new_configs"] for r in rs) / gen) if gen else None,
             "learned_share": sum(r["learned_s"] for r in rs) / secs if secs > 0 else 0.0,
         }
+        if anytime:
+            final = [r["final_flowtime"] / max(1, r["lower_bound"]) for r in rs if r["solved"]]
+            out["guides"][g]["median_final_ratio"] = float(np.median(final)) if final else None
+            out["guides"][g]["proven"] = sum(r["proven"] for r in rs)
     for b, a in PAIRS:
         cell = {}
         for name, limit in (("1s", 1.0), ("limit", time_limit)):
@@ -414,23 +442,16 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
             only_b = sum(solved(by[b][k], limit) and not solved(by[a][k], limit) for k in ks)
             cell[name] = {"only": [only_a, only_b], "mcnemar_p": mcnemar_exact(only_a, only_b)}
         both = [k for k in ks if by[a][k]["solved"] and by[b][k]["solved"]]
-        fa = np.array([by[a][k]["flowtime"] for k in both], dtype=float)
-        fb = np.array([by[b][k]["flowtime"] for k in both], dtype=float)
-        diff = fb - fa
-        p = float(wilcoxon(fb, fa).pvalue) if np.any(diff != 0) else 1.0
-        cell["flowtime"] = {
-            "both_solved": len(both),
-            "b_lower": int((diff < 0).sum()),
-            "b_higher": int((diff > 0).sum()),
-            "median_ratio": float(np.median(fb / fa)) if both else None,
-            "wilcoxon_p": p,
-            # the configurations each generated to its first solution: B's over A's
-            "median_configs_ratio": (
-                float(np.median([by[b][k]["generated"] / max(1, by[a][k]["generated"]) for k in both]))
-                if both
-                else None
-            ),
-        }
+
+        def flow(g, field, both=both):
+            return np.array([by[g][k][field] for k in both], dtype=float)
+
+        cell["flowtime"] = paired_flowtimes(flow(b, "flowtime"), flow(a, "flowtime"))
+        # the configurations each generated to its first solution: B's over A's
+        ratios = [by[b][k]["generated"] / max(1, by[a][k]["generated"]) for k in both]
+        cell["flowtime"]["median_configs_ratio"] = float(np.median(ratios)) if both and not anytime else None
+        if anytime:
+            cell["final"] = paired_flowtimes(flow(b, "final_flowtime"), flow(a, "final_flowtime"))
         out["pairs"][f"{b}/{a}"] = cell
     return out
 
@@ -441,29 +462,33 @@ def cmd_summary(a) -> int:
     from search.errors import InputError
     from search.instance import read_json, write_json_atomic
 
-    parts: dict = {}  # (env, agents, time limit) -> runs: the files of one cell (``--first``) joined
+    parts: dict = {}  # (env, agents, time limit, anytime) -> runs: the files of one cell (``--first``) joined
     unplaced: dict = {}  # the same -> the instances the generator could not place
     for path in a.files:
         try:
             d = read_json(path)
             env, agents, limit, runs = d["env"], int(d["agents"]), float(d["time_limit"]), list(d["runs"])
-        except (OSError, ValueError, KeyError, TypeError, InputError) as exc:
+            key = (env, agents, limit, bool(d.get("anytime", False)))
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, InputError) as exc:
             raise InputError("summary", f"{path}: not an eval result ({type(exc).__name__})") from None
-        got = parts.setdefault((env, agents, limit), {})
+        got = parts.setdefault(key, {})
         for r in runs:
             got.setdefault((r["k"], r["guide"]), r)
-        unplaced.setdefault((env, agents, limit), set()).update(d.get("unplaced", []))
+        unplaced.setdefault(key, set()).update(d.get("unplaced", []))
     cells = []
-    for (env, agents, limit), got in parts.items():
+    for key, got in parts.items():
+        env, agents, limit, _ = key
         runs = sorted(got.values(), key=lambda r: (r["k"], GUIDES.index(r["guide"])))
         cell = {"env": env, "agents": agents, "time_limit": limit, **cell_summary(runs, limit)}
-        cells.append({**cell, "unplaced": sorted(unplaced[(env, agents, limit)]), "runs": runs})
+        cells.append({**cell, "unplaced": sorted(unplaced[key]), "runs": runs})
     tests = len(cells) * len(PAIRS) * 2  # success at 1 s and at the limit, per pair and cell
     for c in cells:
         for cell in c["pairs"].values():
             for name in ("1s", "limit"):
                 cell[name]["bonferroni_p"] = min(1.0, cell[name]["mcnemar_p"] * tests)
-            cell["flowtime"]["bonferroni_p"] = min(1.0, cell["flowtime"]["wilcoxon_p"] * len(cells) * len(PAIRS))
+            for name in ("flowtime", "final"):  # the cost comparisons: first solutions, and at the limit
+                if name in cell:
+                    cell[name]["bonferroni_p"] = min(1.0, cell[name]["wilcoxon_p"] * len(cells) * len(PAIRS))
     from experiments.runs import machine
 
     out = {"machine": machine(), "checkpoint": a.checkpoint, "tests": tests, "cells": cells}
@@ -475,7 +500,7 @@ def cmd_summary(a) -> int:
     write_json_atomic(a.json, out)
     for c in cells:
         line = " ".join(f"{g} {v['solved']}/{c['n']}" for g, v in c["guides"].items())
-        print(f"{c['env']} {c['agents']}: {line}")
+        print(f"{c['env']} {c['agents']}{' anytime' if c['anytime'] else ''}: {line}")
     return 0
 
 
@@ -517,6 +542,11 @@ def main(argv=None) -> int:
     e.add_argument("--time-limit", type=time_limit, default=10.0)
     e.add_argument("--json", required=True)
     e.add_argument("--resume", action="store_true")
+    e.add_argument(
+        "--anytime",
+        action="store_true",
+        help="LaCAM* with refinement to the time limit: the first solution and the incumbent at the limit",
+    )
     e.add_argument(
         "--first",
         type=count(0, MAX_INSTANCES, "first"),

@@ -9,6 +9,7 @@ through it.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -49,7 +50,13 @@ def build_model(config: ModelConfig):
 
 
 def init_params(config: ModelConfig, rng: jax.Array):
-    """Initial parameters for ``config.arch``."""
+    """Initial parameters for ``config.arch``, initialised under one compilation (run op by op, a
+    fast model's initialisation compiled some hundred small kernels: 14 s against 4 s)."""
+    return _init_compiled(config, rng)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _init_compiled(config: ModelConfig, rng: jax.Array):
     return architecture(config.arch).init(config, rng)
 
 

@@ -470,6 +470,18 @@ def test_the_study_pipeline_runs_and_resumes(tmp_path, capsys):
     assert 0 < cell["guides"]["learned"]["learned_share"] <= 1 and cell["guides"]["distance"]["learned_share"] == 0
     for pair in cell["pairs"].values():  # 1 cell, 3 pairs, 2 limits: 6 tests
         assert pair["limit"]["bonferroni_p"] == min(1.0, 6 * pair["limit"]["mcnemar_p"])
+    # anytime: the incumbent at the limit, never above the first solution; a cell of its own
+    assert moves.main([*args, "--time-limit", "5", "--json", str(out), "--resume", "--anytime"]) == 2
+    assert "another cell" in capsys.readouterr().err  # the first-solution file is not resumed as anytime
+    assert moves.main([*args, "--time-limit", "1", "--json", str(tmp_path / "any.json"), "--anytime"]) == 0
+    runs = json.loads((tmp_path / "any.json").read_text())["runs"]
+    assert all(r["solved"] and r["lower_bound"] <= r["final_flowtime"] <= r["flowtime"] for r in runs)
+    files = [str(out), str(tmp_path / "any.json")]
+    assert moves.main(["summary", *files, "--json", str(summary)]) == 0
+    cells = json.loads(summary.read_text())["cells"]
+    assert [c["anytime"] for c in cells] == [False, True] and "final" not in cells[0]["pairs"]["learned/distance"]
+    final = cells[1]["pairs"]["learned/distance"]["final"]
+    assert final["both_solved"] == 1 and final["bonferroni_p"] == min(1.0, 6 * final["wilcoxon_p"])
     dag = tmp_path / "dagger"
     on_policy = ["data", "--instances", "1", *common[:-1], str(dag), "--dagger", str(ckpt), "--states", "2"]
     on_policy[on_policy.index("0.5")] = "4"  # the learned run, then two relabelled states

@@ -144,7 +144,8 @@ print(json.dumps({{**out, "leaves": leaves}}))
 
 
 def run_dp(parallel: bool):
-    env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    flags = f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2".strip()
+    env = {**os.environ, "XLA_FLAGS": flags}
     out = subprocess.run(
         [sys.executable, "-c", DP_SCRIPT.format(root=ROOT, parallel=parallel)],
         capture_output=True,
