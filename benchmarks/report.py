@@ -348,7 +348,7 @@ def t_lacam_moves(d):
     rows = [["env", "agents", "n", "solved in 1 s D / C / L", "solved in 10 s D / C / L", "L Wilson 95% (10 s)"]]
     rows[0] += ["L vs D: only D / only L (10 s), p", "L vs C: only C / only L (10 s), p", "C vs D (10 s), p"]
     rows[0] += ["p at 1 s: L vs D / L vs C", "verdict"]
-    for c in d["cells"]:
+    for c in first_solution_cells(d):
         g, pr = c["guides"], c["pairs"]
         lo, hi = g["learned"]["wilson95"]
 
@@ -382,7 +382,7 @@ def t_lacam_moves_cost(d):
     rows = [["env", "agents", "median first flowtime / LB D / C / L", "L vs D: both, L lower / higher, median L/D, p"]]
     rows[0] += ["configurations to the first solution, median L/D", "configurations / s D / C / L"]
     rows[0] += ["met again D / C / L", "learned share of time"]
-    for c in d["cells"]:
+    for c in first_solution_cells(d):
         g, f = c["guides"], c["pairs"]["learned/distance"]["flowtime"]
         order = ("distance", "congestion", "learned")
         med = " / ".join("-" if g[k]["median_first_ratio"] is None else f2(g[k]["median_first_ratio"]) for k in order)
@@ -397,6 +397,58 @@ def t_lacam_moves_cost(d):
                 " / ".join("-" if g[k]["configs_per_s"] is None else f"{g[k]['configs_per_s']:.0f}" for k in order),
                 " / ".join("-" if g[k]["repeated_share"] is None else pct(g[k]["repeated_share"]) for k in order),
                 pct(g["learned"]["learned_share"]),
+            ]
+        )
+    return rows
+
+
+def first_solution_cells(d) -> list:
+    """The study's cells of first-solution runs (``eval``; ``eval --anytime`` cells apart)."""
+    return [c for c in d["cells"] if not c.get("anytime")]
+
+
+def _final_verdict(c) -> str:
+    """Whether the learned order's cost at the time limit wins or loses against both hand-made
+    orders: Bonferroni p < 0.05 and a median ratio at most 0.90 (wins) or at least 1.10 (loses)."""
+    pairs = [c["pairs"][f"learned/{other}"]["final"] for other in ("distance", "congestion")]
+    sig = [f for f in pairs if f["median_ratio"] is not None and f["bonferroni_p"] < 0.05]
+    if len(sig) == 2 and all(f["median_ratio"] <= 0.90 for f in sig):
+        return "wins on cost at 10 s"
+    if any(f["median_ratio"] >= 1.10 for f in sig):
+        return "loses on cost at 10 s"
+    return "no significant difference"
+
+
+def t_lacam_moves_final(d):
+    """The ``eval --anytime`` cells: LaCAM* with refinement to the time limit under each order;
+    the first solution's and the incumbent's flowtime at the limit over the lower bound, the
+    runs proven optimal, and the incumbents paired where both solved (Wilcoxon, Bonferroni)."""
+    order = ("distance", "congestion", "learned")
+    rows = [["env", "agents", "n", "solved D / C / L", "median first / LB D / C / L"]]
+    rows[0] += ["median at 10 s / LB D / C / L", "proven D / C / L"]
+    rows[0] += ["L vs D at 10 s: both, L lower / higher, median L/D, p", "L vs C at 10 s: the same", "verdict"]
+    for c in d["cells"]:
+        if not c.get("anytime"):
+            continue
+        g, pr = c["guides"], c["pairs"]
+
+        def pair(name):
+            f = pr[name]["final"]
+            ratio = "-" if f["median_ratio"] is None else f"{f['median_ratio']:.3f}"
+            return f"{f['both_solved']}, {f['b_lower']} / {f['b_higher']}, {ratio}, {f['bonferroni_p']:.3g}"
+
+        rows.append(
+            [
+                c["env"],
+                str(c["agents"]),
+                str(c["n"]),
+                " / ".join(str(g[k]["solved"]) for k in order),
+                " / ".join(f2(g[k]["median_first_ratio"]) for k in order),
+                " / ".join(f2(g[k]["median_final_ratio"]) for k in order),
+                " / ".join(str(g[k]["proven"]) for k in order),
+                pair("learned/distance"),
+                pair("learned/congestion"),
+                _final_verdict(c),
             ]
         )
     return rows
@@ -1004,7 +1056,7 @@ SWEEP = "python -m experiments.sweep"  # the full command comes from the folder'
 # (each file grown cell by cell with --resume)
 MOVES_CMD = (
     "python -m experiments.moves eval --checkpoint lacam-moves --env ENV --agents M --instances 100 "
-    "--time-limit 10 --json CELL --resume, then python -m experiments.moves summary CELL ... "
+    "--time-limit 10 --json CELL --resume [--first K] [--anytime], then python -m experiments.moves summary CELL ... "
     "--checkpoint lacam-moves --json FILE"
 )
 LACAM_SUCCESS = (
@@ -1324,6 +1376,7 @@ TABLES: dict[str, Table] = {
         for name, fn in (
             ("lacam-moves", t_lacam_moves),
             ("lacam-moves-cost", t_lacam_moves_cost),
+            ("lacam-moves-final", t_lacam_moves_final),
             ("lacam-moves-model", t_moves_agreement),
         )
     },

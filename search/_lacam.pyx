@@ -21,6 +21,8 @@ from libcpp.string cimport string
 from libcpp.unordered_map cimport unordered_map
 from libcpp.vector cimport vector
 
+from search._geometry cimport disks_meet as meet
+
 import math
 import time
 
@@ -47,50 +49,10 @@ cdef struct Node:
     vector[int64_t] succ
 
 
-cdef inline double psd2(double px, double py, double ax, double ay, double bx, double by) noexcept nogil:
-    cdef double dx = bx - ax, dy = by - ay, qx = px - ax, qy = py - ay
-    cdef double den = dx * dx + dy * dy, s = 0.0, ex, ey
-    if den > 0.0:
-        s = (qx * dx + qy * dy) / den
-        if s < 0.0:
-            s = 0.0
-        elif s > 1.0:
-            s = 1.0
-    ex = qx - s * dx
-    ey = qy - s * dy
-    return ex * ex + ey * ey
-
-
-cdef inline double cross(double ox, double oy, double px, double py, double qx, double qy) noexcept nogil:
-    return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
-
-
-cdef bint disks_meet(bint kinematic, double ax0, double ay0, double ax1, double ay1, double bx0, double by0,
-                     double bx1, double by1, double rsum) noexcept nogil:
+cdef inline bint disks_meet(bint kinematic, double ax0, double ay0, double ax1, double ay1, double bx0, double by0,
+                            double bx1, double by1, double rsum) noexcept nogil:
     cdef double thr = rsum + EPS
-    cdef double thr2 = thr * thr
-    cdef double ex = ax1 - bx1, ey = ay1 - by1, d1, d2, d3, d4, best, x
-    if ex * ex + ey * ey < thr2:
-        return True
-    if kinematic:
-        return psd2(0.0, 0.0, ax0 - bx0, ay0 - by0, ax1 - bx1, ay1 - by1) < thr2
-    d1 = cross(bx0, by0, bx1, by1, ax0, ay0)
-    d2 = cross(bx0, by0, bx1, by1, ax1, ay1)
-    d3 = cross(ax0, ay0, ax1, ay1, bx0, by0)
-    d4 = cross(ax0, ay0, ax1, ay1, bx1, by1)
-    if ((d1 > 0.0 and 0.0 > d2) or (d1 < 0.0 and 0.0 < d2)) and ((d3 > 0.0 and 0.0 > d4) or (d3 < 0.0 and 0.0 < d4)):
-        return True
-    best = psd2(ax0, ay0, bx0, by0, bx1, by1)
-    x = psd2(ax1, ay1, bx0, by0, bx1, by1)
-    if x < best:
-        best = x
-    x = psd2(bx0, by0, ax0, ay0, ax1, ay1)
-    if x < best:
-        best = x
-    x = psd2(bx1, by1, ax0, ay0, ax1, ay1)
-    if x < best:
-        best = x
-    return best < thr2
+    return meet(kinematic, ax0, ay0, ax1, ay1, bx0, by0, bx1, by1, thr * thr)
 
 
 def moves_conflict_test(int kinematic, double ax0, double ay0, double ax1, double ay1, double bx0, double by0,
