@@ -448,8 +448,8 @@ def cell_summary(runs: list[dict], time_limit: float) -> dict:
 
         cell["flowtime"] = paired_flowtimes(flow(b, "flowtime"), flow(a, "flowtime"))
         # the configurations each generated to its first solution: B's over A's
-        ratios = [by[b][k]["generated"] / max(1, by[a][k]["generated"]) for k in both]
-        cell["flowtime"]["median_configs_ratio"] = float(np.median(ratios)) if both and not anytime else None
+        ratios = [] if anytime else [by[b][k]["generated"] / max(1, by[a][k]["generated"]) for k in both]
+        cell["flowtime"]["median_configs_ratio"] = float(np.median(ratios)) if ratios else None
         if anytime:
             cell["final"] = paired_flowtimes(flow(b, "final_flowtime"), flow(a, "final_flowtime"))
         out["pairs"][f"{b}/{a}"] = cell

@@ -209,13 +209,12 @@ def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     from search.errors import InputError
 
     tr, va = synthetic_shards(6, 0), synthetic_shards(3, 1)
-    base = dataclasses.replace(CFG, encoder_layers=1, path_layers=1)  # depth does not matter here; compiling does
     # two source checkpoints with random (non-zero) parameters, written without training
-    for name, cfg, seed in (("src", base, 5), ("lin", ModelConfig(arch="linear"), 6)):
+    for name, cfg, seed in (("src", CFG, 5), ("lin", ModelConfig(arch="linear"), 6)):
         p = init_params(cfg, jax.random.PRNGKey(seed))
         opt = make_optimizer(TrainConfig()).init(p)
         save_checkpoint(str(tmp_path / name), 0, p, opt, {"model": cfg.to_json(), "best": {"step": 0}}, best=True)
-    skip = dataclasses.replace(base, linear_skip=True)
+    skip = dataclasses.replace(CFG, linear_skip=True)
     frozen = TrainConfig(learning_rate=0.0, weight_decay=0.0, steps=2, eval_every=2, checkpoint_every=2)
     src, lin = str(tmp_path / "src"), str(tmp_path / "lin")
     train(tr, va, str(tmp_path / "both"), skip, frozen, progress=False, init_from=src, init_skip_from=lin)
@@ -245,11 +244,11 @@ def test_linear_skip_adds_the_linear_ranker_to_the_fast_model(tmp_path):
     gate = load_model(str(tmp_path / "moved"))[1]["params"]["interaction"]["gate"]
     assert abs(float(gate)) > 1e-3
     with pytest.raises(InputError, match="no linear skip"):
-        train(tr, va, str(tmp_path / "x"), base, frozen, progress=False, init_from=src, init_skip_from=lin)
+        train(tr, va, str(tmp_path / "x"), CFG, frozen, progress=False, init_from=src, init_skip_from=lin)
     with pytest.raises(InputError, match="not a linear model"):
         train(tr, va, str(tmp_path / "y"), skip, frozen, progress=False, init_from=src, init_skip_from=src)
     with pytest.raises(InputError, match="differs"):  # a skip cannot be taken away
-        train(tr, va, str(tmp_path / "w"), base, frozen, progress=False, init_from=str(tmp_path / "both"))
+        train(tr, va, str(tmp_path / "w"), CFG, frozen, progress=False, init_from=str(tmp_path / "both"))
 
 
 @pytest.mark.parametrize("planner", ["ecbs", "eecbs"])
