@@ -8,7 +8,9 @@
 ``success``: per cell (environment, agents, conflict model) the sweeps' test instances
 (``experiments.runs.instance_seed(0, agents, k)``, k < n: the instances of every committed
 sweep, so the rows pair with theirs), solved with ``plan(inst, "lacam", anytime=False)`` (LaCAM:
-its first solution), each solution checked (``checked``). Reports the share solved within the
+its first solution; ``--no-restarts``: one search, no restarts), each solution checked
+(``checked``). A cell records whether it ran with restarts (cells without the key ran before
+restarts existed: one search). Reports the share solved within the
 limit (Wilson 95% interval), the median and largest time to the first solution, and the median
 flowtime over the lower bound.
 
@@ -59,7 +61,7 @@ def checked(inst, paths) -> bool:
     return True
 
 
-def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -> dict:
+def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True) -> dict:
     from experiments.runs import instance_seed, wilson
     from search.errors import InputError
     from search.instance import random_instance
@@ -72,7 +74,7 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -
         except InputError:  # the generator could not place every agent: no instance k
             runs.append({"k": k, "placed": False, "solved": False})
             continue
-        r = plan(inst, "lacam", anytime=False, time_limit=time_limit, seed=k)
+        r = plan(inst, "lacam", anytime=False, time_limit=time_limit, seed=k, restarts=restarts)
         ok = r.solved and checked(inst, r.paths)
         runs.append(
             {
@@ -82,6 +84,8 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -
                 "flowtime": r.flowtime if ok else None,
                 "lower_bound": r.anytime["lower_bound"],
                 "nodes": r.anytime["nodes"],
+                "restarts": r.anytime["restarts"],
+                "first_attempt": r.anytime.get("first_attempt"),
             }
         )
     solved = [x for x in runs if x["solved"]]
@@ -96,6 +100,7 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float) -
         "n": n,
         "placed": placed,
         "time_limit": time_limit,
+        "restarts": restarts,
         "solved": len(solved),
         "wilson95": [lo, hi],
         "median_first_s": statistics.median(times) if times else None,
@@ -179,6 +184,15 @@ def grid_cell(lacam3: str, agents: int, seed: int, time_limit: float, tmp: str) 
     return {"agents": agents, "seed": seed, "jgt": mine, "lacam3": theirs}
 
 
+def restarted(cell: dict) -> bool:
+    """Whether a success cell ran with restarts (the cells measured before they existed did not)."""
+    return cell.get("restarts", False)
+
+
+def key(cell: dict) -> tuple:
+    return (cell["env"], cell["agents"], cell["model"], cell["n"], cell["time_limit"], restarted(cell))
+
+
 def _cells(path: str) -> list:
     """The success cells a result file holds (InputError when it is not one)."""
     import json
@@ -207,9 +221,15 @@ def main(argv=None) -> int:
     s.add_argument("--time-limit", type=float, default=10.0)
     s.add_argument("--json", required=True)
     s.add_argument(
+        "--restarts",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="LaCAM's restarts before the first solution (the default); --no-restarts: one search",
+    )
+    s.add_argument(
         "--resume",
         action="store_true",
-        help="keep the cells FILE holds already (same environment, agents, model, n and limit); run the rest",
+        help="keep the cells FILE holds already (same environment, agents, model, n, limit and restarts); run the rest",
     )
     g = sub.add_parser("grid")
     g.add_argument("--lacam3", required=True, help="lacam3's built binary (build/main)")
@@ -222,14 +242,14 @@ def main(argv=None) -> int:
         cells = []
         if a.resume and os.path.exists(a.json):
             cells = _cells(a.json)
-        have = {(c["env"], c["agents"], c["model"], c["n"], c["time_limit"]) for c in cells}
+        have = {key(c) for c in cells}
         for model in a.models:
             for m in a.agents:
-                if (a.env, m, model, a.n, a.time_limit) in have:
+                if (a.env, m, model, a.n, a.time_limit, a.restarts) in have:
                     continue
-                c = success_cell(a.env, m, model, a.n, a.time_limit)
+                c = success_cell(a.env, m, model, a.n, a.time_limit, a.restarts)
                 cells.append(c)
-                cells.sort(key=lambda c: (c["env"], c["model"], c["agents"]))
+                cells.sort(key=lambda c: (c["env"], c["model"], c["agents"], not restarted(c)))
                 print(
                     f"{a.env} {m} {model}: {c['solved']}/{a.n} in {a.time_limit:g} s "
                     f"[{c['wilson95'][0]:.2f}, {c['wilson95'][1]:.2f}], median first {c['median_first_s']}",

@@ -33,6 +33,8 @@ model's width and heads.
 solution under PIBT's own order, the congestion guide and the learned preference, side by side
 on each instance; per run: solved, the time to the first solution, its flowtime, the nodes and
 the learned part's calls and seconds, the configurations generated and how many were new.
+Every run is one LaCAM search (``restarts=False``): the study compares the orders inside one
+search, and its committed cells were measured so.
 ``--resume`` keeps the runs FILE holds (a file of another cell is refused). ``--anytime`` runs
 LaCAM* with refinement to the time limit and records the incumbent there as well (``final_flowtime``,
 ``proven``): the cost at the limit, at the full limit's time per run.
@@ -116,7 +118,7 @@ def cmd_dagger(a) -> int:
         inst = random_instance(a.env, m, seed, a.vertices)
         adj = build_tables(inst, k).adj
         pref.warm(m, 1 + max(len(x) for x in adj), len(adj))
-        own = lacam(inst, time_limit=a.time_limit, seed=k, anytime=False, prefer=pref)
+        own = lacam(inst, time_limit=a.time_limit, seed=k, anytime=False, restarts=False, prefer=pref)
         if not own.solved:
             write_bytes_atomic(stem + "skip", b"")
             print(f"{k}: the learned generator found no solution in {a.time_limit:g} s", flush=True)
@@ -346,7 +348,7 @@ def cmd_eval(a) -> int:
                 continue
             pref.calls, pref.seconds = 0, 0.0
             kw = {"prefer": pref} if guide == "learned" else {"guide": guide}
-            r = lacam(inst, time_limit=a.time_limit, seed=k, anytime=a.anytime, **kw)
+            r = lacam(inst, time_limit=a.time_limit, seed=k, anytime=a.anytime, restarts=False, **kw)
             ok = r.solved and validate(inst, r.paths).ok
             run = {
                 "k": k,

@@ -230,6 +230,12 @@ register(
         settings=(
             Setting("anytime", True, bool, "go on after the first solution (LaCAM*), else stop there (LaCAM)"),
             Setting("refine", True, bool, "large-neighbourhood refinement of the incumbent between search slices"),
+            Setting(
+                "restarts",
+                True,
+                bool,
+                "before the first solution, one more seeded LaCAM every 0.25 s, the searches taking turns",
+            ),
             _CORE,
             Setting(
                 "guide",
@@ -244,7 +250,10 @@ register(
                 "GiB the search may hold; past it, no new configurations (refinement goes on)",
             ),
         ),
-        options_help="`w` (default inf: run to the limit or the proof), `anytime`, `refine`, `core`, `guide`, `memory`",
+        options_help=(
+            "`w` (default inf: run to the limit or the proof), "
+            "`anytime`, `refine`, `restarts`, `core`, `guide`, `memory`"
+        ),
     )
 )
 

@@ -16,7 +16,7 @@ from test_planners import tiny_cases
 from search.errors import InputError
 from search.instance import random_instance
 from search.kernels import compiled_available
-from search.lacam import relax
+from search.lacam import planner, relax
 from search.lacam.guide import (
     CONGESTION_WEIGHT,
     SCALE,
@@ -27,7 +27,7 @@ from search.lacam.guide import (
 )
 from search.lacam.highlevel import Search, flowtime_of
 from search.lacam.pibt import Generator
-from search.lacam.planner import SLICE, lacam, paths_of
+from search.lacam.planner import SLICE, lacam, paths_of, reseeded
 from search.lacam.tables import build_tables, disks_meet, initial_priorities
 from search.planners import plan
 from search.validate import validate
@@ -136,6 +136,63 @@ def test_lacam_star_is_optimal_and_complete_against_the_oracle(model):
             assert validate(inst, r.paths).ok
             first = plan(inst, "lacam", core=core, anytime=False, time_limit=120)
             assert first.solved and first.anytime["stopped"] == "first" and validate(inst, first.paths).ok
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_restarts_keep_lacam_complete_and_optimal(model, monkeypatch):
+    """A restart every round (``RESTART_S = 0``) and slices of two constraint nodes, so that
+    dozens of searches take turns: LaCAM still finds a solution exactly when the oracle has one
+    (infeasibility proved otherwise), LaCAM* still proves the oracle's optimum, both cores alike."""
+    monkeypatch.setattr(planner, "RESTART_S", 0.0)
+    monkeypatch.setattr(planner, "SLICE", 2)
+    for inst in tiny_cases(model, 10):
+        opt = optimal_flowtime(inst)
+        got = []
+        for core in CORES:
+            first = plan(inst, "lacam", core=core, anytime=False, time_limit=120)
+            if opt is None:
+                assert first.status == "infeasible" and first.paths is None
+                continue
+            assert first.solved and validate(inst, first.paths).ok
+            star = plan(inst, "lacam", core=core, time_limit=120, refine=False)
+            assert star.flowtime == opt and star.anytime["proven"], (core, star.flowtime, opt)
+            got.append((first.paths, first.anytime["restarts"], first.anytime["first_attempt"]))
+        assert all(x == got[0] for x in got)
+
+
+def test_a_restart_gives_the_first_solution_the_same_on_both_cores(monkeypatch):
+    """Box 12, seed 3, slices of 32: the first search has no solution after its first slice
+    and the first restart finds one; with ``restarts=False`` the run's own search does, later.
+    The two cores take the same turns and return the same paths."""
+    monkeypatch.setattr(planner, "RESTART_S", 0.0)
+    monkeypatch.setattr(planner, "SLICE", 32)
+    inst = random_instance("box", 12, 3)
+    with_, without = [], []
+    for core in CORES:
+        r = lacam(inst, anytime=False, time_limit=60, seed=3, core=core)
+        assert r.solved and validate(inst, r.paths).ok
+        assert r.anytime["first_attempt"] == 1 and r.anytime["restarts"] == 1
+        with_.append(r.paths)
+        alone = lacam(inst, anytime=False, time_limit=60, seed=3, core=core, restarts=False)
+        assert alone.solved and alone.anytime["restarts"] == 0 and alone.anytime["first_attempt"] == 0
+        assert alone.stats.nodes_expanded > 32  # more than the one slice it had before the restart
+        without.append(alone.paths)
+    assert all(p == with_[0] for p in with_) and all(p == without[0] for p in without)
+    assert with_[0] != without[0]
+
+
+def test_a_restart_changes_only_the_tie_breaks():
+    inst = random_instance("maze", 10, 2)
+    t = build_tables(inst, 5)
+    same, pr = reseeded(t, 5, 0)
+    assert same is t and pr == initial_priorities(t, 5)
+    other, pr1 = reseeded(t, 5, 1)
+    assert other.noise != t.noise and reseeded(t, 5, 1)[0].noise == other.noise
+    assert other.dist == t.dist and other.adj == t.adj and other.guide == t.guide
+    order = sorted(range(10), key=lambda a: -pr[a])
+    assert sorted(range(10), key=lambda a: -pr1[a]) != order or pr1 != pr
+    far = [t.dist[i][s] for i, s in enumerate(t.starts)]
+    assert all(far[a] >= far[b] for a, b in zip(order, order[1:]))  # still farthest first
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -254,9 +311,11 @@ def test_a_bound_not_met_in_time_returns_the_best_marked_as_timeout():
 def test_settings_are_checked_and_recorded():
     inst = random_instance("maze", 6, 0)
     bad_ones = [(dict(anytime=1), "anytime"), (dict(core="gpu"), "core"), (dict(split="disjoint"), "split")]
-    bad_ones += [(dict(guide="learned"), "guide")] + [
-        (dict(memory=x), "memory") for x in (0, -1.0, True, "4", math.inf)
-    ]
+    bad_ones += (
+        [(dict(guide="learned"), "guide")]
+        + [(dict(memory=x), "memory") for x in (0, -1.0, True, "4", math.inf)]
+        + [(dict(restarts=x), "restarts") for x in (1, "yes")]
+    )
     for bad, field in bad_ones:
         with pytest.raises(InputError) as e:
             plan(inst, "lacam", **bad)
@@ -264,7 +323,7 @@ def test_settings_are_checked_and_recorded():
     with pytest.raises(InputError):
         lacam(inst, anytime=False, w=1.5)
     r = plan(inst, "lacam", anytime=False, refine=False, time_limit=5)
-    want = {"anytime": False, "refine": False, "core": "auto", "guide": "distance", "memory": 4.0}
+    want = {"anytime": False, "refine": False, "restarts": True, "core": "auto", "guide": "distance", "memory": 4.0}
     assert r.options == want and r.w == math.inf
 
 
@@ -277,7 +336,7 @@ def test_memory_cap_stops_the_search_growing(core):
     hard = random_instance("maze", 50, instance_seed(0, 50, 5))  # no first solution within seconds
     r = plan(hard, "lacam", core=core, time_limit=20, memory=1e-9)
     assert r.status == "node_limit" and r.paths is None and r.anytime["stopped"] == "memory"
-    assert r.anytime["nodes"] <= 1 + SLICE
+    assert r.anytime["nodes"] <= 1 + SLICE + r.anytime["restarts"]  # a restart's root, were one begun
     inst = random_instance("box", 10, 1)
     free = plan(inst, "lacam", core=core, time_limit=1.0)
     capped = plan(inst, "lacam", core=core, time_limit=1.0, memory=1e-6)  # 134 words: full after the first slice

@@ -7,7 +7,14 @@ off the clock. Then:
 1. LaCAM until the first solution (or a proof that none exists, or the time limit). Under the
    swept model a second LaCAM runs beside it, slice for slice, on the serialisable relaxation
    (``search.lacam.relax``); its first solution, serialised, is a swept one, which the swept
-   search then prunes against;
+   search then prunes against. Restarts: every ``RESTART_S`` seconds without a solution one more
+   LaCAM joins, with its own tie-break noise and priorities (``reseeded``), and the searches
+   take their slices in turn, one each a round (a new one joins only as a round ends); the
+   first to find a solution is the one that goes on. Each search is complete on its own and
+   every one, the first included, has a slice in every round, so the whole is complete: with
+   ``k`` searches each moves at ``1/k`` of the speed. Under the disk models LaCAM either solves an
+   instance quickly or stalls in one region of its configurations (a jam in a corridor): on the
+   Maze 50 instances it failed in 10 s, other seeds solve some within a second;
 2. with ``anytime`` (the default), LaCAM*'s search goes on in slices of
    ``SLICE`` constraint nodes, and, with ``refine`` (the default), after each slice
    large-neighbourhood refinement (``search.lacam.refine``) runs for ``REFINE_SHARE`` times as
@@ -31,8 +38,11 @@ had not met, as ``timeout`` (its paths attached): the bound was not certified.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
+
+import numpy as np
 
 from search.errors import InputError
 from search.kernels import choose_kernels, resolve_core
@@ -40,11 +50,12 @@ from search.lacam.guide import GUIDES, guide_of
 from search.lacam.highlevel import EXHAUSTED, TIMEOUT, Search, flowtime_of
 from search.lacam.refine import Refiner
 from search.lacam.relax import serialise
-from search.lacam.tables import build_tables, initial_priorities
+from search.lacam.tables import NOISE_SIZE, build_tables, initial_priorities
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, PlanResult, Stats
 from search.result import TIMEOUT as TIMED_OUT
 from search.validate import arrival_time
 
+RESTART_S = 0.25  # seconds between restarts before the first solution (``restarts``)
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
 # bytes charged per word of ``Search.counters()["held"]``: its words are 4 bytes in the compiled
@@ -60,6 +71,36 @@ def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
     from search._lacam import Search as Compiled
 
     return Compiled(tables, priorities, anytime, prefer)
+
+
+class Attempt:
+    """One seeded LaCAM search and, under the swept model, its serialisable relaxation's beside it
+    (``relaxed``, until it gives a first solution or is dropped)."""
+
+    def __init__(self, core: str, tables, priorities, anytime: bool, prefer=None):
+        self.search = make_search(core, tables, priorities, anytime, prefer)
+        self.relaxed = None
+        if tables.model == "swept":
+            self.relaxed = make_search(core, tables.relaxation(), priorities, False, prefer)
+        self.dropped: dict = {}  # the relaxation's counters, once it is dropped
+
+    def drop_relaxation(self) -> None:
+        if self.relaxed is not None:
+            self.dropped = self.relaxed.counters()
+            self.relaxed = None
+
+    def count(self, name: str) -> int:
+        """A counter over both searches, the dropped relaxation's included."""
+        return counted(name, self.search, self.relaxed) + self.dropped.get(name, 0)
+
+
+def reseeded(tables, seed: int, k: int):
+    """The ``k``-th restart's tables and priorities: the same tables with their own tie-break
+    noise, and their own priority tie-breaks (``k = 0``: the run's own seed)."""
+    if k == 0:
+        return tables, initial_priorities(tables, seed)
+    noise = np.random.default_rng([seed, 2, k]).integers(0, 2**31 - 1, NOISE_SIZE).tolist()
+    return dataclasses.replace(tables, noise=noise), initial_priorities(tables, 1_000_003 * k + seed)
 
 
 def counted(name: str, *searches) -> int:
@@ -87,20 +128,25 @@ def lacam(
     core: str = "auto",
     guide: str = "distance",
     memory: float = 4.0,
+    restarts: bool = True,
     prefer=None,
 ) -> PlanResult:
-    """``prefer``: a ``search.lacam.guide.MovePreference`` ordering PIBT's moves (in place of
-    ``guide``'s table); built, and compiled, by the caller before the call.
+    """``restarts``: before the first solution, one more seeded search every ``RESTART_S``
+    seconds (see the module's note). ``prefer``: a
+    ``search.lacam.guide.MovePreference`` ordering PIBT's moves (in place of ``guide``'s
+    table); built, and compiled, by the caller before the call.
 
     The result's ``anytime`` record: ``first_time_s`` and ``first_flowtime`` (the first
     solution), ``improvements`` ([seconds, flowtime] each time the incumbent improved),
     ``proven``, ``stopped`` (why the run ended), ``lower_bound``, ``first_from`` (the swept
-    model's relaxation or the search itself), the searches' ``nodes`` and ``rewires``,
-    ``generated`` and ``new_configs`` (the configurations the generator returned over both
-    searches, and the configurations they hold, each search's root included: the generated
-    ones that were not new met a known configuration again), with a
-    preference ``preference_calls``, with refinement ``refine_rounds`` and ``refine_accepted``."""
-    for name, flag in (("anytime", anytime), ("refine", refine)):
+    model's relaxation or the search itself), ``restarts`` (the searches begun after the first)
+    and ``first_attempt`` (which of them gave the first solution, 0: the run's own), the
+    searches' ``nodes`` and ``rewires``, ``generated`` and ``new_configs`` (the configurations
+    the generator returned over every search, and the configurations they hold, each search's
+    root included: the generated ones that were not new met a known configuration again), with
+    a preference ``preference_calls``, with refinement ``refine_rounds`` and
+    ``refine_accepted``."""
+    for name, flag in (("anytime", anytime), ("refine", refine), ("restarts", restarts)):
         if not isinstance(flag, bool):
             raise InputError(name, f"must be true or false, not {type(flag).__name__}")
     if not anytime and not math.isinf(w):
@@ -125,13 +171,15 @@ def lacam(
     if guide != "distance":
         tables = tables.guided(guide_of(guide, instance, tables))
     kernels = choose_kernels(instance, core) if refine and anytime else None  # the refiner's low level
-    priorities = initial_priorities(tables, seed)
     if prefer is not None:
         prefer.begin(instance, tables)
-    search = make_search(core, tables, priorities, anytime, prefer)
-    relaxed = None  # swept: the serialisable relaxation's search, until it gives a first solution
-    if tables.model == "swept":
-        relaxed = make_search(core, tables.relaxation(), priorities, False, prefer)
+
+    def attempt(k: int) -> Attempt:
+        t, priorities = reseeded(tables, seed, k)
+        return Attempt(core, t, priorities, anytime, prefer)
+
+    attempts = [attempt(0)]  # before the first solution: every restart, taken in turn
+    ended: list[Attempt] = []  # restarts given up once one of them found a solution
     lb = tables.lower_bound()
     w_lb = w * lb if not math.isinf(w) else -1.0  # the flowtime that certifies w
     goals = tables.goals
@@ -149,20 +197,33 @@ def lacam(
             log["first_time_s"], log["first_flowtime"] = now, cost
         log["improvements"].append([now, cost])
 
+    def keep(j: int) -> None:
+        """The first solution came from attempt j: it alone searches on."""
+        log["first_attempt"] = j
+        ended.extend(a for i, a in enumerate(attempts) if i != j)
+        attempts[:] = [attempts[j]]
+
     searching = True  # until the memory cap: then refinement alone goes on
-    dropped = {}  # the relaxation's counters, once it is dropped
+    turn = 0  # the attempt whose slice is next, before the first solution
     while True:
+        j = turn % len(attempts)
+        if j == 0 and restarts and paths is None and time.perf_counter() - t0 >= RESTART_S * len(attempts):
+            attempts.append(attempt(len(attempts)))  # joins at the end of a round: each has one turn a round
+        turn += 1
+        current = attempts[j]
+        search = current.search
+        relaxed = current.relaxed
         if relaxed is not None and paths is None:
             rstatus = relaxed.run(SLICE, deadline)
             if relaxed.best_configs is not None:
                 swept = serialise(tables, relaxed.best_configs)
+                current.drop_relaxation()
                 if swept is not None:
                     cost = flowtime_of(swept, goals)
                     take(paths_of(swept, goals), cost)
                     log["first_from"] = "relaxation"
                     search.offer(cost)
-                dropped = relaxed.counters()
-                relaxed = None
+                    keep(j)
             elif rstatus == EXHAUSTED:  # every swept step is a step of the relaxation: none exists
                 stopped = "infeasible"
                 break
@@ -173,12 +234,13 @@ def lacam(
             configs = search.best_configs
             if paths is None:
                 log["first_from"] = "search"
+                keep(attempts.index(current))
             take(paths_of(configs, goals), flowtime_of(configs, goals))
         if status == EXHAUSTED:
             stopped = "proven" if paths is not None else "infeasible"
             log["proven"] = paths is not None
             break
-        if searching and counted("held", search, relaxed) >= cap:
+        if searching and sum(a.count("held") for a in attempts) >= cap:
             searching = False
             log["memory_full_s"] = time.perf_counter() - t0
             if paths is None or refiner is None or not anytime:
@@ -214,15 +276,16 @@ def lacam(
                 break
     stats.time_s = time.perf_counter() - t0
     stats.time_low_level_s = t_refine
-    c = search.counters()
+    every = attempts + ended
+    c = {k: sum(a.search.counters()[k] for a in every) for k in ("iterations", "generated", "nodes", "rewires")}
     stats.nodes_expanded, stats.nodes_generated = c["iterations"], c["generated"]
     stats.low_level_calls = refiner.stats.calls if refiner else 0
     stats.low_level_expansions = refiner.stats.expansions if refiner else 0
     lower = best if log["proven"] else lb
-    log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"])
-    # over both searches (the swept model's relaxation too): configurations the generator
+    log.update(stopped=stopped, lower_bound=lower, nodes=c["nodes"], rewires=c["rewires"], restarts=len(every) - 1)
+    # over every search (the swept model's relaxations too): configurations the generator
     # returned, and how many of them were new (the rest: known configurations met again)
-    both = {k: counted(k, search, relaxed) + dropped.get(k, 0) for k in ("generated", "nodes", "preference_calls")}
+    both = {k: sum(a.count(k) for a in every) for k in ("generated", "nodes", "preference_calls")}
     log.update(generated=both["generated"], new_configs=both["nodes"])
     if prefer is not None:
         log.update(preference_calls=both["preference_calls"])
