@@ -263,9 +263,15 @@ def _paper_sweep(env: str) -> dict:
     return out
 
 
+def _restarted(cell: dict) -> bool:
+    return cell.get("restarts", False)  # the cells measured before restarts existed ran one search
+
+
 def t_lacam_success(d):
-    """``benchmarks.lacam success``: LaCAM's first solution within the limit, and beside it the
-    best planner of the paper sweep (60 s) on the instances both ran."""
+    """``benchmarks.lacam success``: LaCAM's first solution within the limit (with restarts, the
+    default), beside one search alone on the same instances (the cell without restarts, paired:
+    instances only one of them solved, exact McNemar) and the best planner of the paper sweep
+    (60 s) on the instances both ran."""
     rows = [
         [
             "env",
@@ -275,14 +281,30 @@ def t_lacam_success(d):
             "Wilson 95%",
             "median / max s to first",
             "median flowtime / LB",
+            "one search (no restarts): solved; only with / only without restarts, McNemar p",
             "paper sweep's best at 60 s (same instances)",
             "LaCAM on those",
         ]
     ]
-    for c in d["cells"]:
+    from experiments.runs import mcnemar_exact
+
+    alone = {(c["env"], c["agents"], c["model"]): c for c in d["cells"] if not _restarted(c)}
+    shown = [c for c in d["cells"] if _restarted(c)]
+    shown_keys = {(c["env"], c["agents"], c["model"]) for c in shown}
+    shown += [c for k, c in alone.items() if k not in shown_keys]  # no cell with restarts yet
+    for c in shown:
         lo, hi = c["wilson95"]
         first = "-" if c["median_first_s"] is None else f"{c['median_first_s']:.3f} / {c['max_first_s']:.2f}"
         ratio = "-" if c["median_flowtime_over_lb"] is None else f2(c["median_flowtime_over_lb"])
+        one = "-"
+        other = alone.get((c["env"], c["agents"], c["model"]))
+        if _restarted(c) and other is not None:
+            theirs = {r["k"]: r["solved"] for r in other["runs"]}
+            pairs = [(r["solved"], theirs[r["k"]]) for r in c["runs"] if r["k"] in theirs]
+            gain = sum(a and not b for a, b in pairs)
+            loss = sum(b and not a for a, b in pairs)
+            p = mcnemar_exact(gain, loss)
+            one = f"{other['solved']}/{other.get('placed', other['n'])}; {gain} / {loss}, p = {p:.2g}"
         best, mine = "-", "-"
         if c["model"] == "swept":
             sweep = _paper_sweep(c["env"])
@@ -291,18 +313,19 @@ def t_lacam_success(d):
                 for spec, ok in sweep.get((c["agents"], r["k"]), {}).items():
                     by_spec.setdefault(spec, []).append((ok, r["solved"]))
             if by_spec:
-                spec, pairs = max(by_spec.items(), key=lambda kv: (sum(a for a, _ in kv[1]) / len(kv[1]), len(kv[1])))
-                best = f"`{spec}` {sum(a for a, _ in pairs)}/{len(pairs)}"
-                mine = f"{sum(b for _, b in pairs)}/{len(pairs)}"
+                spec, pairs_ = max(by_spec.items(), key=lambda kv: (sum(a for a, _ in kv[1]) / len(kv[1]), len(kv[1])))
+                best = f"`{spec}` {sum(a for a, _ in pairs_)}/{len(pairs_)}"
+                mine = f"{sum(b for _, b in pairs_)}/{len(pairs_)}"
         rows.append(
             [
                 c["env"],
                 str(c["agents"]),
-                c["model"],
+                c["model"] + ("" if _restarted(c) else " (one search)"),
                 f"{c['solved']}/{c.get('placed', c['n'])} in {c['time_limit']:g} s",
                 f"[{lo:.2f}, {hi:.2f}]",
                 first,
                 ratio,
+                one,
                 best,
                 mine,
             ]
@@ -1643,7 +1666,8 @@ def lacam_success_points(env: str) -> list[tuple[int, float, float, float]]:
         path = os.path.join(ROOT, "benchmarks", "results", f"lacam-{name}.json")
         if e != env or not os.path.exists(path):
             continue
-        for c in json.load(open(path))["cells"]:
+        cells = json.load(open(path))["cells"]
+        for c in sorted(cells, key=_restarted):  # with restarts (the default) where measured
             points[int(c["agents"])] = (c["solved"] / c.get("placed", c["n"]), *c["wilson95"])
     return [(m, *points[m]) for m in sorted(points)]
 
