@@ -63,6 +63,7 @@ def checked(inst, paths) -> bool:
 
 def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True) -> dict:
     from experiments.runs import instance_seed, wilson
+    from experiments.sweep import code_version
     from search.errors import InputError
     from search.instance import random_instance
     from search.planners import plan
@@ -101,6 +102,7 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, r
         "placed": placed,
         "time_limit": time_limit,
         "restarts": restarts,
+        "code": code_version(),
         "solved": len(solved),
         "wilson95": [lo, hi],
         "median_first_s": statistics.median(times) if times else None,

@@ -68,6 +68,8 @@ cdef class Search:
     cdef vector[double] xs, ys, reach, radii
     cdef vector[int64_t] indptr
     cdef vector[int32_t] indices, starts, goals, noise
+    cdef vector[int64_t] near_ptr  # Tables.near as offsets into near_idx (disk models)
+    cdef vector[int32_t] near_idx
     cdef vector[int32_t] dist  # m * n
     cdef vector[int64_t] guide  # m * n: the key candidates are ordered by (search.lacam.guide)
     cdef object prefer  # a MovePreference, or None
@@ -111,6 +113,13 @@ cdef class Search:
             for w in tables.adj[v]:
                 self.indices.push_back(w)
             self.indptr.push_back(self.indices.size())
+        self.near_ptr.push_back(0)
+        for row in tables.near:
+            for w in row:
+                self.near_idx.push_back(w)
+            self.near_ptr.push_back(self.near_idx.size())
+        while <int64_t>self.near_ptr.size() < self.n + 1:  # the graph model has none
+            self.near_ptr.push_back(0)
         self.starts = tables.starts
         self.goals = tables.goals
         self.noise = tables.noise
@@ -176,28 +185,37 @@ cdef class Search:
 
     cdef void orders(self, int a, int u, int v, vector[int32_t]& first, vector[int32_t]& last) noexcept:
         cdef size_t k
-        cdef int b, x, y
-        cdef double dx, dy, screen
-        cdef pair[bint, bint] o
+        cdef int b
+        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
         first.clear()
         last.clear()
-        for k in range(self.fixed.size()):
-            b = self.fixed[k]
-            x = self.cur[b]
-            y = self.nxt[b]
-            if x == y and u == v:
-                continue
-            dx = self.xs[u] - self.xs[x]
-            dy = self.ys[u] - self.ys[x]
-            screen = self.reach[u] + self.reach[x] + self.radii[a] + self.radii[b] + EPS
-            if dx * dx + dy * dy >= screen * screen:
-                continue
-            self.checks += 1
-            o = self.order(a, u, v, b, x, y)
-            if o.first:
-                first.push_back(b)
-            if o.second:
-                last.push_back(b)
+        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
+            for j in range(lo, hi):
+                b = self.occupied[self.near_idx[j]]
+                if b >= 0 and b != a and self.nxt[b] >= 0:
+                    self.order_into(a, u, v, b, first, last)
+        else:
+            for k in range(self.fixed.size()):
+                self.order_into(a, u, v, self.fixed[k], first, last)
+
+    cdef inline void order_into(self, int a, int u, int v, int b, vector[int32_t]& first,
+                                vector[int32_t]& last) noexcept:
+        cdef int x = self.cur[b], y = self.nxt[b]
+        cdef double dx, dy, screen
+        cdef pair[bint, bint] o
+        if x == y and u == v:
+            return
+        dx = self.xs[u] - self.xs[x]
+        dy = self.ys[u] - self.ys[x]
+        screen = self.reach[u] + self.reach[x] + self.radii[a] + self.radii[b] + EPS
+        if dx * dx + dy * dy >= screen * screen:
+            return
+        self.checks += 1
+        o = self.order(a, u, v, b, x, y)
+        if o.first:
+            first.push_back(b)
+        if o.second:
+            last.push_back(b)
 
     cdef bint closes_cycle(self, int a, int u, int v) noexcept:
         cdef vector[int32_t] first, last, stack
@@ -234,11 +252,21 @@ cdef class Search:
                 return True
             b = self.occupied[v]
             return b >= 0 and b != a and self.nxt[b] == u and u != v
-        for k in range(self.fixed.size()):
-            b = self.fixed[k]
-            self.checks += 1
-            if self.conflict(a, u, v, b, self.cur[b], self.nxt[b]):
-                return True
+        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
+        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
+            for j in range(lo, hi):
+                b = self.occupied[self.near_idx[j]]
+                if b < 0 or b == a or self.nxt[b] < 0:
+                    continue
+                self.checks += 1
+                if self.conflict(a, u, v, b, self.cur[b], self.nxt[b]):
+                    return True
+        else:
+            for k in range(self.fixed.size()):
+                b = self.fixed[k]
+                self.checks += 1
+                if self.conflict(a, u, v, b, self.cur[b], self.nxt[b]):
+                    return True
         return self.code == 3 and self.closes_cycle(a, u, v)
 
     cdef inline void fix(self, int a, int v) noexcept:
@@ -287,6 +315,17 @@ cdef class Search:
             b = self.occupied[v]
             if b >= 0 and b != a and self.nxt[b] < 0:
                 out.push_back(b)
+            return out
+        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
+        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
+            for j in range(lo, hi):
+                b = self.occupied[self.near_idx[j]]
+                if b < 0 or b == a or self.nxt[b] >= 0:
+                    continue
+                self.checks += 1
+                if self.conflict(a, u, v, b, self.cur[b], self.cur[b]):
+                    out.push_back(b)
+            sort(out.begin(), out.end())
             return out
         for b in range(self.m):
             if b == a or self.nxt[b] >= 0:

@@ -4,6 +4,7 @@ configuration, every solution validated, the anytime record and the bound's cert
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import zlib
 
@@ -13,6 +14,7 @@ from helpers import line_instance
 from oracle import moves_conflict, optimal_flowtime
 from test_planners import tiny_cases
 
+from search.conflicts import EPS
 from search.errors import InputError
 from search.instance import random_instance
 from search.kernels import compiled_available
@@ -230,6 +232,48 @@ def test_compiled_kernel_generates_the_same_configurations(model):
         assert py.run(200) == cc.run(200) and py.counters() == cc.counters() and py.best_configs == cc.best_configs
         runs.append(py.counters())
     assert runs[0] != runs[1]
+
+
+def test_near_lists_hold_every_vertex_inside_the_screen():
+    """``near[u]`` against every pair of vertices: each ``x`` inside the screen of two agents of
+    the instance's largest radius is listed, ascending, ``u`` itself included."""
+    for env in ("maze", "box"):
+        inst = random_instance(env, 12, 4)
+        t = build_tables(inst, 0)
+        pos, reach, r = np.c_[t.xs, t.ys], np.array(t.reach), max(t.radii)
+        d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
+        inside = d < reach[:, None] + reach[None, :] + 2 * r + EPS
+        for u in range(len(pos)):
+            assert t.near[u] == sorted(t.near[u]) and u in t.near[u]
+            assert set(np.flatnonzero(inside[u]).tolist()) <= set(t.near[u])
+    assert build_tables(random_instance("maze", 4, 0, conflict_model="graph"), 0).near == []
+
+
+@pytest.mark.parametrize("model", ["swept", "kinematic", "serialisable"])
+def test_near_lists_change_no_configuration(model):
+    """Scanning the agents on ``near[u]`` instead of every agent gives the same configurations,
+    nodes and PIBT calls on both cores, with fewer pair tests (Maze 40: some vertices have fewer
+    near vertices than agents, some more, so both scans run)."""
+    inst = random_instance("maze", 40, 2, conflict_model="swept" if model == "serialisable" else model)
+    t = build_tables(inst, 3)
+    if model == "serialisable":
+        t = t.relaxation()
+    n = len(t.adj)
+    assert min(map(len, t.near)) < 40 < max(map(len, t.near))
+    everyone = dataclasses.replace(t, near=[list(range(n))] * n)  # never shorter than the agents
+    makers = [Search] + ([_compiled()] if compiled_available("_lacam") else [])
+    out = []
+    for make in makers:
+        for tab in (t, everyone):
+            s = make(tab, initial_priorities(tab, 3), model != "serialisable")
+            s.run(150)
+            out.append((s.counters(), s.best_configs, tab is t))
+    for counters, configs, local in out:
+        base, far = out[0][0], out[1][0]
+        same = ("nodes", "iterations", "generated", "pibt_calls")
+        assert {k: counters[k] for k in same} == {k: base[k] for k in same} and configs == out[0][1]
+        assert counters["checks"] == (base["checks"] if local else far["checks"])
+    assert out[0][0]["checks"] < out[1][0]["checks"]
 
 
 @pytest.mark.parametrize("model", MODELS)

@@ -86,7 +86,14 @@ def test_traits_are_read_from_the_declarations():
     assert registry.names(bounded=True) == ("focal", "ecbs", "eecbs", "lacam")
     assert registry.names(takes_psi=True) == ("focal", "ecbs", "eecbs")
     assert registry.names(has_tree=False) == ("pp", "orca", "lacam")
-    assert [x.name for x in registry.get("lacam").settings] == ["anytime", "refine", "restarts", "core", "guide", "memory"]
+    assert [x.name for x in registry.get("lacam").settings] == [
+        "anytime",
+        "refine",
+        "restarts",
+        "core",
+        "guide",
+        "memory",
+    ]
     assert registry.default_w("ecbs") == 1.1 and registry.default_w("focal") == float("inf")
     inst = random_instance("maze", 4, 0, num_vertices=200)
     assert plan(inst, "ecbs").w == registry.default_w("ecbs")

@@ -84,19 +84,33 @@ class Generator:
                 return True
             b = self.occupied[v]
             return b >= 0 and b != a and nxt[b] == u and u != v
-        for b in self.fixed:
+        for b in self._around(a, u, self.fixed):
+            if nxt[b] < 0:
+                continue
             self.checks += 1
             if t.moves_conflict(a, u, v, b, cur[b], nxt[b]):
                 return True
         return t.code == 3 and self._closes_cycle(a, u, v)
+
+    def _around(self, a: int, u: int, agents):
+        """The agents other than ``a`` whose moves a move from ``u`` may meet: those standing on
+        ``near[u]`` (ascending vertex) where that list is shorter than the agents, else
+        ``agents`` (``Tables.near``); the caller skips the fixed or the free ones."""
+        near = self.t.near[u]
+        if len(near) < self.t.num_agents:
+            occ = self.occupied
+            return [occ[x] for x in near if occ[x] >= 0 and occ[x] != a]
+        return agents
 
     # ---- orders within a step (the serialisable relaxation) --------------------------
     def _orders(self, a: int, u: int, v: int) -> tuple[list[int], list[int]]:
         """The fixed agents that must move before a's move u -> v, and those after it."""
         t, cur, nxt = self.t, self.cur, self.nxt
         first, last = [], []
-        for b in self.fixed:
+        for b in self._around(a, u, self.fixed):
             x, y = cur[b], nxt[b]
+            if y < 0:
+                continue
             if x == y and u == v:
                 continue
             dx, dy = t.xs[u] - t.xs[x], t.ys[u] - t.ys[x]
@@ -168,13 +182,13 @@ class Generator:
             b = self.occupied[v]
             return [b] if b >= 0 and b != a and nxt[b] < 0 else []
         out = []
-        for b in range(t.num_agents):
+        for b in self._around(a, u, range(t.num_agents)):
             if b == a or nxt[b] >= 0:
                 continue
             self.checks += 1
             if t.moves_conflict(a, u, v, b, cur[b], cur[b]):
                 out.append(b)
-        return out
+        return sorted(out)
 
     # ---- PIBT -------------------------------------------------------------------------
     def _shove(self, a: int, u: int, v: int) -> bool:
