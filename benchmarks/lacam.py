@@ -4,6 +4,8 @@
         [--n 100] [--time-limit 10] --json OUT.json
     python -m benchmarks.lacam grid --lacam3 PATH/TO/lacam3/build/main [--agents 100 200 300 400] \\
         [--seeds 0 1 2 3 4] [--time-limit 30] --json OUT.json
+    python -m benchmarks.lacam scan [--cells maze:50 maze:100 maze:150 box:20] [--seeds 0 1 2 3 4] \
+        [--iterations 3000] --json OUT.json
 
 ``success``: per cell (environment, agents, conflict model) the sweeps' test instances
 (``experiments.runs.instance_seed(0, agents, k)``, k < n: the instances of every committed
@@ -20,11 +22,21 @@ settings but ``--no-multi-thread``: one core, as jgt) one after the other with t
 Per run: solved, time to the first solution, sum of costs at the limit (both counted as jgt's
 flowtime: each agent's last arrival, recomputed from the returned paths; lacam3's paths are
 checked by jgt's validator).
+
+``scan``: the generator's speed with its near lists (``search.lacam.tables``: it looks at the
+agents standing near a move) against the same tables with ``near=False`` (every agent tested,
+as before the lists), on the same instance, one after the other in
+alternating order: the compiled search for ``--iterations`` constraint nodes from the start,
+under the swept model and its serialisable relaxation. Both must generate the same
+configurations with the same PIBT calls (checked); reported are configurations per second,
+pair tests per configuration, and the paired ratio of the times.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import math
 import os
 import statistics
 import subprocess
@@ -34,6 +46,15 @@ import time
 
 from benchmarks.common import machine, write_json
 from experiments.cli import AGENTS, main_guard
+
+
+def _cell(text: str) -> tuple[str, int]:
+    """``maze:100`` -> ("maze", 100)."""
+    env, _, m = text.partition(":")
+    if env not in ("maze", "box") or not m.isdigit() or int(m) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected maze:N or box:N")
+    return env, int(m)
+
 
 WINDOW = 128  # steps per detector call (a 20,000-step solution of 100 agents at once needs tens of GiB)
 
@@ -211,6 +232,40 @@ def _cells(path: str) -> list:
     return cells
 
 
+def scan_cell(env: str, agents: int, seeds: list[int], iterations: int) -> list[dict]:
+    """Per seed and generator (swept, relaxation): time, configurations and pair tests with the
+    near lists and with every agent scanned (see the module's note)."""
+    from experiments.runs import instance_seed
+    from search.errors import InputError
+    from search.instance import random_instance
+    from search.lacam.planner import make_search
+    from search.lacam.tables import build_tables, initial_priorities
+
+    rows = []
+    for k in seeds:
+        try:
+            inst = random_instance(env, agents, instance_seed(0, agents, k))
+        except InputError:  # the generator could not place every agent
+            continue
+        base = build_tables(inst, k)
+        for kind, t in (("swept", base), ("relaxation", base.relaxation())):
+            variants = {"near": t, "every": dataclasses.replace(t, near=False)}
+            got: dict = {}
+            for name in ("near", "every") if k % 2 == 0 else ("every", "near"):
+                tab = variants[name]
+                s = make_search("compiled", tab, initial_priorities(tab, k), False)
+                t0 = time.perf_counter()
+                s.run(iterations, math.inf)
+                dt = time.perf_counter() - t0
+                c = s.counters()
+                got[name] = {"s": dt, "generated": c["generated"], "pibt_calls": c["pibt_calls"], "checks": c["checks"]}
+            near, every = got["near"], got["every"]
+            if (near["generated"], near["pibt_calls"]) != (every["generated"], every["pibt_calls"]):
+                raise AssertionError(f"{env} {agents} seed {k} {kind}: the scans generated different configurations")
+            rows.append({"env": env, "agents": agents, "k": k, "generator": kind, "near": near, "every": every})
+    return rows
+
+
 @main_guard
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks.lacam", description=__doc__.split("\n\n")[0])
@@ -239,7 +294,20 @@ def main(argv=None) -> int:
     g.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     g.add_argument("--time-limit", type=float, default=30.0)
     g.add_argument("--json", required=True)
+    c = sub.add_parser("scan")
+    c.add_argument("--cells", type=_cell, nargs="+", default=[("maze", 50), ("maze", 100), ("maze", 150), ("box", 20)])
+    c.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
+    c.add_argument("--iterations", type=int, default=3000)
+    c.add_argument("--json", required=True)
     a = ap.parse_args(argv)
+    if a.what == "scan":
+        rows = []
+        for env, m in a.cells:
+            rows += scan_cell(env, m, a.seeds, a.iterations)
+            for r in rows[-2:]:
+                print(env, m, r["generator"], f"{r['every']['s'] / r['near']['s']:.2f}x", flush=True)
+            write_json(a.json, {"machine": machine(), "what": "scan", "iterations": a.iterations, "rows": rows})
+        return 0
     if a.what == "success":
         cells = []
         if a.resume and os.path.exists(a.json):

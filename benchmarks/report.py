@@ -496,6 +496,47 @@ def t_moves_agreement(d):
     ]
 
 
+def t_lacam_scan(d):
+    """``benchmarks.lacam scan``: the generator with its near lists against every agent scanned,
+    the same configurations on the same instances, one after the other."""
+    rows = [
+        [
+            "env",
+            "agents",
+            "generator",
+            "instances",
+            "configurations / s: near lists / every agent",
+            "pair tests per configuration: near / every",
+            "median time ratio (every / near)",
+        ]
+    ]
+    seen: list = []
+    for r in d["rows"]:
+        if (r["env"], r["agents"], r["generator"]) not in seen:
+            seen.append((r["env"], r["agents"], r["generator"]))
+    for env, m, kind in seen:
+        rs = [r for r in d["rows"] if (r["env"], r["agents"], r["generator"]) == (env, m, kind)]
+
+        def rate(side):
+            return statistics.median(r[side]["generated"] / r[side]["s"] for r in rs)
+
+        def tests(side):
+            return statistics.median(r[side]["checks"] / max(r[side]["generated"], 1) for r in rs)
+
+        rows.append(
+            [
+                env,
+                str(m),
+                kind,
+                str(len(rs)),
+                f"{rate('near'):.0f} / {rate('every'):.0f}",
+                f"{tests('near'):.0f} / {tests('every'):.0f}",
+                f2(statistics.median(r["every"]["s"] / r["near"]["s"] for r in rs)),
+            ]
+        )
+    return rows
+
+
 def t_lacam_grid(d):
     """``benchmarks.lacam grid``: jgt's LaCAM* and the C++ lacam3 on the same scenarios."""
     rows = [
@@ -1408,6 +1449,12 @@ TABLES: dict[str, Table] = {
         "python -m benchmarks.lacam grid --lacam3 PATH/build/main --agents 100 200 300 400 --seeds 0 1 2 3 4 "
         "--time-limit 30 --json FILE",
         t_lacam_grid,
+    ),
+    "lacam-scan": Table(
+        "benchmarks/results/lacam-scan.json",
+        "python -m benchmarks.lacam scan --cells maze:30 maze:50 maze:100 maze:150 maze:200 box:20 "
+        "--seeds 0 1 2 3 4 --iterations 3000 --json FILE",
+        t_lacam_scan,
     ),
     "lacam-cost-maze26": Table(
         "experiments/results/lacam-maze26",

@@ -30,6 +30,7 @@ import numpy as np
 
 from search.lacam.highlevel import ENTRY_WORDS as _ENTRY_WORDS
 from search.lacam.highlevel import held_words
+from search.lacam.tables import NEAR_AGENTS, near_margin
 
 cdef double EPS = 1e-6
 cdef int NOISE_SIZE = 4096
@@ -68,8 +69,10 @@ cdef class Search:
     cdef vector[double] xs, ys, reach, radii
     cdef vector[int64_t] indptr
     cdef vector[int32_t] indices, starts, goals, noise
-    cdef vector[int64_t] near_ptr  # Tables.near as offsets into near_idx (disk models)
-    cdef vector[int32_t] near_idx
+    cdef bint use_near  # Tables.near
+    cdef double near_margin
+    cdef vector[vector[int32_t]] near  # per vertex, once computed (search.lacam.pibt.Generator._near)
+    cdef vector[char] near_state  # 0: not yet computed; 1: near[u] is scanned; 2: the agents are
     cdef vector[int32_t] dist  # m * n
     cdef vector[int64_t] guide  # m * n: the key candidates are ordered by (search.lacam.guide)
     cdef object prefer  # a MovePreference, or None
@@ -113,13 +116,10 @@ cdef class Search:
             for w in tables.adj[v]:
                 self.indices.push_back(w)
             self.indptr.push_back(self.indices.size())
-        self.near_ptr.push_back(0)
-        for row in tables.near:
-            for w in row:
-                self.near_idx.push_back(w)
-            self.near_ptr.push_back(self.near_idx.size())
-        while <int64_t>self.near_ptr.size() < self.n + 1:  # the graph model has none
-            self.near_ptr.push_back(0)
+        self.use_near = tables.near and self.code != 2 and self.m >= NEAR_AGENTS
+        self.near_margin = near_margin(tables) if self.use_near else 0.0
+        self.near.resize(self.n)
+        self.near_state.assign(self.n, 0)
         self.starts = tables.starts
         self.goals = tables.goals
         self.noise = tables.noise
@@ -183,15 +183,34 @@ cdef class Search:
             True, self.xs[x], self.ys[x], self.xs[y], self.ys[y], self.xs[u], self.ys[u], self.xs[u], self.ys[u], rsum)
         return pair[bint, bint](b_first, a_first)
 
+    cdef bint local(self, int u) noexcept:
+        """Whether near[u] is scanned instead of the agents (search.lacam.pibt.Generator._near)."""
+        cdef int x
+        cdef double dx, dy, screen
+        if self.near_state[u] == 0:
+            self.near_state[u] = 2
+            if self.use_near and self.indptr[u + 1] - self.indptr[u] + 1 < self.m:
+                for x in range(self.n):
+                    dx = self.xs[u] - self.xs[x]
+                    dy = self.ys[u] - self.ys[x]
+                    screen = self.reach[u] + self.reach[x] + self.near_margin
+                    if dx * dx + dy * dy < screen * screen:
+                        self.near[u].push_back(x)
+                if <int64_t>self.near[u].size() < self.m:
+                    self.near_state[u] = 1
+                else:
+                    self.near[u].clear()
+        return self.near_state[u] == 1
+
     cdef void orders(self, int a, int u, int v, vector[int32_t]& first, vector[int32_t]& last) noexcept:
         cdef size_t k
         cdef int b
-        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
+        cdef size_t j
         first.clear()
         last.clear()
-        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
-            for j in range(lo, hi):
-                b = self.occupied[self.near_idx[j]]
+        if self.local(u):  # search.lacam.pibt.Generator._around
+            for j in range(self.near[u].size()):
+                b = self.occupied[self.near[u][j]]
                 if b >= 0 and b != a and self.nxt[b] >= 0:
                     self.order_into(a, u, v, b, first, last)
         else:
@@ -252,10 +271,10 @@ cdef class Search:
                 return True
             b = self.occupied[v]
             return b >= 0 and b != a and self.nxt[b] == u and u != v
-        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
-        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
-            for j in range(lo, hi):
-                b = self.occupied[self.near_idx[j]]
+        cdef size_t j
+        if self.local(u):  # search.lacam.pibt.Generator._around
+            for j in range(self.near[u].size()):
+                b = self.occupied[self.near[u][j]]
                 if b < 0 or b == a or self.nxt[b] < 0:
                     continue
                 self.checks += 1
@@ -316,10 +335,10 @@ cdef class Search:
             if b >= 0 and b != a and self.nxt[b] < 0:
                 out.push_back(b)
             return out
-        cdef int64_t lo = self.near_ptr[u], hi = self.near_ptr[u + 1], j
-        if hi - lo < self.m:  # search.lacam.pibt.Generator._around
-            for j in range(lo, hi):
-                b = self.occupied[self.near_idx[j]]
+        cdef size_t j
+        if self.local(u):  # search.lacam.pibt.Generator._around
+            for j in range(self.near[u].size()):
+                b = self.occupied[self.near[u][j]]
                 if b < 0 or b == a or self.nxt[b] >= 0:
                     continue
                 self.checks += 1

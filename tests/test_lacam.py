@@ -235,18 +235,26 @@ def test_compiled_kernel_generates_the_same_configurations(model):
 
 
 def test_near_lists_hold_every_vertex_inside_the_screen():
-    """``near[u]`` against every pair of vertices: each ``x`` inside the screen of two agents of
-    the instance's largest radius is listed, ascending, ``u`` itself included."""
-    for env in ("maze", "box"):
-        inst = random_instance(env, 12, 4)
+    """``Generator._near(u)`` against every pair of vertices: where it lists, every ``x`` inside the
+    screen of two agents of the largest radius is there, ascending, fewer than the agents; where
+    it does not, the vertex has at least as many near vertices (or neighbours) as agents."""
+    for env, m in (("maze", 40), ("box", 20)):
+        inst = random_instance(env, m, 4)
         t = build_tables(inst, 0)
+        g = Generator(t)
         pos, reach, r = np.c_[t.xs, t.ys], np.array(t.reach), max(t.radii)
         d = np.hypot(pos[:, None, 0] - pos[None, :, 0], pos[:, None, 1] - pos[None, :, 1])
         inside = d < reach[:, None] + reach[None, :] + 2 * r + EPS
+        listed = 0
         for u in range(len(pos)):
-            assert t.near[u] == sorted(t.near[u]) and u in t.near[u]
-            assert set(np.flatnonzero(inside[u]).tolist()) <= set(t.near[u])
-    assert build_tables(random_instance("maze", 4, 0, conflict_model="graph"), 0).near == []
+            near = g._near(u)
+            want = set(np.flatnonzero(inside[u]).tolist())
+            if near is None:
+                assert len(t.adj[u]) + 1 >= m or len(want) >= m - 2  # within the margin's few
+                continue
+            listed += 1
+            assert near == sorted(near) and u in near and len(near) < m and want <= set(near)
+        assert listed > 0 if env == "maze" else listed == 0
 
 
 @pytest.mark.parametrize("model", ["swept", "kinematic", "serialisable"])
@@ -258,9 +266,9 @@ def test_near_lists_change_no_configuration(model):
     t = build_tables(inst, 3)
     if model == "serialisable":
         t = t.relaxation()
-    n = len(t.adj)
-    assert min(map(len, t.near)) < 40 < max(map(len, t.near))
-    everyone = dataclasses.replace(t, near=[list(range(n))] * n)  # never shorter than the agents
+    g = Generator(t)
+    assert {g._near(u) is None for u in range(len(t.adj))} == {True, False}
+    everyone = dataclasses.replace(t, near=False)
     makers = [Search] + ([_compiled()] if compiled_available("_lacam") else [])
     out = []
     for make in makers:

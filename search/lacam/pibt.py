@@ -30,8 +30,10 @@ counts for the same input (``tests/test_lacam.py``).
 
 from __future__ import annotations
 
+import numpy as np
+
 from search.conflicts import EPS
-from search.lacam.tables import NOISE_SIZE, Tables
+from search.lacam.tables import NEAR_AGENTS, NOISE_SIZE, Tables, near_margin
 
 
 def candidates(tables: Tables, occupied: list[int], i: int, u: int, salt: int, scores=None) -> list[int]:
@@ -72,6 +74,8 @@ class Generator:
         self.calls = 0
         self.checks = 0
         self.scores = None  # a move preference's scores of the configuration being generated from
+        self.near: dict[int, list[int] | None] = {}  # per vertex, once computed (``_near``)
+        self._xy: tuple | None = None
 
     # ---- the fixed set ---------------------------------------------------------------
     def _blocked(self, a: int, u: int, v: int) -> bool:
@@ -96,11 +100,31 @@ class Generator:
         """The agents other than ``a`` whose moves a move from ``u`` may meet: those standing on
         ``near[u]`` (ascending vertex) where that list is shorter than the agents, else
         ``agents`` (``Tables.near``); the caller skips the fixed or the free ones."""
-        near = self.t.near[u]
-        if len(near) < self.t.num_agents:
-            occ = self.occupied
-            return [occ[x] for x in near if occ[x] >= 0 and occ[x] != a]
-        return agents
+        near = self._near(u)
+        if near is None:
+            return agents
+        occ = self.occupied
+        return [occ[x] for x in near if occ[x] >= 0 and occ[x] != a]
+
+    def _near(self, u: int) -> list[int] | None:
+        """The vertices near ``u``, ascending, where they are fewer than the agents, else None;
+        computed on first use (``search.lacam.tables``: why, and the rule)."""
+        if u in self.near:
+            return self.near[u]
+        t = self.t
+        got = None
+        m = t.num_agents
+        if t.near and m >= NEAR_AGENTS and len(t.adj[u]) + 1 < m:  # u's neighbours and u are near
+            if self._xy is None:
+                self._xy = (np.asarray(t.xs), np.asarray(t.ys), np.asarray(t.reach), near_margin(t))
+            xs, ys, reach, margin = self._xy
+            dx, dy = xs[u] - xs, ys[u] - ys
+            screen = reach[u] + reach + margin
+            idx = np.flatnonzero(dx * dx + dy * dy < screen * screen)
+            if len(idx) < m:
+                got = idx.tolist()
+        self.near[u] = got
+        return got
 
     # ---- orders within a step (the serialisable relaxation) --------------------------
     def _orders(self, a: int, u: int, v: int) -> tuple[list[int], list[int]]:

@@ -13,13 +13,20 @@ whose disks meet would be the obvious alternative, but on the Box roadmaps (1,00
 30,000 edges, radius 0.072) every move meets thousands of others: ~10^8 pairs. Instead the
 test is computed on demand behind a screen that needs only ``reach`` (per vertex, the longest
 edge leaving it): two moves from ``u`` and ``x`` cannot meet when ``|p_u - p_x|`` exceeds
-``reach[u] + reach[x] + rsum + EPS``. ``near[u]`` lists, once per instance, the vertices ``x``
-inside that screen for the largest radius sum: the agents standing on them are the only ones
-whose moves a move from ``u`` can meet, so where ``near[u]`` is shorter than the list of agents
-the generator looks at who stands there instead of at every agent (``Generator._around``);
-which of the two it scans is decided by those lengths alone, so both implementations test the
-same pairs in the same order. On Maze (1,000 vertices) a vertex has about 30 near ones, on Box
-about 190 (longer edges, larger disks): Maze scans vertices from 30 agents up, Box agents.
+``reach[u] + reach[x] + rsum + EPS``.
+
+Which agents to test: where a vertex has fewer near vertices than there are agents, the
+generator looks only at the agents standing on them (``Generator._near``): the vertices ``x``
+with ``|p_u - p_x|`` below ``reach[u] + reach[x] + near_margin`` (twice the largest radius plus
+ten ``EPS``), a superset of those inside the
+screen for the largest radius sum. A vertex's list is computed the first time it is needed,
+only with at least ``NEAR_AGENTS`` agents (with fewer, computing the lists cost more than they
+saved) and only when the vertex has fewer neighbours than agents (its neighbours are always
+near), so a search that never needs it pays nothing; both implementations compute it with the same float
+operations and the same rule, so they test the same pairs in the same order. On Maze (1,000
+vertices) a vertex has about 30 near vertices, on Box about 190 (longer edges, larger disks):
+on Maze the lists take over from about 30 agents up, on Box never (``python -m benchmarks.lacam
+scan`` measures the gain). ``near=False`` turns them off (every agent tested, as before them).
 
 ``Tables`` holds, per instance: positions, adjacency, ``reach``, each agent's hop distances to
 its goal (``dist[i][v]``; these are per-instance work and count on the search's clock), the
@@ -99,7 +106,7 @@ class Tables:
     dist: list[list[int]]  # dist[i][v]: hop distance from v to agent i's goal
     noise: list[int]
     guide: list[list[int]]  # guide[i][v]: the key PIBT orders agent i's moves by (search.lacam.guide)
-    near: list[list[int]]  # near[u]: the vertices inside u's screen, ascending (empty: graph model)
+    near: bool = True  # look only at the agents near a move where they are fewer (see the note)
 
     @property
     def num_agents(self) -> int:
@@ -156,7 +163,6 @@ def build_tables(instance, seed: int) -> Tables:
     dist = [rm.hop_distances_to(int(g)).tolist() for g in instance.goals]
     noise = np.random.default_rng(seed).integers(0, 2**31 - 1, NOISE_SIZE).tolist()
     reach = vertex_reach(rm)
-    disk = instance.conflict_model != "graph"
     return Tables(
         model=instance.conflict_model,
         code=MODEL_CODES[instance.conflict_model],
@@ -170,31 +176,15 @@ def build_tables(instance, seed: int) -> Tables:
         dist=dist,
         noise=noise,
         guide=dist,
-        near=near_vertices(pos, reach, float(max(instance.radii))) if disk else [],
     )
 
 
-def near_vertices(pos: np.ndarray, reach: np.ndarray, radius: float) -> list[list[int]]:
-    """Per vertex ``u``, ascending, every vertex ``x`` with ``|p_u - p_x|`` below ``reach[u] +
-    reach[x] + 2 radius`` plus a margin: a superset of those inside the screen of two agents of
-    at most ``radius`` (the exact screen is still applied to each pair)."""
-    from scipy.spatial import cKDTree
+NEAR_AGENTS = 40  # the near lists are used from this many agents up (below: they cost more than they save)
 
-    n = len(pos)
-    margin = 2 * radius + 10 * EPS
-    i = j = np.zeros(0, dtype=np.int64)
-    if n > 1:
-        pairs = cKDTree(pos).query_pairs(2 * float(reach.max()) + margin, output_type="ndarray")
-        if len(pairs):
-            i, j = pairs[:, 0], pairs[:, 1]
-            d = np.hypot(pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1])
-            keep = d < reach[i] + reach[j] + margin
-            i, j = i[keep], j[keep]
-    own = np.arange(n)
-    src, dst = np.concatenate([i, j, own]), np.concatenate([j, i, own])
-    order = np.lexsort((dst, src))
-    ends = np.cumsum(np.bincount(src, minlength=n))[:-1]
-    return [x.tolist() for x in np.split(dst[order], ends)]
+
+def near_margin(tables: Tables) -> float:
+    """What ``near`` adds to two vertices' reaches: twice the largest radius, plus ten ``EPS``."""
+    return 2 * max(tables.radii) + 10 * EPS
 
 
 def initial_priorities(tables: Tables, seed: int) -> list[float]:
@@ -217,5 +207,6 @@ __all__ = [
     "build_tables",
     "disks_meet",
     "initial_priorities",
-    "near_vertices",
+    "NEAR_AGENTS",
+    "near_margin",
 ]
