@@ -97,7 +97,8 @@ def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, r
             runs.append({"k": k, "placed": False, "solved": False})
             continue
         r = plan(inst, "lacam", anytime=False, time_limit=time_limit, seed=k, restarts=restarts)
-        ok = r.solved and checked(inst, r.paths)
+        # a first solution returned after the limit (a slice overran it) does not count
+        ok = r.solved and r.anytime["first_time_s"] <= time_limit and checked(inst, r.paths)
         runs.append(
             {
                 "k": k,

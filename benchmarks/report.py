@@ -1453,7 +1453,7 @@ TABLES: dict[str, Table] = {
     "lacam-scan": Table(
         "benchmarks/results/lacam-scan.json",
         "python -m benchmarks.lacam scan --cells maze:30 maze:50 maze:100 maze:150 maze:200 box:20 "
-        "--seeds 0 1 2 3 4 --iterations 3000 --json FILE",
+        "--seeds 0 1 2 --iterations 1000 --json FILE",
         t_lacam_scan,
     ),
     "lacam-cost-maze26": Table(
