@@ -83,8 +83,7 @@ def checked(inst, paths) -> bool:
 
 
 def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True) -> dict:
-    from experiments.runs import instance_seed, wilson
-    from experiments.sweep import code_version
+    from experiments.runs import code_version, instance_seed, wilson
     from search.errors import InputError
     from search.instance import random_instance
     from search.planners import plan

@@ -431,3 +431,24 @@ def pack_folder(folder: str, relabel: dict[str, str] | None = None, options: dic
                 if p not in bad:
                     os.remove(p)
     return len(runs)
+
+
+def code_version() -> str | None:
+    """The git commit of the code that runs (``-dirty`` when the tree has changes), or None
+    outside a git checkout: each sweep run and each ``benchmarks.lacam success`` cell records it."""
+    import subprocess
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        head = subprocess.run(
+            ["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("-dirty" if dirty else "")

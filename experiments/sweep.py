@@ -69,7 +69,7 @@ from experiments.cli import (
     seed_int,
     time_limit,
 )
-from experiments.runs import RunFile, instance_seed
+from experiments.runs import RunFile, code_version, instance_seed
 from experiments.specs import checkpoints_from, parse_spec, run_one
 from search.environments import ENV_NAMES
 from search.errors import InputError
@@ -77,27 +77,6 @@ from search.instance import read_json
 
 # what --resume must find unchanged (the planners, counts and instances may grow)
 RESUME_SAME = ("env", "time_limit", "vertices", "seed", "cbs_options")
-
-
-def code_version() -> str | None:
-    """The git commit of the code that runs the sweep (``-dirty`` when the tree has changes), or
-    None outside a git checkout: each run records it."""
-    import subprocess
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    try:
-        head = subprocess.run(
-            ["git", "-C", root, "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return head + ("-dirty" if dirty else "")
 
 
 def parse(argv):
