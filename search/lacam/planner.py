@@ -7,14 +7,18 @@ off the clock. Then:
 1. LaCAM until the first solution (or a proof that none exists, or the time limit). Under the
    swept model a second LaCAM runs beside it, slice for slice, on the serialisable relaxation
    (``search.lacam.relax``); its first solution, serialised, is a swept one, which the swept
-   search then prunes against. Restarts: every ``RESTART_S`` seconds without a solution one more
-   LaCAM joins, with its own tie-break noise and priorities (``reseeded``), and the searches
+   search then prunes against. Restarts: while there is no solution one more LaCAM joins at
+   each of the times ``restart_at`` gives (0.25, 0.75, 1.75, 3.75, 7.75 s, ...: each interval
+   twice the one before), with its own tie-break noise and priorities (``reseeded``), and the searches
    take their slices in turn, one each a round (a new one joins only as a round ends); the
    first to find a solution is the one that goes on. Each search is complete on its own and
    every one, the first included, has a slice in every round, so the whole is complete: with
    ``k`` searches each moves at ``1/k`` of the speed. Under the disk models LaCAM either solves an
    instance quickly or stalls in one region of its configurations (a jam in a corridor): on the
-   Maze 50 instances it failed in 10 s, other seeds solve some within a second;
+   Maze 50 instances it failed in 10 s, other seeds solve some within a second. The intervals
+   grow so that each search keeps a share of the time worth having: the restarts that solved
+   Maze 100 instances needed 0.5-1.5 s of their own (on 41 hard Maze 100 instances, growth 1.5,
+   2 and 3 each solved 17, one restart every 0.25 s 13);
 2. with ``anytime`` (the default), LaCAM*'s search goes on in slices of
    ``SLICE`` constraint nodes, and, with ``refine`` (the default), after each slice
    large-neighbourhood refinement (``search.lacam.refine``) runs for ``REFINE_SHARE`` times as
@@ -55,7 +59,20 @@ from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, PlanResult, Stats
 from search.result import TIMEOUT as TIMED_OUT
 from search.validate import arrival_time
 
-RESTART_S = 0.25  # seconds between restarts before the first solution (``restarts``)
+RESTART_S = 0.25  # seconds to the first restart (``restarts``)
+RESTART_GROWTH = 2.0  # each interval between restarts this many times the one before
+
+
+def restart_at(k: int) -> float:
+    """Seconds from the start after which restart ``k`` (1, 2, ...) joins: ``RESTART_S`` times
+    ``1 + g + ... + g**(k-1)`` for the growth ``g``."""
+    g = RESTART_GROWTH
+    if g == 1:
+        return RESTART_S * k
+    k = min(k, 64)  # past that, centuries (and g**k could overflow): the same as never
+    return RESTART_S * (g**k - 1) / (g - 1)
+
+
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
 # bytes charged per word of ``Search.counters()["held"]``: its words are 4 bytes in the compiled
@@ -131,8 +148,8 @@ def lacam(
     restarts: bool = True,
     prefer=None,
 ) -> PlanResult:
-    """``restarts``: before the first solution, one more seeded search every ``RESTART_S``
-    seconds (see the module's note). ``prefer``: a
+    """``restarts``: before the first solution, one more seeded search at each of the times
+    ``restart_at`` gives (see the module's note). ``prefer``: a
     ``search.lacam.guide.MovePreference`` ordering PIBT's moves (in place of ``guide``'s
     table); built, and compiled, by the caller before the call.
 
@@ -207,7 +224,7 @@ def lacam(
     turn = 0  # the attempt whose slice is next, before the first solution
     while True:
         j = turn % len(attempts)
-        if j == 0 and restarts and paths is None and time.perf_counter() - t0 >= RESTART_S * len(attempts):
+        if j == 0 and restarts and paths is None and time.perf_counter() - t0 >= restart_at(len(attempts)):
             attempts.append(attempt(len(attempts)))  # joins at the end of a round: each has one turn a round
         turn += 1
         current = attempts[j]
