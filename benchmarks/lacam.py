@@ -12,7 +12,8 @@
 sweep, so the rows pair with theirs), solved with ``plan(inst, "lacam", anytime=False)`` (LaCAM:
 its first solution; ``--no-restarts``: one search, no restarts), each solution checked
 (``checked``). A cell records whether it ran with restarts (cells without the key ran before
-restarts existed: one search). Reports the share solved within the
+restarts existed: one search) and their interval growth (``--restart-growth``; cells without
+it: evenly spaced, 1). Reports the share solved within the
 limit (Wilson 95% interval), the median and largest time to the first solution, and the median
 flowtime over the lower bound.
 
@@ -46,6 +47,16 @@ import time
 
 from benchmarks.common import machine, write_json
 from experiments.cli import AGENTS, main_guard
+
+
+def _growth(text: str) -> float:
+    try:
+        g = float(text)
+    except ValueError:
+        g = math.nan
+    if not g >= 1 or math.isinf(g):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of at least 1")
+    return g
 
 
 def _cell(text: str) -> tuple[str, int]:
@@ -82,7 +93,24 @@ def checked(inst, paths) -> bool:
     return True
 
 
-def success_cell(env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True) -> dict:
+def success_cell(
+    env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True, growth: float | None = None
+) -> dict:
+    """One cell; ``growth``: the restarts' ``RESTART_GROWTH`` for this cell (None: the planner's)."""
+    from search.lacam import planner
+
+    kept = planner.RESTART_GROWTH
+    planner.RESTART_GROWTH = kept if growth is None else growth
+    try:
+        cell = _success_cell(env, agents, model, n, time_limit, restarts)
+    finally:
+        used, planner.RESTART_GROWTH = planner.RESTART_GROWTH, kept
+    if restarts:
+        cell["restart_growth"] = used
+    return cell
+
+
+def _success_cell(env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool) -> dict:
     from experiments.runs import code_version, instance_seed, wilson
     from search.errors import InputError
     from search.instance import random_instance
@@ -212,8 +240,14 @@ def restarted(cell: dict) -> bool:
     return cell.get("restarts", False)
 
 
+def growth_of(cell: dict) -> float | None:
+    """The restarts' interval growth a cell ran with (None without restarts; cells from before
+    the setting ran evenly spaced restarts: 1)."""
+    return cell.get("restart_growth", 1.0) if restarted(cell) else None
+
+
 def key(cell: dict) -> tuple:
-    return (cell["env"], cell["agents"], cell["model"], cell["n"], cell["time_limit"], restarted(cell))
+    return (cell["env"], cell["agents"], cell["model"], cell["n"], cell["time_limit"], restarted(cell), growth_of(cell))
 
 
 def _cells(path: str) -> list:
@@ -284,6 +318,12 @@ def main(argv=None) -> int:
         help="LaCAM's restarts before the first solution (the default); --no-restarts: one search",
     )
     s.add_argument(
+        "--restart-growth",
+        type=_growth,
+        default=None,
+        help="each interval between restarts this many times the one before (default: the planner's RESTART_GROWTH)",
+    )
+    s.add_argument(
         "--resume",
         action="store_true",
         help="keep the cells FILE holds already (same environment, agents, model, n, limit and restarts); run the rest",
@@ -309,15 +349,18 @@ def main(argv=None) -> int:
             write_json(a.json, {"machine": machine(), "what": "scan", "iterations": a.iterations, "rows": rows})
         return 0
     if a.what == "success":
+        from search.lacam import planner
+
         cells = []
         if a.resume and os.path.exists(a.json):
             cells = _cells(a.json)
         have = {key(c) for c in cells}
         for model in a.models:
             for m in a.agents:
-                if (a.env, m, model, a.n, a.time_limit, a.restarts) in have:
+                growth = (a.restart_growth or planner.RESTART_GROWTH) if a.restarts else None
+                if (a.env, m, model, a.n, a.time_limit, a.restarts, growth) in have:
                     continue
-                c = success_cell(a.env, m, model, a.n, a.time_limit, a.restarts)
+                c = success_cell(a.env, m, model, a.n, a.time_limit, a.restarts, a.restart_growth)
                 cells.append(c)
                 cells.sort(key=lambda c: (c["env"], c["model"], c["agents"], not restarted(c)))
                 print(

@@ -496,6 +496,39 @@ def t_moves_agreement(d):
     ]
 
 
+def t_lacam_restart_growth(d):
+    """``benchmarks.lacam success --restart-growth G``: LaCAM with growing intervals between its
+    restarts, paired with the evenly spaced default on the same instances."""
+    rows = [["env", "agents", "growth", "solved: growing / even", "only growing / only even", "McNemar p"]]
+    from experiments.runs import mcnemar_exact
+
+    even = {}
+    for name, _, _ in LACAM_SUCCESS:
+        path = os.path.join(ROOT, "benchmarks", "results", f"lacam-{name}.json")
+        for c in json.load(open(path))["cells"] if os.path.exists(path) else []:
+            if _restarted(c) and c.get("restart_growth", 1.0) == 1.0:
+                even[(c["env"], c["agents"], c["model"], c["n"], c["time_limit"])] = c
+    for c in d["cells"]:
+        other = even.get((c["env"], c["agents"], c["model"], c["n"], c["time_limit"]))
+        if other is None:
+            continue
+        theirs = {r["k"]: r["solved"] for r in other["runs"]}
+        pairs = [(r["solved"], theirs[r["k"]]) for r in c["runs"] if r["k"] in theirs]
+        gain = sum(a and not b for a, b in pairs)
+        loss = sum(b and not a for a, b in pairs)
+        rows.append(
+            [
+                c["env"],
+                str(c["agents"]),
+                f"{c['restart_growth']:g}",
+                f"{c['solved']} / {other['solved']} of {c.get('placed', c['n'])}",
+                f"{gain} / {loss}",
+                f"{mcnemar_exact(gain, loss):.2g}",
+            ]
+        )
+    return rows
+
+
 def t_lacam_scan(d):
     """``benchmarks.lacam scan``: the generator with its near lists against every agent scanned,
     the same configurations on the same instances, one after the other."""
@@ -1449,6 +1482,12 @@ TABLES: dict[str, Table] = {
         "python -m benchmarks.lacam grid --lacam3 PATH/build/main --agents 100 200 300 400 --seeds 0 1 2 3 4 "
         "--time-limit 30 --json FILE",
         t_lacam_grid,
+    ),
+    "lacam-restart-growth": Table(
+        "benchmarks/results/lacam-restart-growth.json",
+        "python -m benchmarks.lacam success --env maze --agents 10 14 20 26 30 40 50 100 --restart-growth 2 "
+        "--json FILE --resume; the same with --env box --agents 4 6 8 10 12 14 16 18 20",
+        t_lacam_restart_growth,
     ),
     "lacam-scan": Table(
         "benchmarks/results/lacam-scan.json",

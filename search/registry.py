@@ -234,7 +234,7 @@ register(
                 "restarts",
                 True,
                 bool,
-                "before the first solution, one more seeded LaCAM at 0.25, 0.75, 1.75, 3.75 s, ..., taking turns",
+                "before the first solution, one more seeded LaCAM every 0.25 s, the searches taking turns",
             ),
             _CORE,
             Setting(

@@ -183,11 +183,12 @@ def test_a_restart_gives_the_first_solution_the_same_on_both_cores(monkeypatch):
     assert with_[0] != without[0]
 
 
-def test_restarts_join_at_growing_intervals(monkeypatch):
-    """0.25, 0.75, 1.75, 3.75 s: each interval twice the one before; growth 1: evenly spaced."""
-    assert [planner.restart_at(k) for k in range(1, 5)] == [0.25, 0.75, 1.75, 3.75]
-    monkeypatch.setattr(planner, "RESTART_GROWTH", 1.0)
+def test_restart_times(monkeypatch):
+    """Evenly spaced by default (0.25 s); with growth 2 each interval twice the one before."""
     assert [planner.restart_at(k) for k in range(1, 4)] == [0.25, 0.5, 0.75]
+    monkeypatch.setattr(planner, "RESTART_GROWTH", 2.0)
+    assert [planner.restart_at(k) for k in range(1, 5)] == [0.25, 0.75, 1.75, 3.75]
+    assert planner.restart_at(10_000) > 1e18  # no overflow
     monkeypatch.setattr(planner, "RESTART_S", 0.0)
     assert planner.restart_at(7) == 0.0  # a restart every round (the tests below)
 

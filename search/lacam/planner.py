@@ -8,17 +8,17 @@ off the clock. Then:
    swept model a second LaCAM runs beside it, slice for slice, on the serialisable relaxation
    (``search.lacam.relax``); its first solution, serialised, is a swept one, which the swept
    search then prunes against. Restarts: while there is no solution one more LaCAM joins at
-   each of the times ``restart_at`` gives (0.25, 0.75, 1.75, 3.75, 7.75 s, ...: each interval
-   twice the one before), with its own tie-break noise and priorities (``reseeded``), and the searches
+   each of the times ``restart_at`` gives (every 0.25 s), with its own tie-break noise and
+   priorities (``reseeded``), and the searches
    take their slices in turn, one each a round (a new one joins only as a round ends); the
    first to find a solution is the one that goes on. Each search is complete on its own and
    every one, the first included, has a slice in every round, so the whole is complete: with
    ``k`` searches each moves at ``1/k`` of the speed. Under the disk models LaCAM either solves an
    instance quickly or stalls in one region of its configurations (a jam in a corridor): on the
-   Maze 50 instances it failed in 10 s, other seeds solve some within a second. The intervals
-   grow so that each search keeps a share of the time worth having: the restarts that solved
-   Maze 100 instances needed 0.5-1.5 s of their own (on 41 hard Maze 100 instances, growth 1.5,
-   2 and 3 each solved 17, one restart every 0.25 s 13);
+   Maze 50 instances it failed in 10 s, other seeds solve some within a second. Growing
+   intervals (``RESTART_GROWTH`` 2: 0.25, 0.75, 1.75, 3.75 s, ...) leave each search more time
+   but make fewer; on the success cells they solved 2 more Maze 100 instances and 3 to 4 fewer
+   on Maze 40 and 50 (``docs/planners.md``), so the intervals stay even;
 2. with ``anytime`` (the default), LaCAM*'s search goes on in slices of
    ``SLICE`` constraint nodes, and, with ``refine`` (the default), after each slice
    large-neighbourhood refinement (``search.lacam.refine``) runs for ``REFINE_SHARE`` times as
@@ -60,7 +60,7 @@ from search.result import TIMEOUT as TIMED_OUT
 from search.validate import arrival_time
 
 RESTART_S = 0.25  # seconds to the first restart (``restarts``)
-RESTART_GROWTH = 2.0  # each interval between restarts this many times the one before
+RESTART_GROWTH = 1.0  # each interval between restarts this many times the one before
 
 
 def restart_at(k: int) -> float:
