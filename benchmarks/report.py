@@ -253,13 +253,18 @@ def t_grid(d):
 
 
 def _paper_sweep(env: str) -> dict:
-    """The paper sweep's runs of ``env`` by (agents, k): {spec: solved}."""
+    """The 60 s runs of ``env`` by (agents, k): {spec: solved}, from the paper sweep and, past its
+    counts, the dense one (EECBS and focal search beside LaCAM's densest cells)."""
     from experiments.runs import load_runs
 
-    _, runs = load_runs(os.path.join(ROOT, f"experiments/results/paper-{env}"))
     out: dict = {}
-    for r in runs:
-        out.setdefault((r["agents"], r["k"]), {})[r["spec"]] = r["status"] == "solved"
+    for name in (f"paper-{env}", f"dense-{env}"):
+        folder = os.path.join(ROOT, "experiments", "results", name)
+        if not os.path.isdir(folder):
+            continue
+        _, runs = load_runs(folder)
+        for r in runs:
+            out.setdefault((r["agents"], r["k"]), {})[r["spec"]] = r["status"] == "solved"
     return out
 
 
@@ -282,7 +287,7 @@ def t_lacam_success(d):
             "median / max s to first",
             "median flowtime / LB",
             "one search (no restarts): solved; only with / only without restarts, McNemar p",
-            "paper sweep's best at 60 s (same instances)",
+            "constraint-tree planners' best at 60 s (same instances)",
             "LaCAM on those",
         ]
     ]
@@ -538,8 +543,8 @@ def t_lacam_scan(d):
             "agents",
             "generator",
             "instances",
-            "configurations / s: near lists / every agent",
-            "pair tests per configuration: near / every",
+            "configurations / s (pooled): near lists / every agent",
+            "pair tests per configuration (pooled): near / every",
             "median time ratio (every / near)",
         ]
     ]
@@ -550,11 +555,11 @@ def t_lacam_scan(d):
     for env, m, kind in seen:
         rs = [r for r in d["rows"] if (r["env"], r["agents"], r["generator"]) == (env, m, kind)]
 
-        def rate(side):
-            return statistics.median(r[side]["generated"] / r[side]["s"] for r in rs)
+        def rate(side):  # pooled over the instances
+            return sum(r[side]["generated"] for r in rs) / sum(r[side]["s"] for r in rs)
 
         def tests(side):
-            return statistics.median(r[side]["checks"] / max(r[side]["generated"], 1) for r in rs)
+            return sum(r[side]["checks"] for r in rs) / max(1, sum(r[side]["generated"] for r in rs))
 
         rows.append(
             [
