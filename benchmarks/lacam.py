@@ -46,7 +46,7 @@ import tempfile
 import time
 
 from benchmarks.common import machine, write_json
-from experiments.cli import AGENTS, main_guard
+from experiments.cli import AGENTS, count, main_guard, seed_int
 
 
 def _growth(text: str) -> float:
@@ -336,8 +336,8 @@ def main(argv=None) -> int:
     g.add_argument("--json", required=True)
     c = sub.add_parser("scan")
     c.add_argument("--cells", type=_cell, nargs="+", default=[("maze", 50), ("maze", 100), ("maze", 150), ("box", 20)])
-    c.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
-    c.add_argument("--iterations", type=int, default=3000)
+    c.add_argument("--seeds", type=seed_int, nargs="+", default=[0, 1, 2, 3, 4])
+    c.add_argument("--iterations", type=count(1, 10**8, "iterations"), default=3000)
     c.add_argument("--json", required=True)
     a = ap.parse_args(argv)
     if a.what == "scan":

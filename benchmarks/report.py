@@ -291,8 +291,6 @@ def t_lacam_success(d):
             "LaCAM on those",
         ]
     ]
-    from experiments.runs import mcnemar_exact
-
     alone = {(c["env"], c["agents"], c["model"]): c for c in d["cells"] if not _restarted(c)}
     shown = [c for c in d["cells"] if _restarted(c)]
     shown_keys = {(c["env"], c["agents"], c["model"]) for c in shown}
@@ -304,11 +302,7 @@ def t_lacam_success(d):
         one = "-"
         other = alone.get((c["env"], c["agents"], c["model"]))
         if _restarted(c) and other is not None:
-            theirs = {r["k"]: r["solved"] for r in other["runs"]}
-            pairs = [(r["solved"], theirs[r["k"]]) for r in c["runs"] if r["k"] in theirs]
-            gain = sum(a and not b for a, b in pairs)
-            loss = sum(b and not a for a, b in pairs)
-            p = mcnemar_exact(gain, loss)
+            gain, loss, p = _paired_success(c, other)
             one = f"{other['solved']}/{other.get('placed', other['n'])}; {gain} / {loss}, p = {p:.2g}"
         best, mine = "-", "-"
         if c["model"] == "swept":
@@ -318,9 +312,9 @@ def t_lacam_success(d):
                 for spec, ok in sweep.get((c["agents"], r["k"]), {}).items():
                     by_spec.setdefault(spec, []).append((ok, r["solved"]))
             if by_spec:
-                spec, pairs_ = max(by_spec.items(), key=lambda kv: (sum(a for a, _ in kv[1]) / len(kv[1]), len(kv[1])))
-                best = f"`{spec}` {sum(a for a, _ in pairs_)}/{len(pairs_)}"
-                mine = f"{sum(b for _, b in pairs_)}/{len(pairs_)}"
+                spec, pairs = max(by_spec.items(), key=lambda kv: (sum(a for a, _ in kv[1]) / len(kv[1]), len(kv[1])))
+                best = f"`{spec}` {sum(a for a, _ in pairs)}/{len(pairs)}"
+                mine = f"{sum(b for _, b in pairs)}/{len(pairs)}"
         rows.append(
             [
                 c["env"],
@@ -501,11 +495,21 @@ def t_moves_agreement(d):
     ]
 
 
+def _paired_success(c: dict, other: dict) -> tuple[int, int, float]:
+    """Instances solved only in cell ``c`` and only in ``other`` (matched by k), exact McNemar p."""
+    from experiments.runs import mcnemar_exact
+
+    theirs = {r["k"]: r["solved"] for r in other["runs"]}
+    pairs = [(r["solved"], theirs[r["k"]]) for r in c["runs"] if r["k"] in theirs]
+    gain = sum(a and not b for a, b in pairs)
+    loss = sum(b and not a for a, b in pairs)
+    return gain, loss, mcnemar_exact(gain, loss)
+
+
 def t_lacam_restart_growth(d):
     """``benchmarks.lacam success --restart-growth G``: LaCAM with growing intervals between its
     restarts, paired with the evenly spaced default on the same instances."""
     rows = [["env", "agents", "growth", "solved: growing / even", "only growing / only even", "McNemar p"]]
-    from experiments.runs import mcnemar_exact
 
     even = {}
     for name, _, _ in LACAM_SUCCESS:
@@ -517,10 +521,7 @@ def t_lacam_restart_growth(d):
         other = even.get((c["env"], c["agents"], c["model"], c["n"], c["time_limit"]))
         if other is None:
             continue
-        theirs = {r["k"]: r["solved"] for r in other["runs"]}
-        pairs = [(r["solved"], theirs[r["k"]]) for r in c["runs"] if r["k"] in theirs]
-        gain = sum(a and not b for a, b in pairs)
-        loss = sum(b and not a for a, b in pairs)
+        gain, loss, p = _paired_success(c, other)
         rows.append(
             [
                 c["env"],
@@ -528,7 +529,7 @@ def t_lacam_restart_growth(d):
                 f"{c['restart_growth']:g}",
                 f"{c['solved']} / {other['solved']} of {c.get('placed', c['n'])}",
                 f"{gain} / {loss}",
-                f"{mcnemar_exact(gain, loss):.2g}",
+                f"{p:.2g}",
             ]
         )
     return rows

@@ -25,7 +25,7 @@ saved) and only when the vertex has fewer neighbours than agents (its neighbours
 near), so a search that never needs it pays nothing; both implementations compute it with the same float
 operations and the same rule, so they test the same pairs in the same order. On Maze (1,000
 vertices) a vertex has about 30 near vertices, on Box about 190 (longer edges, larger disks):
-on Maze the lists take over from about 30 agents up, on Box never (``python -m benchmarks.lacam
+on Maze they pay from ``NEAR_AGENTS`` (40) agents up, on Box never (``python -m benchmarks.lacam
 scan`` measures the gain). ``near=False`` turns them off (every agent tested, as before them).
 
 ``Tables`` holds, per instance: positions, adjacency, ``reach``, each agent's hop distances to
