@@ -13,7 +13,8 @@ sweep, so the rows pair with theirs), solved with ``plan(inst, "lacam", anytime=
 its first solution; ``--no-restarts``: one search, no restarts), each solution checked
 (``checked``). A cell records whether it ran with restarts (cells without the key ran before
 restarts existed: one search) and their interval growth (``--restart-growth``; cells without
-it: evenly spaced, 1). Reports the share solved within the
+it: evenly spaced, 1) and, under the swept model, the relaxations searched beside it
+(``--relaxations``; cells without the key: the serialisable one alone). Reports the share solved within the
 limit (Wilson 95% interval), the median and largest time to the first solution, and the median
 flowtime over the lower bound.
 
@@ -94,19 +95,31 @@ def checked(inst, paths) -> bool:
 
 
 def success_cell(
-    env: str, agents: int, model: str, n: int, time_limit: float, restarts: bool = True, growth: float | None = None
+    env: str,
+    agents: int,
+    model: str,
+    n: int,
+    time_limit: float,
+    restarts: bool = True,
+    growth: float | None = None,
+    relaxations: tuple[str, ...] | None = None,
 ) -> dict:
-    """One cell; ``growth``: the restarts' ``RESTART_GROWTH`` for this cell (None: the planner's)."""
+    """One cell; ``growth``: the restarts' ``RESTART_GROWTH`` for this cell, ``relaxations``: the
+    swept model's ``RELAXATIONS`` (None: the planner's)."""
     from search.lacam import planner
 
-    kept = planner.RESTART_GROWTH
-    planner.RESTART_GROWTH = kept if growth is None else growth
+    kept = planner.RESTART_GROWTH, planner.RELAXATIONS
+    planner.RESTART_GROWTH = kept[0] if growth is None else growth
+    planner.RELAXATIONS = kept[1] if relaxations is None else tuple(relaxations)
     try:
         cell = _success_cell(env, agents, model, n, time_limit, restarts)
     finally:
-        used, planner.RESTART_GROWTH = planner.RESTART_GROWTH, kept
+        used = planner.RESTART_GROWTH, planner.RELAXATIONS
+        planner.RESTART_GROWTH, planner.RELAXATIONS = kept
     if restarts:
-        cell["restart_growth"] = used
+        cell["restart_growth"] = used[0]
+    if model == "swept":
+        cell["relaxations"] = list(used[1])
     return cell
 
 
@@ -246,8 +259,25 @@ def growth_of(cell: dict) -> float | None:
     return cell.get("restart_growth", 1.0) if restarted(cell) else None
 
 
+def relaxations_of(cell: dict) -> tuple[str, ...] | None:
+    """The relaxations a swept cell ran beside its searches (cells from before the setting: the
+    serialisable one alone); None for the other models."""
+    if cell["model"] != "swept":
+        return None
+    return tuple(cell.get("relaxations", ["serialisable"]))
+
+
 def key(cell: dict) -> tuple:
-    return (cell["env"], cell["agents"], cell["model"], cell["n"], cell["time_limit"], restarted(cell), growth_of(cell))
+    return (
+        cell["env"],
+        cell["agents"],
+        cell["model"],
+        cell["n"],
+        cell["time_limit"],
+        restarted(cell),
+        growth_of(cell),
+        relaxations_of(cell),
+    )
 
 
 def _cells(path: str) -> list:
@@ -272,7 +302,7 @@ def scan_cell(env: str, agents: int, seeds: list[int], iterations: int) -> list[
     from experiments.runs import instance_seed
     from search.errors import InputError
     from search.instance import random_instance
-    from search.lacam.planner import make_search
+    from search.lacam.highlevel import make_search
     from search.lacam.tables import build_tables, initial_priorities
 
     rows = []
@@ -324,9 +354,17 @@ def main(argv=None) -> int:
         help="each interval between restarts this many times the one before (default: the planner's RESTART_GROWTH)",
     )
     s.add_argument(
+        "--relaxations",
+        nargs="+",
+        choices=["serialisable", "kinematic"],
+        default=None,
+        help="under the swept model, the relaxations searched beside it (default: the planner's RELAXATIONS)",
+    )
+    s.add_argument(
         "--resume",
         action="store_true",
-        help="keep the cells FILE holds already (same environment, agents, model, n, limit and restarts); run the rest",
+        help="keep the cells FILE holds already (same environment, agents, model, n, limit, restarts and "
+        "relaxations); run the rest",
     )
     g = sub.add_parser("grid")
     g.add_argument("--lacam3", required=True, help="lacam3's built binary (build/main)")
@@ -358,9 +396,10 @@ def main(argv=None) -> int:
         for model in a.models:
             for m in a.agents:
                 growth = (a.restart_growth or planner.RESTART_GROWTH) if a.restarts else None
-                if (a.env, m, model, a.n, a.time_limit, a.restarts, growth) in have:
+                relax = tuple(a.relaxations or planner.RELAXATIONS) if model == "swept" else None
+                if (a.env, m, model, a.n, a.time_limit, a.restarts, growth, relax) in have:
                     continue
-                c = success_cell(a.env, m, model, a.n, a.time_limit, a.restarts, a.restart_growth)
+                c = success_cell(a.env, m, model, a.n, a.time_limit, a.restarts, a.restart_growth, a.relaxations)
                 cells.append(c)
                 cells.sort(key=lambda c: (c["env"], c["model"], c["agents"], not restarted(c)))
                 print(

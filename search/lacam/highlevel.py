@@ -89,6 +89,16 @@ def flowtime_of(configs, goals) -> int:
     return sum(arrival_time([c[a] for c in configs]) for a in range(len(goals)))
 
 
+def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
+    """The high-level search on ``core`` (``compiled`` or ``python``, as ``resolve_core`` gives it):
+    the compiled kernel or the Python reference; ``prefer``: a move preference or None."""
+    if core == "python":
+        return Search(tables, priorities, anytime, prefer)
+    from search._lacam import Search as Compiled
+
+    return Compiled(tables, priorities, anytime, prefer)
+
+
 class Search:
     """LaCAM (``anytime=False``: stop at the first goal) or LaCAM* over ``tables``."""
 

@@ -51,9 +51,10 @@ import numpy as np
 from search.errors import InputError
 from search.kernels import choose_kernels, resolve_core
 from search.lacam.guide import GUIDES, guide_of
-from search.lacam.highlevel import EXHAUSTED, TIMEOUT, Search, flowtime_of
+from search.lacam.highlevel import EXHAUSTED, TIMEOUT, flowtime_of, make_search
 from search.lacam.refine import Refiner
 from search.lacam.relax import serialise
+from search.lacam.repair import StepSolver, repaired
 from search.lacam.tables import NOISE_SIZE, build_tables, initial_priorities
 from search.result import INFEASIBLE, NODE_LIMIT, SOLVED, PlanResult, Stats
 from search.result import TIMEOUT as TIMED_OUT
@@ -73,6 +74,11 @@ def restart_at(k: int) -> float:
     return RESTART_S * (g**k - 1) / (g - 1)
 
 
+# under the swept model, the relaxations whose searches run beside each swept one until the
+# first solution: the serialisable one (its solutions serialise as they are) and the kinematic
+# model (its solutions are layered, and the steps that cannot be are searched again)
+RELAXATIONS: tuple[str, ...] = ("serialisable", "kinematic")
+
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
 # bytes charged per word of ``Search.counters()["held"]``: its words are 4 bytes in the compiled
@@ -80,35 +86,27 @@ REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution e
 WORD = 8
 
 
-def make_search(core: str, tables, priorities, anytime: bool, prefer=None):
-    """The high-level search on ``core`` (``compiled`` or ``python``, as ``resolve_core`` gives it):
-    the compiled kernel or the Python reference; ``prefer``: a move preference or None."""
-    if core == "python":
-        return Search(tables, priorities, anytime, prefer)
-    from search._lacam import Search as Compiled
-
-    return Compiled(tables, priorities, anytime, prefer)
-
-
 class Attempt:
-    """One seeded LaCAM search and, under the swept model, its serialisable relaxation's beside it
-    (``relaxed``, until it gives a first solution or is dropped)."""
+    """One seeded LaCAM search and, under the swept model, the searches of its relaxations
+    beside it (``relaxed``, by model, each until it gives a first solution or is dropped)."""
 
     def __init__(self, core: str, tables, priorities, anytime: bool, prefer=None):
         self.search = make_search(core, tables, priorities, anytime, prefer)
-        self.relaxed = None
+        self.relaxed: dict = {}
         if tables.model == "swept":
-            self.relaxed = make_search(core, tables.relaxation(), priorities, False, prefer)
-        self.dropped: dict = {}  # the relaxation's counters, once it is dropped
+            for model in RELAXATIONS:
+                self.relaxed[model] = make_search(core, tables.relaxation(model), priorities, False, prefer)
+        self.dropped: dict = {}  # the dropped relaxations' counters, summed
 
-    def drop_relaxation(self) -> None:
-        if self.relaxed is not None:
-            self.dropped = self.relaxed.counters()
-            self.relaxed = None
+    def drop(self, model: str | None = None) -> None:
+        """Stop the relaxation ``model`` (None: all of them), keeping its counters."""
+        for name in list(self.relaxed) if model is None else [model]:
+            for k, v in self.relaxed.pop(name).counters().items():
+                self.dropped[k] = self.dropped.get(k, 0) + v
 
     def count(self, name: str) -> int:
-        """A counter over both searches, the dropped relaxation's included."""
-        return counted(name, self.search, self.relaxed) + self.dropped.get(name, 0)
+        """A counter over every search, the dropped relaxations' included."""
+        return counted(name, self.search, *self.relaxed.values()) + self.dropped.get(name, 0)
 
 
 def reseeded(tables, seed: int, k: int):
@@ -195,6 +193,7 @@ def lacam(
         t, priorities = reseeded(tables, seed, k)
         return Attempt(core, t, priorities, anytime, prefer)
 
+    step_solver = StepSolver(tables, core, seed) if tables.model == "swept" else None
     attempts = [attempt(0)]  # before the first solution: every restart, taken in turn
     ended: list[Attempt] = []  # restarts given up once one of them found a solution
     lb = tables.lower_bound()
@@ -229,21 +228,29 @@ def lacam(
         turn += 1
         current = attempts[j]
         search = current.search
-        relaxed = current.relaxed
-        if relaxed is not None and paths is None:
+        exhausted = False
+        for model, relaxed in list(current.relaxed.items()) if paths is None else []:
             rstatus = relaxed.run(SLICE, deadline)
             if relaxed.best_configs is not None:
-                swept = serialise(tables, relaxed.best_configs)
-                current.drop_relaxation()
+                if model == "serialisable":
+                    swept = serialise(tables, relaxed.best_configs)
+                else:
+                    swept = repaired(tables, relaxed.best_configs, step_solver, deadline)
+                current.drop(model)
                 if swept is not None:
                     cost = flowtime_of(swept, goals)
                     take(paths_of(swept, goals), cost)
-                    log["first_from"] = "relaxation"
+                    log["first_from"] = model
                     search.offer(cost)
+                    current.drop()
                     keep(j)
-            elif rstatus == EXHAUSTED:  # every swept step is a step of the relaxation: none exists
-                stopped = "infeasible"
+                    break
+            elif rstatus == EXHAUSTED:  # every swept step is a step of each relaxation: none exists
+                exhausted = True
                 break
+        if exhausted:
+            stopped = "infeasible"
+            break
         s0 = time.perf_counter()
         status = search.run(SLICE, deadline) if searching else TIMEOUT
         slice_s = time.perf_counter() - s0

@@ -143,9 +143,10 @@ class Tables:
         )
         return b_first, a_first
 
-    def relaxation(self) -> Tables:
-        """The same tables under the serialisable relaxation (``search.lacam.relax``)."""
-        return dataclasses.replace(self, model="serialisable", code=MODEL_CODES["serialisable"])
+    def relaxation(self, model: str = "serialisable") -> Tables:
+        """The same tables under a weaker model: the serialisable relaxation
+        (``search.lacam.relax``) or the kinematic model (``search.lacam.repair``)."""
+        return dataclasses.replace(self, model=model, code=MODEL_CODES[model])
 
     def guided(self, guide: list[list[int]]) -> Tables:
         """The same tables with PIBT's moves ordered by ``guide`` (``search.lacam.guide``)."""
