@@ -149,6 +149,7 @@ def _success_cell(env: str, agents: int, model: str, n: int, time_limit: float, 
                 "nodes": r.anytime["nodes"],
                 "restarts": r.anytime["restarts"],
                 "first_attempt": r.anytime.get("first_attempt"),
+                "first_from": r.anytime.get("first_from"),
             }
         )
     solved = [x for x in runs if x["solved"]]

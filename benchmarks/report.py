@@ -535,6 +535,45 @@ def t_lacam_restart_growth(d):
     return rows
 
 
+def _relaxations(cell: dict) -> tuple[str, ...]:
+    """The relaxations a swept success cell searched beside it (before the setting: serialisable)."""
+    return tuple(cell.get("relaxations", ["serialisable"]))
+
+
+def t_lacam_relaxations(d):
+    """``benchmarks.lacam success --relaxations ...``: under the swept model, LaCAM with the
+    kinematic search (repaired) beside the serialisable relaxation, paired with the serialisable
+    one alone on the same instances, the two measured side by side."""
+    rows = [
+        [
+            "env",
+            "agents",
+            "solved: with kinematic / serialisable alone",
+            "only with / only without",
+            "McNemar p",
+            "median s to first: with / without",
+        ]
+    ]
+    cells = {(c["env"], c["agents"], c["n"], _relaxations(c)): c for c in d["cells"]}
+    for (env, agents, n, relax), c in sorted(cells.items()):
+        other = cells.get((env, agents, n, ("serialisable",)))
+        if relax == ("serialisable",) or other is None:
+            continue
+        gain, loss, p = _paired_success(c, other)
+        first = [f"{x['median_first_s']:.3f}" if x["median_first_s"] is not None else "-" for x in (c, other)]
+        rows.append(
+            [
+                env,
+                str(agents),
+                f"{c['solved']} / {other['solved']} of {c.get('placed', c['n'])}",
+                f"{gain} / {loss}",
+                f"{p:.2g}",
+                " / ".join(first),
+            ]
+        )
+    return rows
+
+
 def t_lacam_scan(d):
     """``benchmarks.lacam scan``: the generator with its near lists against every agent scanned,
     the same configurations on the same instances, one after the other."""
@@ -1494,6 +1533,13 @@ TABLES: dict[str, Table] = {
         "python -m benchmarks.lacam success --env maze --agents 10 14 20 26 30 40 50 100 --restart-growth 2 "
         "--json FILE --resume; the same with --env box --agents 4 6 8 10 12 14 16 18 20",
         t_lacam_restart_growth,
+    ),
+    "lacam-relaxations": Table(
+        "benchmarks/results/lacam-relaxations.json",
+        "python -m benchmarks.lacam success --env box --agents 14 16 18 20 --relaxations serialisable kinematic "
+        "--json FILE --resume, and beside it the same without --relaxations (the serialisable one alone); the "
+        "same for --env maze --agents 50 100 and, with --n 30, 150 200",
+        t_lacam_relaxations,
     ),
     "lacam-scan": Table(
         "benchmarks/results/lacam-scan.json",

@@ -142,11 +142,12 @@ def test_lacam_star_is_optimal_and_complete_against_the_oracle(model):
 
 @pytest.mark.parametrize("model", MODELS)
 def test_restarts_keep_lacam_complete_and_optimal(model, monkeypatch):
-    """A restart every round (``RESTART_S = 0``) and slices of two constraint nodes, so that
+    """A restart every round (``RESTART_S = 0``) and slices of four constraint nodes, so that
     dozens of searches take turns: LaCAM still finds a solution exactly when the oracle has one
     (infeasibility proved otherwise), LaCAM* still proves the oracle's optimum, both cores alike."""
     monkeypatch.setattr(planner, "RESTART_S", 0.0)
-    monkeypatch.setattr(planner, "SLICE", 2)
+    monkeypatch.setattr(planner, "SLICE", 4)
+    most = 0
     for inst in tiny_cases(model, 10):
         opt = optimal_flowtime(inst)
         got = []
@@ -159,7 +160,9 @@ def test_restarts_keep_lacam_complete_and_optimal(model, monkeypatch):
             star = plan(inst, "lacam", core=core, time_limit=120, refine=False)
             assert star.flowtime == opt and star.anytime["proven"], (core, star.flowtime, opt)
             got.append((first.paths, first.anytime["restarts"], first.anytime["first_attempt"]))
+            most = max(most, first.anytime["restarts"])
         assert all(x == got[0] for x in got)
+    assert model == "graph" or most >= 24  # dozens of searches took turns on some instance
 
 
 def test_a_restart_gives_the_first_solution_the_same_on_both_cores(monkeypatch):
@@ -476,3 +479,61 @@ def _compiled():
     from search._lacam import Search as Compiled
 
     return Compiled
+
+
+def _triangle(pendant: bool):
+    """Three agents on a triangle of side 1 (radius 0.2), each to the next corner: a rotation,
+    valid under the kinematic model, that no layering serialises; with ``pendant`` a fourth
+    vertex beside the corners 0 and 1, where one agent can wait while the others go round."""
+    pos = [[0.0, 0.0], [1.0, 0.0], [0.5, 0.87]] + ([[0.5, -0.87]] if pendant else [])
+    edges = [(0, 1), (1, 2), (2, 0)] + ([(3, 0), (3, 1)] if pendant else [])
+    return line_instance(pos, [0, 1, 2], [1, 2, 0], radius=0.2, model="swept", edges=edges)
+
+
+@pytest.mark.parametrize("core", CORES)
+def test_a_rotation_is_searched_again_as_a_one_step_problem(core):
+    """The kinematic rotation does not serialise; ``repaired`` replaces it with the swept steps
+    the one-step search finds (one agent waits on the pendant vertex while the others go round),
+    which the validator passes; without the pendant vertex no swept way exists and the repair
+    gives up (``None``). Both cores give the same steps."""
+    from search.lacam.repair import StepSolver, repaired
+
+    inst = _triangle(True)
+    t = build_tables(inst, 0)
+    rotation = [[0, 1, 2], [1, 2, 0]]
+    assert relax.serialise_step(t, *rotation) is None
+    assert validate(inst.with_conflict_model("kinematic"), [[0, 1], [1, 2], [2, 0]]).ok
+    solver = StepSolver(t, core, 0)
+    got = repaired(t, rotation, solver)
+    assert got is not None and got[0] == rotation[0] and got[-1] == rotation[1]
+    assert solver.calls == solver.solved == 1
+    rep = validate(inst, paths_of(got, t.goals))
+    assert rep.ok and len(got) - 1 >= 3  # going round takes at least three swept steps
+    closed = build_tables(_triangle(False), 0)
+    assert repaired(closed, rotation, StepSolver(closed, core, 0)) is None
+    if core == "compiled":
+        assert got == repaired(t, rotation, StepSolver(t, "python", 0))
+
+
+@pytest.mark.parametrize("relaxations", [("kinematic",), ("serialisable", "kinematic")])
+def test_the_kinematic_relaxation_keeps_lacam_complete_and_its_solutions_valid(relaxations, monkeypatch):
+    """Under the swept model with the kinematic search beside it (alone, or with the serialisable
+    one) and slices of two constraint nodes: LaCAM finds a solution exactly when the oracle has
+    one, the validator passes it, both cores return the same; some first solutions come from the
+    kinematic search, repaired."""
+    monkeypatch.setattr(planner, "RELAXATIONS", relaxations)
+    monkeypatch.setattr(planner, "SLICE", 2)
+    sources = []
+    for inst in tiny_cases("swept", 10) + [_triangle(True)]:
+        opt = optimal_flowtime(inst)
+        got = []
+        for core in CORES:
+            first = plan(inst, "lacam", core=core, anytime=False, time_limit=120, restarts=False)
+            if opt is None:
+                assert first.status == "infeasible" and first.paths is None
+                continue
+            assert first.solved and validate(inst, first.paths).ok
+            got.append((first.paths, first.anytime["first_from"]))
+        assert all(x == got[0] for x in got)
+        sources += [g[1] for g in got[:1]]
+    assert "kinematic" in sources

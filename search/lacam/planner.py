@@ -7,7 +7,8 @@ off the clock. Then:
 1. LaCAM until the first solution (or a proof that none exists, or the time limit). Under the
    swept model a second LaCAM runs beside it, slice for slice, on the serialisable relaxation
    (``search.lacam.relax``); its first solution, serialised, is a swept one, which the swept
-   search then prunes against. Restarts: while there is no solution one more LaCAM joins at
+   search then prunes against (``RELAXATIONS`` may add the kinematic model beside it, whose
+   solutions ``search.lacam.repair`` makes swept). Restarts: while there is no solution one more LaCAM joins at
    each of the times ``restart_at`` gives (every 0.25 s), with its own tie-break noise and
    priorities (``reseeded``), and the searches
    take their slices in turn, one each a round (a new one joins only as a round ends); the
@@ -75,9 +76,12 @@ def restart_at(k: int) -> float:
 
 
 # under the swept model, the relaxations whose searches run beside each swept one until the
-# first solution: the serialisable one (its solutions serialise as they are) and the kinematic
-# model (its solutions are layered, and the steps that cannot be are searched again)
-RELAXATIONS: tuple[str, ...] = ("serialisable", "kinematic")
+# first solution: "serialisable" (its solutions serialise as they are) and "kinematic" (its
+# solutions are layered, and the steps that cannot be are searched again: ``search.lacam.repair``).
+# Adding the kinematic one, measured on the success cells from Maze 50 and Box 14 up, changed
+# no cell by more than two instances in either direction (``docs/planners.md``,
+# ``lacam-relaxations``): the default stays the serialisable one alone.
+RELAXATIONS: tuple[str, ...] = ("serialisable",)
 
 SLICE = 256  # constraint nodes per slice of LaCAM* between refinement rounds
 REFINE_SHARE = 4.0  # refinement time per unit of search time, once a solution exists
