@@ -1201,6 +1201,7 @@ MOVES_CMD = (
     "--time-limit 10 --json CELL --resume [--first K] [--anytime], then python -m experiments.moves summary CELL ... "
     "--checkpoint lacam-moves --json FILE"
 )
+DAGGER_CMD = MOVES_CMD.replace("lacam-moves", "lacam-moves-dagger")
 LACAM_SUCCESS = (
     ("maze", "maze", "10 14 20 26 30 40 50 100"),
     ("maze-dense", "maze", "150 200 --n 30"),
@@ -1520,6 +1521,14 @@ TABLES: dict[str, Table] = {
             ("lacam-moves-cost", t_lacam_moves_cost),
             ("lacam-moves-final", t_lacam_moves_final),
             ("lacam-moves-model", t_moves_agreement),
+        )
+    },
+    **{
+        name: Table("benchmarks/results/lacam-moves-dagger.json", DAGGER_CMD, fn)
+        for name, fn in (
+            ("lacam-moves-dagger", t_lacam_moves),
+            ("lacam-moves-dagger-cost", t_lacam_moves_cost),
+            ("lacam-moves-dagger-model", t_moves_agreement),
         )
     },
     "lacam-grid": Table(

@@ -434,6 +434,21 @@ def test_the_shipped_move_preference_inside_lacam():
     assert (plain.flowtime, plain.anytime["nodes"], plain.paths) != runs[0]
 
 
+def test_the_dagger_move_preference_loads_by_name():
+    """The DAgger round's model (``lacam-moves-dagger``) loads by name as a move preference of
+    the shipped model's shape, with parameters of its own."""
+    import jax
+
+    from experiments.moves import load_preference
+
+    first, c1 = load_preference("lacam-moves")
+    dagger, c2 = load_preference("lacam-moves-dagger")
+    assert c2["kind"] == "move-preference" and (c2["width"], c2["heads"]) == (c1["width"], c1["heads"])
+    assert c2["samples"]["train"] > c1["samples"]["train"]  # the on-policy states added
+    a, b = jax.tree_util.tree_leaves(first.params), jax.tree_util.tree_leaves(dagger.params)
+    assert [x.shape for x in a] == [x.shape for x in b] and any(bool((x != y).any()) for x, y in zip(a, b))
+
+
 @pytest.mark.slow
 def test_the_study_pipeline_runs_and_resumes(tmp_path, capsys):
     """``experiments.moves``: solutions kept per instance and resumed, a model trained on them
