@@ -157,8 +157,9 @@ def lacam(
 
     The result's ``anytime`` record: ``first_time_s`` and ``first_flowtime`` (the first
     solution), ``improvements`` ([seconds, flowtime] each time the incumbent improved),
-    ``proven``, ``stopped`` (why the run ended), ``lower_bound``, ``first_from`` (the swept
-    model's relaxation or the search itself), ``restarts`` (the searches begun after the first)
+    ``proven``, ``stopped`` (why the run ended), ``lower_bound``, ``first_from`` (under the
+    swept model ``relaxation``, the serialisable one, or ``kinematic``; else ``search``, the
+    search itself), ``restarts`` (the searches begun after the first)
     and ``first_attempt`` (which of them gave the first solution, 0: the run's own), the
     searches' ``nodes`` and ``rewires``, ``generated`` and ``new_configs`` (the configurations
     the generator returned over every search, and the configurations they hold, each search's
@@ -197,7 +198,7 @@ def lacam(
         t, priorities = reseeded(tables, seed, k)
         return Attempt(core, t, priorities, anytime, prefer)
 
-    step_solver = StepSolver(tables, core, seed) if tables.model == "swept" else None
+    step_solver = StepSolver(tables, core, seed) if "kinematic" in RELAXATIONS else None  # builds nothing yet
     attempts = [attempt(0)]  # before the first solution: every restart, taken in turn
     ended: list[Attempt] = []  # restarts given up once one of them found a solution
     lb = tables.lower_bound()
@@ -244,7 +245,7 @@ def lacam(
                 if swept is not None:
                     cost = flowtime_of(swept, goals)
                     take(paths_of(swept, goals), cost)
-                    log["first_from"] = model
+                    log["first_from"] = "relaxation" if model == "serialisable" else model
                     search.offer(cost)
                     current.drop()
                     keep(j)

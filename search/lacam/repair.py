@@ -1,20 +1,21 @@
 """A swept solution from a kinematic one: layer each step, and search again the steps that cannot be.
 
-Under the swept model the search and its serialisable relaxation (``search.lacam.relax``) both
-jam on crowded Maze instances: the relaxation refuses every rotation (a cycle of moves, each
-into the space another leaves), and in a crowd most ways through a corridor need one. The
-kinematic model allows rotations, and its LaCAM solves most of those instances within a second.
-Its steps mostly serialise as they are (``relax.serialise_step``: layers of moves with the
-others resting at an end); the few that do not (a rotation, or two agents that each need the
-other gone first) are each a small problem of their own: every agent one move from its goal.
-``repaired`` hands each of those to ``StepSolver``, which runs the swept search and its
+Under the swept model the serialisable relaxation (``search.lacam.relax``) refuses every
+rotation (a cycle of moves, each into the space another leaves); the kinematic model allows
+them. A kinematic solution's steps mostly serialise as they are (``relax.serialise_step``:
+layers of moves with the others resting at an end; on three Maze 100 solutions, all but 3 of
+119, 12 of 937 and 60 of 221 steps did). Each step that does not (a rotation, or two agents that
+each need the other gone first) is a small problem of its own: every agent one move from its
+goal. ``repaired`` hands each of those to ``StepSolver``, which runs the swept search and its
 serialisable relaxation on it, slice for slice, for at most ``STEP_SLICES`` slices each, and
 splices the swept configurations it finds into the sequence.
 
 The result is swept-valid by construction (every piece is a swept step), and the independent
 validator checks it as it checks every plan. It is not complete: a sub-problem may have no
 swept solution (a rotation with no room around it), and then this kinematic solution is given
-up; the swept search beside it keeps the whole complete (``search.lacam.planner``).
+up; the swept search beside it keeps the whole complete (``search.lacam.planner``). Beside the
+serialisable relaxation it solved no more of the success cells (``docs/planners.md``,
+``lacam-relaxations``): it is an option (``planner.RELAXATIONS``), off by default.
 """
 
 from __future__ import annotations
@@ -62,13 +63,15 @@ class StepSolver:
         self.t = tables
         self.core = core
         self.seed = seed
-        self.back = reversed_roadmap(tables)
+        self.back: scipy.sparse.csr_matrix | None = None  # ``reversed_roadmap``, on the first call
         self.calls = 0
         self.solved = 0
         self.iterations = 0
 
     def __call__(self, src: list[int], dst: list[int], deadline: float = math.inf) -> list[list[int]] | None:
         self.calls += 1
+        if self.back is None:
+            self.back = reversed_roadmap(self.t)
         t = retargeted(self.t, src, dst, self.back)
         pr = initial_priorities(t, self.seed + self.calls)
         swept = make_search(self.core, t, pr, False)
